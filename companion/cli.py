@@ -1,0 +1,80 @@
+"""`companion` command line: run | plan | demo | report | bench.
+
+Each sub-command lives in its own module under ``companion.commands`` exposing
+``add_arguments(parser)`` and ``main(args) -> int``; benchmarks live under
+``companion.bench`` with the same two functions. Exit status: 0 on success, 2 on bad input
+with one clear line on stderr, 1 when a run itself fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+from typing import Sequence
+
+from companion.errors import InputError
+
+# (name, module, one-line help); a command is offered only once its module exists.
+COMMANDS = (
+    ("run", "companion.commands.run", "fly a surveillance mission through a MAVLink autopilot"),
+    ("plan", "companion.commands.plan", "plan waypoints over a map without a vehicle"),
+    ("demo", "companion.commands.demo", "start the SITL stub and fly the default scenario"),
+    ("report", "companion.commands.report", "write report.json and figures from a flight log"),
+)
+BENCHMARKS = (
+    ("planner", "companion.bench.planner", "Chapter 2 protocol: iterations, convergence, cost"),
+    ("follower", "companion.bench.follower", "tracking RMSE, speed and tick time of the follower"),
+    ("coverage", "companion.bench.coverage", "surveillance score against baselines"),
+    ("e2e", "companion.bench.e2e", "the thesis's flight tests through the SITL stub"),
+    ("faults", "companion.bench.faults", "link faults, spoofing and failsafes"),
+)
+
+
+def _available(entries):
+    for name, module, help_text in entries:
+        if importlib.util.find_spec(module) is not None:
+            yield name, module, help_text
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that exits 2 with one line (not the whole usage) on bad arguments."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="companion", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name, module, help_text in _available(COMMANDS):
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        mod = importlib.import_module(module)
+        mod.add_arguments(p)
+        p.set_defaults(_main=mod.main)
+    bench = sub.add_parser("bench", help="benchmarks that print the issues' figures")
+    bench_sub = bench.add_subparsers(dest="benchmark", required=True, parser_class=_Parser)
+    for name, module, help_text in _available(BENCHMARKS):
+        p = bench_sub.add_parser(name, help=help_text, description=help_text)
+        mod = importlib.import_module(module)
+        mod.add_arguments(p)
+        p.set_defaults(_main=mod.main)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._main(args) or 0)
+    except InputError as exc:
+        print(f"companion: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("companion: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

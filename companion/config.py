@@ -1,0 +1,265 @@
+"""Typed configuration: defaults are the thesis's values, YAML overrides them.
+
+Every tunable of the companion lives in one of the frozen dataclasses below. ``load_config``
+reads a YAML file whose keys are all optional; an unknown key, a value of the wrong type or a
+value outside its range is a ``ConfigError`` that names the key (``planner.method``, ...).
+
+Each section is its own dataclass so that a module only sees the settings it uses. Ranges are
+declared next to the field with ``field(metadata={"range": (lo, hi)})`` or ``{"choices": ...}``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from companion.errors import InputError
+
+__all__ = [
+    "ConfigError",
+    "PlannerConfig",
+    "FollowerConfig",
+    "MissionConfig",
+    "VehicleConfig",
+    "LinkConfig",
+    "CompanionConfig",
+    "load_config",
+    "from_dict",
+]
+
+PLANNER_METHODS = ("Adaptive", "A+GD", "A+HB", "A+NE", "A+TM", "A+NAG")
+
+
+class ConfigError(InputError):
+    """A configuration value is missing, unknown, of the wrong type or out of range."""
+
+
+def _rng(lo: float | None, hi: float | None) -> dict:
+    return {"range": (lo, hi)}
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Chapter 2 and §3.3.1 settings (SPEC §3–5)."""
+
+    mode: Literal["coverage", "thesis"] = "coverage"
+    method: str = field(default="A+HB", metadata={"choices": PLANNER_METHODS})
+    adaptive_local: bool = True
+    tol: float = field(default=1e-4, metadata=_rng(0.0, None))
+    max_iter: int = field(default=2000, metadata=_rng(1, None))
+    # Adaptive step (Almeida & Silva, eq. 2.13).
+    adaptive_a0: float = field(default=0.5, metadata=_rng(0.0, None))
+    adaptive_up: float = field(default=1.05, metadata=_rng(1.0, None))
+    adaptive_down: float = field(default=0.8, metadata=_rng(0.0, 1.0))
+    # Supervisor second-difference step on a continuous map (SPEC §4); grids use their cell.
+    second_difference_step: float = field(default=0.1, metadata=_rng(0.0, None))
+    # Waypoint state machine (SPEC §5).
+    stall_distance_m: float = field(default=0.05, metadata=_rng(0.0, None))
+    fit_half_width_cells: int = field(default=5, metadata=_rng(1, None))
+    fit_cell_m: float = field(default=0.1, metadata=_rng(0.0, None))
+    spiral_speed: float = field(default=1.0, metadata=_rng(0.0, None))  # V_CLV
+    spiral_radius_step_m: float = field(default=2.0, metadata=_rng(0.0, None))  # Dr
+    exit_angle_deg: float = field(default=90.0, metadata=_rng(0.0, 180.0))
+    exit_ratio: float = field(default=0.1, metadata=_rng(0.0, 1.0))
+    sensor_radius_m: float = field(default=1.0, metadata=_rng(0.0, None))
+
+
+@dataclass(frozen=True)
+class FollowerConfig:
+    """§3.3.2–3.3.4 settings (SPEC §6–8)."""
+
+    v_des: float = field(default=0.7, metadata=_rng(0.0, None))
+    sigmoid_c: float = 2.0
+    curvature_gain: float = field(default=0.0, metadata=_rng(0.0, None))
+    kp: tuple[float, float, float] = (5.5, 5.5, 4.5)
+    ki: tuple[float, float, float] = (0.5, 0.5, 0.75)
+    kv: tuple[float, float, float] = (2.0, 2.0, 1.0)
+    max_acceleration: float = field(default=3.0, metadata=_rng(0.0, None))
+    max_tilt_deg: float = field(default=35.0, metadata=_rng(0.0, 89.0))
+    thrust_min: float = field(default=0.05, metadata=_rng(0.0, 1.0))
+    thrust_max: float = field(default=0.95, metadata=_rng(0.0, 1.0))
+    yaw_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """What the flight does and when it ends."""
+
+    altitude_m: float = field(default=1.0, metadata=_rng(0.0, None))
+    duration_s: float = field(default=120.0, metadata=_rng(0.0, None))
+    start_mode: Literal["takeoff", "airborne"] = "takeoff"
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """What the companion assumes about the airframe (PX4 SIH quadx by default, SPEC §9)."""
+
+    mass_kg: float = field(default=1.0, metadata=_rng(0.0, None))
+    hover_thrust: float = field(default=0.49, metadata=_rng(0.0, 1.0))
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """MAVLink link settings."""
+
+    backend: Literal["pymavlink", "mavsdk"] = "pymavlink"
+    heartbeat_timeout_s: float = field(default=3.0, metadata=_rng(0.0, None))
+    pose_timeout_s: float = field(default=0.3, metadata=_rng(0.0, None))
+    command_timeout_s: float = field(default=1.0, metadata=_rng(0.0, None))
+    command_retries: int = field(default=3, metadata=_rng(0, None))
+
+
+@dataclass(frozen=True)
+class CompanionConfig:
+    """The whole companion configuration, one section per concern."""
+
+    mission: MissionConfig = field(default_factory=MissionConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    follower: FollowerConfig = field(default_factory=FollowerConfig)
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    link: LinkConfig = field(default_factory=LinkConfig)
+
+
+def _type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if origin is tuple:
+        args = typing.get_args(tp)
+        return f"a list of {len(args)} numbers"
+    return getattr(tp, "__name__", str(tp))
+
+
+def _convert(value: Any, tp: Any, key: str) -> Any:
+    """Check ``value`` against the annotation ``tp``; return it in the field's type."""
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if value is None:
+            value = {}
+        if not isinstance(value, dict):
+            raise ConfigError(f"{key}: expected a mapping of settings, got {type(value).__name__}")
+        return from_dict(tp, value, prefix=key + ".")
+    if origin is Literal:
+        choices = typing.get_args(tp)
+        if value not in choices:
+            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _convert(value, arg, key)
+            except ConfigError as exc:
+                errors.append(str(exc))
+        raise ConfigError(errors[0] if errors else f"{key}: invalid value {value!r}")
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{key}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {len(value)} values")
+        return tuple(_convert(v, a, f"{key}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: expected a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f"{key}: expected a finite number, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: expected a string, got {value!r}")
+        return value
+    raise ConfigError(f"{key}: unsupported setting type {tp!r}")  # a bug in a dataclass, not input
+
+
+def _check_metadata(value: Any, meta: typing.Mapping, key: str) -> None:
+    if "choices" in meta and value not in meta["choices"]:
+        raise ConfigError(
+            f"{key}: expected one of {', '.join(map(str, meta['choices']))}, got {value!r}"
+        )
+    if "range" in meta:
+        lo, hi = meta["range"]
+        values = value if isinstance(value, tuple) else (value,)
+        for v in values:
+            if lo is not None and v < lo:
+                raise ConfigError(f"{key}: {v!r} is below the minimum {lo}")
+            if hi is not None and v > hi:
+                raise ConfigError(f"{key}: {v!r} is above the maximum {hi}")
+
+
+def from_dict(cls: type, data: typing.Mapping[str, Any], prefix: str = "") -> Any:
+    """Build the dataclass ``cls`` from a mapping, refusing unknown keys and wrong types."""
+    if not isinstance(data, typing.Mapping):
+        raise ConfigError(f"{prefix.rstrip('.') or 'config'}: expected a mapping")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(map(str, data)) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f"{prefix}{unknown[0]}: unknown setting (known: {', '.join(sorted(fields))})"
+        )
+    kwargs = {}
+    for name, value in data.items():
+        key = prefix + name
+        converted = _convert(value, hints[name], key)
+        _check_metadata(converted, fields[name].metadata, key)
+        kwargs[name] = converted
+    try:
+        obj = cls(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{prefix.rstrip('.') or 'config'}: {exc}") from exc
+    _check_consistency(obj, prefix)
+    return obj
+
+
+def _check_consistency(obj: Any, prefix: str) -> None:
+    if isinstance(obj, FollowerConfig) and obj.thrust_min >= obj.thrust_max:
+        raise ConfigError(f"{prefix}thrust_min: must be below thrust_max")
+
+
+def load_config(path: str | Path | None = None) -> CompanionConfig:
+    """Read a companion YAML config; ``None`` gives the defaults (thesis values)."""
+    if path is None:
+        return CompanionConfig()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read config ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text file ({exc.reason})") from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
+    try:
+        return from_dict(CompanionConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
