@@ -1,0 +1,315 @@
+"""Asyncio MAVLink transport: UDP (datagram endpoint), TCP (stream), serial (non-blocking fd).
+
+``await MavlinkTransport.open(url, ...)`` opens the link described by a ``MavlinkUrl`` (or a
+URL string). Received bytes go through ``MavlinkCodec`` (framing, CRC, signing checks, counted
+drops — nothing raises into the event loop) and each accepted message is handed to the
+message handler set with ``set_message_handler``. ``send(msg)`` packs and writes one message
+without blocking; it returns ``False`` (and counts ``tx_no_peer``) when a listening link has
+not heard from its peer yet.
+
+Peer learning (like MAVSDK): a listening UDP link (``udpin``) replies to the address of the
+first datagram that carried a valid frame, and stays with it (``follow_peer=True`` follows
+the latest valid sender instead). Frames from other addresses are still parsed.
+
+Frame observers (``add_frame_observer(cb)``) are called as ``cb(direction, wall_time_s,
+frame)`` with ``direction`` ``"rx"`` or ``"tx"``, the Unix time in seconds and the raw frame,
+for every accepted incoming frame and every sent frame (what a ``.tlog`` records).
+
+Serial uses the POSIX tty directly (``termios`` raw mode, ``loop.add_reader``), so it needs
+no pyserial; it is not available on Windows.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import logging
+import os
+import socket
+import time
+from typing import Any, Callable
+
+from companion.mavlink_io.codec import MavlinkCodec
+from companion.mavlink_io.errors import LinkError
+from companion.mavlink_io.signing import SigningConfig
+from companion.mavlink_io.urls import MavlinkUrl, parse_url
+
+__all__ = ["MavlinkTransport", "FrameObserver"]
+
+log = logging.getLogger(__name__)
+
+FrameObserver = Callable[[str, float, bytes], None]
+MessageHandler = Callable[[Any], None]
+
+
+class _Udp(asyncio.DatagramProtocol):
+    def __init__(self, owner: "MavlinkTransport") -> None:
+        self.owner = owner
+
+    def datagram_received(self, data: bytes, addr: Any) -> None:
+        self.owner._on_datagram(data, addr)
+
+    def error_received(self, exc: Exception) -> None:
+        # ICMP port unreachable etc.: the peer is not there (yet); not fatal.
+        self.owner.counters["socket_errors"] += 1
+
+
+class _Stream(asyncio.Protocol):
+    def __init__(self, owner: "MavlinkTransport") -> None:
+        self.owner = owner
+        self.transport: asyncio.Transport | None = None
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self.transport = transport  # type: ignore[assignment]
+        self.owner._on_stream_connected(self)
+
+    def data_received(self, data: bytes) -> None:
+        self.owner._on_bytes(data)
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self.owner._on_stream_lost(self)
+
+
+class MavlinkTransport:
+    """One MAVLink link end; see the module docstring. Create with ``await open(...)``."""
+
+    def __init__(self, url: MavlinkUrl, codec: MavlinkCodec, follow_peer: bool = False) -> None:
+        self.url = url
+        self.codec = codec
+        self.follow_peer = follow_peer
+        self.peer: Any = None
+        self.local_address: Any = None
+        self.counters: collections.Counter[str] = collections.Counter()
+        self._handler: MessageHandler | None = None
+        self._observers: list[FrameObserver] = []
+        self._udp: asyncio.DatagramTransport | None = None
+        self._stream: _Stream | None = None
+        self._server: asyncio.AbstractServer | None = None
+        self._fd: int | None = None
+        self._pending = bytearray()
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self.closed = False
+
+    # ------------------------------------------------------------------ opening
+    @classmethod
+    async def open(cls, url: str | MavlinkUrl, source_system: int = 1,
+                   source_component: int = 191, signing: SigningConfig | None = None,
+                   dialect: str = "common", follow_peer: bool = False) -> "MavlinkTransport":
+        """Open ``url``; ``LinkError`` if the socket/device cannot be opened.
+
+        ``source_system``/``source_component``: our MAVLink ids (191 = onboard computer).
+        """
+        if isinstance(url, str):
+            url = parse_url(url)
+        self = cls(url, MavlinkCodec(source_system, source_component, signing, dialect),
+                   follow_peer)
+        self._loop = asyncio.get_running_loop()
+        try:
+            if url.kind == "udpin":
+                self._udp, _ = await self._loop.create_datagram_endpoint(
+                    lambda: _Udp(self), local_addr=(url.host, url.port))
+            elif url.kind == "udpout":
+                self._udp, _ = await self._loop.create_datagram_endpoint(
+                    lambda: _Udp(self), remote_addr=None, local_addr=("0.0.0.0", 0)
+                    if ":" not in url.host else ("::", 0))
+                self.peer = (url.host, url.port)
+                infos = await self._loop.getaddrinfo(
+                    url.host, url.port, type=socket.SOCK_DGRAM,
+                    family=socket.AF_INET6 if ":" in url.host else socket.AF_INET)
+                if infos:
+                    self.peer = infos[0][4][:2]
+            elif url.kind == "tcpout":
+                await self._loop.create_connection(lambda: _Stream(self), url.host, url.port)
+            elif url.kind == "tcpin":
+                self._server = await self._loop.create_server(lambda: _Stream(self),
+                                                              url.host, url.port)
+            elif url.kind == "serial":
+                self._open_serial(url)
+        except OSError as exc:
+            raise LinkError(f"cannot open MAVLink link {url.text}: {exc.strerror or exc}") from exc
+        if self._udp is not None:
+            self.local_address = self._udp.get_extra_info("sockname")
+        elif self._server is not None:
+            self.local_address = self._server.sockets[0].getsockname()
+        return self
+
+    def _open_serial(self, url: MavlinkUrl) -> None:
+        import termios
+        import tty
+
+        fd = os.open(url.device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        try:
+            tty.setraw(fd)
+            attrs = termios.tcgetattr(fd)
+            speed = getattr(termios, f"B{url.baud}", None)
+            if speed is None:
+                raise OSError(0, f"baud rate {url.baud} not supported by this system")
+            attrs[4] = attrs[5] = speed
+            attrs[2] |= termios.CLOCAL | termios.CREAD
+            termios.tcsetattr(fd, termios.TCSANOW, attrs)
+        except (OSError, termios.error) as exc:
+            os.close(fd)
+            raise OSError(0, f"cannot configure serial device: {exc}") from exc
+        self._fd = fd
+        self.peer = url.device
+        assert self._loop is not None
+        self._loop.add_reader(fd, self._on_serial_readable)
+
+    # ------------------------------------------------------------------ hooks
+    def set_message_handler(self, handler: MessageHandler | None) -> None:
+        """Call ``handler(msg)`` for every accepted incoming message (pymavlink object)."""
+        self._handler = handler
+
+    def add_frame_observer(self, observer: FrameObserver) -> None:
+        """Call ``observer(direction, wall_time_s, frame)`` for each frame in and out."""
+        self._observers.append(observer)
+
+    def remove_frame_observer(self, observer: FrameObserver) -> None:
+        if observer in self._observers:
+            self._observers.remove(observer)
+
+    @property
+    def dropped(self) -> collections.Counter[str]:
+        """Incoming frames/byte runs refused, by reason (see ``codec`` module)."""
+        return self.codec.dropped
+
+    # ------------------------------------------------------------------ receiving
+    def _on_datagram(self, data: bytes, addr: Any) -> None:
+        self.counters["rx_datagrams"] += 1
+        got = self._deliver(self.codec.feed(data, datagram=True))
+        if got and (self.peer is None or (self.follow_peer and addr != self.peer)):
+            if self.url.kind == "udpin":
+                self.peer = addr
+
+    def _on_bytes(self, data: bytes) -> None:
+        self._deliver(self.codec.feed(data, datagram=False))
+
+    def _deliver(self, items: list) -> int:
+        if not items:
+            return 0
+        observers = self._observers
+        now = time.time() if observers else 0.0
+        for msg, frame in items:
+            for obs in observers:
+                try:
+                    obs("rx", now, frame)
+                except Exception:  # noqa: BLE001 - a logging failure must not stop the link
+                    self.counters["observer_errors"] += 1
+                    log.exception("frame observer failed")
+            handler = self._handler
+            if handler is not None:
+                try:
+                    handler(msg)
+                except Exception:  # noqa: BLE001 - keep the link alive; the bug is logged
+                    self.counters["handler_errors"] += 1
+                    log.exception("MAVLink message handler failed on %s", msg.get_type())
+        return len(items)
+
+    def _on_serial_readable(self) -> None:
+        assert self._fd is not None
+        try:
+            data = os.read(self._fd, 4096)
+        except BlockingIOError:
+            return
+        except OSError as exc:
+            self.counters["socket_errors"] += 1
+            log.warning("serial read failed on %s: %s", self.url.device, exc)
+            return
+        if data:
+            self._on_bytes(data)
+
+    def _on_stream_connected(self, stream: _Stream) -> None:
+        if self._stream is not None and self._stream.transport is not None:
+            self._stream.transport.close()  # tcpin: the newest client wins
+        self._stream = stream
+        self.codec.reset_stream()
+        self.peer = stream.transport.get_extra_info("peername") if stream.transport else None
+
+    def _on_stream_lost(self, stream: _Stream) -> None:
+        if self._stream is stream:
+            self._stream = None
+            self.peer = None
+            self.counters["disconnects"] += 1
+
+    # ------------------------------------------------------------------ sending
+    def send(self, msg: Any) -> bool:
+        """Pack and write ``msg`` now (never blocks). False if there is no peer yet."""
+        if self.closed:
+            return False
+        if self.peer is None:
+            self.counters["tx_no_peer"] += 1
+            return False
+        frame = self.codec.encode(msg)
+        return self.send_frame(frame)
+
+    def send_frame(self, frame: bytes) -> bool:
+        """Write one already packed frame (observers see it)."""
+        try:
+            if self._udp is not None:
+                self._udp.sendto(frame, self.peer)
+            elif self._stream is not None and self._stream.transport is not None:
+                self._stream.transport.write(frame)
+            elif self._fd is not None:
+                self._write_serial(frame)
+            else:
+                self.counters["tx_no_peer"] += 1
+                return False
+        except OSError as exc:
+            self.counters["socket_errors"] += 1
+            log.debug("send failed: %s", exc)
+            return False
+        self.counters["tx_frames"] += 1
+        if self._observers:
+            now = time.time()
+            for obs in self._observers:
+                try:
+                    obs("tx", now, frame)
+                except Exception:  # noqa: BLE001
+                    self.counters["observer_errors"] += 1
+                    log.exception("frame observer failed")
+        return True
+
+    def _write_serial(self, frame: bytes) -> None:
+        assert self._fd is not None and self._loop is not None
+        if self._pending:
+            self._pending += frame
+            return
+        try:
+            n = os.write(self._fd, frame)
+        except BlockingIOError:
+            n = 0
+        if n < len(frame):
+            self._pending += frame[n:]
+            self._loop.add_writer(self._fd, self._flush_serial)
+
+    def _flush_serial(self) -> None:
+        assert self._fd is not None and self._loop is not None
+        try:
+            n = os.write(self._fd, self._pending)
+        except BlockingIOError:
+            return
+        except OSError:
+            self.counters["socket_errors"] += 1
+            n = len(self._pending)
+        del self._pending[:n]
+        if not self._pending:
+            self._loop.remove_writer(self._fd)
+
+    # ------------------------------------------------------------------ closing
+    def close(self) -> None:
+        """Close the socket/device; idempotent."""
+        if self.closed:
+            return
+        self.closed = True
+        if self._udp is not None:
+            self._udp.close()
+        if self._stream is not None and self._stream.transport is not None:
+            self._stream.transport.close()
+        if self._server is not None:
+            self._server.close()
+        if self._fd is not None and self._loop is not None:
+            self._loop.remove_reader(self._fd)
+            if self._pending:
+                self._loop.remove_writer(self._fd)
+            os.close(self._fd)
+            self._fd = None
