@@ -73,7 +73,12 @@ class PlannerConfig:
 
 @dataclass(frozen=True)
 class FollowerConfig:
-    """§3.3.2–3.3.4 settings (SPEC §6–8)."""
+    """§3.3.2–3.3.4 settings (SPEC §6–8).
+
+    The thesis's parameters keep the thesis's values. The fields after ``yaw_deg`` are our
+    additions (SPEC §7 leaves them open); ``FollowerConfig.thesis_law()`` switches every one of
+    them off and gives the plain law of eq. 3.36 with the speed profile of eq. 3.31.
+    """
 
     v_des: float = field(default=0.7, metadata=_rng(0.0, None))
     sigmoid_c: float = 2.0
@@ -86,6 +91,37 @@ class FollowerConfig:
     thrust_min: float = field(default=0.05, metadata=_rng(0.0, 1.0))
     thrust_max: float = field(default=0.95, metadata=_rng(0.0, 1.0))
     yaw_deg: float = 0.0
+    # "thesis": eq. 3.36 as written; "compensated": the same gains, plus a model of the inner
+    # loop (delay + first-order lag) used to predict the state and lead the command.
+    law: Literal["thesis", "compensated"] = "compensated"
+    inner_loop_tau_s: float = field(default=0.1, metadata=_rng(0.0, 2.0))  # tilt / direction
+    thrust_tau_s: float = field(default=0.05, metadata=_rng(0.0, 2.0))  # thrust magnitude
+    command_delay_s: float = field(default=0.02, metadata=_rng(0.0, 1.0))
+    # Speed-profile limits (0 disables each): lateral acceleration on curves, target start
+    # acceleration from rest, braking to stop on the end of the path.
+    max_lateral_acceleration: float = field(default=2.0, metadata=_rng(0.0, None))
+    start_acceleration: float = field(default=1.5, metadata=_rng(0.0, None))
+    end_deceleration: float = field(default=1.0, metadata=_rng(0.0, None))
+    max_gamma_step: float = field(default=1.0, metadata=_rng(0.0, None))  # segments per tick
+    integral_limit: float = field(default=2.0, metadata=_rng(0.0, None))  # m s, per axis
+    # In-flight hover-thrust estimator (one-state Kalman filter).
+    hover_estimator: bool = True
+    hover_initial_std: float = field(default=0.1, metadata=_rng(0.0, 1.0))
+    hover_process_noise: float = field(default=0.01, metadata=_rng(0.0, None))
+    hover_accel_noise: float = field(default=0.5, metadata=_rng(0.0, None))
+
+    @classmethod
+    def thesis_law(cls, **overrides: Any) -> "FollowerConfig":
+        """The thesis as written: eq. 3.36, no speed limits, no hover estimator."""
+        base = dict(
+            law="thesis",
+            max_lateral_acceleration=0.0,
+            start_acceleration=0.0,
+            end_deceleration=0.0,
+            hover_estimator=False,
+        )
+        base.update(overrides)
+        return cls(**base)
 
 
 @dataclass(frozen=True)
@@ -114,6 +150,24 @@ class LinkConfig:
     pose_timeout_s: float = field(default=0.3, metadata=_rng(0.0, None))
     command_timeout_s: float = field(default=1.0, metadata=_rng(0.0, None))
     command_retries: int = field(default=3, metadata=_rng(0, None))
+    # A command acked MAV_RESULT_IN_PROGRESS gets this long for its final ack.
+    command_in_progress_timeout_s: float = field(default=10.0, metadata=_rng(0.0, None))
+    connect_timeout_s: float = field(default=10.0, metadata=_rng(0.0, None))
+    # Our MAVLink identity: an onboard computer (MAV_COMP_ID_ONBOARD_COMPUTER = 191).
+    system_id: int = field(default=1, metadata=_rng(1, 255))
+    component_id: int = field(default=191, metadata=_rng(1, 255))
+    # 0: the first autopilot heard; else only this system id.
+    target_system: int = field(default=0, metadata=_rng(0, 255))
+    heartbeat_rate_hz: float = field(default=1.0, metadata=_rng(0.1, 50.0))
+    # LOCAL_POSITION_NED / ATTITUDE_QUATERNION (or ODOMETRY) rate asked with SET_MESSAGE_INTERVAL.
+    pose_rate_hz: float = field(default=50.0, metadata=_rng(1.0, 1000.0))
+    status_rate_hz: float = field(default=2.0, metadata=_rng(0.1, 50.0))
+    pose_source: Literal["local_position", "odometry"] = "local_position"
+    dialect: Literal["common", "ardupilotmega"] = "common"
+    # MAVLink 2 signing: a 32-byte key (raw or hex) from a file or an environment variable.
+    signing_key_file: str | None = None
+    signing_key_env: str | None = None
+    signing_link_id: int = field(default=0, metadata=_rng(0, 255))
 
 
 @dataclass(frozen=True)

@@ -176,10 +176,11 @@ class MavlinkTransport:
     # ------------------------------------------------------------------ receiving
     def _on_datagram(self, data: bytes, addr: Any) -> None:
         self.counters["rx_datagrams"] += 1
-        got = self._deliver(self.codec.feed(data, datagram=True))
-        if got and (self.peer is None or (self.follow_peer and addr != self.peer)):
-            if self.url.kind == "udpin":
-                self.peer = addr
+        items = self.codec.feed(data, datagram=True)
+        if items and self.url.kind == "udpin" and (
+                self.peer is None or (self.follow_peer and addr != self.peer)):
+            self.peer = addr
+        self._deliver(items)
 
     def _on_bytes(self, data: bytes) -> None:
         self._deliver(self.codec.feed(data, datagram=False))

@@ -1,0 +1,443 @@
+"""``Vehicle``: one PX4 autopilot seen through pymavlink over an asyncio transport.
+
+The companion is an onboard computer (MAV_TYPE_ONBOARD_CONTROLLER, component 191 by default)
+that sends HEARTBEAT at ``heartbeat_rate_hz``. The autopilot is the sender of the first
+HEARTBEAT whose ``autopilot`` is not MAV_AUTOPILOT_INVALID (or the configured
+``target_system``); afterwards only that (system, component) is listened to and everything
+else is counted ``other_system``. ``connect()`` waits for it and asks for LOCAL_POSITION_NED
+and ATTITUDE_QUATERNION (or ODOMETRY) at ``pose_rate_hz`` and EXTENDED_SYS_STATE and
+HOME_POSITION at ``status_rate_hz`` with MAV_CMD_SET_MESSAGE_INTERVAL.
+
+Pose (see ``pose.py`` for assembly and validity): ``async for pose in vehicle.poses()``;
+``vehicle.pose`` is the latest one. Vehicle time (``Pose.time_s``) comes from the autopilot's
+``time_boot_ms``/``time_usec``; the wall clock (``time.monotonic``) is only used for link
+health (``heartbeat_age()``, ``pose_age()``) and command timeouts.
+
+Commands (``arm``, ``disarm``, ``set_mode``, ``takeoff``, ``land``, ``hold``,
+``command_long``) are awaitables that return on MAV_RESULT_ACCEPTED and raise ``CommandError``
+otherwise (see ``commands.py``). ``send_attitude_target`` is synchronous and cheap; its input
+goes through ``check_attitude_setpoint`` first. COMMAND_LONG parameters use NaN only where
+MAVLink defines NaN as "current/default" (takeoff/land position and yaw).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import logging
+import math
+import time
+from typing import Any, AsyncIterator, Callable
+
+from companion.config import LinkConfig
+from companion.mavlink_io.commands import CommandSender
+from companion.mavlink_io.errors import CommandError, LinkError
+from companion.mavlink_io.pose import Pose, PoseAssembler
+from companion.mavlink_io.px4_modes import decode_px4_mode, encode_px4_mode
+from companion.mavlink_io.setpoint import SetpointLimits, check_attitude_setpoint
+from companion.mavlink_io.signing import SigningConfig, load_key_env, load_key_file
+from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
+from companion.mavlink_io.urls import MavlinkUrl
+
+__all__ = ["Vehicle", "signing_from_config", "LANDED_STATES"]
+
+log = logging.getLogger(__name__)
+NAN = float("nan")
+LANDED_STATES = {0: "UNDEFINED", 1: "ON_GROUND", 2: "IN_AIR", 3: "TAKEOFF", 4: "LANDING"}
+_MAV_AUTOPILOT_INVALID, _MAV_TYPE_GCS, _MAV_TYPE_ONBOARD_CONTROLLER = 8, 6, 18
+_ARMED_FLAG = 128
+# message ids (common.xml)
+_HEARTBEAT, _STATUSTEXT, _COMMAND_ACK, _LPN, _ATT_Q = 0, 253, 77, 32, 31
+_ODOMETRY, _EXT_SYS_STATE, _HOME_POSITION, _GPI, _PARAM_VALUE = 331, 245, 242, 33, 22
+
+
+def signing_from_config(config: LinkConfig) -> SigningConfig | None:
+    """The SigningConfig described by ``config`` (key file or env variable), or None."""
+    if config.signing_key_file:
+        key = load_key_file(config.signing_key_file)
+    elif config.signing_key_env:
+        key = load_key_env(config.signing_key_env)
+    else:
+        return None
+    return SigningConfig(key=key, link_id=config.signing_link_id)
+
+
+class _PoseSubscription:
+    def __init__(self, maxlen: int) -> None:
+        self.items: collections.deque[Pose] = collections.deque(maxlen=maxlen)
+        self.event = asyncio.Event()
+        self.overruns = 0
+
+
+class Vehicle:
+    """The pymavlink backend of the vehicle interface (see module docstring)."""
+
+    backend = "pymavlink"
+
+    def __init__(self, transport: MavlinkTransport, config: LinkConfig | None = None,
+                 limits: SetpointLimits | None = None) -> None:
+        self.config = config or LinkConfig()
+        self.transport = transport
+        self.dialect = transport.codec.dialect
+        self.limits = limits or SetpointLimits()
+        self.autopilot: tuple[int, int] | None = None
+        self.autopilot_type: int | None = None
+        self.armed = False
+        self.custom_mode = 0
+        self.flight_mode = "UNKNOWN"
+        self.landed_state = "UNDEFINED"
+        self.home_amsl_m: float | None = None
+        self.pose: Pose | None = None
+        self.last_heartbeat_monotonic: float | None = None
+        self.last_statustext: tuple[float, str] | None = None
+        self.dropped: collections.Counter[str] = collections.Counter()
+        self._assembler = PoseAssembler(self.config.pose_source)
+        self._subs: list[_PoseSubscription] = []
+        self._listeners: list[Callable[[Any], None]] = []
+        self._state_changed = asyncio.Event()
+        self._discovered = asyncio.Event()
+        self._params: dict[str, asyncio.Queue] = {}
+        self._t0 = time.monotonic()
+        self._closed = False
+        self._commands = CommandSender(
+            self.dialect, self._send, self._target, lambda: self.last_statustext,
+            self.config.command_timeout_s, self.config.command_retries,
+            self.config.command_in_progress_timeout_s)
+        transport.set_message_handler(self._on_message)
+        self._heartbeat_task = asyncio.get_running_loop().create_task(self._heartbeat_loop())
+
+    @classmethod
+    async def open(cls, url: str | MavlinkUrl, config: LinkConfig | None = None, *,
+                   signing: SigningConfig | None = None,
+                   frame_observer: FrameObserver | None = None,
+                   limits: SetpointLimits | None = None) -> "Vehicle":
+        """Open the link (no waiting for the autopilot; call ``connect()`` for that).
+
+        ``signing`` overrides the key named in ``config``; ``frame_observer(direction,
+        wall_time_s, frame)`` sees every frame (e.g. ``TlogWriter.observe``).
+        """
+        config = config or LinkConfig()
+        if signing is None:
+            signing = signing_from_config(config)
+        transport = await MavlinkTransport.open(url, config.system_id, config.component_id,
+                                                signing=signing, dialect=config.dialect)
+        if frame_observer is not None:
+            transport.add_frame_observer(frame_observer)
+        return cls(transport, config, limits)
+
+    # ------------------------------------------------------------------ link
+    def add_frame_observer(self, observer: FrameObserver) -> None:
+        """``observer(direction, wall_time_s, frame)`` for every frame in and out (.tlog)."""
+        self.transport.add_frame_observer(observer)
+
+    def add_message_listener(self, listener: Callable[[Any], None]) -> None:
+        """``listener(msg)`` for every accepted message from the autopilot (pymavlink obj)."""
+        self._listeners.append(listener)
+
+    def _send(self, msg: Any) -> bool:
+        return self.transport.send(msg)
+
+    def _target(self) -> tuple[int, int]:
+        if self.autopilot is None:
+            raise LinkError("no autopilot discovered yet (call connect() first)")
+        return self.autopilot
+
+    def _send_heartbeat(self) -> None:
+        self.transport.send(self.dialect.MAVLink_heartbeat_message(
+            _MAV_TYPE_ONBOARD_CONTROLLER, _MAV_AUTOPILOT_INVALID, 0, 0, 4, 3))  # MAV_STATE_ACTIVE
+
+    async def _heartbeat_loop(self) -> None:
+        period = 1.0 / self.config.heartbeat_rate_hz
+        while not self._closed:
+            self._send_heartbeat()
+            await asyncio.sleep(period)
+
+    async def connect(self, timeout_s: float | None = None) -> None:
+        """Wait for the autopilot (``LinkError`` on timeout), then request the streams."""
+        await self.wait_autopilot(timeout_s)
+        await self.request_streams()
+
+    async def wait_autopilot(self, timeout_s: float | None = None) -> tuple[int, int]:
+        """(system id, component id) of the autopilot, waiting for its first HEARTBEAT."""
+        timeout = self.config.connect_timeout_s if timeout_s is None else timeout_s
+        try:
+            await asyncio.wait_for(self._discovered.wait(), timeout)
+        except asyncio.TimeoutError:
+            raise LinkError(f"no autopilot HEARTBEAT on {self.transport.url.text} within "
+                            f"{timeout:g} s") from None
+        assert self.autopilot is not None
+        return self.autopilot
+
+    async def request_streams(self) -> dict[str, bool]:
+        """Ask for the pose and status streams; returns which requests were accepted."""
+        pose_ids = ([_ODOMETRY, _ATT_Q] if self.config.pose_source == "odometry"
+                    else [_LPN, _ATT_Q])
+        wanted = [(i, self.config.pose_rate_hz) for i in pose_ids] + [
+            (i, self.config.status_rate_hz) for i in (_EXT_SYS_STATE, _HOME_POSITION)]
+        results = await asyncio.gather(
+            *(self.set_message_interval(i, r) for i, r in wanted), return_exceptions=True)
+        out = {}
+        for (msg_id, _), res in zip(wanted, results):
+            name = self.dialect.mavlink_map[msg_id].msgname
+            out[name] = not isinstance(res, BaseException)
+            if isinstance(res, BaseException):
+                self.dropped["stream_request_failed"] += 1
+                log.warning("stream request for %s failed: %s", name, res)
+        return out
+
+    async def set_message_interval(self, msg_id: int, rate_hz: float) -> None:
+        """MAV_CMD_SET_MESSAGE_INTERVAL (511): ``msg_id`` at ``rate_hz`` (0 stops it)."""
+        if not math.isfinite(rate_hz) or rate_hz < 0:
+            raise ValueError(f"stream rate {rate_hz!r} Hz must be finite and >= 0")
+        interval_us = -1.0 if rate_hz == 0 else 1e6 / rate_hz
+        await self.command_long(511, (msg_id, interval_us), f"SET_MESSAGE_INTERVAL {msg_id}")
+
+    # ------------------------------------------------------------------ receiving
+    def _on_message(self, msg: Any) -> None:
+        mid = msg.get_msgId()  # not msg.id: STATUSTEXT has a field named "id"
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if mid == _HEARTBEAT and self.autopilot is None:
+            self._discover(msg, src)
+        if self.autopilot is None:
+            self.dropped["before_discovery"] += 1
+            return
+        if src != self.autopilot:
+            self.dropped["other_system"] += 1
+            return
+        if mid == _LPN or mid == _ODOMETRY:
+            now = time.monotonic()
+            pose = (self._assembler.local_position(msg, now) if mid == _LPN
+                    else self._assembler.odometry(msg, now))
+            if pose is not None:
+                self._publish(pose)
+        elif mid == _ATT_Q:
+            self._assembler.attitude(msg)
+        elif mid == _HEARTBEAT:
+            self._on_heartbeat(msg)
+        elif mid == _COMMAND_ACK:
+            if (msg.target_system not in (0, self.config.system_id)
+                    or msg.target_component not in (0, self.config.component_id)):
+                self.dropped["ack_not_for_us"] += 1
+            else:
+                self._commands.on_ack(msg)
+        elif mid == _STATUSTEXT:
+            text = "".join(c for c in str(msg.text) if c.isprintable())[:200]
+            self.last_statustext = (time.monotonic(), text)
+        elif mid == _EXT_SYS_STATE:
+            self.landed_state = LANDED_STATES.get(msg.landed_state, "UNDEFINED")
+            self._state_changed.set()
+        elif mid == _HOME_POSITION:
+            self.home_amsl_m = msg.altitude / 1000.0
+        elif mid == _GPI and self.home_amsl_m is None:
+            self.home_amsl_m = (msg.alt - msg.relative_alt) / 1000.0
+        elif mid == _PARAM_VALUE:
+            queue = self._params.get(str(msg.param_id))
+            if queue is not None:
+                queue.put_nowait(msg)
+        for listener in self._listeners:
+            listener(msg)
+
+    def _discover(self, msg: Any, src: tuple[int, int]) -> None:
+        if msg.autopilot == _MAV_AUTOPILOT_INVALID or msg.type == _MAV_TYPE_GCS:
+            return
+        if self.config.target_system and src[0] != self.config.target_system:
+            return
+        self.autopilot = src
+        self.autopilot_type = msg.autopilot
+        log.info("autopilot found: system %d component %d", *src)
+        self._discovered.set()
+        self._send_heartbeat()  # let it know us at once (the peer may be new)
+
+    def _on_heartbeat(self, msg: Any) -> None:
+        self.last_heartbeat_monotonic = time.monotonic()
+        self.armed = bool(msg.base_mode & _ARMED_FLAG)
+        self.custom_mode = msg.custom_mode
+        self.flight_mode = decode_px4_mode(msg.custom_mode)
+        self._state_changed.set()
+
+    def _publish(self, pose: Pose) -> None:
+        self.pose = pose
+        for sub in self._subs:
+            if len(sub.items) == sub.items.maxlen:
+                sub.overruns += 1
+                self.dropped["pose_overrun"] += 1
+            sub.items.append(pose)
+            sub.event.set()
+
+    # ------------------------------------------------------------------ state
+    def heartbeat_age(self) -> float:
+        """Wall seconds since the autopilot's last HEARTBEAT (inf if none yet)."""
+        t = self.last_heartbeat_monotonic
+        return math.inf if t is None else time.monotonic() - t
+
+    def pose_age(self) -> float:
+        """Wall seconds since the last accepted pose (inf if none yet)."""
+        return math.inf if self.pose is None else time.monotonic() - self.pose.received_monotonic_s
+
+    def drop_counts(self) -> dict[str, int]:
+        """All refused input by reason: frames (codec), pose samples, routing."""
+        out = collections.Counter(self.transport.dropped)
+        out.update(self._assembler.dropped)
+        out.update(self.dropped)
+        return dict(out)
+
+    def stats(self) -> dict[str, Any]:
+        """Counters for logs and reports."""
+        codec = self.transport.codec
+        return {"rx_frames": codec.rx_frames, "tx_frames": codec.tx_frames,
+                "poses": self._assembler.accepted, "commands_sent": self._commands.sent,
+                "commands_retransmitted": self._commands.retransmitted,
+                "link": dict(self.transport.counters), "dropped": self.drop_counts()}
+
+    async def poses(self, maxlen: int = 1) -> AsyncIterator[Pose]:
+        """Async stream of poses; keeps the newest ``maxlen`` if the reader falls behind."""
+        sub = _PoseSubscription(maxlen)
+        self._subs.append(sub)
+        try:
+            while True:
+                while not sub.items:
+                    if self._closed:
+                        raise LinkError("vehicle closed")
+                    sub.event.clear()
+                    await sub.event.wait()
+                yield sub.items.popleft()
+        finally:
+            self._subs.remove(sub)
+
+    async def next_pose(self, timeout_s: float | None = None) -> Pose:
+        """The next pose to arrive (``LinkError`` after ``timeout_s`` wall seconds)."""
+        gen = self.poses()
+        try:
+            return await asyncio.wait_for(gen.__anext__(), timeout_s)
+        except asyncio.TimeoutError:
+            raise LinkError(f"no pose within {timeout_s:g} s") from None
+        finally:
+            await gen.aclose()
+
+    async def wait_for(self, predicate: Callable[["Vehicle"], bool], timeout_s: float,
+                       what: str = "condition") -> None:
+        """Wait until ``predicate(self)`` holds (checked on HEARTBEAT / EXTENDED_SYS_STATE)."""
+        deadline = time.monotonic() + timeout_s
+        while not predicate(self):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or self._closed:
+                raise LinkError(f"timed out after {timeout_s:g} s waiting for {what}")
+            self._state_changed.clear()
+            try:
+                await asyncio.wait_for(self._state_changed.wait(), remaining)
+            except asyncio.TimeoutError:
+                pass
+
+    # ------------------------------------------------------------------ commands
+    async def command_long(self, command: int, params: tuple[float, ...], name: str,
+                           timeout_s: float | None = None, retries: int | None = None) -> Any:
+        """Send a COMMAND_LONG and wait for its ack (see ``commands.py``)."""
+        self._target()
+        return await self._commands.run(command, params, name, timeout_s, retries)
+
+    async def arm(self) -> None:
+        """MAV_CMD_COMPONENT_ARM_DISARM (400), param1 = 1."""
+        await self.command_long(400, (1.0,), "arm")
+
+    async def disarm(self, force: bool = False) -> None:
+        """MAV_CMD_COMPONENT_ARM_DISARM (400), param1 = 0 (param2 = 21196 forces it)."""
+        await self.command_long(400, (0.0, 21196.0 if force else 0.0), "disarm")
+
+    async def set_mode(self, mode: str) -> None:
+        """MAV_CMD_DO_SET_MODE (176) with the PX4 custom main/sub mode of ``mode``."""
+        main, sub = encode_px4_mode(mode)
+        await self.command_long(176, (1.0, float(main), float(sub)), f"set_mode {mode}")
+
+    async def hold(self) -> None:
+        """Switch to AUTO.LOITER (PX4 Hold)."""
+        await self.set_mode("AUTO.LOITER")
+
+    async def land(self) -> None:
+        """MAV_CMD_NAV_LAND (21) at the current position."""
+        await self.command_long(21, (0.0, 0.0, 0.0, NAN, NAN, NAN, NAN), "land")
+
+    async def takeoff(self, altitude_m: float) -> None:
+        """MAV_CMD_NAV_TAKEOFF (22) to ``altitude_m`` above home.
+
+        PX4 reads param7 as AMSL altitude: with a known home altitude (HOME_POSITION or
+        GLOBAL_POSITION_INT) we send home + altitude; otherwise we set MIS_TAKEOFF_ALT and
+        send NaN (PX4 then climbs MIS_TAKEOFF_ALT above home).
+        """
+        if not (isinstance(altitude_m, (int, float)) and math.isfinite(altitude_m)
+                and 0.0 < altitude_m <= 1000.0):
+            raise ValueError(f"takeoff altitude {altitude_m!r} m must be in (0, 1000]")
+        if self.home_amsl_m is not None and math.isfinite(self.home_amsl_m):
+            alt = self.home_amsl_m + float(altitude_m)
+        else:
+            await self.set_param("MIS_TAKEOFF_ALT", float(altitude_m))
+            alt = NAN
+        await self.command_long(22, (0.0, 0.0, 0.0, NAN, NAN, NAN, alt), "takeoff")
+
+    async def set_param(self, name: str, value: float, timeout_s: float | None = None) -> float:
+        """PARAM_SET a REAL32 parameter; wait for the PARAM_VALUE echo (with retries)."""
+        if not math.isfinite(value) or not 0 < len(name) <= 16 or not name.isascii():
+            raise ValueError(f"parameter {name!r} = {value!r}: bad name or non-finite value")
+        system, component = self._target()
+        timeout = self.config.command_timeout_s if timeout_s is None else timeout_s
+        queue: asyncio.Queue = asyncio.Queue()
+        self._params[name] = queue
+        try:
+            for _ in range(self.config.command_retries + 1):
+                self._send(self.dialect.MAVLink_param_set_message(
+                    system, component, name.encode("ascii"), float(value), 9))  # REAL32
+                try:
+                    echo = await asyncio.wait_for(queue.get(), timeout)
+                except asyncio.TimeoutError:
+                    continue
+                return float(echo.param_value)
+        finally:
+            del self._params[name]
+        raise CommandError(0, f"PARAM_SET {name}", None, detail="no PARAM_VALUE echo")
+
+    # ------------------------------------------------------------------ setpoints
+    def set_setpoint_limits(self, limits: SetpointLimits) -> None:
+        """Replace the bounds of the attitude setpoint guard."""
+        self.limits = limits
+
+    def send_attitude_target(self, q_wxyz: Any, thrust: float,
+                             time_s: float | None = None) -> bool:
+        """SET_ATTITUDE_TARGET, type_mask 7 (body rates ignored): attitude + thrust.
+
+        ``q_wxyz``: unit quaternion body FRD -> NED; ``thrust``: normalized 0..1;
+        ``time_s``: time stamp for ``time_boot_ms`` (e.g. the pose's vehicle time; default
+        our own time since start). Raises ``SetpointError`` (ValueError) for anything the
+        guard refuses; returns False if the link has no peer yet.
+        """
+        q, thrust = check_attitude_setpoint(q_wxyz, thrust, self.limits)
+        if self.autopilot is None:
+            raise LinkError("no autopilot discovered yet (call connect() first)")
+        t = time.monotonic() - self._t0 if time_s is None else time_s
+        if not math.isfinite(t) or t < 0:
+            raise ValueError(f"setpoint time {time_s!r} s must be finite and >= 0")
+        msg = self.dialect.MAVLink_set_attitude_target_message(
+            int(t * 1000.0) & 0xFFFFFFFF, self.autopilot[0], self.autopilot[1], 7,
+            q, 0.0, 0.0, 0.0, thrust)
+        return self.transport.send(msg)
+
+    # ------------------------------------------------------------------ closing
+    async def close(self) -> None:
+        """Stop the heartbeat, fail waiting commands, close the link; idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._heartbeat_task.cancel()
+        try:
+            await self._heartbeat_task
+        except (asyncio.CancelledError, Exception):  # noqa: BLE001
+            pass
+        self._commands.close()
+        for sub in self._subs:
+            sub.event.set()
+        self._state_changed.set()
+        self.transport.close()
+
+    async def __aenter__(self) -> "Vehicle":
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
