@@ -1,0 +1,252 @@
+"""PX4 commander/navigator semantics: arming, custom modes, offboard entry and loss, landing.
+
+Pure logic on simulation time (seconds); no I/O.  The server calls ``handle_command`` for
+COMMAND_LONG/COMMAND_INT and ``offer_*_setpoint`` for validated offboard setpoints, and
+``Simulation`` calls ``tick`` at the position-loop rate with the true state.  What PX4 would say
+on its MAVLink console is queued in ``statustext`` as ``(severity, text)``.
+
+Matched PX4 behaviour (commander.cpp / navigator):
+- arming refused in the air (unless forced with 21196), in OFFBOARD without a setpoint stream;
+  disarming refused in the air unless forced; denials acked TEMPORARILY_REJECTED + STATUSTEXT;
+- auto-disarm COM_DISARM_LAND s after landing, COM_DISARM_PRFLT s after arming without takeoff;
+- OFFBOARD only when setpoints already stream (>= 2 within 1/2 s, i.e. > 2 Hz), offboard loss
+  after COM_OF_LOSS_T: failsafe Hold, then Land after COM_FAIL_ACT_T;
+- NAV_TAKEOFF -> AUTO.TAKEOFF to MIS_TAKEOFF_ALT (param7 AMSL if given), then AUTO.LOITER;
+  NAV_LAND -> AUTO.LAND at MPC_LAND_SPEED; POSCTL/ALTCTL hold position (no sticks).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from sitl_stub.config import AutopilotParams
+
+__all__ = ["Mode", "MODES_BY_CUSTOM", "Autopilot", "AttitudeSetpoint", "PositionSetpoint",
+           "MAV_RESULT", "LANDED_STATE"]
+
+FORCE_MAGIC = 21196.0
+
+
+class Mode:
+    """PX4 custom modes: name -> (main, sub) as in HEARTBEAT custom_mode (SPEC §9)."""
+
+    ALTCTL = "ALTCTL"
+    POSCTL = "POSCTL"
+    OFFBOARD = "OFFBOARD"
+    TAKEOFF = "AUTO.TAKEOFF"
+    LOITER = "AUTO.LOITER"
+    LAND = "AUTO.LAND"
+    CUSTOM = {ALTCTL: (2, 0), POSCTL: (3, 0), OFFBOARD: (6, 0), TAKEOFF: (4, 2), LOITER: (4, 3),
+              LAND: (4, 6)}
+
+    @staticmethod
+    def custom_mode(name: str) -> int:
+        """HEARTBEAT custom_mode word: (main << 16) | (sub << 24)."""
+        main, sub = Mode.CUSTOM[name]
+        return (main << 16) | (sub << 24)
+
+
+MODES_BY_CUSTOM = {v: k for k, v in Mode.CUSTOM.items()}
+MAV_RESULT = {"ACCEPTED": 0, "TEMPORARILY_REJECTED": 1, "DENIED": 2, "UNSUPPORTED": 3,
+              "FAILED": 4}
+LANDED_STATE = {"UNDEFINED": 0, "ON_GROUND": 1, "IN_AIR": 2, "TAKEOFF": 3, "LANDING": 4}
+
+
+@dataclass(frozen=True)
+class AttitudeSetpoint:
+    """Offboard attitude/rate setpoint: q (FRD->NED) or None, body rates (rad/s) or None,
+    normalized thrust 0..1."""
+
+    q: tuple | None
+    rates: tuple | None
+    thrust: float
+
+
+@dataclass(frozen=True)
+class PositionSetpoint:
+    """Offboard NED setpoint; None entries are ignored (type_mask)."""
+
+    position: tuple
+    velocity: tuple
+    acceleration: tuple
+    yaw: float | None
+    yaw_rate: float | None
+
+
+class Autopilot:
+    """Arming state, flight mode, landed state and offboard bookkeeping."""
+
+    def __init__(self, params: AutopilotParams, hover_thrust: float):
+        self.p = params
+        self.hover = hover_thrust
+        self.armed = False
+        self.mode = Mode.LOITER
+        self.landed = True
+        self.ever_in_air = False
+        self.failsafe = False
+        self.statustext: list = []
+        self.setpoint: AttitudeSetpoint | PositionSetpoint | None = None
+        self.setpoint_count = 0
+        self.setpoint_times = [-1e9, -1e9]     # last two arrival times (s)
+        self.hold_position = None              # NED target of hold-like modes
+        self.hold_yaw = 0.0
+        self.takeoff_alt_ned = -params.takeoff_alt_m
+        self.takeoff_from_ground = False
+        self._armed_at = 0.0
+        self._landed_since = 0.0
+        self._ground_since = None
+        self._failsafe_at = 0.0
+        self.takeoff_alt_param = params.takeoff_alt_m
+        self.land_speed = params.land_speed
+
+    # -- offboard stream ----------------------------------------------------------------------
+    def _stream_ok(self, now: float) -> bool:
+        window = 1.0 / self.p.offboard_min_rate_hz if self.p.offboard_min_rate_hz > 0 else 1e9
+        return now - self.setpoint_times[0] <= window
+
+    def offboard_signal(self, now: float) -> bool:
+        """Setpoints arriving recently enough that the offboard link counts as alive."""
+        return now - self.setpoint_times[1] <= self.p.offboard_loss_s
+
+    def offer_setpoint(self, sp, now: float) -> None:
+        """A validated offboard setpoint (attitude or position) arrived at sim time ``now``."""
+        self.setpoint = sp
+        self.setpoint_count += 1
+        self.setpoint_times = [self.setpoint_times[1], now]
+
+    # -- commands -----------------------------------------------------------------------------
+    def _say(self, severity: int, text: str) -> None:
+        self.statustext.append((severity, text[:50]))
+
+    def _deny(self, text: str) -> int:
+        self._say(4, text)
+        return MAV_RESULT["TEMPORARILY_REJECTED"]
+
+    def arm(self, arm: bool, force: bool, now: float, state) -> int:
+        """MAV_CMD_COMPONENT_ARM_DISARM; returns a MAV_RESULT."""
+        if arm:
+            if self.armed:
+                return MAV_RESULT["ACCEPTED"]
+            if not self.landed and not force:
+                return self._deny("Arming denied: vehicle is in the air")
+            if self.mode == Mode.OFFBOARD and not self._stream_ok(now):
+                return self._deny("Arming denied: no offboard signal")
+            if self.mode == Mode.LAND and not force:
+                return self._deny("Arming denied: not allowed in Land mode")
+            self.armed = True
+            self._armed_at = now
+            self.ever_in_air = False
+            self.failsafe = False
+            self._say(6, "Armed by external command")
+            if self.mode == Mode.TAKEOFF:
+                self._begin_takeoff(state)
+            return MAV_RESULT["ACCEPTED"]
+        if not self.armed:
+            return MAV_RESULT["ACCEPTED"]
+        if not self.landed and not force:
+            return self._deny("Disarming denied: not landed")
+        self._disarm("Disarmed by external command")
+        return MAV_RESULT["ACCEPTED"]
+
+    def _disarm(self, text: str) -> None:
+        self.armed = False
+        self.failsafe = False
+        self._say(6, text)
+
+    def set_mode(self, name: str, now: float, state) -> int:
+        """Switch to a PX4 mode by name; OFFBOARD needs a live setpoint stream."""
+        if name == Mode.OFFBOARD and not self._stream_ok(now):
+            return self._deny("Switching to Offboard denied: no setpoint stream")
+        self._enter(name, state)
+        self.failsafe = False
+        return MAV_RESULT["ACCEPTED"]
+
+    def takeoff(self, alt_amsl: float, now: float, state) -> int:
+        """MAV_CMD_NAV_TAKEOFF: param7 is AMSL altitude (NaN: MIS_TAKEOFF_ALT above home)."""
+        if math.isfinite(alt_amsl):
+            rel = alt_amsl - self.p.home_alt_m
+            if rel < 0.5:
+                return self._deny("Takeoff denied: target altitude below home")
+            self.takeoff_alt_ned = -rel
+        else:
+            self.takeoff_alt_ned = -self.takeoff_alt_param
+        self._enter(Mode.TAKEOFF, state)
+        self.failsafe = False
+        return MAV_RESULT["ACCEPTED"]
+
+    def _enter(self, name: str, state) -> None:
+        pos = state[0]
+        yaw = _yaw(state[2])
+        if name != self.mode:
+            self._say(6, f"Mode: {name}")
+        self.mode = name
+        if name in (Mode.LOITER, Mode.POSCTL, Mode.ALTCTL, Mode.LAND):
+            self.hold_position = (pos[0], pos[1], pos[2])
+            self.hold_yaw = yaw
+        if name == Mode.TAKEOFF:
+            self._begin_takeoff(state)
+
+    def _begin_takeoff(self, state) -> None:
+        pos = state[0]
+        self.hold_position = (pos[0], pos[1], self.takeoff_alt_ned)
+        self.hold_yaw = _yaw(state[2])
+
+    # -- periodic -----------------------------------------------------------------------------
+    def tick(self, now: float, state, on_ground: bool, thrust_sp: float) -> None:
+        """Land detector, takeoff completion, offboard loss failsafe, auto-disarm."""
+        pos, vel = state[0], state[1]
+        # Land detector: ground contact, slow, little thrust, for 0.5 s (LNDMC-like).
+        slow = abs(vel[2]) < 0.5 and math.hypot(vel[0], vel[1]) < 1.5
+        low_thrust = (not self.armed) or thrust_sp < 0.8 * self.hover
+        if on_ground and slow and low_thrust:
+            if self._ground_since is None:
+                self._ground_since = now
+            if not self.landed and now - self._ground_since >= 0.5:
+                self.landed = True
+                self._landed_since = now
+                if self.armed:
+                    self._say(6, "Landing detected")
+        else:
+            self._ground_since = None
+            if self.landed and not on_ground:
+                self.landed = False
+                self.ever_in_air = True
+                if self.armed:
+                    self._say(6, "Takeoff detected")
+        if not self.armed:
+            return
+        if self.mode == Mode.TAKEOFF and not self.landed and pos[2] <= self.takeoff_alt_ned + 0.15:
+            target = self.hold_position
+            self._enter(Mode.LOITER, state)
+            self.hold_position = target   # navigator loiters at the takeoff setpoint
+        if self.mode == Mode.OFFBOARD and not self.offboard_signal(now):
+            self._enter(Mode.LOITER, state)
+            self.failsafe = True
+            self._failsafe_at = now
+            self._say(3, "Failsafe activated: no offboard signal, Hold")
+        if self.failsafe and self.mode == Mode.LOITER and now - self._failsafe_at >= self.p.failsafe_hold_s:
+            self._enter(Mode.LAND, state)
+            self._say(3, "Failsafe: Land")
+            self.failsafe = True
+            self._failsafe_at = float("inf")
+        if self.landed:
+            if self.ever_in_air and now - self._landed_since >= self.p.disarm_land_s:
+                self._disarm("Disarmed by landing")
+            elif not self.ever_in_air and now - self._armed_at >= self.p.disarm_preflight_s:
+                self._disarm("Disarmed by auto preflight disarming")
+
+    def landed_state(self) -> int:
+        """MAV_LANDED_STATE for EXTENDED_SYS_STATE."""
+        if self.landed:
+            return LANDED_STATE["ON_GROUND"]
+        if self.mode == Mode.TAKEOFF:
+            return LANDED_STATE["TAKEOFF"]
+        if self.mode == Mode.LAND:
+            return LANDED_STATE["LANDING"]
+        return LANDED_STATE["IN_AIR"]
+
+
+def _yaw(q) -> float:
+    w, x, y, z = q
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

@@ -1,0 +1,183 @@
+"""Typed settings of the SITL stub: vehicle, PX4-like controllers, autopilot, telemetry, noise.
+
+Defaults are PX4's: the vehicle is the ``sihsim_quadx`` airframe (SIH_* parameters, SPEC §9),
+the gains are the PX4 defaults of ``mc_att_control`` / ``mc_rate_control`` / ``mc_pos_control``,
+the autopilot timings are ``commander``'s (COM_OF_LOSS_T, COM_DISARM_LAND, ...).  A YAML file
+(``configs/vehicle.yaml``) overrides any key; an unknown key, a wrong type or an out-of-range
+value is a ``ConfigError`` naming the key (the companion's typed-config machinery is reused).
+
+Units: SI (kg, m, s, N, N m, rad/s inside); angles in the YAML are degrees (``*_deg``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from companion.config import ConfigError, from_dict
+
+__all__ = [
+    "ConfigError",
+    "VehicleParams",
+    "ControlParams",
+    "AutopilotParams",
+    "TelemetryRates",
+    "Disturbances",
+    "SimConfig",
+    "load_sim_config",
+]
+
+
+def _rng(lo: float | None, hi: float | None) -> dict:
+    return {"range": (lo, hi)}
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Rigid body and rotors (PX4 SIH quadx defaults; frames: body forward-right-down)."""
+
+    mass_kg: float = field(default=1.0, metadata=_rng(0.05, 100.0))          # SIH_MASS
+    inertia_kgm2: tuple[float, float, float] = (0.025, 0.025, 0.030)         # SIH_IXX/IYY/IZZ
+    max_thrust_n: float = field(default=5.0, metadata=_rng(0.01, 1000.0))    # SIH_T_MAX, per motor
+    max_torque_nm: float = field(default=0.1, metadata=_rng(0.0, 100.0))     # SIH_Q_MAX, per motor
+    arm_roll_m: float = field(default=0.2, metadata=_rng(0.01, 10.0))        # SIH_L_ROLL
+    arm_pitch_m: float = field(default=0.2, metadata=_rng(0.01, 10.0))       # SIH_L_PITCH
+    motor_tau_s: float = field(default=0.05, metadata=_rng(0.001, 10.0))     # SIH_T_TAU
+    drag_linear: float = field(default=1.0, metadata=_rng(0.0, 100.0))       # SIH_KDV, N/(m/s)
+    drag_angular: float = field(default=0.025, metadata=_rng(0.0, 100.0))    # SIH_KDW, N m/(rad/s)
+    gravity: float = field(default=9.81, metadata=_rng(0.0, 100.0))
+    leg_height_m: float = field(default=0.05, metadata=_rng(0.0, 5.0))       # body centre above ground
+    physics_rate_hz: float = field(default=250.0, metadata=_rng(50.0, 10000.0))
+
+
+@dataclass(frozen=True)
+class ControlParams:
+    """PX4 default gains: MC_*_P, MC_*RATE_*, MPC_* (angles in degrees)."""
+
+    attitude_rate_hz: float = field(default=250.0, metadata=_rng(10.0, 10000.0))
+    roll_p: float = 6.5                      # MC_ROLL_P
+    pitch_p: float = 6.5                     # MC_PITCH_P
+    yaw_p: float = 2.8                       # MC_YAW_P
+    yaw_weight: float = field(default=0.4, metadata=_rng(0.0, 1.0))     # MC_YAW_WEIGHT
+    roll_rate_max_deg: float = 220.0         # MC_ROLLRATE_MAX
+    pitch_rate_max_deg: float = 220.0        # MC_PITCHRATE_MAX
+    yaw_rate_max_deg: float = 200.0          # MC_YAWRATE_MAX
+    rate_p: tuple[float, float, float] = (0.15, 0.15, 0.2)     # MC_ROLLRATE_P, PITCH, YAW
+    rate_i: tuple[float, float, float] = (0.2, 0.2, 0.1)       # MC_*RATE_I
+    rate_d: tuple[float, float, float] = (0.003, 0.003, 0.0)   # MC_*RATE_D
+    rate_int_lim: tuple[float, float, float] = (0.3, 0.3, 0.3)  # MC_*_INT_LIM
+    dgyro_cutoff_hz: float = field(default=30.0, metadata=_rng(1.0, 1000.0))  # IMU_DGYRO_CUTOFF
+    pos_p: tuple[float, float] = (0.95, 1.0)                  # MPC_XY_P, MPC_Z_P
+    vel_p: tuple[float, float] = (1.8, 4.0)                   # MPC_XY_VEL_P_ACC, MPC_Z_VEL_P_ACC
+    vel_i: tuple[float, float] = (0.4, 2.0)                   # MPC_XY_VEL_I_ACC, MPC_Z_VEL_I_ACC
+    vel_d: tuple[float, float] = (0.2, 0.0)                   # MPC_XY_VEL_D_ACC, MPC_Z_VEL_D_ACC
+    vel_xy_max: float = 12.0                                  # MPC_XY_VEL_MAX
+    vel_up_max: float = 3.0                                   # MPC_Z_VEL_MAX_UP
+    vel_down_max: float = 1.5                                 # MPC_Z_VEL_MAX_DN
+    tilt_max_deg: float = field(default=45.0, metadata=_rng(1.0, 89.0))  # MPC_TILTMAX_AIR
+    thrust_min: float = field(default=0.12, metadata=_rng(0.0, 1.0))     # MPC_THR_MIN
+    thrust_max: float = field(default=1.0, metadata=_rng(0.0, 1.0))      # MPC_THR_MAX
+    hover_thrust: float | None = None        # MPC_THR_HOVER; None: from the vehicle (m g / 4 T_max)
+
+
+@dataclass(frozen=True)
+class AutopilotParams:
+    """Commander and navigator timings/limits."""
+
+    offboard_loss_s: float = field(default=1.0, metadata=_rng(0.0, 60.0))     # COM_OF_LOSS_T
+    failsafe_hold_s: float = field(default=5.0, metadata=_rng(0.0, 600.0))    # COM_FAIL_ACT_T
+    disarm_land_s: float = field(default=2.0, metadata=_rng(0.0, 60.0))       # COM_DISARM_LAND
+    disarm_preflight_s: float = field(default=10.0, metadata=_rng(0.0, 600.0))  # COM_DISARM_PRFLT
+    offboard_min_rate_hz: float = field(default=2.0, metadata=_rng(0.0, 1000.0))
+    takeoff_alt_m: float = field(default=2.5, metadata=_rng(0.1, 1000.0))     # MIS_TAKEOFF_ALT
+    takeoff_speed: float = field(default=1.5, metadata=_rng(0.1, 20.0))       # MPC_TKO_SPEED
+    land_speed: float = field(default=0.7, metadata=_rng(0.1, 20.0))          # MPC_LAND_SPEED
+    home_lat_deg: float = field(default=47.397742, metadata=_rng(-90.0, 90.0))
+    home_lon_deg: float = field(default=8.545594, metadata=_rng(-180.0, 180.0))
+    home_alt_m: float = field(default=488.0, metadata=_rng(-1000.0, 10000.0))
+
+
+@dataclass(frozen=True)
+class TelemetryRates:
+    """Default stream rates in Hz (0 = off); SET_MESSAGE_INTERVAL changes them at run time."""
+
+    heartbeat: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
+    attitude: float = field(default=20.0, metadata=_rng(0.0, 1000.0))
+    attitude_quaternion: float = field(default=50.0, metadata=_rng(0.0, 1000.0))
+    local_position_ned: float = field(default=50.0, metadata=_rng(0.0, 1000.0))
+    odometry: float = field(default=0.0, metadata=_rng(0.0, 1000.0))
+    global_position_int: float = field(default=10.0, metadata=_rng(0.0, 1000.0))
+    home_position: float = field(default=0.5, metadata=_rng(0.0, 1000.0))
+    sys_status: float = field(default=2.0, metadata=_rng(0.0, 1000.0))
+    extended_sys_state: float = field(default=2.0, metadata=_rng(0.0, 1000.0))
+    battery_status: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
+    counters: float = field(default=0.2, metadata=_rng(0.0, 1000.0))  # NAMED_VALUE_INT drop counters
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    """Off-by-default imperfections (all zero = the ideal vehicle)."""
+
+    seed: int = 0
+    pose_noise_pos_m: float = field(default=0.0, metadata=_rng(0.0, 10.0))     # 1-sigma
+    pose_noise_vel_mps: float = field(default=0.0, metadata=_rng(0.0, 10.0))
+    pose_noise_att_deg: float = field(default=0.0, metadata=_rng(0.0, 45.0))
+    pose_latency_s: float = field(default=0.0, metadata=_rng(0.0, 1.0))
+    wind_mean_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)   # m/s
+    wind_gust_std: float = field(default=0.0, metadata=_rng(0.0, 30.0))    # m/s, per gust
+    wind_gust_period_s: float = field(default=2.0, metadata=_rng(0.01, 600.0))
+    mass_error: float = field(default=0.0, metadata=_rng(-0.5, 0.5))      # true = nominal*(1+e)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything the stub reads from ``configs/vehicle.yaml``."""
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    control: ControlParams = field(default_factory=ControlParams)
+    autopilot: AutopilotParams = field(default_factory=AutopilotParams)
+    telemetry: TelemetryRates = field(default_factory=TelemetryRates)
+    disturbances: Disturbances = field(default_factory=Disturbances)
+    lockstep_timeout_s: float = field(default=0.1, metadata=_rng(0.001, 60.0))
+
+
+def sim_config_from_dict(data: dict[str, Any]) -> SimConfig:
+    """Build a ``SimConfig`` from a nested mapping, naming a bad key in the error."""
+    cfg = from_dict(SimConfig, data)
+    for name, value in zip("xyz", cfg.vehicle.inertia_kgm2):
+        if not value > 0.0:
+            raise ConfigError(f"vehicle.inertia_kgm2: {name} must be positive, got {value}")
+    if cfg.control.hover_thrust is not None and not 0.0 < cfg.control.hover_thrust < 1.0:
+        raise ConfigError("control.hover_thrust: must be within (0, 1)")
+    hover = cfg.vehicle.mass_kg * cfg.vehicle.gravity / (4.0 * cfg.vehicle.max_thrust_n)
+    if hover >= 0.95:
+        raise ConfigError(f"vehicle.max_thrust_n: too small to hover (hover thrust {hover:.2f})")
+    if cfg.control.thrust_min >= cfg.control.thrust_max:
+        raise ConfigError("control.thrust_min: must be below control.thrust_max")
+    return cfg
+
+
+def load_sim_config(path: str | Path | None = None) -> SimConfig:
+    """Read the stub's YAML config; ``None`` gives the PX4 SIH quadx defaults."""
+    if path is None:
+        return SimConfig()
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read config ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text file ({exc.reason})") from exc
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
+    try:
+        return sim_config_from_dict(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc

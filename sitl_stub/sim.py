@@ -1,0 +1,178 @@
+"""The simulated vehicle with its PX4-like flight stack: physics + inner loop + autopilot.
+
+No I/O and no clocks: ``run_steps(n)`` advances ``n`` physics steps (of ``dt`` seconds); the
+server decides how many steps lie between two events (telemetry, log, setpoint).  Rates:
+physics and rate loop at ``vehicle.physics_rate_hz`` (250 Hz default), attitude loop at
+``control.attitude_rate_hz`` (250 Hz, PX4's), position loop and autopilot at 50 Hz.  While the
+motors are off (disarmed) the physics is stepped in batches of ``mj_step(nstep=...)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from sitl_stub.autopilot import AttitudeSetpoint, Autopilot, Mode, PositionSetpoint
+from sitl_stub.config import SimConfig
+from sitl_stub.dynamics import Dynamics
+from sitl_stub.inner_loop import AttitudeController, Mixer, PositionController, RateController
+from sitl_stub.model import hover_thrust
+
+__all__ = ["Simulation", "POSITION_RATE_HZ"]
+
+POSITION_RATE_HZ = 50.0
+_HOLD_MODES = (Mode.LOITER, Mode.POSCTL, Mode.ALTCTL)
+
+
+class Simulation:
+    """Vehicle + controllers + autopilot, stepped in simulation time."""
+
+    def __init__(self, cfg: SimConfig):
+        self.cfg = cfg
+        self.dyn = Dynamics(cfg)
+        self.dt = self.dyn.dt
+        c = cfg.control
+        self.hover = c.hover_thrust if c.hover_thrust is not None else hover_thrust(cfg.vehicle)
+        rate_hz = 1.0 / self.dt
+        self.att_div = max(1, round(rate_hz / c.attitude_rate_hz))
+        self.pos_div = max(1, round(rate_hz / POSITION_RATE_HZ))
+        self.att = AttitudeController(c)
+        self.rate = RateController(c, self.dt)
+        self.mixer = Mixer()
+        self.pos = PositionController(c, self.hover, cfg.vehicle.gravity, self.dt * self.pos_div)
+        self.autopilot = Autopilot(cfg.autopilot, self.hover)
+        self.step_count = 0
+        self.q_sp = (1.0, 0.0, 0.0, 0.0)
+        self.thrust_sp = 0.0
+        self.rate_sp = [0.0, 0.0, 0.0]
+        self.direct_rates = None          # offboard body-rate setpoint bypassing attitude P
+        self.motors_on = False
+        self._pos_active = False
+        self.motor_cmd = [0.0, 0.0, 0.0, 0.0]
+        self.state = self.dyn.state()
+        self.on_ground = True
+
+    @property
+    def time_s(self) -> float:
+        """Simulation time (s) = steps * dt."""
+        return self.step_count * self.dt
+
+    # -- the loop -------------------------------------------------------------------------------
+    def run_steps(self, n: int) -> None:
+        """Advance ``n`` physics steps, running the flight stack at its rates."""
+        dyn = self.dyn
+        pos_div = self.pos_div
+        att_div = self.att_div
+        while n > 0:
+            k = self.step_count
+            if k % pos_div == 0:
+                self.state = dyn.state()
+                self._outer(self.state)
+            if not self.motors_on:
+                # Motors off: nothing runs between position ticks, batch the physics.
+                m = min(n, pos_div - (k % pos_div))
+                dyn.step(m)
+                self.step_count += m
+                n -= m
+                continue
+            state = dyn.state() if k % pos_div else self.state
+            q, rates = state[2], state[3]
+            if self.direct_rates is not None:
+                self.rate_sp = self.direct_rates
+            elif k % att_div == 0:
+                self.rate_sp = self.att.update(q, self.q_sp)
+            torque = self.rate.update(rates, self.rate_sp, self.autopilot.landed)
+            u = self.mixer.mix(torque, self.thrust_sp)
+            self.motor_cmd = u
+            dyn.set_motors(u)
+            dyn.step(1)
+            self.step_count += 1
+            n -= 1
+        self.state = dyn.state()
+
+    def _outer(self, state) -> None:
+        """50 Hz: ground contact, autopilot logic, mode-dependent setpoint generation."""
+        ap = self.autopilot
+        dyn = self.dyn
+        dyn.record_history()
+        dyn.update_wind()
+        self.on_ground = dyn.on_ground() or (-state[0][2] - dyn.rest_height_m) < 0.02
+        was_armed = ap.armed
+        ap.tick(self.time_s, state, self.on_ground, self.thrust_sp)
+        if not ap.armed:
+            if was_armed or self.motors_on:
+                self._motors_off()
+            return
+        if not was_armed:
+            self.rate.reset()
+        self.motors_on = True
+        self.direct_rates = None
+        mode = ap.mode
+        if mode == Mode.OFFBOARD and ap.setpoint is not None:
+            sp = ap.setpoint
+            if isinstance(sp, AttitudeSetpoint):
+                self._pos_active = False
+                self.thrust_sp = sp.thrust
+                if sp.q is not None:
+                    self.q_sp = sp.q
+                    if sp.rates is not None:
+                        self.direct_rates = None
+                else:
+                    self.direct_rates = list(sp.rates)
+                return
+            self._position_control(state, sp.position, sp.velocity, sp.acceleration,
+                                   sp.yaw if sp.yaw is not None else _yaw(state[2]),
+                                   self.cfg.control.vel_up_max, self.cfg.control.vel_down_max)
+            return
+        idle = ap.landed and mode in _HOLD_MODES + (Mode.LAND,)
+        if idle:
+            self._pos_active = False
+            self.thrust_sp = 0.0
+            self.q_sp = state[2]
+            self.rate.reset()
+            return
+        hp = ap.hold_position or state[0]
+        c = self.cfg.control
+        if mode == Mode.TAKEOFF:
+            self._position_control(state, hp, None, None, ap.hold_yaw,
+                                   min(c.vel_up_max, self.cfg.autopilot.takeoff_speed),
+                                   c.vel_down_max)
+        elif mode == Mode.LAND:
+            self._position_control(state, (hp[0], hp[1], None), (None, None, ap.land_speed),
+                                   None, ap.hold_yaw, c.vel_up_max, ap.land_speed)
+        else:  # hold-like modes in the air
+            self._position_control(state, hp, None, None, ap.hold_yaw, c.vel_up_max,
+                                   c.vel_down_max)
+
+    def _position_control(self, state, pos_sp, vel_sp, acc_ff, yaw, up_max, down_max) -> None:
+        if not self._pos_active:
+            self.pos.reset()
+            self._pos_active = True
+        self.q_sp, self.thrust_sp = self.pos.update(state[0], state[1], pos_sp, vel_sp, yaw,
+                                                    up_max, down_max, acc_ff)
+
+    def _motors_off(self) -> None:
+        self.motors_on = False
+        self.thrust_sp = 0.0
+        self.motor_cmd = [0.0, 0.0, 0.0, 0.0]
+        self.dyn.set_motors(self.motor_cmd)
+        self.rate.reset()
+        self._pos_active = False
+
+    # -- inspection -----------------------------------------------------------------------------
+    def truth(self) -> dict:
+        """Ground truth now: time (s), NED position/velocity, q FRD->NED, FRD rates, motors."""
+        pos, vel, q, rates = self.dyn.state()
+        ap = self.autopilot
+        return {"t": self.time_s, "position_ned": pos, "velocity_ned": vel, "q": q,
+                "rates_frd": rates, "motors": tuple(self.dyn.motor_outputs()),
+                "armed": ap.armed, "mode": ap.mode, "landed": ap.landed,
+                "thrust_sp": self.thrust_sp, "q_sp": self.q_sp}
+
+
+def _yaw(q) -> float:
+    w, x, y, z = q
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+# Offboard setpoints are constructed by the server from MAVLink; re-exported for its use.
+__all__ += ["AttitudeSetpoint", "PositionSetpoint"]
