@@ -1,0 +1,201 @@
+"""Desired acceleration to attitude and normalized thrust (thesis §3.3.4; SPEC §8).
+
+Double integrator in NED (eq. 3.38): ``p'' = -(Z/m) R e3 + g e3``, ``R = Rz(psi) Ry(theta) Rx(phi)``
+(body FRD to NED). ``u* = -m Rz(psi)^T (u_des - g e3)``, ``Z = ||u*||`` (eq. 3.42–3.43),
+``phi = asin(-u*_2 / Z)`` (eq. 3.45), ``theta = atan2(u*_1, u*_3)`` (SPEC §8 erratum of eq. 3.46).
+SPEC §8 choice: linear thrust model ``thrust = clip(hover_thrust * Z / (m g), t_min, t_max)``;
+the tilt is limited (default 35 deg) keeping the vertical component, as PX4 does.
+
+``HoverThrustEstimator`` learns the hover thrust in flight from the vertical acceleration error,
+a one-state Kalman filter like PX4's ``mc_hover_thrust_estimator``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+__all__ = [
+    "GRAVITY",
+    "AttitudeCommand",
+    "acceleration_to_attitude",
+    "quaternion_from_euler",
+    "HoverThrustEstimator",
+]
+
+GRAVITY = 9.80665  # m/s^2, standard gravity (PX4's CONSTANTS_ONE_G)
+
+
+class AttitudeCommand(NamedTuple):
+    """What goes into ``SET_ATTITUDE_TARGET``, plus what it should produce.
+
+    ``quaternion`` is Hamilton ``(w, x, y, z)``, body FRD to NED; ``thrust`` is normalized 0..1;
+    ``collective`` is ``Z`` in newtons (after the limits); ``acceleration_ned`` is the
+    acceleration the double integrator of eq. 3.38 gets from this command (after the limits)
+    when the hover thrust is right.
+    """
+
+    roll: float
+    pitch: float
+    yaw: float
+    quaternion: tuple[float, float, float, float]
+    thrust: float
+    collective: float
+    acceleration_ned: tuple[float, float, float]
+    limited: bool  # the tilt or thrust limit changed the command
+
+
+def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """Eq. 3.39: the unit quaternion ``(w, x, y, z)`` of ``Rz(yaw) Ry(pitch) Rx(roll)``."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    w = cr * cp * cy + sr * sp * sy
+    x = sr * cp * cy - cr * sp * sy
+    y = cr * sp * cy + sr * cp * sy
+    z = cr * cp * sy - sr * sp * cy
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if w < 0.0:  # one hemisphere, for readable logs
+        n = -n
+    return (w / n, x / n, y / n, z / n)
+
+
+def _check_finite(name: str, *values: float) -> None:
+    for v in values:
+        if not math.isfinite(v):
+            raise ValueError(f"{name}: not finite: {values!r}")
+
+
+def acceleration_to_attitude(
+    u_des_ned,
+    yaw: float,
+    mass: float,
+    hover_thrust: float,
+    max_tilt: float = math.radians(35.0),
+    thrust_min: float = 0.05,
+    thrust_max: float = 0.95,
+    g: float = GRAVITY,
+) -> AttitudeCommand:
+    """Eq. 3.40–3.46: attitude and normalized thrust that realize ``u_des_ned`` (m/s^2, NED).
+
+    ``yaw`` and ``max_tilt`` in radians, ``mass`` in kg, ``hover_thrust`` normalized (0, 1).
+    A NaN or infinite input raises ValueError; the output is always finite.
+    """
+    ux, uy, uz = (float(v) for v in u_des_ned)
+    _check_finite("u_des_ned", ux, uy, uz)
+    _check_finite("yaw", yaw)
+    _check_finite("mass/hover_thrust", mass, hover_thrust)
+    if mass <= 0.0:
+        raise ValueError(f"mass: must be > 0, got {mass!r}")
+    if not 0.0 < hover_thrust < 1.0:
+        raise ValueError(f"hover_thrust: must be in (0, 1), got {hover_thrust!r}")
+    if not 0.0 < max_tilt < 0.5 * math.pi:
+        raise ValueError(f"max_tilt: must be in (0, pi/2) rad, got {max_tilt!r}")
+    if not 0.0 <= thrust_min < thrust_max <= 1.0:
+        raise ValueError(f"thrust limits: need 0 <= min < max <= 1, got {thrust_min}, {thrust_max}")
+    # Eq. 3.42: u* = -m Rz(psi)^T (u_des - g e3).
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    fx, fy, fz = -mass * ux, -mass * uy, -mass * (uz - g)
+    u1 = cy * fx + sy * fy
+    u2 = -sy * fx + cy * fy
+    u3 = fz
+    limited = False
+    # Tilt limit (SPEC §8 choice): keep the vertical component, shorten the horizontal one.
+    z_per_thrust = mass * g / hover_thrust  # newtons per unit of normalized thrust
+    u3_min = thrust_min * z_per_thrust * math.cos(max_tilt)
+    if u3 < u3_min:
+        u3 = u3_min
+        limited = True
+    horiz = math.hypot(u1, u2)
+    horiz_max = u3 * math.tan(max_tilt)
+    if horiz > horiz_max:
+        k = horiz_max / horiz
+        u1 *= k
+        u2 *= k
+        limited = True
+    z = math.sqrt(u1 * u1 + u2 * u2 + u3 * u3)  # eq. 3.43
+    thrust = hover_thrust * z / (mass * g)
+    if thrust > thrust_max or thrust < thrust_min:
+        thrust = min(max(thrust, thrust_min), thrust_max)
+        z = thrust * z_per_thrust
+        limited = True
+    # Eq. 3.44-3.46 (with the pitch erratum).
+    roll = math.asin(max(-1.0, min(1.0, -u2 / math.sqrt(u1 * u1 + u2 * u2 + u3 * u3))))
+    pitch = math.atan2(u1, u3)
+    q = quaternion_from_euler(roll, pitch, yaw)
+    # The acceleration this command gives under eq. 3.38 (R e3 = third column of eq. 3.39).
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    r13 = cr * sp * cy + sr * sy
+    r23 = cr * sp * sy - sr * cy
+    r33 = cr * cp
+    a = z / mass
+    accel = (-a * r13, -a * r23, -a * r33 + g)
+    return AttitudeCommand(roll, pitch, yaw, q, thrust, z, accel, limited)
+
+
+class HoverThrustEstimator:
+    """Learns the normalized hover thrust from the vertical acceleration error.
+
+    Measurement model (NED, z down): ``a_z = g - g * T_v / h`` where ``T_v`` is the normalized
+    thrust projected on the vertical (``thrust * cos(roll) cos(pitch)``) that was *acting* when
+    ``a_z`` was measured and ``h`` the hover thrust. A one-state Kalman filter (PX4's
+    ``mc_hover_thrust_estimator`` does the same) with a random-walk process noise
+    ``process_noise`` (1/s^0.5) and measurement noise ``accel_noise`` (m/s^2). The estimate is
+    clamped to ``[h_min, h_max]``. Innovations above ``gate`` standard deviations are treated
+    as outliers: they are applied with a correspondingly smaller gain.
+    """
+
+    def __init__(
+        self,
+        hover_thrust: float,
+        initial_std: float = 0.1,
+        process_noise: float = 0.01,
+        accel_noise: float = 0.5,
+        h_min: float = 0.1,
+        h_max: float = 0.9,
+        gate: float = 3.0,
+        g: float = GRAVITY,
+    ) -> None:
+        _check_finite("hover_thrust", hover_thrust, initial_std, process_noise, accel_noise)
+        if not 0.0 < h_min < h_max < 1.0:
+            raise ValueError("hover thrust bounds: need 0 < h_min < h_max < 1")
+        if not h_min <= hover_thrust <= h_max:
+            raise ValueError(f"hover_thrust: {hover_thrust!r} outside [{h_min}, {h_max}]")
+        self.h_min, self.h_max = h_min, h_max
+        self.process_noise = process_noise
+        self.accel_noise = accel_noise
+        self.gate = gate
+        self.g = g
+        self._initial = (hover_thrust, initial_std)
+        self.reset()
+
+    def reset(self, hover_thrust: float | None = None) -> None:
+        """Restart from ``hover_thrust`` (default: the initial value) with the initial spread."""
+        h0, std = self._initial
+        self.hover_thrust = float(h0 if hover_thrust is None else hover_thrust)
+        self.variance = std * std
+        self.innovation = 0.0
+
+    def update(self, dt: float, thrust_vertical: float, accel_z_ned: float) -> float:
+        """One filter step; returns the new hover-thrust estimate."""
+        _check_finite("hover estimator input", dt, thrust_vertical, accel_z_ned)
+        if dt < 0.0:
+            raise ValueError(f"dt: must be >= 0, got {dt!r}")
+        self.variance += self.process_noise * self.process_noise * dt
+        h = self.hover_thrust
+        if thrust_vertical <= 0.0:
+            return h
+        predicted = self.g * (1.0 - thrust_vertical / h)
+        jac = self.g * thrust_vertical / (h * h)  # d a_z / d h
+        r = accel_z_ned - predicted
+        s = jac * jac * self.variance + self.accel_noise * self.accel_noise
+        ratio = abs(r) / math.sqrt(s)
+        k = self.variance * jac / s
+        if ratio > self.gate:  # outlier: bound the correction to `gate` sigmas
+            k *= self.gate / ratio
+        self.innovation = r
+        h_new = h + k * r
+        self.variance = max((1.0 - k * jac) * self.variance, 1e-12)
+        self.hover_thrust = min(max(h_new, self.h_min), self.h_max)
+        return self.hover_thrust

@@ -1,0 +1,285 @@
+"""``Follower``: the whole outer loop for one control tick (thesis §3.3.2–3.3.4).
+
+Waypoints in, attitude and normalized thrust out, ready for ``SET_ATTITUDE_TARGET``::
+
+    follower = Follower(FollowerConfig(), mass_kg=1.0, hover_thrust=0.49)
+    follower.append_waypoint((-3.0, -4.0, -1.0))        # NED metres
+    ...
+    cmd = follower.tick(dt, position_ned, velocity_ned)  # once per pose message
+    send(cmd.quaternion, cmd.thrust)
+    if follower.remaining_segments < 2.0:                # the path is running out
+        follower.append_waypoint(planner.next_waypoint())
+
+One tick: the virtual target advances along the ``StreamingBSpline`` (slowed by the error of
+the previous tick, eq. 3.26–3.31), the ``PathFollower`` computes ``u_des`` (eq. 3.36), and
+``acceleration_to_attitude`` turns it into attitude and thrust (eq. 3.40–3.46), using the hover
+thrust learned by the ``HoverThrustEstimator``.
+
+With ``law = "compensated"`` (default) the tick also runs an ``InnerLoopModel`` of the
+autopilot (command delay + first-order lag): errors are taken at the state predicted for the
+moment the command takes effect, the feed-forward is the reference acceleration looked ahead
+by the lag, and the lag terms of ``PathFollower`` restore the damping the thesis gains were
+tuned for. ``law = "thesis"`` is eq. 3.36 exactly.
+
+Pure numerics: time enters only as ``dt`` (seconds since the previous tick, from the vehicle's
+timestamps). NaN or infinite inputs raise ValueError; outputs are always finite.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from companion.config import FollowerConfig
+from companion.follower.attitude import (
+    GRAVITY,
+    HoverThrustEstimator,
+    acceleration_to_attitude,
+)
+from companion.follower.bspline import StreamingBSpline
+from companion.follower.inner_loop_model import InnerLoopModel
+from companion.follower.path_following import PathFollower
+from companion.follower.virtual_target import VirtualTarget
+
+__all__ = ["Follower", "FollowerCommand"]
+
+
+class FollowerCommand(NamedTuple):
+    """The result of one ``Follower.tick``; angles in radians, NED metres and seconds."""
+
+    quaternion: tuple[float, float, float, float]  # (w, x, y, z), body FRD -> NED
+    thrust: float  # normalized 0..1
+    roll: float
+    pitch: float
+    yaw: float
+    u_des: tuple[float, float, float]  # desired acceleration after saturation, m/s^2
+    target_position: tuple[float, float, float]  # p_d(gamma)
+    target_velocity: tuple[float, float, float]
+    position_error: float  # ||p - p_d(gamma)||, m (eq. 3.32)
+    gamma: float
+    gamma_max: float
+    waiting_at_end: bool
+    hover_thrust: float  # the estimate used for this command
+    saturated: bool  # ||u_des|| hit max_acceleration
+
+
+def _vec(name: str, v) -> tuple[float, float, float]:
+    try:
+        x, y, z = (float(c) for c in v)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected 3 numbers (north, east, down), got {v!r}") from exc
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise ValueError(f"{name}: not finite: {(x, y, z)!r}")
+    return (x, y, z)
+
+
+class Follower:
+    """Spline + virtual target + path-following law + attitude conversion, tick by tick.
+
+    ``config`` is a ``FollowerConfig``; ``mass_kg`` and ``hover_thrust`` come from the
+    ``VehicleConfig``. The follower assumes the vehicle is airborne: the mission calls
+    ``reset()`` before handing control to it (after takeoff, after a failsafe).
+    """
+
+    def __init__(
+        self,
+        config: FollowerConfig | None = None,
+        mass_kg: float = 1.0,
+        hover_thrust: float = 0.49,
+    ) -> None:
+        cfg = FollowerConfig() if config is None else config
+        if not (math.isfinite(mass_kg) and mass_kg > 0.0):
+            raise ValueError(f"mass_kg: must be > 0, got {mass_kg!r}")
+        if not (math.isfinite(hover_thrust) and 0.0 < hover_thrust < 1.0):
+            raise ValueError(f"hover_thrust: must be in (0, 1), got {hover_thrust!r}")
+        self.config = cfg
+        self.mass = float(mass_kg)
+        self.hover_thrust_initial = float(hover_thrust)
+        self.compensated = cfg.law == "compensated"
+        self.spline = StreamingBSpline()
+        self.target = VirtualTarget(
+            self.spline,
+            v_des=cfg.v_des,
+            sigmoid_c=cfg.sigmoid_c,
+            curvature_gain=cfg.curvature_gain,
+            max_lateral_acceleration=cfg.max_lateral_acceleration,
+            start_acceleration=cfg.start_acceleration,
+            end_deceleration=cfg.end_deceleration,
+            max_gamma_step=cfg.max_gamma_step,
+        )
+        tau_d, tau_t = cfg.inner_loop_tau_s, cfg.thrust_tau_s
+        self.law = PathFollower(
+            kp=cfg.kp,
+            ki=cfg.ki,
+            kv=cfg.kv,
+            max_acceleration=cfg.max_acceleration,
+            integral_limit=cfg.integral_limit,
+            lag=(tau_d, tau_d, tau_t) if self.compensated else (0.0, 0.0, 0.0),
+            approach_speed=cfg.approach_speed,
+        )
+        self.model = InnerLoopModel((tau_d, tau_d, tau_t, tau_t), cfg.command_delay_s)
+        self.estimator = HoverThrustEstimator(
+            min(max(hover_thrust, 0.1), 0.9),
+            initial_std=cfg.hover_initial_std,
+            process_noise=cfg.hover_process_noise,
+            accel_noise=cfg.hover_accel_noise,
+        )
+        self._yaw = math.radians(cfg.yaw_deg)
+        self._max_tilt = math.radians(cfg.max_tilt_deg)
+        self.reset(clear_path=True, reset_hover=True)
+
+    # -- path -----------------------------------------------------------------------------------
+    def append_waypoint(self, p_ned) -> None:
+        """Add a waypoint (NED, m) at the end of the path; the first one is where it starts."""
+        self.spline.append(p_ned)
+
+    def extend(self, points) -> None:
+        """Add several waypoints in order."""
+        for p in points:
+            self.spline.append(p)
+
+    @property
+    def num_waypoints(self) -> int:
+        return self.spline.num_waypoints
+
+    @property
+    def gamma(self) -> float:
+        """The virtual target's path parameter."""
+        return self.target.gamma
+
+    @property
+    def gamma_max(self) -> float:
+        return self.spline.gamma_max
+
+    @property
+    def remaining_segments(self) -> float:
+        """Path left ahead of the target, in segments (about one waypoint spacing each)."""
+        return self.target.remaining_segments
+
+    @property
+    def waiting_at_end(self) -> bool:
+        """True when the target has reached the end of the path and waits for waypoints."""
+        return self.spline.num_waypoints > 0 and self.target.waiting_at_end
+
+    @property
+    def hover_thrust(self) -> float:
+        """The hover thrust in use (the estimate when the estimator is on)."""
+        if self.config.hover_estimator:
+            return self.estimator.hover_thrust
+        return self.hover_thrust_initial
+
+    def reset(self, clear_path: bool = False, reset_hover: bool = False) -> None:
+        """Restart the loop: integral, inner-loop model, target at the path start (or no path).
+
+        Call it on takeoff and after a failsafe. ``clear_path`` forgets the waypoints too;
+        ``reset_hover`` forgets the learned hover thrust.
+        """
+        if clear_path:
+            self.spline.clear()
+        self.target.reset()
+        self.law.reset()
+        g_init = (0.0, 0.0, 0.0, self.hover_thrust_initial)
+        self.model.reset(g_init)
+        if reset_hover:
+            self.estimator.reset(min(max(self.hover_thrust_initial, 0.1), 0.9))
+        self._prev_target = None
+        self._prev_velocity = None
+        self._last_thrust_vertical = None
+
+    # -- the tick -------------------------------------------------------------------------------
+    def tick(self, dt: float, position_ned, velocity_ned, accel_ned=None) -> FollowerCommand:
+        """One control step, ``dt`` seconds after the previous one (0 on the first tick).
+
+        ``position_ned`` (m) and ``velocity_ned`` (m/s) are the vehicle's estimate;
+        ``accel_ned`` (m/s^2, kinematic, NED) is optional: without it the hover-thrust
+        estimator uses the difference of successive velocities. With no waypoint yet, the
+        current position becomes the first waypoint (hold).
+        """
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt >= 0.0):
+            raise ValueError(f"dt: expected a finite number of seconds >= 0, got {dt!r}")
+        dt = float(dt)
+        p = _vec("position_ned", position_ned)
+        v = _vec("velocity_ned", velocity_ned)
+        a_meas = None if accel_ned is None else _vec("accel_ned", accel_ned)
+        if self.spline.num_waypoints == 0:
+            self.spline.append(p)
+        model = self.model
+        thrust_before = model.state[3]
+        model.advance(dt)
+        # Eq. 3.26: the error against the last computed target drives sigma.
+        prev = self._prev_target
+        if prev is None:
+            prev = self.spline.evaluate(self.target.gamma).position
+        err_prev = math.sqrt(sum((p[k] - prev[k]) ** 2 for k in range(3)))
+        st = self.target.advance(dt, err_prev)
+        self._update_hover(dt, v, a_meas, 0.5 * (thrust_before + model.state[3]))
+        pd = st.point.position
+        if self.compensated:
+            ref_now = self.target.reference()
+            horizon = self.config.command_delay_s + 0.5 * dt
+            p_hat, v_hat, a_hat = model.predict(p, v, horizon)
+            ref_h = self.target.preview(horizon)
+            ref_l = self.target.preview(horizon + self.config.inner_loop_tau_s)
+            tau_d = self.config.inner_loop_tau_s
+            w = self.config.thrust_tau_s / tau_d if tau_d > 0.0 else 0.0
+            ah, al = ref_h.acceleration, ref_l.acceleration
+            ff = (al[0], al[1], ah[2] + w * (al[2] - ah[2]))
+            e_p = tuple(p_hat[k] - ref_h.position[k] for k in range(3))
+            e_v = tuple(v_hat[k] - ref_h.velocity[k] for k in range(3))
+            e_a = tuple(a_hat[k] - ah[k] for k in range(3))
+            u = self.law.control(e_p, e_v, ff, dt, e_a)
+            target_velocity = ref_now.velocity
+        else:
+            # Eq. 3.36 with h(gamma) of eq. 3.35, the reference velocity p_d' v_d (eq. 3.33).
+            d1 = st.point.d1
+            vd = st.v_d
+            target_velocity = (d1[0] * vd, d1[1] * vd, d1[2] * vd)
+            hx, hy, hz = st.h
+            ff = (hx * vd, hy * vd, hz * vd)
+            e_p = (p[0] - pd[0], p[1] - pd[1], p[2] - pd[2])
+            e_v = tuple(v[k] - target_velocity[k] for k in range(3))
+            u = self.law.control(e_p, e_v, ff, dt)
+        hover = self.hover_thrust
+        att = acceleration_to_attitude(
+            u,
+            self._yaw,
+            self.mass,
+            hover,
+            max_tilt=self._max_tilt,
+            thrust_min=self.config.thrust_min,
+            thrust_max=self.config.thrust_max,
+        )
+        tv = att.thrust * math.cos(att.roll) * math.cos(att.pitch)
+        acc = att.acceleration_ned
+        model.push((acc[0], acc[1], acc[2], tv))
+        self._prev_target = pd
+        err = math.sqrt((p[0] - pd[0]) ** 2 + (p[1] - pd[1]) ** 2 + (p[2] - pd[2]) ** 2)
+        return FollowerCommand(
+            att.quaternion,
+            att.thrust,
+            att.roll,
+            att.pitch,
+            att.yaw,
+            u,
+            pd,
+            target_velocity,
+            err,
+            st.gamma,
+            self.spline.gamma_max,
+            st.waiting_at_end,
+            hover,
+            self.law.saturated,
+        )
+
+    def _update_hover(self, dt, v, a_meas, thrust_vertical) -> None:
+        prev_v = self._prev_velocity
+        self._prev_velocity = v
+        if not self.config.hover_estimator or dt <= 0.0:
+            return
+        if a_meas is not None:
+            az = a_meas[2]
+        elif prev_v is not None:
+            az = (v[2] - prev_v[2]) / dt
+        else:
+            return
+        self.estimator.update(dt, thrust_vertical, az)

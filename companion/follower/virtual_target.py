@@ -1,0 +1,322 @@
+"""Virtual target moving along the B-spline path (thesis §3.3.2–3.3.3; SPEC §6–7).
+
+``gamma`` is the path parameter; the target sits at ``p_d(gamma)``. Each tick::
+
+    gamma <- min(gamma + dt * gamma_dot, gamma_max)          (eq. 3.29, erratum of 3.30)
+    gamma_dot = sigma(e_p) * v_d(gamma)                        (eq. 3.27, 3.37)
+
+with the speed profile of eq. 3.31 and the sigmoid slow-down of eq. 3.28. SPEC §7 choice: the
+step of ``gamma`` is capped (default: one segment per tick) so a repeated waypoint
+(``||p_d'|| -> 0``) cannot make the target jump.
+
+Optional, off in the thesis law (each one a ``FollowerConfig`` field, 0 disables it):
+
+* ``max_lateral_acceleration``: the arc speed is softly limited to ``sqrt(a_lat / kappa)`` with
+  ``s = V / (1 + (V^2 kappa / a_lat)^2)^(1/4)``, so tight curves (the 1 m circle at 2 m/s) are
+  flown within the acceleration budget instead of saturating it.
+* ``start_acceleration``: the target's arc speed rises at most this fast (m/s^2), so it does not
+  leave a vehicle at rest with a velocity step of ``V_des``.
+* ``end_deceleration``: the target brakes to stop on ``gamma_max`` instead of stopping dead.
+
+Everything is plain float arithmetic (no numpy) to keep a tick cheap.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from companion.follower.bspline import SplinePoint, StreamingBSpline
+
+__all__ = ["sigma", "speed_profile", "VirtualTarget", "TargetState", "Reference"]
+
+
+def sigma(error_norm: float, c: float = 2.0) -> float:
+    """Eq. 3.28: ``1 + 1/(1 + exp(||e||^2 - c)) - 1/(1 + exp(-c))``, in (0, 1], 1 at e = 0."""
+    x = error_norm * error_norm - c
+    if x > 700.0:  # exp overflow; the middle term is 0 there
+        mid = 0.0
+    else:
+        mid = 1.0 / (1.0 + math.exp(x))
+    return 1.0 + mid - 1.0 / (1.0 + math.exp(-c))
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+_TINY = 1e-9
+_LARGE_STEP = 0.05  # gamma steps above this are refined on the chord length
+
+
+def speed_profile(
+    pt: SplinePoint,
+    v_des: float,
+    curvature_gain: float = 0.0,
+    max_lateral_acceleration: float = 0.0,
+) -> tuple[float, float, float]:
+    """Eq. 3.31: ``v_d = V_des / (||p'|| (1 + K ||p''||))``, times the optional lateral factor.
+
+    Returns ``(v_d, dv_d/dgamma, ||p'||)``. The derivative uses the spline's third derivative
+    (exact for a cubic). With ``max_lateral_acceleration > 0`` (SPEC §7 choice, ours) the arc
+    speed is multiplied by ``(1 + (V^2 kappa / a_lat)^2)^(-1/4)``. A vanishing ``||p'||`` is
+    floored (the caller caps the ``gamma`` step), so nothing here is ever NaN.
+    """
+    d1, d2, d3 = pt.d1, pt.d2, pt.d3
+    q = math.sqrt(_dot(d1, d1))
+    if q < _TINY:
+        return v_des / _TINY, 0.0, q
+    dq = _dot(d1, d2) / q  # d||p'||/dgamma
+    log_rate = -dq / q  # d(log v_d)/dgamma, accumulated below
+    scale = 1.0
+    if curvature_gain > 0.0:
+        w = math.sqrt(_dot(d2, d2))
+        dw = _dot(d2, d3) / w if w > _TINY else 0.0
+        scale /= 1.0 + curvature_gain * w
+        log_rate -= curvature_gain * dw / (1.0 + curvature_gain * w)
+    if max_lateral_acceleration > 0.0:
+        c = _cross(d1, d2)
+        cn = math.sqrt(_dot(c, c))
+        q3 = q * q * q
+        kappa = cn / q3
+        dcn = _dot(c, _cross(d1, d3)) / cn if cn > _TINY else 0.0
+        dkappa = dcn / q3 - 3.0 * cn * dq / (q3 * q)
+        k = v_des * v_des / max_lateral_acceleration
+        x = k * kappa
+        scale *= (1.0 + x * x) ** -0.25
+        log_rate -= 0.5 * x / (1.0 + x * x) * k * dkappa
+    v_d = v_des * scale / q
+    return v_d, v_d * log_rate, q
+
+
+class Reference(NamedTuple):
+    """Where the target is (or will be): position, velocity, acceleration (NED, m, s)."""
+
+    position: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+    acceleration: tuple[float, float, float]
+    gamma: float
+
+
+class TargetState(NamedTuple):
+    """The target after ``VirtualTarget.advance``: path point and progression."""
+
+    gamma: float
+    point: SplinePoint  # p_d and its derivatives at gamma
+    v_d: float  # eq. 3.31 at gamma (after the optional limits)
+    dv_d: float  # dv_d/dgamma
+    gamma_dot: float  # the target's actual rate (sigma, ramp and end limits applied)
+    gamma_ddot: float  # its time derivative (sigma held constant)
+    sigma: float
+    waiting_at_end: bool
+
+    @property
+    def h(self) -> tuple[float, float, float]:
+        """Eq. 3.35: ``h(gamma) = p_d'' v_d + p_d' dv_d/dgamma``."""
+        d1, d2 = self.point.d1, self.point.d2
+        return tuple(d2[k] * self.v_d + d1[k] * self.dv_d for k in range(3))  # type: ignore
+
+
+class VirtualTarget:
+    """The virtual target of §3.3.3 on a ``StreamingBSpline``.
+
+    Call ``advance(dt, error_norm)`` once per control tick with the distance between the
+    vehicle and the target of the previous tick (eq. 3.26); read the result from the returned
+    ``TargetState``. ``preview(horizon)`` predicts the reference a short time ahead (used by
+    the lag-compensated law). ``waiting_at_end`` is true while ``gamma == gamma_max``.
+    """
+
+    def __init__(
+        self,
+        spline: StreamingBSpline,
+        v_des: float = 0.7,
+        sigmoid_c: float = 2.0,
+        curvature_gain: float = 0.0,
+        max_lateral_acceleration: float = 0.0,
+        start_acceleration: float = 0.0,
+        end_deceleration: float = 0.0,
+        max_gamma_step: float = 1.0,
+    ) -> None:
+        for name, v in (
+            ("v_des", v_des),
+            ("sigmoid_c", sigmoid_c),
+            ("curvature_gain", curvature_gain),
+            ("max_lateral_acceleration", max_lateral_acceleration),
+            ("start_acceleration", start_acceleration),
+            ("end_deceleration", end_deceleration),
+            ("max_gamma_step", max_gamma_step),
+        ):
+            if not math.isfinite(v) or v < 0.0:
+                raise ValueError(f"{name}: expected a finite number >= 0, got {v!r}")
+        if max_gamma_step <= 0.0:
+            raise ValueError("max_gamma_step: must be > 0")
+        self.spline = spline
+        self.v_des = v_des
+        self.sigmoid_c = sigmoid_c
+        self.curvature_gain = curvature_gain
+        self.max_lateral_acceleration = max_lateral_acceleration
+        self.start_acceleration = start_acceleration
+        self.end_deceleration = end_deceleration
+        self.max_gamma_step = max_gamma_step
+        self.reset()
+
+    def reset(self, gamma: float = 0.0) -> None:
+        """Put the target at ``gamma`` (default the start of the path), at rest."""
+        self.gamma = float(gamma)
+        self.gamma_dot = 0.0
+        self._speed = 0.0  # arc speed of the last tick, m/s
+        self._ramping = False
+        self._sigma = 1.0
+        self.state: TargetState | None = None
+
+    # -- profile with the optional limits -------------------------------------------------------
+    def _profile(self, gamma: float, pt: SplinePoint) -> tuple[float, float, float]:
+        v_d, dv_d, q = speed_profile(
+            pt, self.v_des, self.curvature_gain, self.max_lateral_acceleration
+        )
+        if self.end_deceleration > 0.0 and q > _TINY:
+            remaining = max(self.spline.gamma_max - gamma, 0.0)
+            v_end = math.sqrt(2.0 * self.end_deceleration * remaining / q)  # = s_end / q
+            if v_end < v_d:
+                dq = _dot(pt.d1, pt.d2) / q
+                if v_end > _TINY:
+                    dv_d = (self.end_deceleration / v_end) * (-1.0 / q - remaining * dq / (q * q))
+                else:
+                    dv_d = 0.0
+                v_d = v_end
+        return v_d, dv_d, q
+
+    def _rates(self, pt, v_d, dv_d, q, sig, speed_cap, dt_cap):
+        """gamma_dot and gamma_ddot at one point, given the ramp's speed cap (m/s)."""
+        gd = sig * v_d
+        ramping = False
+        if speed_cap is not None and q > _TINY and gd * q > speed_cap:
+            gd = speed_cap / q
+            ramping = True
+        if dt_cap is not None and gd > dt_cap:
+            gd = dt_cap
+        if ramping:
+            gdd = self.start_acceleration / q - gd * gd * _dot(pt.d1, pt.d2) / (q * q)
+        else:
+            gdd = sig * dv_d * gd
+        return gd, gdd, ramping
+
+    # -- the tick -------------------------------------------------------------------------------
+    def advance(self, dt: float, error_norm: float) -> TargetState:
+        """Eq. 3.27–3.30: move ``gamma`` by ``dt`` and compute the new rate at the new point.
+
+        ``error_norm`` is ``||p - p_d||`` against the previous target (eq. 3.26).
+        """
+        if not (math.isfinite(dt) and dt >= 0.0):
+            raise ValueError(f"dt: expected a finite number >= 0, got {dt!r}")
+        if not (math.isfinite(error_norm) and error_norm >= 0.0):
+            raise ValueError(f"error_norm: expected a finite number >= 0, got {error_norm!r}")
+        gmax = self.spline.gamma_max
+        step = min(dt * self.gamma_dot, self.max_gamma_step, gmax - self.gamma)
+        if step > _LARGE_STEP:
+            step = self._arc_step(step, self._speed * dt)
+        self.gamma = min(self.gamma + step, gmax)  # SPEC §6 erratum: min, not max
+        pt = self.spline.evaluate(self.gamma)
+        v_d, dv_d, q = self._profile(self.gamma, pt)
+        sig = sigma(error_norm, self.sigmoid_c)
+        self._sigma = sig
+        waiting = self.gamma >= gmax
+        if waiting:
+            gd = gdd = 0.0
+            v_d = dv_d = 0.0
+            self._ramping = False
+        else:
+            cap = None
+            if self.start_acceleration > 0.0:
+                cap = self._speed + self.start_acceleration * dt
+            dt_cap = self.max_gamma_step / dt if dt > 0.0 else None
+            gd, gdd, self._ramping = self._rates(pt, v_d, dv_d, q, sig, cap, dt_cap)
+        self.gamma_dot = gd
+        self._speed = gd * q
+        self.state = TargetState(self.gamma, pt, v_d, dv_d, gd, gdd, sig, waiting)
+        return self.state
+
+    def _arc_step(self, step: float, chord: float) -> float:
+        """The ``gamma`` step whose chord is ``chord`` metres, at most ``step`` (bisection).
+
+        Our refinement of the Euler step of eq. 3.29 where ``||p_d'||`` changes fast within a
+        step (the start of the path, where ``||p_d'(0)|| = 0``; repeated waypoints): there
+        ``dt * gamma_dot`` would overshoot the distance the target should travel.
+        """
+        c0 = self.spline.position(self.gamma)
+
+        def chord_of(d: float) -> float:
+            c = self.spline.position(self.gamma + d)
+            return math.sqrt((c[0] - c0[0]) ** 2 + (c[1] - c0[1]) ** 2 + (c[2] - c0[2]) ** 2)
+
+        if chord_of(step) <= chord:
+            return step
+        lo, hi = 0.0, step
+        for _ in range(12):
+            mid = 0.5 * (lo + hi)
+            if chord_of(mid) < chord:
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi)
+
+    @property
+    def waiting_at_end(self) -> bool:
+        """True while the target sits on ``gamma_max`` waiting for more waypoints."""
+        return self.gamma >= self.spline.gamma_max
+
+    @property
+    def remaining_segments(self) -> float:
+        """``gamma_max - gamma``: how much path is left, in segments."""
+        return max(self.spline.gamma_max - self.gamma, 0.0)
+
+    def reference(self) -> Reference:
+        """The target now: ``p_d``, ``p_d' gamma_dot`` and ``p_d'' gamma_dot^2 + p_d' gamma_ddot``."""
+        s = self.state
+        if s is None:
+            raise ValueError("advance() the target first")
+        d1, d2 = s.point.d1, s.point.d2
+        gd, gdd = s.gamma_dot, s.gamma_ddot
+        gd2 = gd * gd
+        return Reference(
+            s.point.position,
+            (d1[0] * gd, d1[1] * gd, d1[2] * gd),
+            (d2[0] * gd2 + d1[0] * gdd, d2[1] * gd2 + d1[1] * gdd, d2[2] * gd2 + d1[2] * gdd),
+            s.gamma,
+        )
+
+    def preview(self, horizon: float) -> Reference:
+        """The reference ``horizon`` seconds ahead, ``sigma`` held constant (our choice).
+
+        ``gamma`` is extrapolated to second order, then the rates are those of the profile at
+        the predicted point (the ramp's speed cap grows by ``start_acceleration * horizon``).
+        """
+        s = self.state
+        if s is None:
+            raise ValueError("advance() the target first")
+        if horizon <= 0.0 or s.waiting_at_end:
+            return self.reference()
+        gmax = self.spline.gamma_max
+        g = s.gamma + horizon * (s.gamma_dot + 0.5 * horizon * s.gamma_ddot)
+        g = min(max(g, s.gamma), gmax, s.gamma + self.max_gamma_step)
+        pt = self.spline.evaluate(g)
+        if g >= gmax:
+            gd = gdd = 0.0
+        else:
+            v_d, dv_d, q = self._profile(g, pt)
+            cap = None
+            if self.start_acceleration > 0.0:
+                cap = self._speed + self.start_acceleration * horizon
+            gd, gdd, _ = self._rates(pt, v_d, dv_d, q, s.sigma, cap, None)
+        d1, d2 = pt.d1, pt.d2
+        gd2 = gd * gd
+        return Reference(
+            pt.position,
+            (d1[0] * gd, d1[1] * gd, d1[2] * gd),
+            (d2[0] * gd2 + d1[0] * gdd, d2[1] * gd2 + d1[1] * gdd, d2[2] * gd2 + d1[2] * gdd),
+            g,
+        )
