@@ -104,6 +104,8 @@ class FollowerConfig:
     end_deceleration: float = field(default=1.0, metadata=_rng(0.0, None))
     max_gamma_step: float = field(default=1.0, metadata=_rng(0.0, None))  # segments per tick
     integral_limit: float = field(default=2.0, metadata=_rng(0.0, None))  # m s, per axis
+    # Limit of the relative closing speed (Kp/Kv) e_p far from the path, m/s (0 = off).
+    approach_speed: float = field(default=1.0, metadata=_rng(0.0, None))
     # In-flight hover-thrust estimator (one-state Kalman filter).
     hover_estimator: bool = True
     hover_initial_std: float = field(default=0.1, metadata=_rng(0.0, 1.0))
@@ -118,6 +120,7 @@ class FollowerConfig:
             max_lateral_acceleration=0.0,
             start_acceleration=0.0,
             end_deceleration=0.0,
+            approach_speed=0.0,
             hover_estimator=False,
         )
         base.update(overrides)
