@@ -99,6 +99,8 @@ class Autopilot:
         self._failsafe_at = 0.0
         self.takeoff_alt_param = params.takeoff_alt_m
         self.land_speed = params.land_speed
+        self.loss_s = params.offboard_loss_s          # COM_OF_LOSS_T (PARAM_SET-able)
+        self.disarm_land_s = params.disarm_land_s     # COM_DISARM_LAND (PARAM_SET-able)
 
     # -- offboard stream ----------------------------------------------------------------------
     def _stream_ok(self, now: float) -> bool:
@@ -107,7 +109,7 @@ class Autopilot:
 
     def offboard_signal(self, now: float) -> bool:
         """Setpoints arriving recently enough that the offboard link counts as alive."""
-        return now - self.setpoint_times[1] <= self.p.offboard_loss_s
+        return now - self.setpoint_times[1] <= self.loss_s
 
     def offer_setpoint(self, sp, now: float) -> None:
         """A validated offboard setpoint (attitude or position) arrived at sim time ``now``."""
@@ -231,7 +233,7 @@ class Autopilot:
             self.failsafe = True
             self._failsafe_at = float("inf")
         if self.landed:
-            if self.ever_in_air and now - self._landed_since >= self.p.disarm_land_s:
+            if self.ever_in_air and now - self._landed_since >= self.disarm_land_s:
                 self._disarm("Disarmed by landing")
             elif not self.ever_in_air and now - self._armed_at >= self.p.disarm_preflight_s:
                 self._disarm("Disarmed by auto preflight disarming")

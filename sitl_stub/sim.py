@@ -119,8 +119,13 @@ class Simulation:
                 else:
                     self.direct_rates = list(sp.rates)
                 return
-            self._position_control(state, sp.position, sp.velocity, sp.acceleration,
-                                   sp.yaw if sp.yaw is not None else _yaw(state[2]),
+            yaw = sp.yaw if sp.yaw is not None else _yaw(state[2])
+            if all(v is None for v in sp.position + sp.velocity):
+                acc = [a if a is not None else 0.0 for a in sp.acceleration]
+                self._pos_active = False
+                self.q_sp, self.thrust_sp = self.pos.thrust_to_attitude(acc, yaw)
+                return
+            self._position_control(state, sp.position, sp.velocity, sp.acceleration, yaw,
                                    self.cfg.control.vel_up_max, self.cfg.control.vel_down_max)
             return
         idle = ap.landed and mode in _HOLD_MODES + (Mode.LAND,)

@@ -1,0 +1,159 @@
+"""COMMAND_LONG / COMMAND_INT and the parameter protocol, answered like PX4.
+
+Every command gets exactly one COMMAND_ACK (to the sender's system/component).  Requested
+messages (MAV_CMD_REQUEST_MESSAGE, REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION, ...) are
+sent right after an ACCEPTED ack.  MAV_CMD_SET_MESSAGE_INTERVAL: param2 > 0 interval in us,
+0 default rate, -1 off.  Denials carry a STATUSTEXT reason (queued by the autopilot).
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from sitl_stub.autopilot import MAV_RESULT, MODES_BY_CUSTOM, Mode
+from sitl_stub.telemetry import PARAMS, STREAMS
+
+__all__ = ["CommandHandler"]
+
+M = mavlink2
+_BY_ID = {mid: name for name, mid in STREAMS.items()}
+_ACCEPTED = MAV_RESULT["ACCEPTED"]
+
+
+class CommandHandler:
+    """Dispatches commands and parameter requests for one ``StubServer``."""
+
+    def __init__(self, server):
+        self.server = server
+        self.count = 0
+
+    def handle(self, msg) -> None:
+        """One COMMAND_LONG / COMMAND_INT: act, then ACK."""
+        self.count += 1
+        cmd = msg.command
+        if msg.get_msgId() == M.MAVLINK_MSG_ID_COMMAND_INT:
+            p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z)
+        else:
+            p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6,
+                 msg.param7)
+        srv = self.server
+        follow = None
+        try:
+            result, follow = self._dispatch(cmd, p)
+        except (ValueError, OverflowError, TypeError):
+            result = MAV_RESULT["DENIED"]
+            srv.say(4, f"Command {cmd} denied: invalid parameters")
+        srv.send(srv.telemetry.command_ack(cmd, result, msg.get_srcSystem(),
+                                           msg.get_srcComponent()))
+        sim = srv.sim
+        for sev, text in sim.autopilot.statustext:
+            srv.say(sev, text)
+        sim.autopilot.statustext.clear()
+        if follow is not None and result == _ACCEPTED:
+            follow()
+
+    def _dispatch(self, cmd: int, p):
+        srv = self.server
+        sim = srv.sim
+        ap = sim.autopilot
+        now = sim.time_s
+        state = sim.dyn.state()
+        if cmd == M.MAV_CMD_COMPONENT_ARM_DISARM:
+            if not math.isfinite(p[0]) or p[0] not in (0.0, 1.0):
+                return MAV_RESULT["DENIED"], None
+            return ap.arm(p[0] == 1.0, p[1] == 21196.0, now, state), None
+        if cmd == M.MAV_CMD_DO_SET_MODE:
+            if not (int(p[0]) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED):
+                srv.say(4, "Mode change denied: only PX4 custom modes")
+                return MAV_RESULT["DENIED"], None
+            main, sub = int(p[1]), int(p[2]) if math.isfinite(p[2]) else 0
+            if main != 4:
+                sub = 0
+            name = MODES_BY_CUSTOM.get((main, sub))
+            if name is None:
+                srv.say(4, f"Mode {main}/{sub} not supported by the SITL stub")
+                return MAV_RESULT["DENIED"], None
+            return ap.set_mode(name, now, state), None
+        if cmd == M.MAV_CMD_NAV_TAKEOFF:
+            return ap.takeoff(p[6], now, state), None
+        if cmd == M.MAV_CMD_NAV_LAND:
+            return ap.set_mode(Mode.LAND, now, state), None
+        if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
+            name = _BY_ID.get(int(p[0]))
+            if name is None or name == "counters":
+                return MAV_RESULT["DENIED"], None
+            us = p[1]
+            if us == -1:
+                srv.set_interval(name, 0.0)
+            elif us == 0:
+                srv.set_interval(name, srv.default_interval[name])
+            elif us > 0:
+                srv.set_interval(name, max(us * 1e-6, 1e-3))
+            else:
+                return MAV_RESULT["DENIED"], None
+            return _ACCEPTED, None
+        if cmd == M.MAV_CMD_GET_MESSAGE_INTERVAL:
+            name = _BY_ID.get(int(p[0]))
+            if name is None:
+                return MAV_RESULT["DENIED"], None
+            interval = srv.interval[name]
+            us = int(interval * 1e6) if interval > 0 else -1
+            return _ACCEPTED, lambda: srv.send(M.MAVLink_message_interval_message(int(p[0]), us))
+        if cmd == M.MAV_CMD_REQUEST_MESSAGE:
+            return self._request(int(p[0]))
+        if cmd == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            return self._request(M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        if cmd == M.MAV_CMD_REQUEST_PROTOCOL_VERSION:
+            return self._request(M.MAVLINK_MSG_ID_PROTOCOL_VERSION)
+        if cmd == M.MAV_CMD_GET_HOME_POSITION:
+            return self._request(M.MAVLINK_MSG_ID_HOME_POSITION)
+        return MAV_RESULT["UNSUPPORTED"], None
+
+    def _request(self, msg_id: int):
+        srv = self.server
+        tel = srv.telemetry
+        if msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            return _ACCEPTED, lambda: srv.send(tel.autopilot_version())
+        if msg_id == M.MAVLINK_MSG_ID_PROTOCOL_VERSION:
+            return _ACCEPTED, lambda: srv.send(tel.protocol_version())
+        name = _BY_ID.get(msg_id)
+        if name is None:
+            return MAV_RESULT["UNSUPPORTED"], None
+
+        def send_now():
+            tel.sample_pose()
+            srv.send_stream(name)
+        return _ACCEPTED, send_now
+
+    # -- parameters -------------------------------------------------------------------------
+    def handle_param(self, msg) -> None:
+        """PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET (PX4 names, bytewise ints)."""
+        srv = self.server
+        tel = srv.telemetry
+        mid = msg.get_msgId()
+        if msg.target_system != srv.sysid and msg.target_system != 0:
+            return
+        if mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST:
+            for name in PARAMS:
+                srv.send(tel.param_value(name))
+            return
+        name = _param_name(msg.param_id)
+        if mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_READ:
+            if msg.param_index >= 0 and not name:
+                if msg.param_index < len(PARAMS):
+                    srv.send(tel.param_value(PARAMS[msg.param_index]))
+                return
+            if name in PARAMS:
+                srv.send(tel.param_value(name))
+            return
+        if name in PARAMS:  # PARAM_SET: echo the (possibly unchanged) value, like PX4
+            tel.param_set(name, float(msg.param_value))
+            srv.send(tel.param_value(name))
+
+
+def _param_name(raw) -> str:
+    if isinstance(raw, bytes):
+        raw = raw.decode("ascii", errors="replace")
+    return raw.split("\x00", 1)[0]

@@ -1,0 +1,371 @@
+"""Asyncio MAVLink endpoint that speaks like PX4 SITL, around one ``Simulation``.
+
+Usage in-process (tests, the companion's end-to-end tests)::
+
+    async with StubServer(SimConfig(), bind_port=0, remote=("127.0.0.1", client_port),
+                          speed=10.0) as stub:
+        stub.port            # the UDP port the stub listens on
+        stub.counters        # drops by reason, setpoints, commands, lockstep waits, ...
+        stub.ground_truth()  # true NED state, mode, armed, landed
+        await stub.wait_until(lambda s: s.armed, timeout=5.0)
+
+Defaults follow PX4 SITL instance ``I``: bind UDP ``14580 + I``, send to
+``127.0.0.1:14540 + I``, system id ``1 + I``, component 1; like PX4, replies go to the address
+the last valid frame came from.  One task runs the simulation: it steps the physics up to the
+next event (a telemetry message due, a 100 Hz log row), publishes, and sleeps as the clock says;
+datagrams are handled between events.  In lockstep, each published pose waits (bounded by
+``lockstep_timeout_s`` of wall time) for the next setpoint while a setpoint stream is alive; a
+timeout releases lockstep until the next setpoint arrives.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import socket
+import time
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from companion.errors import InputError
+from sitl_stub.clock import Lockstep, SimClock
+from sitl_stub.commands import CommandHandler
+from sitl_stub.config import SimConfig
+from sitl_stub.groundtruth import LOG_RATE_HZ, GroundTruthLog
+from sitl_stub.inbound import Inbound
+from sitl_stub.sim import Simulation
+from sitl_stub.telemetry import POSE_STREAMS, STREAMS, Telemetry
+from sitl_stub.urls import resolve_endpoint
+
+__all__ = ["StubServer", "EndpointError"]
+
+M = mavlink2
+_MAX_CHUNK_S = 0.05
+
+
+class EndpointError(InputError):
+    """The UDP endpoint cannot be opened (port in use, bad address)."""
+
+
+class _Protocol(asyncio.DatagramProtocol):
+    def __init__(self, server: "StubServer"):
+        self.server = server
+
+    def datagram_received(self, data, addr):
+        self.server._on_datagram(data, addr)
+
+    def error_received(self, exc):
+        self.server.tx_errors += 1
+
+
+class StubServer:
+    """The PX4-like MAVLink vehicle: simulation + endpoint + clock (async context manager)."""
+
+    def __init__(self, config: SimConfig | None = None, *, url: str | None = None,
+                 instance: int = 0, speed: float = 1.0, lockstep: bool = False,
+                 signing_key: bytes | None = None, log_path=None, bind_port: int | None = None,
+                 remote: tuple | None = None, bind_host: str | None = None):
+        if not 0 <= instance <= 200:
+            raise InputError(f"instance must be within 0..200, got {instance}")
+        if not (speed > 0.0):
+            raise InputError(f"speed must be positive (inf = as fast as possible), got {speed}")
+        self.cfg = config or SimConfig()
+        self.instance = instance
+        self.sysid = 1 + instance
+        host, port, rem = resolve_endpoint(url, instance)
+        self.bind_addr = (bind_host or host, port if bind_port is None else bind_port)
+        self.remote = tuple(remote) if remote is not None else rem
+        self.sim = Simulation(self.cfg)
+        self.telemetry = Telemetry(self.sim, self.sysid)
+        self.inbound = Inbound(self.sysid, 1, signing_key)
+        self.mav = M.MAVLink(None, self.sysid, 1)
+        if signing_key is not None:
+            self.mav.setup_signing(signing_key, sign_outgoing=True)
+        self.speed = speed
+        self.clock = SimClock(speed)
+        self.lockstep = Lockstep(self.cfg.lockstep_timeout_s) if lockstep else None
+        self._lockstep_engaged = False
+        self.commands = CommandHandler(self)
+        self.log = GroundTruthLog(log_path) if log_path is not None else None
+        rates = self.cfg.telemetry
+        self.default_interval = {n: (1.0 / getattr(rates, n) if getattr(rates, n) > 0 else 0.0)
+                                 for n in STREAMS}
+        self.interval = dict(self.default_interval)
+        self._next_due = {n: 0.0 for n in STREAMS}
+        self.sent = {n: 0 for n in STREAMS}
+        self.setpoints_received = 0
+        self.tx_errors = 0
+        self.pose_ticks = 0
+        self._sock = None
+        self._transport = None
+        self._task = None
+        self._stopping = False
+        self._last_hb_wall = 0.0
+        self.error: BaseException | None = None
+
+    # -- lifecycle ------------------------------------------------------------------------------
+    async def start(self) -> "StubServer":
+        """Open the UDP socket and start simulating."""
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sock.bind(self.bind_addr)
+        except OSError as exc:
+            sock.close()
+            raise EndpointError(f"cannot bind UDP {self.bind_addr[0] or '0.0.0.0'}:"
+                                f"{self.bind_addr[1]} ({exc.strerror or exc})") from exc
+        sock.setblocking(False)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+        self._sock = sock
+        loop = asyncio.get_running_loop()
+        self._transport, _ = await loop.create_datagram_endpoint(lambda: _Protocol(self),
+                                                                 sock=sock)
+        self.clock.rebase(self.sim.time_s)
+        self._task = asyncio.create_task(self._run(), name="sitl-stub-sim")
+        return self
+
+    async def stop(self) -> None:
+        """Stop simulating, close the socket, write the log."""
+        self._stopping = True
+        if self.lockstep is not None:
+            self.lockstep.notify()
+        if self._task is not None:
+            try:
+                await self._task
+            except asyncio.CancelledError:
+                pass
+            self._task = None
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+        if self.log is not None:
+            self.log.save(self.counters)
+
+    async def __aenter__(self) -> "StubServer":
+        return await self.start()
+
+    async def __aexit__(self, *exc) -> None:
+        await self.stop()
+
+    # -- inspection -----------------------------------------------------------------------------
+    @property
+    def port(self) -> int:
+        """UDP port the stub is bound to (after start)."""
+        return self._sock.getsockname()[1]
+
+    @property
+    def armed(self) -> bool:
+        return self.sim.autopilot.armed
+
+    @property
+    def mode(self) -> str:
+        return self.sim.autopilot.mode
+
+    @property
+    def landed(self) -> bool:
+        return self.sim.autopilot.landed
+
+    @property
+    def time_s(self) -> float:
+        return self.sim.time_s
+
+    @property
+    def counters(self) -> dict:
+        """Frames dropped by reason, frames/setpoints/commands accepted, lockstep, sends."""
+        c = dict(self.inbound.counters)
+        c["setpoints"] = self.setpoints_received
+        c["commands"] = self.commands.count
+        c["tx_errors"] = self.tx_errors
+        c["pose_ticks"] = self.pose_ticks
+        if self.lockstep is not None:
+            c["lockstep_waits"] = self.lockstep.waits
+            c["lockstep_timeouts"] = self.lockstep.timeouts
+        c.update({f"sent_{k}": v for k, v in self.sent.items()})
+        return c
+
+    def ground_truth(self) -> dict:
+        """True state now (see ``Simulation.truth``)."""
+        return self.sim.truth()
+
+    async def wait_until(self, predicate, timeout: float = 10.0, poll_s: float = 0.005) -> bool:
+        """Wait (wall time) until ``predicate(self)`` holds; False on timeout."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.error is not None:
+                raise self.error
+            if predicate(self):
+                return True
+            await asyncio.sleep(poll_s)
+        return bool(predicate(self))
+
+    # -- output ---------------------------------------------------------------------------------
+    def send(self, msg, addr=None) -> None:
+        """Pack (and sign) ``msg`` and send it to the current remote (or ``addr``)."""
+        addr = addr or self.remote
+        if addr is None or self._sock is None:
+            return
+        mav = self.mav
+        buf = msg.pack(mav)
+        mav.seq = (mav.seq + 1) & 0xFF
+        try:
+            self._sock.sendto(buf, addr)
+        except OSError:
+            self.tx_errors += 1
+
+    def say(self, severity: int, text: str) -> None:
+        """STATUSTEXT, as PX4's mavlink_log_* would."""
+        self.send(self.telemetry.statustext(severity, text))
+
+    def send_stream(self, name: str) -> None:
+        """Build and send one message of stream ``name`` now."""
+        tel = self.telemetry
+        if name == "counters":
+            for k in ("malformed", "foreign_target", "unsigned", "bad_signature", "replay",
+                      "nan_setpoint", "nonunit_quaternion", "bad_setpoint", "unknown_message"):
+                self.send(tel.named_value_int(_short(k), self.inbound.counters[k]))
+            self.send(tel.named_value_int("SETPOINTS", self.setpoints_received))
+        else:
+            if name in POSE_STREAMS or name in ("attitude", "global_position_int"):
+                if tel.pose is None:
+                    tel.sample_pose()
+            self.send(getattr(tel, name)())
+        self.sent[name] += 1
+
+    def _publish_due(self, t: float) -> bool:
+        """Send every stream that is due at sim time ``t``; True if a pose message went out."""
+        tel = self.telemetry
+        tel.pose = None
+        pose = False
+        for name, interval in self.interval.items():
+            if interval <= 0.0:
+                continue
+            due = self._next_due[name]
+            if due > t + 1e-9:
+                continue
+            if name in POSE_STREAMS and tel.pose is None:
+                tel.sample_pose()
+            self.send_stream(name)
+            due += interval
+            if due <= t:
+                due = t + interval
+            self._next_due[name] = due
+            if name in POSE_STREAMS:
+                pose = True
+        if pose:
+            self.pose_ticks += 1
+        return pose
+
+    def set_interval(self, name: str, interval_s: float) -> None:
+        """Stream period (s); 0 disables.  Next message one period from now."""
+        self.interval[name] = interval_s
+        self._next_due[name] = self.sim.time_s + (interval_s if interval_s > 0 else 0.0)
+
+    # -- input ----------------------------------------------------------------------------------
+    def _on_datagram(self, data: bytes, addr) -> None:
+        try:
+            for msg in self.inbound.frames(data):
+                self.remote = (addr[0], addr[1])
+                self._handle(msg)
+        except Exception as exc:  # a bug must not kill the endpoint; count it, keep going
+            self.inbound.counters["malformed"] += 1
+            self.say(3, f"stub: error handling frame: {type(exc).__name__}")
+
+    def _handle(self, msg) -> None:
+        mid = msg.get_msgId()
+        sim = self.sim
+        if mid in (M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET,
+                   M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED,
+                   M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT):
+            last = sim.autopilot.setpoint
+            last_thrust = getattr(last, "thrust", sim.hover) if last is not None else sim.hover
+            sp = self.inbound.setpoint_from(msg, last_thrust, self.telemetry.local_from_global,
+                                            self.telemetry.alt0)
+            if sp is not None:
+                sim.autopilot.offer_setpoint(sp, sim.time_s)
+                self.setpoints_received += 1
+                if self.lockstep is not None:
+                    self._lockstep_engaged = True
+                    self.lockstep.notify()
+        elif mid in (M.MAVLINK_MSG_ID_COMMAND_LONG, M.MAVLINK_MSG_ID_COMMAND_INT):
+            self.commands.handle(msg)
+        elif mid == M.MAVLINK_MSG_ID_TIMESYNC:
+            if msg.tc1 == 0:
+                self.send(self.telemetry.timesync(msg.ts1, msg.get_srcSystem(),
+                                                  msg.get_srcComponent()))
+        elif mid in (M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST, M.MAVLINK_MSG_ID_PARAM_REQUEST_READ,
+                     M.MAVLINK_MSG_ID_PARAM_SET):
+            self.commands.handle_param(msg)
+        elif mid == M.MAVLINK_MSG_ID_MISSION_REQUEST_LIST:
+            self.send(M.MAVLink_mission_count_message(msg.get_srcSystem(), msg.get_srcComponent(),
+                                                      0, getattr(msg, "mission_type", 0), 0))
+
+    # -- the simulation task ----------------------------------------------------------------------
+    async def _run(self) -> None:
+        try:
+            await self._loop()
+        except asyncio.CancelledError:
+            raise
+        except BaseException as exc:  # surfaced through wait_until / the CLI
+            self.error = exc
+            raise
+
+    async def _loop(self) -> None:
+        sim = self.sim
+        ap = sim.autopilot
+        dt = sim.dt
+        clock = self.clock
+        lockstep = self.lockstep
+        log = self.log
+        log_period = 1.0 / LOG_RATE_HZ
+        next_log = 0.0
+        if log is not None:
+            log.append(sim)
+            next_log = log_period
+        while not self._stopping:
+            t = sim.time_s
+            t_next = t + _MAX_CHUNK_S
+            for name, interval in self.interval.items():
+                if interval > 0.0:
+                    due = self._next_due[name]
+                    if due < t_next:
+                        t_next = due
+            if log is not None and next_log < t_next:
+                t_next = next_log
+            n = int(math.ceil((t_next - t) / dt - 1e-6))
+            sim.run_steps(n if n > 0 else 1)
+            t = sim.time_s
+            count = ap.setpoint_count
+            pose = self._publish_due(t)
+            if log is not None and t >= next_log - 1e-9:
+                log.append(sim)
+                next_log += log_period
+                if next_log <= t:
+                    next_log = t + log_period
+            if ap.statustext:
+                for sev, text in ap.statustext:
+                    self.say(sev, text)
+                ap.statustext.clear()
+            if pose and lockstep is not None and self._lockstep_engaged:
+                if not ap.offboard_signal(t):
+                    self._lockstep_engaged = False
+                elif ap.setpoint_count == count:
+                    ok = await lockstep.wait()
+                    clock.mark_yielded()
+                    if not ok:
+                        self._lockstep_engaged = False
+                    continue
+            d = clock.delay(t)
+            if d is not None:
+                now = time.monotonic()
+                if now - self._last_hb_wall > 1.0:
+                    self._last_hb_wall = now
+                    self.send(self.telemetry.heartbeat())
+                await asyncio.sleep(d)
+
+
+def _short(reason: str) -> str:
+    """NAMED_VALUE_INT names are 10 chars: DROP_ + abbreviation."""
+    abbrev = {"malformed": "MALF", "foreign_target": "FOREIGN", "unsigned": "UNSIGN",
+              "bad_signature": "BADSIG", "replay": "REPLAY", "nan_setpoint": "NAN",
+              "nonunit_quaternion": "NONUNIT", "bad_setpoint": "BADSP",
+              "unknown_message": "UNKNOWN"}
+    return ("D_" + abbrev[reason])[:10]

@@ -1,0 +1,253 @@
+"""What the stub says: PX4-like MAVLink messages built from the simulation, stream table.
+
+Every builder returns a pymavlink message object for the server to pack (and sign).  Frames:
+LOCAL_POSITION_NED in local NED (m, m/s); ATTITUDE / ATTITUDE_QUATERNION FRD -> NED; ODOMETRY
+``frame_id = MAV_FRAME_LOCAL_NED``, ``child_frame_id = MAV_FRAME_BODY_FRD`` with the velocity
+in the child frame (as PX4 sends it); GLOBAL_POSITION_INT from home by a flat-earth map.
+``time_boot_ms`` / ``time_usec`` are the simulation's time since boot.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from sitl_stub.autopilot import Mode
+from sitl_stub.inner_loop import euler_from_quat
+
+__all__ = ["STREAMS", "POSE_STREAMS", "Telemetry", "PARAMS"]
+
+M = mavlink2
+EARTH_RADIUS_M = 6371000.0
+
+# stream name -> MAVLink message id
+STREAMS = {
+    "heartbeat": M.MAVLINK_MSG_ID_HEARTBEAT,
+    "attitude": M.MAVLINK_MSG_ID_ATTITUDE,
+    "attitude_quaternion": M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
+    "local_position_ned": M.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+    "odometry": M.MAVLINK_MSG_ID_ODOMETRY,
+    "global_position_int": M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+    "home_position": M.MAVLINK_MSG_ID_HOME_POSITION,
+    "sys_status": M.MAVLINK_MSG_ID_SYS_STATUS,
+    "extended_sys_state": M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
+    "battery_status": M.MAVLINK_MSG_ID_BATTERY_STATUS,
+    "counters": M.MAVLINK_MSG_ID_NAMED_VALUE_INT,
+}
+POSE_STREAMS = ("attitude_quaternion", "local_position_ned", "odometry")
+
+_SENSORS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+            | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+            | M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+            | M.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION | M.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+            | M.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | M.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+            | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | M.MAV_SYS_STATUS_AHRS
+            | M.MAV_SYS_STATUS_SENSOR_BATTERY | M.MAV_SYS_STATUS_PREARM_CHECK)
+_CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                 | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                 | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+                 | M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+                 | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                 | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+                 | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+PX4_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255     # v1.15.0, FIRMWARE_VERSION_TYPE_OFFICIAL
+
+# PX4 parameter name -> (MAV_PARAM_TYPE, getter path) ; see Telemetry.param_value
+PARAMS = ("SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE", "COM_OF_LOSS_T", "COM_DISARM_LAND",
+          "COM_DISARM_PRFLT", "COM_FAIL_ACT_T", "MIS_TAKEOFF_ALT", "MPC_TKO_SPEED", "MPC_LAND_SPEED",
+          "MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P", "MC_ROLLRATE_P", "MC_ROLLRATE_I",
+          "MC_ROLLRATE_D", "MC_PITCHRATE_P", "MC_PITCHRATE_I", "MC_PITCHRATE_D", "SIH_MASS",
+          "SIH_T_MAX", "SIH_Q_MAX", "SIH_L_ROLL", "SIH_T_TAU", "SIH_KDV", "SIH_KDW")
+WRITABLE = {"COM_OF_LOSS_T", "COM_DISARM_LAND", "MIS_TAKEOFF_ALT", "MPC_LAND_SPEED"}
+INT_PARAMS = {"SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE"}
+
+
+class Telemetry:
+    """Builds the stub's messages for one simulation and one system id."""
+
+    def __init__(self, sim, system_id: int):
+        self.sim = sim
+        self.sysid = system_id
+        ap = sim.cfg.autopilot
+        self.lat0 = ap.home_lat_deg
+        self.lon0 = ap.home_lon_deg
+        self.alt0 = ap.home_alt_m
+        self._coslat = math.cos(math.radians(self.lat0))
+        self.pose = None      # (pos, vel, q, rates) published this tick (noise/latency applied)
+
+    def sample_pose(self) -> None:
+        """Freeze the estimate all pose messages of this tick report."""
+        self.pose = self.sim.dyn.measured_state()
+
+    # -- streams ----------------------------------------------------------------------------
+    def heartbeat(self):
+        ap = self.sim.autopilot
+        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED
+        if ap.mode.startswith("AUTO"):
+            base |= M.MAV_MODE_FLAG_AUTO_ENABLED | M.MAV_MODE_FLAG_GUIDED_ENABLED
+        elif ap.mode == Mode.OFFBOARD:
+            base |= M.MAV_MODE_FLAG_GUIDED_ENABLED
+        else:
+            base |= M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        if ap.armed:
+            base |= M.MAV_MODE_FLAG_SAFETY_ARMED
+        status = M.MAV_STATE_CRITICAL if ap.failsafe else (
+            M.MAV_STATE_ACTIVE if ap.armed else M.MAV_STATE_STANDBY)
+        return M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base,
+                                           Mode.custom_mode(ap.mode), status, 3)
+
+    def attitude(self):
+        _, _, q, r = self.pose
+        roll, pitch, yaw = euler_from_quat(q)
+        return M.MAVLink_attitude_message(self.ms(), roll, pitch, yaw, r[0], r[1], r[2])
+
+    def attitude_quaternion(self):
+        _, _, q, r = self.pose
+        return M.MAVLink_attitude_quaternion_message(self.ms(), q[0], q[1], q[2], q[3], r[0], r[1],
+                                                     r[2], [0.0, 0.0, 0.0, 0.0])
+
+    def local_position_ned(self):
+        p, v, _, _ = self.pose
+        return M.MAVLink_local_position_ned_message(self.ms(), p[0], p[1], p[2], v[0], v[1], v[2])
+
+    def odometry(self):
+        p, v, q, r = self.pose
+        w, x, y, z = q
+        # NED velocity -> body FRD: R^T v
+        vb = (
+            (1 - 2 * (y * y + z * z)) * v[0] + 2 * (x * y + w * z) * v[1] + 2 * (x * z - w * y) * v[2],
+            2 * (x * y - w * z) * v[0] + (1 - 2 * (x * x + z * z)) * v[1] + 2 * (y * z + w * x) * v[2],
+            2 * (x * z + w * y) * v[0] + 2 * (y * z - w * x) * v[1] + (1 - 2 * (x * x + y * y)) * v[2],
+        )
+        nan = [math.nan] + [0.0] * 20
+        return M.MAVLink_odometry_message(self.us(), M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_FRD,
+                                          p[0], p[1], p[2], list(q), vb[0], vb[1], vb[2],
+                                          r[0], r[1], r[2], nan, nan, 0,
+                                          M.MAV_ESTIMATOR_TYPE_NAIVE, 100)
+
+    def global_position_int(self):
+        p, v, q, _ = self.pose
+        lat, lon = self.latlon(p[0], p[1])
+        hdg = int(round(math.degrees(euler_from_quat(q)[2]) % 360.0 * 100)) % 36000
+        return M.MAVLink_global_position_int_message(
+            self.ms(), int(round(lat * 1e7)), int(round(lon * 1e7)),
+            int(round((self.alt0 - p[2]) * 1000)), int(round(-p[2] * 1000)),
+            _i16(v[0] * 100), _i16(v[1] * 100), _i16(v[2] * 100), hdg)
+
+    def home_position(self):
+        return M.MAVLink_home_position_message(
+            int(round(self.lat0 * 1e7)), int(round(self.lon0 * 1e7)), int(round(self.alt0 * 1000)),
+            0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.us())
+
+    def sys_status(self):
+        return M.MAVLink_sys_status_message(_SENSORS, _SENSORS, _SENSORS, 100, 16200, 100, 95,
+                                            0, 0, 0, 0, 0, 0)
+
+    def extended_sys_state(self):
+        return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED,
+                                                    self.sim.autopilot.landed_state())
+
+    def battery_status(self):
+        cells = [4050] * 4 + [65535] * 6
+        return M.MAVLink_battery_status_message(0, M.MAV_BATTERY_FUNCTION_ALL,
+                                                M.MAV_BATTERY_TYPE_LIPO, 2500, cells, 100, -1, -1,
+                                                95, 0, M.MAV_BATTERY_CHARGE_STATE_OK, [0, 0, 0, 0],
+                                                0, 0)
+
+    # -- on request ---------------------------------------------------------------------------
+    def autopilot_version(self):
+        uid = 0x5354554200000000 + self.sysid
+        return M.MAVLink_autopilot_version_message(_CAPABILITIES, PX4_VERSION, 0, 0, 0,
+                                                   [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0001, uid,
+                                                   [0] * 18)
+
+    def protocol_version(self):
+        return M.MAVLink_protocol_version_message(200, 100, 200, [0] * 8, [0] * 8)
+
+    def statustext(self, severity: int, text: str):
+        return M.MAVLink_statustext_message(severity, text.encode()[:50], 0, 0)
+
+    def named_value_int(self, name: str, value: int):
+        return M.MAVLink_named_value_int_message(self.ms(), name.encode()[:10], int(value))
+
+    def timesync(self, ts1: int, target_system: int, target_component: int):
+        return M.MAVLink_timesync_message(self.us() * 1000, ts1, target_system, target_component)
+
+    def command_ack(self, command: int, result: int, target_system: int, target_component: int):
+        return M.MAVLink_command_ack_message(command, result, 255, 0, target_system,
+                                             target_component)
+
+    # -- parameters ---------------------------------------------------------------------------
+    def param_get(self, name: str):
+        """Current value of a PX4 parameter this stub exposes (None if unknown)."""
+        sim = self.sim
+        ap = sim.autopilot
+        v, c = sim.cfg.vehicle, sim.cfg.control
+        table = {
+            "SYS_HITL": 0, "SYS_AUTOSTART": 10040, "MAV_SYS_ID": self.sysid, "MAV_TYPE": 2,
+            "COM_OF_LOSS_T": ap.loss_s,
+            "COM_DISARM_LAND": ap.disarm_land_s, "COM_DISARM_PRFLT": ap.p.disarm_preflight_s,
+            "COM_FAIL_ACT_T": ap.p.failsafe_hold_s, "MIS_TAKEOFF_ALT": ap.takeoff_alt_param,
+            "MPC_TKO_SPEED": ap.p.takeoff_speed, "MPC_LAND_SPEED": ap.land_speed,
+            "MPC_THR_HOVER": sim.hover, "MC_ROLL_P": c.roll_p, "MC_PITCH_P": c.pitch_p,
+            "MC_YAW_P": c.yaw_p, "MC_ROLLRATE_P": c.rate_p[0], "MC_ROLLRATE_I": c.rate_i[0],
+            "MC_ROLLRATE_D": c.rate_d[0], "MC_PITCHRATE_P": c.rate_p[1],
+            "MC_PITCHRATE_I": c.rate_i[1], "MC_PITCHRATE_D": c.rate_d[1], "SIH_MASS": v.mass_kg,
+            "SIH_T_MAX": v.max_thrust_n, "SIH_Q_MAX": v.max_torque_nm, "SIH_L_ROLL": v.arm_roll_m,
+            "SIH_T_TAU": v.motor_tau_s, "SIH_KDV": v.drag_linear, "SIH_KDW": v.drag_angular,
+        }
+        return table.get(name)
+
+    def param_set(self, name: str, value: float) -> bool:
+        """Set a writable parameter; False if read-only, unknown or out of range."""
+        ap = self.sim.autopilot
+        if name not in WRITABLE or not math.isfinite(value):
+            return False
+        if name == "COM_OF_LOSS_T" and 0.0 < value <= 60.0:
+            ap.loss_s = value
+        elif name == "COM_DISARM_LAND" and 0.0 <= value <= 60.0:
+            ap.disarm_land_s = value
+        elif name == "MIS_TAKEOFF_ALT" and 0.1 <= value <= 1000.0:
+            ap.takeoff_alt_param = value
+        elif name == "MPC_LAND_SPEED" and 0.1 <= value <= 20.0:
+            ap.land_speed = value
+        else:
+            return False
+        return True
+
+    def param_value(self, name: str):
+        """PARAM_VALUE for ``name`` (ints bytewise-encoded like PX4), or None if unknown."""
+        value = self.param_get(name)
+        if value is None:
+            return None
+        index = PARAMS.index(name)
+        if name in INT_PARAMS:
+            fval = struct.unpack("<f", struct.pack("<i", int(value)))[0]
+            ptype = M.MAV_PARAM_TYPE_INT32
+        else:
+            fval = float(value)
+            ptype = M.MAV_PARAM_TYPE_REAL32
+        return M.MAVLink_param_value_message(name.encode(), fval, ptype, len(PARAMS), index)
+
+    # -- helpers ------------------------------------------------------------------------------
+    def ms(self) -> int:
+        return int(self.sim.time_s * 1000.0 + 1e-6) & 0xFFFFFFFF
+
+    def us(self) -> int:
+        return int(self.sim.time_s * 1e6 + 0.5)
+
+    def latlon(self, north: float, east: float):
+        lat = self.lat0 + math.degrees(north / EARTH_RADIUS_M)
+        lon = self.lon0 + math.degrees(east / (EARTH_RADIUS_M * self._coslat))
+        return lat, lon
+
+    def local_from_global(self, lat_deg: float, lon_deg: float):
+        north = math.radians(lat_deg - self.lat0) * EARTH_RADIUS_M
+        east = math.radians(lon_deg - self.lon0) * EARTH_RADIUS_M * self._coslat
+        return north, east
+
+
+def _i16(x: float) -> int:
+    return max(-32768, min(32767, int(round(x))))
