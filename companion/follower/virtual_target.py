@@ -61,7 +61,8 @@ def speed_profile(
 ) -> tuple[float, float, float]:
     """Eq. 3.31: ``v_d = V_des / (||p'|| (1 + K ||p''||))``, times the optional lateral factor.
 
-    Returns ``(v_d, dv_d/dgamma, ||p'||)``. The derivative uses the spline's third derivative
+    Returns ``(v_d, dv_d/dgamma, ||p'||)``; the arc speed is ``v_d ||p'||`` (``V_des`` where
+    ``||p'||`` vanishes). The derivative uses the spline's third derivative
     (exact for a cubic). With ``max_lateral_acceleration > 0`` (SPEC §7 choice, ours) the arc
     speed is multiplied by ``(1 + (V^2 kappa / a_lat)^2)^(-1/4)``. A vanishing ``||p'||`` is
     floored (the caller caps the ``gamma`` step), so nothing here is ever NaN.
@@ -113,6 +114,7 @@ class TargetState(NamedTuple):
     gamma_ddot: float  # its time derivative (sigma held constant)
     sigma: float
     waiting_at_end: bool
+    speed: float  # the target's arc speed, m/s
 
     @property
     def h(self) -> tuple[float, float, float]:
@@ -169,7 +171,6 @@ class VirtualTarget:
         self.gamma = float(gamma)
         self.gamma_dot = 0.0
         self._speed = 0.0  # arc speed of the last tick, m/s
-        self._ramping = False
         self._sigma = 1.0
         self.state: TargetState | None = None
 
@@ -191,19 +192,21 @@ class VirtualTarget:
         return v_d, dv_d, q
 
     def _rates(self, pt, v_d, dv_d, q, sig, speed_cap, dt_cap):
-        """gamma_dot and gamma_ddot at one point, given the ramp's speed cap (m/s)."""
+        """gamma_dot, gamma_ddot and the arc speed (m/s) at one point, given the ramp's cap."""
         gd = sig * v_d
+        speed = gd * q if q > _TINY else sig * self.v_des
         ramping = False
-        if speed_cap is not None and q > _TINY and gd * q > speed_cap:
-            gd = speed_cap / q
+        if speed_cap is not None and speed > speed_cap:
+            speed = speed_cap
+            gd = speed / max(q, _TINY)
             ramping = True
         if dt_cap is not None and gd > dt_cap:
             gd = dt_cap
-        if ramping:
+        if ramping and q > _TINY:
             gdd = self.start_acceleration / q - gd * gd * _dot(pt.d1, pt.d2) / (q * q)
         else:
             gdd = sig * dv_d * gd
-        return gd, gdd, ramping
+        return gd, gdd, speed
 
     # -- the tick -------------------------------------------------------------------------------
     def advance(self, dt: float, error_norm: float) -> TargetState:
@@ -228,16 +231,15 @@ class VirtualTarget:
         if waiting:
             gd = gdd = 0.0
             v_d = dv_d = 0.0
-            self._ramping = False
         else:
             cap = None
             if self.start_acceleration > 0.0:
                 cap = self._speed + self.start_acceleration * dt
             dt_cap = self.max_gamma_step / dt if dt > 0.0 else None
-            gd, gdd, self._ramping = self._rates(pt, v_d, dv_d, q, sig, cap, dt_cap)
+            gd, gdd, speed = self._rates(pt, v_d, dv_d, q, sig, cap, dt_cap)
         self.gamma_dot = gd
-        self._speed = gd * q
-        self.state = TargetState(self.gamma, pt, v_d, dv_d, gd, gdd, sig, waiting)
+        self._speed = 0.0 if waiting else speed
+        self.state = TargetState(self.gamma, pt, v_d, dv_d, gd, gdd, sig, waiting, self._speed)
         return self.state
 
     def _arc_step(self, step: float, chord: float) -> float:
