@@ -109,7 +109,7 @@ class FollowerConfig:
     # In-flight hover-thrust estimator (one-state Kalman filter).
     hover_estimator: bool = True
     hover_initial_std: float = field(default=0.1, metadata=_rng(0.0, 1.0))
-    hover_process_noise: float = field(default=0.01, metadata=_rng(0.0, None))
+    hover_process_noise: float = field(default=0.03, metadata=_rng(0.0, None))
     hover_accel_noise: float = field(default=0.5, metadata=_rng(0.0, None))
 
     @classmethod
@@ -131,9 +131,20 @@ class FollowerConfig:
 class MissionConfig:
     """What the flight does and when it ends."""
 
-    altitude_m: float = field(default=1.0, metadata=_rng(0.0, None))
+    altitude_m: float = field(default=1.0, metadata=_rng(0.05, 500.0))
     duration_s: float = field(default=120.0, metadata=_rng(0.0, None))
     start_mode: Literal["takeoff", "airborne"] = "takeoff"
+    # End the survey early once the trajectory score (fraction of the map's mass) reaches it; 0: off.
+    target_score: float = field(default=0.0, metadata=_rng(0.0, 1.0))
+    # How often the flown position is handed to the planner (coverage) and the estimator.
+    observe_period_s: float = field(default=0.1, metadata=_rng(0.0, None))
+    map_poll_period_s: float = field(default=0.5, metadata=_rng(0.01, None))
+    # Phase timeouts, wall seconds.
+    takeoff_timeout_s: float = field(default=30.0, metadata=_rng(0.0, None))
+    land_timeout_s: float = field(default=60.0, metadata=_rng(0.0, None))
+    disarm_timeout_s: float = field(default=5.0, metadata=_rng(0.0, None))
+    # After a failsafe hold, how long to wait for the link before giving up on landing.
+    recovery_timeout_s: float = field(default=5.0, metadata=_rng(0.0, None))
 
 
 @dataclass(frozen=True)
