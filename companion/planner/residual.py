@@ -1,0 +1,239 @@
+"""Coverage mode: the residual map, the uncertainty the sensor has not covered yet.
+
+Eq. 1.2 counts an area once per map. The ``coverage`` planning mode (SPEC §5 leaves it open;
+our choice, issue 4) runs the waypoint state machine on
+
+    h_res(x) = h(x) * (1 - c(x))
+
+where ``c`` is a smooth coverage field in [0, 1]: 1 under what the sensor (radius ``r``) has
+swept, 0 away from it. ``c`` lives on a raster of cell ``s = r / 2`` over the map bounds: a node
+is 1 when it lies within ``r`` of a covered path segment, and ``c`` is the uniform cubic
+B-spline blend of the 4x4 nodes around a point (a C2 function: values, gradients and Hessians
+are analytic and bounded, so the optimizers and the supervisor see smooth walls about one
+cell wide instead of a step). Marking a segment and every query touch only a few nodes
+around it, never the whole raster; the raster is allocated with ``np.zeros`` (pages are
+committed only where coverage is written), so a 2000x2000-cell map costs nothing up front.
+
+Segments are first queued (``add_segment``) and become visible on ``commit()``: the
+waypoint generator commits when it restarts the optimizer, so that the surface an optimizer
+is climbing does not change under it (otherwise the footprint of the current point would
+push every iterate off the peak it is climbing).
+
+``ResidualMap`` implements the map interface (``value``, ``gradient``, ``second_differences``,
+``hessian``, ``value_gradient_hessian``, ``bounds``), so ``HybridOptimizer`` and the spiral
+fit run on it unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["CoverageField", "ResidualMap"]
+
+_MAX_CELLS = 64_000_000  # the raster's cell is widened beyond this (uint8: 64 MB at most)
+
+
+def _bspline_rows(t: np.ndarray):
+    """Uniform cubic B-spline weights of the 4 nodes k-1..k+2 at fraction ``t`` and their
+    first and second derivatives with respect to ``t``; each (..., 4)."""
+    t2, t3 = t * t, t * t * t
+    u = 1.0 - t
+    w = np.stack([u * u * u, 3 * t3 - 6 * t2 + 4, -3 * t3 + 3 * t2 + 3 * t + 1, t3], axis=-1) / 6.0
+    d = np.stack([-0.5 * u * u, 1.5 * t2 - 2 * t, -1.5 * t2 + t + 0.5, 0.5 * t2], axis=-1)
+    s = np.stack([u, 3 * t - 2, 1 - 3 * t, t], axis=-1)
+    return w, d, s
+
+
+class CoverageField:
+    """Smooth coverage ``c(x)`` in [0, 1] of the segments swept by a sensor of radius ``r``.
+
+    ``bounds`` (north_min, north_max, east_min, east_max) is the area covered by the raster
+    (plus a margin of ``r`` and 3 cells); queries outside it return the edge's (zero) coverage.
+    """
+
+    def __init__(self, bounds, sensor_radius: float, cell: float | None = None):
+        r = float(sensor_radius)
+        if not r > 0:
+            raise ValueError(f"sensor radius must be positive, got {sensor_radius}")
+        self.radius = r
+        s = float(cell) if cell is not None else r / 2.0
+        n_min, n_max, e_min, e_max = (float(b) for b in bounds)
+        while True:
+            margin = int(math.ceil(r / s)) + 3
+            n0 = int(math.ceil((n_max - n_min) / s)) + 1 + 2 * margin
+            n1 = int(math.ceil((e_max - e_min) / s)) + 1 + 2 * margin
+            if n0 * n1 <= _MAX_CELLS:
+                break
+            s *= 1.5
+        self.cell = s
+        self.origin = np.array([n_min - margin * s, e_min - margin * s])
+        self.shape = (n0, n1)
+        self.raster = np.zeros(self.shape, dtype=np.uint8)
+        self._pending: list[tuple[np.ndarray, np.ndarray]] = []
+        self.segments_committed = 0
+
+    # -- building ------------------------------------------------------------------------------
+    def add_segment(self, p, q) -> None:
+        """Queue the capsule of radius ``r`` around the segment p-q (visible after ``commit``)."""
+        self._pending.append((np.asarray(p, dtype=float).reshape(2), np.asarray(q, dtype=float).reshape(2)))
+
+    @property
+    def pending(self) -> int:
+        return len(self._pending)
+
+    def commit(self) -> None:
+        """Rasterize the queued segments: nodes within ``r`` of a segment become covered."""
+        for p, q in self._pending:
+            self._mark(p, q)
+        self.segments_committed += len(self._pending)
+        self._pending.clear()
+
+    def _mark(self, p: np.ndarray, q: np.ndarray) -> None:
+        s, r = self.cell, self.radius
+        lo = np.floor((np.minimum(p, q) - r - self.origin) / s).astype(int)
+        hi = np.ceil((np.maximum(p, q) + r - self.origin) / s).astype(int)
+        lo = np.maximum(lo, 0)
+        hi = np.minimum(hi, np.array(self.shape) - 1)
+        if np.any(hi < lo):
+            return
+        ni = self.origin[0] + s * np.arange(lo[0], hi[0] + 1)
+        ej = self.origin[1] + s * np.arange(lo[1], hi[1] + 1)
+        dn = ni[:, None] - p[0]
+        de = ej[None, :] - p[1]
+        seg = q - p
+        L2 = float(seg @ seg)
+        if L2 > 0:
+            tt = np.clip((dn * seg[0] + de * seg[1]) / L2, 0.0, 1.0)
+            dn = dn - tt * seg[0]
+            de = de - tt * seg[1]
+        inside = dn * dn + de * de <= r * r * (1.0 + 1e-9)
+        self.raster[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1] |= inside.astype(np.uint8)
+
+    # -- queries -------------------------------------------------------------------------------
+    def _locate(self, pts: np.ndarray):
+        u = (pts[..., 0] - self.origin[0]) / self.cell
+        v = (pts[..., 1] - self.origin[1]) / self.cell
+        u = np.clip(u, 1.0, self.shape[0] - 3.0)
+        v = np.clip(v, 1.0, self.shape[1] - 3.0)
+        k = np.minimum(np.floor(u).astype(np.intp), self.shape[0] - 4 + 1)
+        m = np.minimum(np.floor(v).astype(np.intp), self.shape[1] - 4 + 1)
+        return k, m, u - k, v - m
+
+    def _patches(self, k, m) -> np.ndarray:
+        r = np.arange(-1, 3)
+        return self.raster[(k[..., None, None] + r[:, None]), (m[..., None, None] + r[None, :])].astype(float)
+
+    def evaluate(self, xy, derivatives: int = 0):
+        """``c`` at points ``xy`` (..., 2); with ``derivatives`` 1 also the gradient (..., 2),
+        with 2 also the Hessian (..., 2, 2)."""
+        pts = np.asarray(xy, dtype=float)
+        k, m, t, u = self._locate(pts)
+        P = self._patches(k, m)  # (..., 4, 4)
+        wn, dn, sn = _bspline_rows(t)
+        we, de, se = _bspline_rows(u)
+        Pwe = np.einsum("...ij,...j->...i", P, we)
+        c = np.einsum("...i,...i->...", wn, Pwe)
+        if derivatives == 0:
+            return c
+        s = self.cell
+        Pde = np.einsum("...ij,...j->...i", P, de)
+        grad = np.stack([np.einsum("...i,...i->...", dn, Pwe), np.einsum("...i,...i->...", wn, Pde)], -1) / s
+        if derivatives == 1:
+            return c, grad
+        Pse = np.einsum("...ij,...j->...i", P, se)
+        cnn = np.einsum("...i,...i->...", sn, Pwe)
+        cne = np.einsum("...i,...i->...", dn, Pde)
+        cee = np.einsum("...i,...i->...", wn, Pse)
+        H = np.stack([np.stack([cnn, cne], -1), np.stack([cne, cee], -1)], -2) / (s * s)
+        return c, grad, H
+
+    def point(self, x) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """Fast single-point query: ``(c, grad, Hessian)`` at ``x`` (2,), or None where the
+        4x4 nodes around ``x`` are all uncovered (c = 0 with zero derivatives)."""
+        u = (x[0] - self.origin[0]) / self.cell
+        v = (x[1] - self.origin[1]) / self.cell
+        u = min(max(u, 1.0), self.shape[0] - 3.0)
+        v = min(max(v, 1.0), self.shape[1] - 3.0)
+        k, m = min(int(u), self.shape[0] - 3), min(int(v), self.shape[1] - 3)
+        patch = self.raster[k - 1 : k + 3, m - 1 : m + 3]
+        if not patch.any():
+            return None
+        P = patch.astype(float)
+        wn, dn, sn = _bspline_rows(np.array(u - k))
+        we, de, se = _bspline_rows(np.array(v - m))
+        s = self.cell
+        Pwe, Pde, Pse = P @ we, P @ de, P @ se
+        grad = np.array([dn @ Pwe, wn @ Pde]) / s
+        cne = dn @ Pde
+        H = np.array([[sn @ Pwe, cne], [cne, wn @ Pse]]) / (s * s)
+        return float(wn @ Pwe), grad, H
+
+
+class ResidualMap:
+    """``h_res = h (1 - c)``: the map ``base`` with the coverage ``field`` removed.
+
+    Implements the map interface with the product rule on the base map's own value,
+    gradient, second differences and Hessian and the field's analytic derivatives, so where
+    nothing is covered it returns exactly the base map's numbers.
+    """
+
+    def __init__(self, base, field: CoverageField):
+        self.base = base
+        self.field = field
+        self.bounds = base.bounds
+        if hasattr(base, "resolution"):
+            self.resolution = base.resolution  # the fit window and supervisor use the grid cell
+
+    def __repr__(self) -> str:
+        return f"ResidualMap({self.base!r}, cell={self.field.cell})"
+
+    def value(self, xy) -> np.ndarray:
+        pts = np.asarray(xy, dtype=float)
+        return self.base.value(pts) * (1.0 - self.field.evaluate(pts))
+
+    def gradient(self, xy) -> np.ndarray:
+        pts = np.asarray(xy, dtype=float)
+        if pts.shape == (2,):
+            q = self.field.point(pts)
+            g = self.base.gradient(pts)
+            if q is None:
+                return g
+            c, gc, _ = q
+            return g * (1.0 - c) - float(self.base.value(pts)) * gc
+        c, gc = self.field.evaluate(pts, 1)
+        return self.base.gradient(pts) * (1.0 - c)[..., None] - self.base.value(pts)[..., None] * gc
+
+    def second_differences(self, xy, dx: float | None = None) -> np.ndarray:
+        """Per-axis second differences of ``h_res`` (product rule on the base's differences)."""
+        pts = np.asarray(xy, dtype=float)
+        sd = self.base.second_differences(pts, dx)
+        if pts.shape == (2,):
+            q = self.field.point(pts)
+            if q is None:
+                return sd
+            c, gc, Hc = q
+            h, g = float(self.base.value(pts)), self.base.gradient(pts)
+            return sd * (1.0 - c) - 2.0 * g * gc - h * np.diag(Hc)
+        c, gc, Hc = self.field.evaluate(pts, 2)
+        h, g = self.base.value(pts), self.base.gradient(pts)
+        diag = np.stack([Hc[..., 0, 0], Hc[..., 1, 1]], -1)
+        return sd * (1.0 - c)[..., None] - 2.0 * g * gc - h[..., None] * diag
+
+    def hessian(self, xy) -> np.ndarray:
+        pts = np.asarray(xy, dtype=float)
+        c, gc, Hc = self.field.evaluate(pts, 2)
+        h, g, H = self.base.value(pts), self.base.gradient(pts), self.base.hessian(pts)
+        outer = g[..., :, None] * gc[..., None, :]
+        return H * (1.0 - c)[..., None, None] - outer - np.swapaxes(outer, -1, -2) - h[..., None, None] * Hc
+
+    def value_gradient_hessian(self, x) -> tuple[float, np.ndarray, np.ndarray]:
+        x = np.asarray(x, dtype=float).reshape(2)
+        h, g, H = self.base.value_gradient_hessian(x)
+        q = self.field.point(x)
+        if q is None:
+            return float(h), g, H
+        c, gc, Hc = q
+        outer = np.outer(g, gc)
+        return float(h * (1.0 - c)), g * (1.0 - c) - h * gc, H * (1.0 - c) - outer - outer.T - h * Hc
