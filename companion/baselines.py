@@ -1,0 +1,296 @@
+"""Baseline coverage paths flown over the same map, from the same start, at the same speed.
+
+Each baseline returns the positions of a path of (north, east) metres sampled every
+``spacing`` metres of arc length (the first is the start), and stops at the path-length
+``budget`` (m). Since all of them fly at one constant speed, arc length is time times speed,
+and a prefix of a path is that baseline flown with the smaller budget (they are causal).
+
+* ``lawnmower``: boustrophedon over the bounds, lanes ``2 r`` apart, from the pattern corner
+  nearest the start (the transit from the start is part of the path and of its length).
+* ``greedy``: always head for the highest-valued uncovered cell within ``reach`` metres of
+  the current position; when none is left there, for the highest uncovered cell anywhere.
+  A cell is covered once its centre is within r of the path flown so far.
+* ``ergodic``: Spectral Multiscale Coverage (Mathew & Mezić 2011), a first-order agent at
+  constant speed steered by the gradient of the cosine-basis ergodic metric.
+* ``random_walk``: a constant-speed random walk (a floor for tests, not a real baseline).
+
+Pure numpy, deterministic given the arguments (and the ``rng`` of the random walk).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from companion.metrics import CoverageRaster, polyline_length, resample_polyline, truncate_polyline
+
+__all__ = ["lawnmower", "lawnmower_length", "greedy", "ergodic", "ErgodicRun", "random_walk"]
+
+DEFAULT_SPACING = 0.1  # m between returned samples
+
+
+def _start(start) -> np.ndarray:
+    p = np.asarray(start, dtype=float).reshape(-1)
+    if p.shape != (2,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"start must be a finite (north, east) pair, got {start!r}")
+    return p
+
+
+def _check(radius: float, spacing: float, budget: float | None) -> None:
+    if not radius > 0:
+        raise ValueError(f"sensor radius must be positive, got {radius}")
+    if not spacing > 0:
+        raise ValueError(f"sample spacing must be positive, got {spacing}")
+    if budget is not None and not budget >= 0:
+        raise ValueError(f"path-length budget must be >= 0 m, got {budget}")
+
+
+def _lanes(lo: float, hi: float, radius: float) -> np.ndarray:
+    """Lane offsets ``lo + r, lo + 3r, ...`` (2r apart); the last one no further than ``hi - r``."""
+    width = hi - lo
+    if width <= 2 * radius:
+        return np.array([0.5 * (lo + hi)])
+    n = int(math.ceil(width / (2 * radius) - 1e-9))
+    lanes = lo + radius + 2 * radius * np.arange(n)
+    lanes[-1] = min(lanes[-1], hi - radius)
+    return lanes
+
+
+def _lawnmower_vertices(bounds, start, radius: float) -> np.ndarray:
+    """Vertices of the full pattern, the start first. Lanes run along the longer side."""
+    b = [float(v) for v in bounds]
+    p = _start(start)
+    along_north = (b[1] - b[0]) >= (b[3] - b[2])
+    # axis 0 of the pattern = lane direction, axis 1 = across lanes
+    a_lo, a_hi, c_lo, c_hi = (b[0], b[1], b[2], b[3]) if along_north else (b[2], b[3], b[0], b[1])
+    lanes = _lanes(c_lo, c_hi, radius)
+    a0, a1 = (a_lo + radius, a_hi - radius) if a_hi - a_lo > 2 * radius else ((a_lo + a_hi) / 2,) * 2
+    best = None
+    for flip_c in (False, True):
+        cs = lanes[::-1] if flip_c else lanes
+        for flip_a in (False, True):
+            ends = (a1, a0) if flip_a else (a0, a1)
+            verts = []
+            for k, c in enumerate(cs):
+                e0, e1 = ends if k % 2 == 0 else ends[::-1]
+                verts += [(e0, c), (e1, c)]
+            v = np.array(verts)
+            if not along_north:
+                v = v[:, ::-1]
+            d = float(np.hypot(*(v[0] - p)))
+            if best is None or d < best[0]:
+                best = (d, v)
+    return np.vstack([p[None, :], best[1]])
+
+
+def lawnmower_length(bounds, start, radius: float) -> float:
+    """Length (m) of the full-coverage lawnmower from ``start``, transit included."""
+    return polyline_length(_lawnmower_vertices(bounds, start, radius))
+
+
+def lawnmower(bounds, start, radius: float, budget: float | None = None, spacing: float = DEFAULT_SPACING) -> np.ndarray:
+    """Boustrophedon over ``bounds`` (north_min, north_max, east_min, east_max): lanes ``2 r``
+    apart, ``r`` in from the edges, entered at the pattern corner nearest ``start`` after a
+    straight transit from it. ``budget`` (m) truncates the path; None flies all of it.
+    Returns (M, 2) positions every ``spacing`` m."""
+    _check(radius, spacing, budget)
+    verts = _lawnmower_vertices(bounds, start, radius)
+    if budget is not None:
+        verts = truncate_polyline(verts, budget)
+    return resample_polyline(verts, spacing)[0]
+
+
+def greedy(
+    umap,
+    start,
+    radius: float,
+    budget: float,
+    spacing: float = DEFAULT_SPACING,
+    reach: float | None = None,
+    cell: float | None = None,
+) -> np.ndarray:
+    """Head for the highest uncovered cell in the square window of half-width ``reach`` m
+    around the current position (default ``1.2 r``: just past the footprint's rim, the best of
+    the widths tried; the global best uncovered cell when that window has none), in a
+    straight line, until that cell is covered; repeat until ``budget`` m are flown. Coverage is
+    kept on a ``CoverageRaster`` (cell <= r/5); a cell is uncovered while less than half of it
+    is under the footprint. Returns (M, 2) positions at most ``spacing`` m apart (exactly
+    along each straight leg; the polyline's length is the distance flown), inside the bounds
+    when the start is. A wider window (a few metres) makes it zigzag between the far sides
+    of the patch it already covered and cover less."""
+    _check(radius, spacing, budget)
+    reach = 1.2 * radius if reach is None else float(reach)
+    raster = CoverageRaster(umap, radius, cell)
+    pos = _start(start)
+    out = [pos.copy()]
+    flown = 0.0
+    raster.stamp_points(pos)
+    density = raster.density
+    dn, de = raster.cell_north, raster.cell_east
+    rn, re_ = int(math.ceil(reach / dn)), int(math.ceil(reach / de))
+    n0, n1 = raster.shape
+    while flown < budget - 1e-12:
+        i = int(np.clip((pos[0] - raster.bounds[0]) / dn, 0, n0 - 1))
+        j = int(np.clip((pos[1] - raster.bounds[2]) / de, 0, n1 - 1))
+        sl = (slice(max(0, i - rn), min(n0, i + rn + 1)), slice(max(0, j - re_), min(n1, j + re_ + 1)))
+        window = np.where(raster.coverage[sl] < 0.5, density[sl], -1.0)
+        k = int(np.argmax(window))
+        if window.flat[k] >= 0:
+            ti, tj = np.unravel_index(k, window.shape)
+            ti, tj = ti + sl[0].start, tj + sl[1].start
+        else:
+            whole = np.where(raster.coverage < 0.5, density, -1.0)
+            k = int(np.argmax(whole))
+            if whole.flat[k] < 0:  # everything is covered: stay put
+                break
+            ti, tj = np.unravel_index(k, whole.shape)
+        target = np.array([raster.north[ti], raster.east[tj]])
+        gap = target - pos
+        dist = float(np.hypot(*gap))
+        # fly until the target's centre is within r (minus a hair, so it counts as covered)
+        leg = max(dist - 0.95 * radius, spacing)
+        leg = min(leg, budget - flown, dist if dist > 0 else spacing)
+        n = max(1, int(math.ceil(leg / spacing - 1e-9)))
+        steps = pos + gap / max(dist, 1e-12) * (leg * np.arange(1, n + 1) / n)[:, None]
+        raster.stamp_points(steps)
+        raster.coverage[ti, tj] = max(raster.coverage[ti, tj], 0.5)  # never chosen twice
+        out.append(steps)
+        pos = steps[-1]
+        flown += leg
+    return np.vstack(out)
+
+
+@dataclass
+class ErgodicRun:
+    """An SMC run: the positions (M, 2) and the ergodic metric after each step (M,)."""
+
+    positions: np.ndarray
+    metric: np.ndarray
+
+
+def _smc_coefficients(raster: CoverageRaster, k: int):
+    """Cosine basis on the bounds and the map's coefficients.
+
+    ``f_k(x) = cos(k1 pi (x1 - a1)/L1) cos(k2 pi (x2 - a2)/L2) / h_k`` with ``h_k`` making
+    ``||f_k||_2 = 1`` over the domain; ``mu_k = sum_cells p(x) f_k(x)`` with p the map
+    normalized to a probability per cell. Returns (w1, w2, norm (k, k), mu (k, k))."""
+    b = raster.bounds
+    L1, L2 = b[1] - b[0], b[3] - b[2]
+    ks = np.arange(k)
+    w1, w2 = ks * math.pi / L1, ks * math.pi / L2
+    h1 = np.where(ks == 0, 1.0, math.sqrt(0.5)) * math.sqrt(L1)
+    h2 = np.where(ks == 0, 1.0, math.sqrt(0.5)) * math.sqrt(L2)
+    norm = 1.0 / np.outer(h1, h2)
+    c1 = np.cos(np.outer(w1, raster.north - b[0]))  # (k, n0)
+    c2 = np.cos(np.outer(w2, raster.east - b[2]))  # (k, n1)
+    p = raster.mass / raster.total_mass
+    mu = (c1 @ p @ c2.T) * norm
+    return w1, w2, norm, mu
+
+
+def ergodic(
+    umap,
+    start,
+    radius: float,
+    budget: float,
+    spacing: float = DEFAULT_SPACING,
+    n_coefficients: int = 30,
+    cell: float | None = None,
+) -> np.ndarray:
+    """Spectral Multiscale Coverage (Mathew & Mezić 2011) at constant speed; (M, 2) positions
+    every ``spacing`` m up to ``budget`` m. See ``ergodic_run`` for the law."""
+    return ergodic_run(umap, start, radius, budget, spacing, n_coefficients, cell).positions
+
+
+def ergodic_run(
+    umap,
+    start,
+    radius: float,
+    budget: float,
+    spacing: float = DEFAULT_SPACING,
+    n_coefficients: int = 30,
+    cell: float | None = None,
+) -> ErgodicRun:
+    """SMC, first-order agent ``x' = u`` with ``|u| = u_max`` (time in units of arc length,
+    ``dt = spacing / u_max``):
+
+    ``S_k(t) = int_0^t f_k(x(s)) ds - t mu_k``, ``B = sum_k Lambda_k S_k grad f_k(x)``,
+    ``u = -u_max B / |B|``, ``Lambda_k = (1 + |k|^2)^-1.5``, with ``n_coefficients`` basis
+    functions per axis on the map bounds. Positions stay in the bounds (clipped). The
+    ergodic metric ``phi(t) = sum_k Lambda_k (S_k(t) / t)^2`` is returned per step.
+    ``radius`` sets the raster the map's coefficients are taken on (cell <= r/5)."""
+    _check(radius, spacing, budget)
+    if n_coefficients < 2:
+        raise ValueError(f"need at least 2 coefficients per axis, got {n_coefficients}")
+    raster = CoverageRaster(umap, radius, cell)
+    b = raster.bounds
+    w1, w2, norm, mu = _smc_coefficients(raster, n_coefficients)
+    ks = np.arange(n_coefficients)
+    lam = (1.0 + ks[:, None] ** 2 + ks[None, :] ** 2) ** -1.5
+    lam_norm = lam * norm  # the basis normalization folds into the weights
+    n_steps = int(math.ceil(budget / spacing - 1e-9))
+    pos = _start(start)
+    lo, hi = np.array([b[0], b[2]]), np.array([b[1], b[3]])
+    out = np.empty((n_steps + 1, 2))
+    metric = np.empty(n_steps + 1)
+    out[0] = pos
+    # Z_k = int f_k dt / norm_k (unnormalized basis), so S_k = norm_k Z_k - t mu_k
+    z = np.zeros((n_coefficients, n_coefficients))
+    t = 0.0
+    direction = np.zeros(2)
+    dt = spacing
+    for n in range(n_steps + 1):
+        a1, a2 = w1 * (pos[0] - b[0]), w2 * (pos[1] - b[2])
+        c1, s1, c2, s2 = np.cos(a1), np.sin(a1), np.cos(a2), np.sin(a2)
+        z += dt * np.outer(c1, c2)
+        t += dt
+        s = norm * z - t * mu  # S_k
+        metric[n] = float((lam * s * s).sum()) / (t * t)
+        if n == n_steps:
+            break
+        ls = lam_norm * s  # Lambda_k S_k / h_k
+        grad = np.array([-(w1 * s1) @ ls @ c2, -c1 @ ls @ (w2 * s2)])
+        g = float(np.hypot(*grad))
+        outside = np.clip(pos, lo, hi) - pos
+        if outside.any():  # a start outside the bounds: fly straight in first
+            direction = outside / float(np.hypot(*outside))
+        elif g > 1e-15:
+            direction = -grad / g
+        elif not direction.any():  # only at a fixed point: head for the map's centroid
+            p = raster.mass / raster.total_mass
+            centroid = np.array([p.sum(axis=1) @ raster.north, p.sum(axis=0) @ raster.east])
+            d = centroid - pos
+            direction = d / max(float(np.hypot(*d)), 1e-12) if d.any() else np.array([1.0, 0.0])
+        step = pos + spacing * direction
+        pos = step if outside.any() else np.clip(step, lo, hi)
+        out[n + 1] = pos
+    return ErgodicRun(out, metric)
+
+
+def random_walk(
+    bounds, start, budget: float, rng: np.random.Generator, spacing: float = DEFAULT_SPACING, turn_std: float = 0.5
+) -> np.ndarray:
+    """A constant-speed random walk: the heading diffuses by ``turn_std`` rad per sqrt(metre)
+    and reflects off the ``bounds``; (M, 2) positions every ``spacing`` m up to ``budget`` m."""
+    lo = np.array([bounds[0], bounds[2]], dtype=float)
+    hi = np.array([bounds[1], bounds[3]], dtype=float)
+    n = int(math.ceil(budget / spacing - 1e-9))
+    turns = rng.normal(0.0, turn_std * math.sqrt(spacing), n)
+    heading = rng.uniform(0.0, 2.0 * math.pi)
+    pos = _start(start).copy()
+    out = np.empty((n + 1, 2))
+    out[0] = pos
+    for k in range(n):
+        heading += turns[k]
+        v = np.array([math.cos(heading), math.sin(heading)])
+        nxt = pos + spacing * v
+        for ax in (0, 1):
+            if not lo[ax] <= nxt[ax] <= hi[ax]:
+                v[ax] = -v[ax]
+                nxt[ax] = pos[ax] + spacing * v[ax]
+        heading = math.atan2(v[1], v[0])
+        pos = np.clip(nxt, lo, hi)
+        out[k + 1] = pos
+    return out

@@ -1,0 +1,333 @@
+"""Measures of a flight: the surveillance score (SPEC §1, eq. 1.2), its upper bound, tracking error.
+
+Frames and units: positions are (north, east) in metres in the map plane of the local NED
+frame; a sensor footprint is a disc of radius ``r`` metres; map values are uncertainty per
+square metre, so a raster cell holds ``value * cell_area`` of mass.
+
+The surveillance score of one map (SPEC §1, choice): ``covered mass / total mass`` on a raster
+over the map bounds with cells of at most ``r / 5``. The union of footprints counts an area
+once; a new map starts a new union (``mission_scores``). Disc edges are anti-aliased (a cell
+on the rim counts the fraction of it inside the disc, to first order), so the area of one disc
+on the raster is within about 1 % of ``pi r^2``.
+
+The baselines (lawnmower, greedy, ergodic) live in ``companion.baselines`` and are re-exported
+here. Pure numpy, deterministic, no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Iterable
+
+import numpy as np
+
+__all__ = [
+    "CoverageRaster",
+    "surveillance_score",
+    "trajectory_score",
+    "score_curve",
+    "upper_bound",
+    "mission_scores",
+    "polyline_length",
+    "resample_polyline",
+    "truncate_polyline",
+    "tracking_rmse",
+    "tracking_max",
+    "tracking_summary",
+    # re-exported from companion.baselines
+    "lawnmower",
+    "lawnmower_length",
+    "greedy",
+    "ergodic",
+    "random_walk",
+]
+
+_BASELINES = ("lawnmower", "lawnmower_length", "greedy", "ergodic", "random_walk", "ErgodicRun")
+
+# Points x stencil cells stamped per chunk; bounds the temporaries of a long trajectory.
+_STAMP_ELEMENTS = 1 << 20
+
+
+def __getattr__(name: str):
+    """Re-export the baselines lazily (``companion.baselines`` imports this module)."""
+    if name in _BASELINES:
+        from companion import baselines
+
+        return getattr(baselines, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+# -- polylines ---------------------------------------------------------------------------
+def _as_path(xy) -> np.ndarray:
+    pts = np.asarray(xy, dtype=float)
+    if pts.ndim == 1 and pts.shape == (2,):
+        pts = pts[None, :]
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"a path must be an (N, 2) array of (north, east) metres, got shape {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError("a path contains NaN or infinite positions")
+    return pts
+
+
+def _arc_lengths(pts: np.ndarray) -> np.ndarray:
+    """Cumulative length (m) at each vertex of a polyline, starting at 0."""
+    if len(pts) < 2:
+        return np.zeros(len(pts))
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+
+
+def polyline_length(xy) -> float:
+    """Length in metres of the polyline through the (N, 2) positions ``xy``."""
+    pts = _as_path(xy)
+    return float(_arc_lengths(pts)[-1]) if len(pts) else 0.0
+
+
+def resample_polyline(xy, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points every ``spacing`` metres (or closer) along a polyline, ends included.
+
+    Returns ``(points (M, 2), arc_length (M,))``; the samples are equally spaced in arc
+    length, so consecutive samples are at most ``spacing`` apart.
+    """
+    if not spacing > 0:
+        raise ValueError(f"spacing must be positive, got {spacing}")
+    pts = _as_path(xy)
+    s = _arc_lengths(pts)
+    if len(pts) == 0:
+        return pts.copy(), s
+    keep = np.concatenate([[True], np.diff(s) > 0])  # drop repeated vertices
+    pts, s = pts[keep], s[keep]
+    total = s[-1]
+    if total == 0:
+        return pts[:1].copy(), np.zeros(1)
+    n = int(math.ceil(total / spacing - 1e-9))
+    t = np.linspace(0.0, total, n + 1)
+    out = np.stack([np.interp(t, s, pts[:, 0]), np.interp(t, s, pts[:, 1])], axis=1)
+    return out, t
+
+
+def truncate_polyline(xy, length: float) -> np.ndarray:
+    """The first ``length`` metres of a polyline (its vertices, with an interpolated end)."""
+    pts = _as_path(xy)
+    s = _arc_lengths(pts)
+    if len(pts) < 2 or length >= s[-1]:
+        return pts.copy()
+    length = max(0.0, float(length))
+    k = int(np.searchsorted(s, length, side="right"))  # s[k-1] <= length < s[k]
+    seg = s[k] - s[k - 1]
+    end = pts[k - 1] + (pts[k] - pts[k - 1]) * ((length - s[k - 1]) / seg)
+    return np.vstack([pts[:k], end[None, :]])
+
+
+# -- the coverage raster -----------------------------------------------------------------
+class CoverageRaster:
+    """A raster over ``bounds`` (default the map's) holding the map's mass per cell and the
+    covered share of each cell (the union of the sensor discs stamped so far, eq. 1.2).
+
+    ``radius`` is the footprint radius r (m); ``cell`` the largest allowed cell size (m),
+    default and maximum ``r / 5`` (SPEC §1). The cells are chosen to tile the bounds exactly,
+    so they are at most ``cell`` on a side. Cell centres sample the map (midpoint rule).
+    """
+
+    def __init__(self, umap, radius: float, cell: float | None = None, bounds=None):
+        r = float(radius)
+        if not (np.isfinite(r) and r > 0):
+            raise ValueError(f"sensor radius must be a positive number of metres, got {radius!r}")
+        c = r / 5.0 if cell is None else float(cell)
+        if not (np.isfinite(c) and 0 < c <= r / 5.0 * (1 + 1e-9)):
+            raise ValueError(f"raster cell must be in (0, r/5 = {r / 5:g}] m, got {cell!r}")
+        b = tuple(float(v) for v in (umap.bounds if bounds is None else bounds))
+        if len(b) != 4 or not (b[0] < b[1] and b[2] < b[3]):
+            raise ValueError(f"bounds must be (north_min, north_max, east_min, east_max), got {b}")
+        self.radius = r
+        self.bounds = b
+        self.shape = (int(math.ceil((b[1] - b[0]) / c - 1e-9)), int(math.ceil((b[3] - b[2]) / c - 1e-9)))
+        self.cell_north = (b[1] - b[0]) / self.shape[0]
+        self.cell_east = (b[3] - b[2]) / self.shape[1]
+        self.cell_area = self.cell_north * self.cell_east
+        self._edge = math.sqrt(self.cell_area)  # width of the anti-aliased rim
+        self.north = b[0] + self.cell_north * (np.arange(self.shape[0]) + 0.5)
+        self.east = b[2] + self.cell_east * (np.arange(self.shape[1]) + 0.5)
+        density = np.empty(self.shape)
+        rows = max(1, (1 << 18) // self.shape[1])
+        for i in range(0, self.shape[0], rows):
+            nn, ee = np.meshgrid(self.north[i : i + rows], self.east, indexing="ij")
+            density[i : i + rows] = umap.value(np.stack([nn, ee], axis=-1))
+        if not np.all(np.isfinite(density)) or np.any(density < 0):
+            raise ValueError("the map has NaN, infinite or negative values on the raster")
+        self.density = density  # map value at the cell centres (per m^2)
+        self.mass = density * self.cell_area  # mass per cell
+        self.total_mass = float(self.mass.sum())
+        if not self.total_mass > 0:
+            raise ValueError("the map has zero mass over the raster")
+        self.coverage = np.zeros(self.shape)  # covered share of each cell, in [0, 1]
+        self._sorted_mass: np.ndarray | None = None
+        half = r + self._edge
+        self._win = (int(math.ceil(2 * half / self.cell_north)) + 2, int(math.ceil(2 * half / self.cell_east)) + 2)
+
+    @property
+    def sample_spacing(self) -> float:
+        """Largest spacing (m) of samples along a path: half the smaller cell side."""
+        return 0.5 * min(self.cell_north, self.cell_east)
+
+    def reset(self) -> None:
+        """Forget what was covered (a new map starts a new union, SPEC §1)."""
+        self.coverage[:] = 0.0
+
+    def footprint(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """Flat cell indices and covered shares of the discs at ``points`` (M, 2) (unreduced)."""
+        pts = _as_path(points)
+        wn, we = self._win
+        i0 = np.floor((pts[:, 0] - self.bounds[0]) / self.cell_north - 0.5 - wn / 2.0 + 1).astype(np.intp)
+        j0 = np.floor((pts[:, 1] - self.bounds[2]) / self.cell_east - 0.5 - we / 2.0 + 1).astype(np.intp)
+        ii = i0[:, None] + np.arange(wn)  # (M, wn)
+        jj = j0[:, None] + np.arange(we)  # (M, we)
+        dn = self.bounds[0] + self.cell_north * (ii + 0.5) - pts[:, :1]
+        de = self.bounds[2] + self.cell_east * (jj + 0.5) - pts[:, 1:]
+        d = np.sqrt(dn[:, :, None] ** 2 + de[:, None, :] ** 2)
+        w = np.clip((self.radius - d) / self._edge + 0.5, 0.0, 1.0)
+        ok = (ii >= 0) & (ii < self.shape[0])
+        okj = (jj >= 0) & (jj < self.shape[1])
+        mask = (w > 0) & ok[:, :, None] & okj[:, None, :]
+        flat = (ii[:, :, None] * self.shape[1] + jj[:, None, :])[mask]
+        return flat, w[mask]
+
+    def stamp_points(self, points) -> None:
+        """Add the discs of radius r centred at ``points`` (M, 2) to the covered union."""
+        pts = _as_path(points)
+        if len(pts) == 0:
+            return
+        step = max(1, _STAMP_ELEMENTS // (self._win[0] * self._win[1]))
+        cov = self.coverage.reshape(-1)
+        for k in range(0, len(pts), step):
+            flat, w = self.footprint(pts[k : k + step])
+            np.maximum.at(cov, flat, w)
+
+    def stamp_path(self, path_xy) -> None:
+        """Add the area swept by the disc moving along the polyline ``path_xy`` (N, 2)."""
+        self.stamp_points(resample_polyline(path_xy, self.sample_spacing)[0])
+
+    def covered_mass(self) -> float:
+        return float((self.coverage * self.mass).sum())
+
+    def covered_fraction(self) -> float:
+        """The surveillance score: covered mass / total mass, in [0, 1]."""
+        return min(1.0, self.covered_mass() / self.total_mass)
+
+    def covered_area(self) -> float:
+        """Area (m^2) of the covered union, as seen by the raster."""
+        return float(self.coverage.sum() * self.cell_area)
+
+    def upper_bound(self, path_length) -> np.ndarray | float:
+        """Most mass fraction a path of length ``l`` can cover: a disc of radius r sweeps at
+        most ``2 r l + pi r^2`` m^2, and the densest area of that size holds at most the sum of
+        the heaviest cells up to that area (the last one in part). Scalar or array in."""
+        if self._sorted_mass is None:
+            self._sorted_mass = np.concatenate([[0.0], np.cumsum(np.sort(self.mass.reshape(-1))[::-1])])
+        cum = self._sorted_mass
+        l = np.maximum(np.asarray(path_length, dtype=float), 0.0)
+        cells = (2.0 * self.radius * l + math.pi * self.radius**2) / self.cell_area
+        n = cum.size - 1
+        k = np.minimum(np.floor(cells).astype(np.intp), n)
+        frac = np.where(k < n, cells - k, 0.0)
+        nxt = cum[np.minimum(k + 1, n)] - cum[k]
+        out = np.minimum(1.0, (cum[k] + frac * nxt) / self.total_mass)
+        return float(out) if out.ndim == 0 else out
+
+
+# -- scores --------------------------------------------------------------------------------
+def surveillance_score(umap, points_xy, radius: float, cell: float | None = None) -> float:
+    """SPEC §1 over waypoint discs: mass under the union of discs C(phi_n, r) / total mass."""
+    raster = CoverageRaster(umap, radius, cell)
+    raster.stamp_points(points_xy)
+    return raster.covered_fraction()
+
+
+def trajectory_score(umap, trajectory_xy, radius: float, cell: float | None = None) -> float:
+    """SPEC §1 over the flown trajectory: the sensor sees continuously, so the positions
+    (N, 2) are joined by straight segments and sampled closer than half a cell."""
+    raster = CoverageRaster(umap, radius, cell)
+    raster.stamp_path(trajectory_xy)
+    return raster.covered_fraction()
+
+
+def score_curve(umap, path_xy, radius: float, lengths, cell: float | None = None) -> np.ndarray:
+    """Trajectory score of the first ``l`` metres of ``path_xy`` for each ``l`` in ``lengths``.
+
+    Lengths beyond the path's own length give the score of the whole path. Non-decreasing in
+    ``l`` by construction (the union only grows). Returns an array shaped like ``lengths``.
+    """
+    raster = CoverageRaster(umap, radius, cell)
+    return _curve_on(raster, path_xy, lengths)
+
+
+def _curve_on(raster: CoverageRaster, path_xy, lengths) -> np.ndarray:
+    ls = np.asarray(lengths, dtype=float)
+    flat = ls.reshape(-1)
+    pts, s = resample_polyline(path_xy, raster.sample_spacing)
+    out = np.empty(flat.shape)
+    done = 0  # samples stamped so far
+    for idx in np.argsort(flat, kind="stable"):
+        l = flat[idx]
+        upto = int(np.searchsorted(s, l, side="right"))
+        if upto > done:
+            raster.stamp_points(pts[done:upto])
+            done = upto
+        if done < len(pts) and done > 0 and s[done - 1] < l:  # the interpolated end point
+            a = (l - s[done - 1]) / (s[done] - s[done - 1])
+            raster.stamp_points(pts[done - 1] + a * (pts[done] - pts[done - 1]))
+        out[idx] = raster.covered_fraction()
+    return out.reshape(ls.shape)
+
+
+def upper_bound(umap, path_length, radius: float, cell: float | None = None):
+    """The physical limit of the score for a path of length ``path_length`` m (scalar or
+    array): the mass of the densest area ``2 r l + pi r^2`` over the total (see
+    ``CoverageRaster.upper_bound``)."""
+    return CoverageRaster(umap, radius, cell).upper_bound(path_length)
+
+
+def mission_scores(segments: Iterable, radius: float, cell: float | None = None) -> list[float]:
+    """Eq. 1.2 over a mission: ``segments`` yields ``(map, trajectory_xy)`` for each map in
+    turn; each map's union starts empty. Returns the score of each map (the objective of
+    eq. 1.2 in SPEC §1's fractional form is their sum)."""
+    return [trajectory_score(umap, xy, radius, cell) for umap, xy in segments]
+
+
+# -- tracking ------------------------------------------------------------------------------
+def _error_norms(errors) -> np.ndarray:
+    e = np.asarray(errors, dtype=float)
+    if e.ndim == 0:
+        e = e.reshape(1)
+    norms = np.abs(e) if e.ndim == 1 else np.sqrt((e.reshape(e.shape[0], -1) ** 2).sum(axis=1))
+    norms = norms[np.isfinite(norms)]
+    if norms.size == 0:
+        raise ValueError("no finite tracking errors")
+    return norms
+
+
+def tracking_rmse(errors) -> float:
+    """Root mean square of tracking errors: (N,) signed scalars or (N, d) vectors (m)."""
+    n = _error_norms(errors)
+    return float(np.sqrt(np.mean(n * n)))
+
+
+def tracking_max(errors) -> float:
+    """Largest tracking error norm (m)."""
+    return float(_error_norms(errors).max())
+
+
+def tracking_summary(errors) -> dict:
+    """RMSE, mean, 95th percentile and max of the error norms (m), and the sample count.
+
+    Non-finite samples (e.g. before the first pose) are left out and counted."""
+    e = np.asarray(errors, dtype=float)
+    n = _error_norms(e)
+    total = 1 if e.ndim == 0 else e.shape[0]
+    return {
+        "rmse": float(np.sqrt(np.mean(n * n))),
+        "mean": float(n.mean()),
+        "p95": float(np.percentile(n, 95)),
+        "max": float(n.max()),
+        "samples": int(n.size),
+        "dropped": int(total - n.size),
+    }
