@@ -1,0 +1,58 @@
+"""MAVLink I/O of the companion: URLs, transport, the ``Vehicle`` (pymavlink or MAVSDK).
+
+``open_vehicle(url, config)`` is the entry point: it returns a ``Vehicle`` (pymavlink
+backend) or a ``MavsdkVehicle`` (MAVSDK v4 backend) according to ``config.backend``; both
+offer the same interface (``connect``, ``poses``, ``arm``, ``set_mode``, ``takeoff``,
+``land``, ``hold``, ``disarm``, ``send_attitude_target``, ``heartbeat_age``, ``pose_age``,
+``drop_counts``, ``stats``, ``close``). Only this package touches MAVLink on the companion
+side.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from companion.config import LinkConfig
+from companion.mavlink_io.errors import CommandError, LinkError, SigningKeyError, UrlError
+from companion.mavlink_io.pose import Pose
+from companion.mavlink_io.setpoint import SetpointError, SetpointLimits
+from companion.mavlink_io.signing import SigningConfig, load_key_env, load_key_file
+from companion.mavlink_io.tlog import TlogWriter
+from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
+from companion.mavlink_io.urls import MavlinkUrl, parse_url
+from companion.mavlink_io.vehicle import Vehicle
+
+__all__ = [
+    "open_vehicle", "Vehicle", "MavsdkVehicle", "Pose", "CommandError", "LinkError",
+    "UrlError", "SigningKeyError", "SetpointError", "SetpointLimits", "SigningConfig",
+    "load_key_file", "load_key_env", "TlogWriter", "MavlinkTransport", "MavlinkUrl",
+    "parse_url",
+]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "MavsdkVehicle":  # lazy: importing mavsdk loads its native core
+        from companion.mavlink_io.mavsdk_backend import MavsdkVehicle
+        return MavsdkVehicle
+    raise AttributeError(name)
+
+
+async def open_vehicle(url: str | MavlinkUrl, config: LinkConfig | None = None, *,
+                       signing: SigningConfig | None = None,
+                       frame_observer: FrameObserver | None = None,
+                       limits: SetpointLimits | None = None) -> Any:
+    """Open the link with the backend named by ``config.backend`` ("pymavlink" | "mavsdk").
+
+    The URL is parsed first (``UrlError`` for a bad one), the signing key (from ``signing``
+    or ``config.signing_key_file``/``signing_key_env``) loaded (``SigningKeyError``). The
+    returned vehicle is not connected yet: ``await vehicle.connect()``.
+    """
+    config = config or LinkConfig()
+    if isinstance(url, str):
+        url = parse_url(url)
+    if config.backend == "mavsdk":
+        from companion.mavlink_io.mavsdk_backend import MavsdkVehicle
+        return await MavsdkVehicle.open(url, config, signing=signing,
+                                        frame_observer=frame_observer, limits=limits)
+    return await Vehicle.open(url, config, signing=signing, frame_observer=frame_observer,
+                              limits=limits)

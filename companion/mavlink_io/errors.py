@@ -71,7 +71,9 @@ class CommandError(RuntimeError):
         self.result = result
         self.statustext = statustext
         self.backend_result = backend_result
-        if result is None:
+        if result is None and backend_result not in (None, "TIMEOUT"):
+            what = "refused before any COMMAND_ACK"
+        elif result is None:
             what = "no final COMMAND_ACK (timeout)"
         else:
             what = f"MAV_RESULT_{MAV_RESULT_NAMES.get(result, str(result))} ({result})"
@@ -86,5 +88,5 @@ class CommandError(RuntimeError):
 
     @property
     def timed_out(self) -> bool:
-        """True when the command was never acknowledged (no MAV_RESULT)."""
-        return self.result is None
+        """True when the command was sent but never acknowledged."""
+        return self.result is None and self.backend_result in (None, "TIMEOUT")

@@ -235,16 +235,17 @@ class MavlinkTransport:
     # ------------------------------------------------------------------ sending
     def send(self, msg: Any) -> bool:
         """Pack and write ``msg`` now (never blocks). False if there is no peer yet."""
-        if self.closed:
-            return False
-        if self.peer is None:
-            self.counters["tx_no_peer"] += 1
+        if self.closed or self.peer is None:
+            self.counters["tx_no_peer" if not self.closed else "tx_closed"] += 1
             return False
         frame = self.codec.encode(msg)
         return self.send_frame(frame)
 
     def send_frame(self, frame: bytes) -> bool:
-        """Write one already packed frame (observers see it)."""
+        """Write one already packed frame (observers see it). False if closed or no peer."""
+        if self.closed or self.peer is None:
+            self.counters["tx_no_peer" if not self.closed else "tx_closed"] += 1
+            return False
         try:
             if self._udp is not None:
                 self._udp.sendto(frame, self.peer)
@@ -255,7 +256,7 @@ class MavlinkTransport:
             else:
                 self.counters["tx_no_peer"] += 1
                 return False
-        except OSError as exc:
+        except (OSError, TypeError, AttributeError) as exc:  # AttributeError: socket gone
             self.counters["socket_errors"] += 1
             log.debug("send failed: %s", exc)
             return False

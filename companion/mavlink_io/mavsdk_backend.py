@@ -1,0 +1,431 @@
+"""``MavsdkVehicle``: the ``Vehicle`` interface over MAVSDK v4 (native binding).
+
+What goes through MAVSDK: autopilot discovery (``first_autopilot``), stream rates
+(``Telemetry.set_rate_*``), state (``Telemetry`` armed / flight mode / landed state /
+status text subscriptions), commands (``Action.arm/disarm/takeoff/land/hold``,
+``Offboard.start/stop``; other PX4 modes as DO_SET_MODE through
+``MavlinkDirect.send_command``, which waits for the final ack), setpoints
+(``Offboard.set_attitude``: roll/pitch/yaw in degrees + thrust, ZYX Euler angles of our
+quaternion), and the pose (LOCAL_POSITION_NED and ATTITUDE_QUATERNION as delivered by
+``MavlinkDirect.subscribe_message``, so the pose keeps the autopilot's ``time_boot_ms``;
+MAVSDK's ``position_velocity_ned`` has no timestamp). MAVSDK's errors become the same
+``CommandError`` (with the MAVSDK result name in ``backend_result``).
+
+The link itself is our ``MavlinkTransport`` bridged into MAVSDK over ``raw://`` (see
+``mavsdk_bridge.py``): same URLs, frame observers (.tlog), drop counters, signing.
+
+Differences from the pymavlink backend, by MAVSDK's design: MAVSDK re-sends the last
+offboard setpoint at 20 Hz on its own, so a stalled companion does not trigger PX4's
+offboard-loss failsafe while the process lives (``close()`` stops offboard); ``set_mode
+("OFFBOARD")`` needs a setpoint sent first (MAVSDK refuses with NO_SETPOINT_SET otherwise).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import math
+import time
+from types import SimpleNamespace
+from typing import Any, AsyncIterator, Callable
+
+from companion.config import LinkConfig
+from companion.mavlink_io.errors import CommandError, LinkError
+from companion.mavlink_io.mavsdk_bridge import RawBridge
+from companion.mavlink_io.pose import Pose, PoseAssembler
+from companion.mavlink_io.px4_modes import encode_px4_mode
+from companion.mavlink_io.setpoint import (SetpointLimits, check_attitude_setpoint,
+                                           quaternion_to_euler)
+from companion.mavlink_io.signing import SigningConfig
+from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
+from companion.mavlink_io.urls import MavlinkUrl
+from companion.mavlink_io.vehicle import LANDED_STATES, _PoseSubscription, signing_from_config
+
+__all__ = ["MavsdkVehicle"]
+
+log = logging.getLogger(__name__)
+
+#: MAVSDK ActionResult / OffboardResult / MavlinkDirectResult name -> MAV_RESULT (None: no ack).
+_RESULT_TO_MAV = {"COMMAND_DENIED": 2, "COMMAND_DENIED_LANDED_STATE_UNKNOWN": 2,
+                  "COMMAND_DENIED_NOT_LANDED": 2, "BUSY": 1, "UNSUPPORTED": 3, "FAILED": 4}
+_FLIGHT_MODES = {"READY": "AUTO.READY", "TAKEOFF": "AUTO.TAKEOFF", "HOLD": "AUTO.LOITER",
+                 "MISSION": "AUTO.MISSION", "RETURN_TO_LAUNCH": "AUTO.RTL", "LAND": "AUTO.LAND",
+                 "OFFBOARD": "OFFBOARD", "FOLLOW_ME": "AUTO.FOLLOW_TARGET", "MANUAL": "MANUAL",
+                 "ALTCTL": "ALTCTL", "POSCTL": "POSCTL", "ACRO": "ACRO",
+                 "STABILIZED": "STABILIZED", "RATTITUDE": "RATTITUDE"}
+_LANDED = {"UNKNOWN": "UNDEFINED", "ON_GROUND": "ON_GROUND", "IN_AIR": "IN_AIR",
+           "TAKING_OFF": "TAKEOFF", "LANDING": "LANDING"}
+
+
+def _num(value: Any) -> float:
+    """A JSON number as float; anything else (null, string) as NaN so validation drops it."""
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) \
+        else math.nan
+
+
+class MavsdkVehicle:
+    """The MAVSDK backend of the vehicle interface (see module docstring)."""
+
+    backend = "mavsdk"
+
+    def __init__(self, transport: MavlinkTransport, config: LinkConfig,
+                 limits: SetpointLimits | None = None) -> None:
+        import mavsdk  # the native binding; imported here so the pymavlink path never needs it
+
+        self._mavsdk_mod = mavsdk
+        self.config = config
+        self.transport = transport
+        self.limits = limits or SetpointLimits()
+        self.autopilot: tuple[int, int] | None = None
+        self.armed = False
+        self.flight_mode = "UNKNOWN"
+        self.landed_state = "UNDEFINED"
+        self.pose: Pose | None = None
+        self.last_heartbeat_monotonic: float | None = None
+        self.last_statustext: tuple[float, str] | None = None
+        self.dropped: dict[str, int] = {}
+        self._assembler = PoseAssembler("local_position")
+        self._subs: list[_PoseSubscription] = []
+        self._state_changed = asyncio.Event()
+        self._tasks: list[asyncio.Task] = []
+        self._closed = False
+        self._t0 = time.monotonic()
+        self._loop = asyncio.get_running_loop()
+        self._core = mavsdk.Mavsdk(mavsdk.Configuration.create_manual(
+            config.system_id, config.component_id, True))
+        self._bridge = RawBridge(self._core, transport, self._loop)
+        transport.set_message_handler(self._on_link_message)
+        self._system: Any = None
+        self._action = self._offboard = None
+        self._telemetry = self._direct = None
+        self._offboard_active = False
+
+    @classmethod
+    async def open(cls, url: str | MavlinkUrl, config: LinkConfig | None = None, *,
+                   signing: SigningConfig | None = None,
+                   frame_observer: FrameObserver | None = None,
+                   limits: SetpointLimits | None = None) -> "MavsdkVehicle":
+        """Open the link and start MAVSDK's core on it (``connect()`` waits for PX4)."""
+        config = config or LinkConfig()
+        if signing is None:
+            signing = signing_from_config(config)
+        transport = await MavlinkTransport.open(url, config.system_id, config.component_id,
+                                                signing=signing, dialect=config.dialect)
+        if frame_observer is not None:
+            transport.add_frame_observer(frame_observer)
+        return cls(transport, config, limits)
+
+    def _count(self, reason: str) -> None:
+        self.dropped[reason] = self.dropped.get(reason, 0) + 1
+
+    # ------------------------------------------------------------------ link
+    def add_frame_observer(self, observer: FrameObserver) -> None:
+        self.transport.add_frame_observer(observer)
+
+    def _on_link_message(self, msg: Any) -> None:
+        # Link health only: the autopilot's HEARTBEAT as decoded by our codec.
+        if msg.get_msgId() == 0 and msg.autopilot != 8 and (
+                self.autopilot is None or msg.get_srcSystem() == self.autopilot[0]):
+            self.last_heartbeat_monotonic = time.monotonic()
+
+    async def connect(self, timeout_s: float | None = None) -> None:
+        """Discover the autopilot through MAVSDK, set stream rates, start subscriptions."""
+        from mavsdk.asyncio import System
+        from mavsdk.asyncio.plugins.action import ActionAsync
+        from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
+        from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+        from mavsdk.plugins.offboard import Offboard
+
+        timeout = self.config.connect_timeout_s if timeout_s is None else timeout_s
+        fut = self._loop.create_future()
+
+        def found(system: Any) -> None:
+            self._loop.call_soon_threadsafe(lambda: fut.done() or fut.set_result(system))
+
+        handle = self._core.first_autopilot_async(timeout, found)
+        try:
+            raw = await asyncio.wait_for(fut, timeout + 1.0)
+        except asyncio.TimeoutError:
+            raw = None
+        finally:
+            self._core.cancel_first_autopilot(handle)
+        if raw is None:
+            raise LinkError(f"MAVSDK found no autopilot on {self.transport.url.text} within "
+                            f"{timeout:g} s")
+        self._system = System(raw)
+        sysid = await self._system.get_system_id()
+        if self.config.target_system and sysid != self.config.target_system:
+            raise LinkError(f"autopilot has system id {sysid}, expected "
+                            f"{self.config.target_system}")
+        self.autopilot = (sysid, 1)
+        self._action = ActionAsync(self._system)
+        # One Offboard plugin object (MAVSDK keeps the setpoint per object): the sync one,
+        # so set_attitude is a direct call; start/stop run in an executor.
+        self._offboard = Offboard(raw)
+        self._telemetry = TelemetryAsync(self._system)
+        self._direct = MavlinkDirectAsync(self._system)
+        for coro in (self._pose_messages("ATTITUDE_QUATERNION"),
+                     self._pose_messages("LOCAL_POSITION_NED"), self._state_streams()):
+            self._tasks.append(self._loop.create_task(coro))
+        await self._set_rates()
+
+    async def _set_rates(self) -> None:
+        tel = self._telemetry
+        for name, call, rate in (
+                ("position_velocity_ned", tel.set_rate_position_velocity_ned,
+                 self.config.pose_rate_hz),
+                ("attitude_quaternion", tel.set_rate_attitude_quaternion, self.config.pose_rate_hz),
+                ("landed_state", tel.set_rate_landed_state, self.config.status_rate_hz)):
+            try:
+                await call(rate)
+            except Exception as exc:  # noqa: BLE001 - a refused rate is logged, not fatal
+                self._count("stream_request_failed")
+                log.warning("MAVSDK set_rate_%s failed: %s", name, exc)
+
+    async def _pose_messages(self, name: str) -> None:
+        async for m in self._direct.subscribe_message(name):
+            if self.autopilot is None or (m.system_id, m.component_id) != self.autopilot:
+                self._count("other_system")
+                continue
+            try:
+                f = json.loads(m.fields_json)
+                if name == "ATTITUDE_QUATERNION":
+                    self._assembler.attitude(SimpleNamespace(
+                        time_boot_ms=int(f["time_boot_ms"]), q1=_num(f.get("q1")),
+                        q2=_num(f.get("q2")), q3=_num(f.get("q3")), q4=_num(f.get("q4"))))
+                    continue
+                msg = SimpleNamespace(time_boot_ms=int(f["time_boot_ms"]),
+                                      **{k: _num(f.get(k)) for k in ("x", "y", "z",
+                                                                     "vx", "vy", "vz")})
+            except (ValueError, KeyError, TypeError):
+                self._count("bad_json")
+                continue
+            pose = self._assembler.local_position(msg, time.monotonic())
+            if pose is not None:
+                self.pose = pose
+                for sub in self._subs:
+                    if len(sub.items) == sub.items.maxlen:
+                        self._count("pose_overrun")
+                    sub.items.append(pose)
+                    sub.event.set()
+
+    async def _state_streams(self) -> None:
+        async def armed() -> None:
+            async for value in self._telemetry.subscribe_armed():
+                self.armed = bool(value)
+                self._state_changed.set()
+
+        async def mode() -> None:
+            async for value in self._telemetry.subscribe_flight_mode():
+                self.flight_mode = _FLIGHT_MODES.get(value.name, "UNKNOWN")
+                self._state_changed.set()
+
+        async def landed() -> None:
+            async for value in self._telemetry.subscribe_landed_state():
+                self.landed_state = _LANDED.get(value.name, "UNDEFINED")
+                self._state_changed.set()
+
+        async def text() -> None:
+            async for value in self._telemetry.subscribe_status_text():
+                clean = "".join(c for c in str(value.text) if c.isprintable())[:200]
+                self.last_statustext = (time.monotonic(), clean)
+
+        await asyncio.gather(armed(), mode(), landed(), text())
+
+    # ------------------------------------------------------------------ state
+    def heartbeat_age(self) -> float:
+        t = self.last_heartbeat_monotonic
+        return math.inf if t is None else time.monotonic() - t
+
+    def pose_age(self) -> float:
+        return math.inf if self.pose is None else time.monotonic() - self.pose.received_monotonic_s
+
+    def drop_counts(self) -> dict[str, int]:
+        out = dict(self.transport.dropped)
+        for src in (self._assembler.dropped, self.dropped):
+            for k, v in src.items():
+                out[k] = out.get(k, 0) + v
+        return out
+
+    def stats(self) -> dict[str, Any]:
+        codec = self.transport.codec
+        return {"rx_frames": codec.rx_frames, "tx_frames": codec.tx_frames,
+                "poses": self._assembler.accepted, "to_mavsdk": self._bridge.to_mavsdk,
+                "from_mavsdk": self._bridge.to_vehicle, "link": dict(self.transport.counters),
+                "dropped": self.drop_counts()}
+
+    async def poses(self, maxlen: int = 1) -> AsyncIterator[Pose]:
+        sub = _PoseSubscription(maxlen)
+        self._subs.append(sub)
+        try:
+            while True:
+                while not sub.items:
+                    if self._closed:
+                        raise LinkError("vehicle closed")
+                    sub.event.clear()
+                    await sub.event.wait()
+                yield sub.items.popleft()
+        finally:
+            self._subs.remove(sub)
+
+    async def next_pose(self, timeout_s: float | None = None) -> Pose:
+        gen = self.poses()
+        try:
+            return await asyncio.wait_for(gen.__anext__(), timeout_s)
+        except asyncio.TimeoutError:
+            raise LinkError(f"no pose within {timeout_s:g} s") from None
+        finally:
+            await gen.aclose()
+
+    async def wait_for(self, predicate: Callable[[Any], bool], timeout_s: float,
+                       what: str = "condition") -> None:
+        deadline = time.monotonic() + timeout_s
+        while not predicate(self):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or self._closed:
+                raise LinkError(f"timed out after {timeout_s:g} s waiting for {what}")
+            self._state_changed.clear()
+            try:
+                await asyncio.wait_for(self._state_changed.wait(), min(remaining, 0.1))
+            except asyncio.TimeoutError:
+                pass
+
+    # ------------------------------------------------------------------ commands
+    async def _in_thread(self, fn: Callable[[], Any]) -> Any:
+        return await self._loop.run_in_executor(None, fn)
+
+    def _need(self) -> None:
+        if self._system is None:
+            raise LinkError("no autopilot discovered yet (call connect() first)")
+
+    async def _call(self, command: int, name: str, coro: Any) -> Any:
+        started = time.monotonic()
+        try:
+            return await coro
+        except self._mavsdk_mod.MavsdkError as exc:
+            result = getattr(exc, "result", None)
+            rname = getattr(result, "name", str(result))
+            text = self.last_statustext
+            raise CommandError(command, name, _RESULT_TO_MAV.get(rname), 
+                               text[1] if text and text[0] >= started else None,
+                               backend_result=rname) from exc
+
+    async def arm(self) -> None:
+        self._need()
+        await self._call(400, "arm", self._action.arm())
+
+    async def disarm(self, force: bool = False) -> None:
+        self._need()
+        await self._call(400, "disarm", self._action.kill() if force else self._action.disarm())
+
+    async def takeoff(self, altitude_m: float) -> None:
+        """Action.set_takeoff_altitude then Action.takeoff (PX4 AUTO.TAKEOFF)."""
+        if not (isinstance(altitude_m, (int, float)) and math.isfinite(altitude_m)
+                and 0.0 < altitude_m <= 1000.0):
+            raise ValueError(f"takeoff altitude {altitude_m!r} m must be in (0, 1000]")
+        self._need()
+        await self._call(22, "set takeoff altitude",
+                         self._action.set_takeoff_altitude(float(altitude_m)))
+        await self._call(22, "takeoff", self._action.takeoff())
+
+    async def land(self) -> None:
+        self._need()
+        await self._call(21, "land", self._action.land())
+
+    async def hold(self) -> None:
+        self._need()
+        await self._call(176, "hold", self._action.hold())
+
+    async def set_mode(self, mode: str) -> None:
+        """OFFBOARD -> Offboard.start; AUTO.LOITER/LAND/TAKEOFF/RTL -> Action; else DO_SET_MODE."""
+        main, sub = encode_px4_mode(mode)
+        self._need()
+        name = f"set_mode {mode}"
+        if (main, sub) == (6, 0):
+            await self._call(176, name, self._in_thread(self._offboard.start))
+            self._offboard_active = True
+            return
+        if self._offboard_active:
+            self._offboard_active = False
+            try:  # stop MAVSDK's own 20 Hz setpoint resending before leaving OFFBOARD
+                await self._in_thread(self._offboard.stop)
+            except self._mavsdk_mod.MavsdkError:
+                pass
+        actions = {(4, 3): self._action.hold, (4, 6): self._action.land,
+                   (4, 2): self._action.takeoff, (4, 5): self._action.return_to_launch}
+        if (main, sub) in actions:
+            await self._call(176, name, actions[(main, sub)]())
+            return
+        await self.command_long(176, (1.0, float(main), float(sub)), name)
+
+    async def command_long(self, command: int, params: tuple[float, ...], name: str,
+                           timeout_s: float | None = None, retries: int | None = None) -> Any:
+        """COMMAND_LONG through MavlinkDirect.send_command (MAVSDK retries and waits)."""
+        from mavsdk.plugins.mavlink_direct import MavlinkMessage
+
+        self._need()
+        p = [float(v) for v in params] + [0.0] * (7 - len(params))
+        fields = {"target_system": self.autopilot[0], "target_component": self.autopilot[1],
+                  "command": int(command), "confirmation": 0,
+                  **{f"param{i + 1}": (None if math.isnan(v) else v) for i, v in enumerate(p)}}
+        msg = MavlinkMessage("COMMAND_LONG", self.config.system_id, self.config.component_id,
+                             self.autopilot[0], self.autopilot[1], json.dumps(fields))
+        ack = await self._call(command, name, self._direct.send_command(msg))
+        try:
+            result = int(json.loads(ack.fields_json).get("result"))
+        except (ValueError, TypeError, AttributeError):
+            raise CommandError(command, name, None, detail="unreadable COMMAND_ACK") from None
+        if result != 0:
+            text = self.last_statustext
+            raise CommandError(command, name, result, text[1] if text else None)
+        return ack
+
+    # ------------------------------------------------------------------ setpoints
+    def set_setpoint_limits(self, limits: SetpointLimits) -> None:
+        self.limits = limits
+
+    def send_attitude_target(self, q_wxyz: Any, thrust: float,
+                             time_s: float | None = None) -> bool:
+        """Offboard.set_attitude with the guard of the pymavlink backend (``time_s`` unused:
+        MAVSDK stamps SET_ATTITUDE_TARGET itself)."""
+        q, thrust = check_attitude_setpoint(q_wxyz, thrust, self.limits)
+        if self._offboard is None:
+            raise LinkError("no autopilot discovered yet (call connect() first)")
+        from mavsdk.plugins.offboard import Attitude
+
+        roll, pitch, yaw = quaternion_to_euler(q)
+        try:
+            self._offboard.set_attitude(Attitude(math.degrees(roll), math.degrees(pitch),
+                                                      math.degrees(yaw), thrust))
+        except self._mavsdk_mod.MavsdkError:
+            self._count("setpoint_send_failed")
+            return False
+        return True
+
+    # ------------------------------------------------------------------ closing
+    async def close(self) -> None:
+        """Stop offboard resending, subscriptions, the MAVSDK core and the link."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._offboard_active and self._offboard is not None:
+            try:
+                await asyncio.wait_for(self._in_thread(self._offboard.stop), 1.0)
+            except Exception:  # noqa: BLE001 - best effort on the way out
+                pass
+        for task in self._tasks:
+            task.cancel()
+        await asyncio.gather(*self._tasks, return_exceptions=True)
+        for sub in self._subs:
+            sub.event.set()
+        self._state_changed.set()
+        self._bridge.close()
+        await self._loop.run_in_executor(None, self._core.destroy)
+        self.transport.close()
+
+    async def __aenter__(self) -> "MavsdkVehicle":
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
