@@ -7,7 +7,8 @@ our choice, issue 4) runs the waypoint state machine on
 
 where ``c`` is a smooth coverage field in [0, 1]: 1 under what the sensor (radius ``r``) has
 swept, 0 away from it. ``c`` lives on a raster of cell ``s = r / 2`` over the map bounds: a node
-is 1 when it lies within ``r`` of a covered path segment, and ``c`` is the uniform cubic
+is 1 when it lies within ``r`` of a covered path segment (``c`` is about 1/2 at distance ``r``,
+and its integral across a straight swath is ``2 r`` to within a cell), and ``c`` is the uniform cubic
 B-spline blend of the 4x4 nodes around a point (a C2 function: values, gradients and Hessians
 are analytic and bounded, so the optimizers and the supervisor see smooth walls about one
 cell wide instead of a step). Marking a segment and every query touch only a few nodes

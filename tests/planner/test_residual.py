@@ -33,12 +33,21 @@ def test_field_is_one_inside_zero_outside_in_between_near_the_edge():
     f.commit()
     r, s = f.radius, f.cell
     inside = np.array([[x, y] for x in np.linspace(0, 3, 7) for y in np.linspace(-(r - s), r - s, 5)])
-    assert np.all(f.evaluate(inside) > 0.95)
+    assert np.all(f.evaluate(inside) > 0.8)
+    assert np.all(f.evaluate(np.array([[x, 0.0] for x in np.linspace(0, 3, 7)])) > 0.99)
     outside = np.array([[1.5, r + 2 * s], [-r - 2 * s, 0.0], [1.5, -5.0], [8.0, 8.0]])
     assert np.all(f.evaluate(outside) == 0.0)
     c = f.evaluate(np.array([[1.5, y] for y in np.linspace(-3, 3, 61)]))
     assert np.all((c >= 0) & (c <= 1))
-    assert 0.2 < f.evaluate([1.5, r]) < 0.8
+    assert 0.1 < f.evaluate([1.5, r]) < 0.9
+    widths = []
+    for y0 in np.linspace(0.0, s, 8, endpoint=False):  # swaths at every alignment with the nodes
+        g = _field([((0, y0), (3, y0))])
+        g.commit()
+        ys = np.linspace(-3, 3, 6001)
+        widths.append(g.evaluate(np.stack([np.full_like(ys, 1.5), ys + y0], -1)).sum() * (ys[1] - ys[0]))
+    assert np.all(np.abs(np.array(widths) - 2 * r) <= s + 1e-6)
+    assert np.mean(widths) == pytest.approx(2 * r, abs=s / 4)
 
 
 def test_field_derivatives_match_finite_differences():
