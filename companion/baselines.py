@@ -1,7 +1,7 @@
 """Baseline coverage paths flown over the same map, from the same start, at the same speed.
 
 Each baseline returns the positions of a path of (north, east) metres sampled every
-``spacing`` metres of arc length (the first is the start), and stops at the path-length
+``spacing`` metres along it (the first is the start), and stops at the path-length
 ``budget`` (m). Since all of them fly at one constant speed, arc length is time times speed,
 and a prefix of a path is that baseline flown with the smaller budget (they are causal).
 
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.metrics import CoverageRaster, polyline_length, resample_polyline, truncate_polyline
+from companion.metrics import CoverageRaster, densify_polyline, polyline_length, truncate_polyline
 
 __all__ = ["lawnmower", "lawnmower_length", "greedy", "ergodic", "ErgodicRun", "random_walk"]
 
@@ -66,7 +66,9 @@ def _lawnmower_vertices(bounds, start, radius: float) -> np.ndarray:
     # axis 0 of the pattern = lane direction, axis 1 = across lanes
     a_lo, a_hi, c_lo, c_hi = (b[0], b[1], b[2], b[3]) if along_north else (b[2], b[3], b[0], b[1])
     lanes = _lanes(c_lo, c_hi, radius)
-    a0, a1 = (a_lo + radius, a_hi - radius) if a_hi - a_lo > 2 * radius else ((a_lo + a_hi) / 2,) * 2
+    # Lanes run edge to edge: were they to stop r short of it, the disc would leave a scallop
+    # at the edge between two lanes that no turn joins (1-2 % of the area on a 20-30 m map).
+    a0, a1 = a_lo, a_hi
     best = None
     for flip_c in (False, True):
         cs = lanes[::-1] if flip_c else lanes
@@ -92,14 +94,15 @@ def lawnmower_length(bounds, start, radius: float) -> float:
 
 def lawnmower(bounds, start, radius: float, budget: float | None = None, spacing: float = DEFAULT_SPACING) -> np.ndarray:
     """Boustrophedon over ``bounds`` (north_min, north_max, east_min, east_max): lanes ``2 r``
-    apart, ``r`` in from the edges, entered at the pattern corner nearest ``start`` after a
-    straight transit from it. ``budget`` (m) truncates the path; None flies all of it.
-    Returns (M, 2) positions every ``spacing`` m."""
+    apart along the longer side, the outer ones ``r`` in from the edges, each running edge to
+    edge, entered at the pattern corner nearest ``start`` after a straight transit from it. ``budget`` (m) truncates the path; None flies all of it.
+    Returns (M, 2) positions at most ``spacing`` m apart (exactly, along each straight
+    piece), corners included, so the polyline's length is the distance flown."""
     _check(radius, spacing, budget)
     verts = _lawnmower_vertices(bounds, start, radius)
     if budget is not None:
         verts = truncate_polyline(verts, budget)
-    return resample_polyline(verts, spacing)[0]
+    return densify_polyline(verts, spacing)
 
 
 def greedy(

@@ -30,6 +30,7 @@ __all__ = [
     "mission_scores",
     "polyline_length",
     "resample_polyline",
+    "densify_polyline",
     "truncate_polyline",
     "tracking_rmse",
     "tracking_max",
@@ -103,6 +104,21 @@ def resample_polyline(xy, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     t = np.linspace(0.0, total, n + 1)
     out = np.stack([np.interp(t, s, pts[:, 0]), np.interp(t, s, pts[:, 1])], axis=1)
     return out, t
+
+
+def densify_polyline(xy, spacing: float) -> np.ndarray:
+    """The polyline's vertices with points inserted so that no two consecutive ones are more
+    than ``spacing`` metres apart; same shape and length as the polyline, corners kept."""
+    if not spacing > 0:
+        raise ValueError(f"spacing must be positive, got {spacing}")
+    pts = _as_path(xy)
+    if len(pts) < 2:
+        return pts.copy()
+    seg = np.diff(pts, axis=0)
+    n = np.maximum(1, np.ceil(np.hypot(*seg.T) / spacing - 1e-9).astype(np.intp))
+    owner = np.repeat(np.arange(len(seg)), n)
+    frac = (np.arange(owner.size) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
+    return np.vstack([pts[owner] + seg[owner] * frac[:, None], pts[-1:]])
 
 
 def truncate_polyline(xy, length: float) -> np.ndarray:
@@ -230,7 +246,7 @@ class CoverageRaster:
         k = np.minimum(np.floor(cells).astype(np.intp), n)
         frac = np.where(k < n, cells - k, 0.0)
         nxt = cum[np.minimum(k + 1, n)] - cum[k]
-        out = np.minimum(1.0, (cum[k] + frac * nxt) / self.total_mass)
+        out = np.where(cells >= n, 1.0, np.minimum(1.0, (cum[k] + frac * nxt) / cum[-1]))
         return float(out) if out.ndim == 0 else out
 
 
