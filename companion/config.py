@@ -69,6 +69,12 @@ class PlannerConfig:
     exit_angle_deg: float = field(default=90.0, metadata=_rng(0.0, 180.0))
     exit_ratio: float = field(default=0.1, metadata=_rng(0.0, 1.0))
     sensor_radius_m: float = field(default=1.0, metadata=_rng(0.0, None))
+    # Waypoint spacing for flight (our choice, not the thesis's): an optimizer jump longer
+    # than this is split into evenly spaced waypoints (0 = emit the raw iterates); iterates
+    # closer than stall_distance_m to the last waypoint are not emitted.
+    waypoint_spacing_m: float = field(default=1.0, metadata=_rng(0.0, None))
+    # Optimizer iterations tried per next_waypoint() call before emitting the iterate anyway.
+    max_steps_per_waypoint: int = field(default=50, metadata=_rng(1, None))
 
 
 @dataclass(frozen=True)
@@ -111,6 +117,11 @@ class FollowerConfig:
     hover_initial_std: float = field(default=0.1, metadata=_rng(0.0, 1.0))
     hover_process_noise: float = field(default=0.03, metadata=_rng(0.0, None))
     hover_accel_noise: float = field(default=0.5, metadata=_rng(0.0, None))
+    # In-flight linear-drag estimator (1/s), fed forward by the compensated law.
+    drag_estimator: bool = True
+    drag_initial: float = field(default=0.0, metadata=_rng(0.0, 3.0))
+    drag_process_noise: float = field(default=0.05, metadata=_rng(0.0, None))
+    drag_accel_noise: float = field(default=0.5, metadata=_rng(0.0, None))
 
     @classmethod
     def thesis_law(cls, **overrides: Any) -> "FollowerConfig":
@@ -122,6 +133,7 @@ class FollowerConfig:
             end_deceleration=0.0,
             approach_speed=0.0,
             hover_estimator=False,
+            drag_estimator=False,
         )
         base.update(overrides)
         return cls(**base)

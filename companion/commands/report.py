@@ -1,0 +1,41 @@
+"""`companion report LOG_DIR`: report.json and the flight figures from a flight log folder."""
+
+from __future__ import annotations
+
+import argparse
+
+from companion.report import write_report
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("log_dir", metavar="LOG_DIR", help="a flight log folder written by `companion run`")
+    parser.add_argument("--no-plots", action="store_true", help="write report.json only")
+
+
+def summary_lines(report: dict) -> list[str]:
+    """The human summary printed after a flight and by `companion report`."""
+
+    def f(v, fmt):
+        return "n/a" if v is None else format(v, fmt)
+
+    score = report.get("surveillance_score") or {}
+    tick = report.get("control_tick_us") or {}
+    lat = report.get("pose_to_setpoint_latency_us") or {}
+    return [
+        f"end: {report.get('end_reason')}{'  error: ' + report['error'] if report.get('error') else ''}",
+        f"landed: {report['landed']}  disarmed: {report['disarmed']}  failsafes: {len(report['failsafes'])}",
+        f"tracking RMSE {f(report['tracking_rmse_m'], '.3f')} m, max {f(report['max_tracking_error_m'], '.3f')} m, "
+        f"mean speed {f(report['mean_speed_mps'], '.2f')} m/s",
+        f"surveillance score: trajectory {f(score.get('trajectory'), '.3f')}, waypoints {f(score.get('waypoints'), '.3f')}"
+        f" ({report['waypoints']} waypoints)",
+        f"flight {report['flight_time_s']:.1f} s, control tick p50 {f(tick.get('p50'), '.0f')} us p99 {f(tick.get('p99'), '.0f')} us, "
+        f"pose->setpoint p99 {f(lat.get('p99'), '.0f')} us",
+    ]
+
+
+def main(args: argparse.Namespace) -> int:
+    report = write_report(args.log_dir, plots=not args.no_plots)
+    for line in summary_lines(report):
+        print(line)
+    print(f"wrote {args.log_dir}/report.json")
+    return 0

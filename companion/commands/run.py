@@ -1,0 +1,243 @@
+"""`companion run`: fly a surveillance mission through a MAVLink autopilot.
+
+Everything from outside (URL, config, map or scenario, signing key, start) is read and
+validated before the link opens: a bad input exits 2 with one line on stderr and nothing is
+sent to the vehicle. During the flight the phases are printed as they happen; at the end the
+flight log folder holds ticks, waypoints, events, the raw ``flight.tlog``, ``report.json`` and
+the figures, and a summary is printed. Ctrl-C (SIGINT) or SIGTERM lands the vehicle first.
+Exit status: 0 when the mission ended landed and disarmed without failsafe or error, 1
+otherwise, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import dataclasses
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from companion.config import CompanionConfig, ConfigError, from_dict
+from companion.errors import InputError
+from companion.flightlog import FlightLog
+from companion.map_io import load_map
+from companion.scenario import builtin_path, load_scenario
+
+__all__ = ["add_arguments", "main", "prepare", "fly", "Prepared"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--url", default="udp://:14540", help="MAVLink URL of the autopilot (default udp://:14540, PX4 SITL's offboard port)")
+    parser.add_argument("--config", metavar="FILE", help="companion configuration YAML (every key optional)")
+    src = parser.add_mutually_exclusive_group()
+    src.add_argument("--map", metavar="FILE", help="uncertainty map (YAML mixture, .npy/.npz/.csv grid); default: the built-in map")
+    src.add_argument("--scenario", metavar="FILE", help="a scenario YAML (map or fixed waypoints, start, config overrides)")
+    parser.add_argument("--start", metavar="N,E", help="(north, east) where the survey starts; default: the scenario's, or where the vehicle is")
+    parser.add_argument("--log-dir", metavar="DIR", help="flight log folder (default runs/<name>-<UTC time>)")
+    parser.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key file (32 bytes, raw or hex)")
+    parser.add_argument("--backend", choices=("pymavlink", "mavsdk"), help="override link.backend of the config")
+    parser.add_argument("--duration", type=float, metavar="S", help="override mission.duration_s (vehicle seconds of survey)")
+    parser.add_argument("--estimator", action="store_true", help="close the loop with the simulated estimator: new maps from what was flown")
+    parser.add_argument("--quiet", action="store_true", help="print only the summary")
+
+
+@dataclass
+class Prepared:
+    url: str
+    config: CompanionConfig
+    umap: Any | None
+    map_path: Path | None
+    waypoints: np.ndarray | None
+    start: np.ndarray | None
+    log_dir: Path
+    name: str
+    estimator: bool
+    quiet: bool
+
+
+def _parse_start(text: str) -> np.ndarray:
+    parts = text.replace(" ", "").split(",")
+    try:
+        xy = np.array([float(p) for p in parts])
+    except ValueError:
+        raise InputError(f"--start: expected N,E (two numbers), got {text!r}") from None
+    if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+        raise InputError(f"--start: expected N,E (two finite numbers), got {text!r}")
+    return xy
+
+
+def _config_dict(path: str | None) -> dict:
+    if path is None:
+        return {}
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: no such config file")
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise InputError(f"{p}: expected a mapping of sections, got {type(data).__name__}")
+    try:
+        from_dict(CompanionConfig, data)
+    except ConfigError as exc:
+        raise InputError(f"{p}: {exc}") from exc
+    return data
+
+
+def prepare(args: argparse.Namespace) -> Prepared:
+    """Read and validate every input; raises ``InputError`` (exit 2) on the first problem."""
+    from companion.mavlink_io.urls import parse_url
+
+    parse_url(args.url)  # UrlError (an InputError) names the URL and the problem
+    base = _config_dict(args.config)
+    umap = waypoints = start = None
+    map_path = None
+    if args.scenario:
+        sc = load_scenario(args.scenario, base)
+        config, umap, waypoints, start, name = sc.config, sc.umap, sc.waypoints, sc.start, sc.name
+    else:
+        config = from_dict(CompanionConfig, base)
+        map_path = Path(args.map) if args.map else builtin_path("maps", "default.yaml")
+        umap = load_map(map_path)
+        name = map_path.stem
+    if args.start is not None:
+        start = _parse_start(args.start)
+    if umap is not None and start is not None:
+        b = umap.bounds
+        if not (b[0] <= start[0] <= b[1] and b[2] <= start[1] <= b[3]):
+            raise InputError(f"--start {start.tolist()} is outside the map bounds {list(b)}")
+    if args.duration is not None:
+        if not (np.isfinite(args.duration) and args.duration > 0):
+            raise InputError(f"--duration: expected a positive number of seconds, got {args.duration}")
+        config = dataclasses.replace(config, mission=dataclasses.replace(config.mission, duration_s=float(args.duration)))
+    if args.backend:
+        config = dataclasses.replace(config, link=dataclasses.replace(config.link, backend=args.backend))
+    if args.signing_key:
+        from companion.mavlink_io.signing import load_key_file
+
+        load_key_file(args.signing_key)  # SigningKeyError names the file and the problem
+        config = dataclasses.replace(config, link=dataclasses.replace(config.link, signing_key_file=args.signing_key))
+    if args.estimator and umap is None:
+        raise InputError("--estimator needs a map (a scenario with fixed waypoints has none)")
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
+    if log_dir.exists() and not log_dir.is_dir():
+        raise InputError(f"--log-dir {log_dir}: exists and is not a folder")
+    return Prepared(args.url, config, umap, map_path, waypoints, start, log_dir, name, args.estimator, args.quiet)
+
+
+def _waypoint_source(prep: Prepared, start_xy):
+    from companion.mission import FixedWaypoints
+
+    if prep.waypoints is not None:
+        return FixedWaypoints(prep.waypoints)
+    from companion.planner.waypoints import WaypointGenerator
+
+    return WaypointGenerator(prep.umap, prep.config.planner, start=tuple(start_xy))
+
+
+def _map_source(prep: Prepared):
+    if prep.umap is None:
+        return None
+    if prep.estimator:
+        from companion.map_sources import SimulatedEstimator
+
+        return SimulatedEstimator(prep.umap, sensor_radius_m=prep.config.planner.sensor_radius_m)
+    if prep.map_path is not None:
+        from companion.map_sources import FileMapSource
+
+        return FileMapSource(prep.map_path, initial=prep.umap)
+    return None
+
+
+async def _open_vehicle(prep: Prepared, observer):
+    link = prep.config.link
+    if link.backend == "mavsdk":
+        from companion.mavlink_io.mavsdk_backend import MavsdkVehicle
+
+        return await MavsdkVehicle.open(prep.url, link, frame_observer=observer)
+    from companion.mavlink_io.vehicle import Vehicle
+
+    return await Vehicle.open(prep.url, link, frame_observer=observer)
+
+
+async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
+    """Connect, fly the mission, write the log and the report; returns (exit code, report)."""
+    from companion.commands.report import summary_lines
+    from companion.mavlink_io.tlog import TlogWriter
+    from companion.mission import Mission
+    from companion.report import write_report
+
+    if say is None:
+        say = (lambda _msg: None) if prep.quiet else (lambda msg: print(msg, flush=True))
+    log = FlightLog(prep.log_dir)
+    tlog = TlogWriter(prep.log_dir / "flight.tlog")
+    wall0 = time.monotonic()
+    vehicle = await _open_vehicle(prep, tlog.observe)
+    mission = None
+    try:
+        loop = asyncio.get_running_loop()
+        stop = lambda: mission.request_stop("interrupted") if mission else None  # noqa: E731
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                loop.add_signal_handler(sig, stop)
+            except (NotImplementedError, RuntimeError):  # not the main thread / not Unix
+                pass
+        say(f"companion: {prep.name} via {prep.url} ({prep.config.link.backend}), log in {prep.log_dir}")
+        map_source = _map_source(prep)
+        if prep.umap is not None:
+            log.map_used(0.0, prep.umap)
+        mission = Mission(
+            vehicle,
+            prep.config,
+            lambda start_xy: _waypoint_source(prep, start_xy),
+            log,
+            start_xy=prep.start,
+            map_source=map_source,
+            say=say,
+        )
+        outcome = await mission.run()
+    finally:
+        stats = vehicle.stats() if hasattr(vehicle, "stats") else None
+        await vehicle.close()
+        tlog.close()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                asyncio.get_running_loop().remove_signal_handler(sig)
+            except (NotImplementedError, RuntimeError):
+                pass
+    meta = {
+        "scenario": prep.name,
+        "url": prep.url,
+        "config": prep.config,
+        "outcome": dataclasses.asdict(outcome),
+        "link_stats": stats,
+        "wall_time_s": time.monotonic() - wall0,
+    }
+    log.save(meta)
+    report = write_report(prep.log_dir)
+    for line in summary_lines(report):
+        print(line, flush=True)
+    print(f"log and report in {prep.log_dir}", flush=True)
+    return (0 if outcome.ok else 1), report
+
+
+def main(args: argparse.Namespace) -> int:
+    prep = prepare(args)
+    try:
+        code, _ = asyncio.run(fly(prep))
+    except OSError as exc:  # e.g. the port is taken
+        print(f"companion: error: cannot open {prep.url}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    return code

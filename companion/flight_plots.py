@@ -1,0 +1,105 @@
+"""The thesis's flight figures from a flight log (compare its Fig. 3.12–3.21).
+
+* ``top_view.png``  — the map as a heatmap, the desired path (virtual target), the flown
+  path and the waypoints coloured by planner state;
+* ``error.png``     — the position error ``||p - p_d(gamma)||`` against time;
+* ``speed.png``     — the horizontal speed and the desired speed against time;
+* ``thrust.png``    — commanded thrust, hover-thrust estimate and altitude against time.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from companion.flightlog import FlightRecord  # noqa: E402
+
+__all__ = ["plot_flight", "STATE_COLOURS"]
+
+STATE_COLOURS = {
+    "START": "white",
+    "FIXED": "tab:orange",
+    "GLOBAL": "tab:blue",
+    "LOCAL": "tab:green",
+    "SPIRAL_FIT": "tab:purple",
+    "SPIRAL": "tab:red",
+}
+
+
+def _survey_mask(t: dict) -> np.ndarray:
+    return t["surveying"] > 0.5
+
+
+def plot_flight(record: FlightRecord, out_dir: Path) -> list[Path]:
+    """Write the flight figures into ``out_dir``; returns their paths."""
+    out_dir = Path(out_dir)
+    t = record.ticks
+    paths = []
+    if len(t["t"]) == 0:
+        return paths
+    time = t["t"] - t["t"][0]
+    survey = _survey_mask(t)
+
+    fig, ax = plt.subplots(figsize=(7, 6))
+    if record.maps:
+        _, grid, means = record.maps[-1]
+        b = grid.bounds
+        # north up, east right: imshow rows = north, so transpose to (east, north) image axes
+        ax.imshow(grid.values, origin="lower", extent=(b[2], b[3], b[0], b[1]), cmap="viridis", alpha=0.85)
+        if means is not None and len(means):
+            ax.scatter(means[:, 1], means[:, 0], marker="x", c="k", s=30, label="Gaussian means")
+    pos, tgt = t["position"], t["target_position"]
+    ax.plot(tgt[survey, 1], tgt[survey, 0], "w--" if record.maps else "k--", lw=1.2, label="desired path")
+    ax.plot(pos[:, 1], pos[:, 0], "r-", lw=1.0, label="flown path")
+    for state, colour in STATE_COLOURS.items():
+        pts = [(w[0], w[1]) for w in record.waypoints if w[3] == state]
+        if pts:
+            p = np.array(pts)
+            ax.scatter(p[:, 1], p[:, 0], s=12, c=colour, edgecolors="k", linewidths=0.3, label=state.lower(), zorder=3)
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    ax.set_aspect("equal")
+    ax.set_title("top view: desired and flown path")
+    ax.legend(loc="upper right", fontsize=7)
+    paths.append(_save(fig, out_dir / "top_view.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.plot(time, t["position_error"], lw=0.8)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("||p - p_d|| (m)")
+    ax.set_title("position error")
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, out_dir / "error.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.plot(time, np.linalg.norm(t["velocity"][:, :2], axis=1), lw=0.8, label="speed")
+    ax.plot(time, np.linalg.norm(t["target_velocity"][:, :2], axis=1), lw=0.8, label="desired speed")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("m/s")
+    ax.set_title("horizontal speed")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, out_dir / "speed.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.plot(time, t["thrust"], lw=0.8, label="thrust command")
+    ax.plot(time, t["hover_thrust"], lw=0.8, label="hover thrust estimate")
+    ax.plot(time, -t["position"][:, 2], lw=0.8, label="altitude (m)")
+    ax.set_xlabel("time (s)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.set_title("thrust and altitude")
+    paths.append(_save(fig, out_dir / "thrust.png"))
+    return paths
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

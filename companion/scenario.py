@@ -1,0 +1,139 @@
+"""Scenarios: what a flight surveys and where it starts (``configs/scenarios/*.yaml``).
+
+```yaml
+name: test3_six_near_a
+start: [-9.0, 9.0]                 # (north, east) where the survey starts; the stub spawns there
+map: ../maps/six_near.yaml         # a map file, relative to the scenario file, or
+random_map: {seed: 4, components: 15, bounds: [-15, 15, -15, 15]}   # the Test 4 protocol, or
+waypoints: [[-3, -4], [-2, -3]]    # a fixed path instead of the planner (flight Tests 1, 2)
+companion:                         # overrides of the companion configuration (same sections)
+  mission: {duration_s: 90}
+```
+
+``load_scenario`` validates it all (``InputError`` naming the file and key) and merges the
+``companion`` overrides over a base configuration dictionary.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from companion.config import CompanionConfig, ConfigError, from_dict
+from companion.errors import InputError
+from companion.maps import GaussianMixture, random_mixture
+from companion.map_io import load_map
+
+__all__ = ["Scenario", "load_scenario", "builtin_path", "merge"]
+
+_KEYS = {"name", "description", "start", "map", "random_map", "waypoints", "companion"}
+
+
+def builtin_path(*parts: str) -> Path:
+    """A file shipped in ``configs/`` (package data), e.g. ``builtin_path("maps", "default.yaml")``."""
+    return Path(str(importlib.resources.files("companion.configs").joinpath(*parts)))
+
+
+@dataclass
+class Scenario:
+    name: str
+    start: np.ndarray | None  # (north, east)
+    umap: Any | None  # the map surveyed, or None for a fixed path
+    waypoints: np.ndarray | None  # (N, 2) fixed path, or None for the planner
+    config: CompanionConfig
+    source: str
+
+
+def merge(base: dict, override: dict) -> dict:
+    """Recursive dictionary merge: ``override`` wins, sections merge key by key."""
+    out = dict(base)
+    for k, v in override.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def _pair(value, what: str) -> np.ndarray:
+    if not (isinstance(value, (list, tuple)) and len(value) == 2):
+        raise InputError(f"{what}: expected [north, east], got {value!r}")
+    try:
+        arr = np.array([float(v) for v in value])
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: expected two numbers, got {value!r}") from None
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{what}: not finite: {value!r}")
+    return arr
+
+
+def _random_map(spec, what: str) -> GaussianMixture:
+    if not isinstance(spec, dict):
+        raise InputError(f"{what}: expected a mapping with seed, components, bounds")
+    unknown = set(spec) - {"seed", "components", "bounds"}
+    if unknown:
+        raise InputError(f"{what}: unknown key {sorted(unknown)[0]!r}")
+    seed, n = spec.get("seed", 0), spec.get("components", 15)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"{what}.seed: expected a non-negative integer, got {seed!r}")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 1000:
+        raise InputError(f"{what}.components: expected an integer in 1..1000, got {n!r}")
+    bounds = spec.get("bounds", [-15, 15, -15, 15])
+    gm = random_mixture(n, np.random.default_rng(seed))
+    try:
+        return GaussianMixture(gm.weights, gm.means, gm.covariances, tuple(bounds))
+    except (InputError, TypeError, ValueError) as exc:
+        raise InputError(f"{what}.bounds: {exc}") from exc
+
+
+def load_scenario(path, base_config: dict | None = None) -> Scenario:
+    """Read and validate a scenario file; ``base_config`` is the companion YAML as a dict."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such scenario file")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: expected a mapping (name, start, map | random_map | waypoints, companion)")
+    unknown = set(data) - _KEYS
+    if unknown:
+        raise InputError(f"{path}: unknown key {sorted(unknown)[0]!r} (known: {', '.join(sorted(_KEYS))})")
+    sources = [k for k in ("map", "random_map", "waypoints") if k in data]
+    if len(sources) != 1:
+        raise InputError(f"{path}: give exactly one of map, random_map or waypoints (got {sources or 'none'})")
+    where = str(path)
+    start = _pair(data["start"], f"{where}: start") if "start" in data else None
+    umap = waypoints = None
+    if "map" in data:
+        if not isinstance(data["map"], str):
+            raise InputError(f"{where}: map: expected a file name")
+        umap = load_map(path.parent / data["map"])
+    elif "random_map" in data:
+        umap = _random_map(data["random_map"], f"{where}: random_map")
+    else:
+        pts = data["waypoints"]
+        if not isinstance(pts, list) or not pts:
+            raise InputError(f"{where}: waypoints: expected a non-empty list of [north, east]")
+        waypoints = np.array([_pair(p, f"{where}: waypoints[{i}]") for i, p in enumerate(pts)])
+    overrides = data.get("companion") or {}
+    if not isinstance(overrides, dict):
+        raise InputError(f"{where}: companion: expected a mapping of configuration sections")
+    try:
+        config = from_dict(CompanionConfig, merge(base_config or {}, overrides))
+    except ConfigError as exc:
+        raise InputError(f"{where}: companion.{exc}") from exc
+    name = data.get("name", path.stem)
+    if not isinstance(name, str):
+        raise InputError(f"{where}: name: expected a string")
+    if umap is not None and start is not None:
+        b = umap.bounds
+        if not (b[0] <= start[0] <= b[1] and b[2] <= start[1] <= b[3]):
+            raise InputError(f"{where}: start {start.tolist()} is outside the map bounds {list(b)}")
+    return Scenario(name, start, umap, waypoints, config, where)
