@@ -105,8 +105,6 @@ class CommandHandler:
             return self._request(int(p[0]))
         if cmd == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             return self._request(M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
-        if cmd == M.MAV_CMD_REQUEST_PROTOCOL_VERSION:
-            return self._request(M.MAVLINK_MSG_ID_PROTOCOL_VERSION)
         if cmd == M.MAV_CMD_GET_HOME_POSITION:
             return self._request(M.MAVLINK_MSG_ID_HOME_POSITION)
         return MAV_RESULT["UNSUPPORTED"], None
@@ -116,8 +114,6 @@ class CommandHandler:
         tel = srv.telemetry
         if msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             return _ACCEPTED, lambda: srv.send(tel.autopilot_version())
-        if msg_id == M.MAVLINK_MSG_ID_PROTOCOL_VERSION:
-            return _ACCEPTED, lambda: srv.send(tel.protocol_version())
         name = _BY_ID.get(msg_id)
         if name is None:
             return MAV_RESULT["UNSUPPORTED"], None

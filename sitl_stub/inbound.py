@@ -176,7 +176,7 @@ def _setpoint(msg, last_thrust, local_from_global, home_alt_m):
         if mask & M.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE:
             thrust = last_thrust
         else:
-            if mask & M.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET:
+            if mask & 32:
                 thrust = -msg.thrust_body[2]
             else:
                 thrust = msg.thrust

@@ -111,7 +111,53 @@ class AttitudeController:
         self.yaw_w = p.yaw_weight
 
     def update(self, q, qd):
-        """Rate setpoint for attitude q and setpoint qd (unit quaternions, FRD -> NED)."""
+        """Rate setpoint for attitude q and setpoint qd (unit quaternions, FRD -> NED).
+
+        Written out in scalars (it runs at 250 Hz, x100 real time); same algebra as
+        ``update_reference``."""
+        w, x, y, z = q
+        dw, dx, dy, dz = qd
+        # body z axes of q and qd in NED
+        e0, e1, e2 = 2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)
+        f0, f1, f2 = 2.0 * (dx * dz + dw * dy), 2.0 * (dy * dz - dw * dx), 1.0 - 2.0 * (dx * dx + dy * dy)
+        cx, cy, cz = e1 * f2 - e2 * f1, e2 * f0 - e0 * f2, e0 * f1 - e1 * f0
+        dot = e0 * f0 + e1 * f1 + e2 * f2
+        if cx * cx + cy * cy + cz * cz < 1e-12 and dot < 0.0:
+            return self.update_reference(q, qd)
+        rw = dot + 1.0
+        n = math.sqrt(rw * rw + cx * cx + cy * cy + cz * cz)
+        rw, rx, ry, rz = rw / n, cx / n, cy / n, cz / n
+        if abs(rx) > 1.0 - 1e-5 or abs(ry) > 1.0 - 1e-5:
+            rw, rx, ry, rz = dw, dx, dy, dz
+        else:  # qr = qr * q
+            rw, rx, ry, rz = (rw * w - rx * x - ry * y - rz * z, rw * x + rx * w + ry * z - rz * y,
+                              rw * y - rx * z + ry * w + rz * x, rw * z + rx * y - ry * x + rz * w)
+        # qm = conj(qr) * qd: only w and z are needed
+        mw = rw * dw + rx * dx + ry * dy + rz * dz
+        mz = rw * dz - rx * dy + ry * dx - rz * dw
+        if mw < 0.0:
+            mw, mz = -mw, -mz
+        mw = 1.0 if mw > 1.0 else mw
+        mz = -1.0 if mz < -1.0 else (1.0 if mz > 1.0 else mz)
+        a = math.cos(self.yaw_w * math.acos(mw))
+        b = math.sin(self.yaw_w * math.asin(mz))
+        # qd = qr * (a, 0, 0, b)
+        tw, tx, ty, tz = rw * a - rz * b, rx * a + ry * b, ry * a - rx * b, rz * a + rw * b
+        # qe = conj(q) * qd
+        ew = w * tw + x * tx + y * ty + z * tz
+        ex = w * tx - x * tw - y * tz + z * ty
+        ey = w * ty + x * tz - y * tw - z * tx
+        ez = w * tz - x * ty + y * tx - z * tw
+        s = 2.0 if ew >= 0.0 else -2.0
+        g0, g1, g2 = self.gain
+        m0, m1, m2 = self.rate_max
+        r0, r1, r2 = s * ex * g0, s * ey * g1, s * ez * g2
+        return [-m0 if r0 < -m0 else (m0 if r0 > m0 else r0),
+                -m1 if r1 < -m1 else (m1 if r1 > m1 else r1),
+                -m2 if r2 < -m2 else (m2 if r2 > m2 else r2)]
+
+    def update_reference(self, q, qd):
+        """PX4 ``AttitudeControl::update`` with quaternion helpers (reference form)."""
         ez = _dcm_z(q)
         ezd = _dcm_z(qd)
         qr = _quat_between(ez, ezd)
@@ -159,23 +205,27 @@ class RateController:
     def update(self, rates, rate_sp, landed: bool):
         """Torque for measured body rates (rad/s FRD); integral frozen while landed."""
         prev = self.prev if self.prev is not None else rates
+        self.prev = rates
         dt = self.dt
         a = self.alpha
         acc = self.accel
         integ = self.integral
+        kp, ki, kd, lim = self.kp, self.ki, self.kd, self.lim
         out = [0.0, 0.0, 0.0]
-        for i in range(3):
-            acc[i] += a * ((rates[i] - prev[i]) / dt - acc[i])
-            e = rate_sp[i] - rates[i]
-            out[i] = self.kp[i] * e + integ[i] - self.kd[i] * acc[i]
+        for i in (0, 1, 2):
+            r = rates[i]
+            ai = acc[i] + a * ((r - prev[i]) / dt - acc[i])
+            acc[i] = ai
+            e = rate_sp[i] - r
+            ii = integ[i]
+            out[i] = kp[i] * e + ii - kd[i] * ai
             if not landed:
-                f = e / 6.981317  # radians(400): PX4's i-factor shrinks I growth on big errors
+                f = e * 0.14323944878270581  # 1 / radians(400): PX4's i-factor
                 f = 1.0 - f * f
                 if f > 0.0:
-                    v = integ[i] + f * self.ki[i] * e * dt
-                    lim = self.lim[i]
-                    integ[i] = -lim if v < -lim else (lim if v > lim else v)
-        self.prev = rates
+                    v = ii + f * ki[i] * e * dt
+                    li = lim[i]
+                    integ[i] = -li if v < -li else (li if v > li else v)
         return out
 
 
@@ -192,21 +242,29 @@ class Mixer:
         """Motor commands in [0, 1]; roll/pitch authority scaled, then thrust shifted, on
         saturation (PX4 sequential desaturation, airmode off), yaw clipped last."""
         r, p, y = torque
-        rp = [cr * r + cp * p for cr, cp, _ in self.coef]
-        lo, hi = min(rp), max(rp)
+        k = self.RP
+        # motors 1..4 (ROTORS_FRD): roll -y, pitch +x, yaw +spin
+        a = k * (-r + p)
+        b = k * (r - p)
+        c = k * (r + p)
+        d = k * (-r - p)
+        lo = min(a, b, c, d)
+        hi = max(a, b, c, d)
         if hi - lo > 1.0:
-            k = 1.0 / (hi - lo)
-            rp = [v * k for v in rp]
-            lo, hi = lo * k, hi * k
+            s = 1.0 / (hi - lo)
+            a, b, c, d, lo, hi = a * s, b * s, c * s, d * s, lo * s, hi * s
         if thrust + hi > 1.0:
             thrust = 1.0 - hi
-        elif thrust + lo < 0.0:
-            thrust = min(-lo, 1.0 - hi) if thrust > 0.0 else thrust
-        u = []
-        for (_, _, cy), v in zip(self.coef, rp):
-            m = thrust + v + cy * y
-            u.append(0.0 if m < 0.0 else (1.0 if m > 1.0 else m))
-        return u
+        elif thrust + lo < 0.0 and thrust > 0.0:
+            thrust = min(-lo, 1.0 - hi)
+        u1 = thrust + a + y
+        u2 = thrust + b + y
+        u3 = thrust + c - y
+        u4 = thrust + d - y
+        return [0.0 if u1 < 0.0 else (1.0 if u1 > 1.0 else u1),
+                0.0 if u2 < 0.0 else (1.0 if u2 > 1.0 else u2),
+                0.0 if u3 < 0.0 else (1.0 if u3 > 1.0 else u3),
+                0.0 if u4 < 0.0 else (1.0 if u4 > 1.0 else u4)]
 
 
 class PositionController:

@@ -31,6 +31,7 @@ from companion.errors import InputError
 from sitl_stub.clock import Lockstep, SimClock
 from sitl_stub.commands import CommandHandler
 from sitl_stub.config import SimConfig
+from sitl_stub.frames import FrameWriter
 from sitl_stub.groundtruth import LOG_RATE_HZ, GroundTruthLog
 from sitl_stub.inbound import Inbound
 from sitl_stub.sim import Simulation
@@ -81,6 +82,9 @@ class StubServer:
         self.mav = M.MAVLink(None, self.sysid, 1)
         if signing_key is not None:
             self.mav.setup_signing(signing_key, sign_outgoing=True)
+            self._fast = {}
+        else:
+            self._fast = self.telemetry.fast_frames(FrameWriter(self.mav))
         self.speed = speed
         self.clock = SimClock(speed)
         self.lockstep = Lockstep(self.cfg.lockstep_timeout_s) if lockstep else None
@@ -102,6 +106,7 @@ class StubServer:
         self._stopping = False
         self._last_hb_wall = 0.0
         self.error: BaseException | None = None
+        self.last_handler_error: BaseException | None = None
 
     # -- lifecycle ------------------------------------------------------------------------------
     async def start(self) -> "StubServer":
@@ -227,7 +232,14 @@ class StubServer:
             if name in POSE_STREAMS or name in ("attitude", "global_position_int"):
                 if tel.pose is None:
                     tel.sample_pose()
-            self.send(getattr(tel, name)())
+            fast = self._fast.get(name)
+            if fast is not None and self.remote is not None:
+                try:
+                    self._sock.sendto(fast(), self.remote)
+                except OSError:
+                    self.tx_errors += 1
+            else:
+                self.send(getattr(tel, name)())
         self.sent[name] += 1
 
     def _publish_due(self, t: float) -> bool:
@@ -267,6 +279,7 @@ class StubServer:
                 self._handle(msg)
         except Exception as exc:  # a bug must not kill the endpoint; count it, keep going
             self.inbound.counters["malformed"] += 1
+            self.last_handler_error = exc
             self.say(3, f"stub: error handling frame: {type(exc).__name__}")
 
     def _handle(self, msg) -> None:

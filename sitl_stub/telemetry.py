@@ -98,6 +98,30 @@ class Telemetry:
         return M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base,
                                            Mode.custom_mode(ap.mode), status, 3)
 
+    # -- fast unsigned frames of the pose messages (see frames.py), same content -------------
+    def fast_frames(self, writer):
+        """name -> callable returning the frame bytes, for the hot streams."""
+        lpn = M.MAVLink_local_position_ned_message
+        aq = M.MAVLink_attitude_quaternion_message
+        att = M.MAVLink_attitude_message
+
+        def local_position_ned():
+            p, v, _, _ = self.pose
+            return writer.frame(lpn, self.ms(), p[0], p[1], p[2], v[0], v[1], v[2])
+
+        def attitude_quaternion():
+            _, _, q, r = self.pose
+            return writer.frame(aq, self.ms(), q[0], q[1], q[2], q[3], r[0], r[1], r[2],
+                                0.0, 0.0, 0.0, 0.0)
+
+        def attitude():
+            _, _, q, r = self.pose
+            roll, pitch, yaw = euler_from_quat(q)
+            return writer.frame(att, self.ms(), roll, pitch, yaw, r[0], r[1], r[2])
+
+        return {"local_position_ned": local_position_ned,
+                "attitude_quaternion": attitude_quaternion, "attitude": attitude}
+
     def attitude(self):
         _, _, q, r = self.pose
         roll, pitch, yaw = euler_from_quat(q)
@@ -162,9 +186,6 @@ class Telemetry:
         return M.MAVLink_autopilot_version_message(_CAPABILITIES, PX4_VERSION, 0, 0, 0,
                                                    [0] * 8, [0] * 8, [0] * 8, 0x26AC, 0x0001, uid,
                                                    [0] * 18)
-
-    def protocol_version(self):
-        return M.MAVLink_protocol_version_message(200, 100, 200, [0] * 8, [0] * 8)
 
     def statustext(self, severity: int, text: str):
         return M.MAVLink_statustext_message(severity, text.encode()[:50], 0, 0)
