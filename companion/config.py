@@ -122,6 +122,9 @@ class FollowerConfig:
     drag_initial: float = field(default=0.0, metadata=_rng(0.0, 3.0))
     drag_process_noise: float = field(default=0.05, metadata=_rng(0.0, None))
     drag_accel_noise: float = field(default=0.5, metadata=_rng(0.0, None))
+    # Both estimators see accelerations averaged over this window (velocity differences are
+    # noisy at the control rate); 0 updates them every tick.
+    estimator_window_s: float = field(default=0.1, metadata=_rng(0.0, 5.0))
 
     @classmethod
     def thesis_law(cls, **overrides: Any) -> "FollowerConfig":
