@@ -81,7 +81,8 @@ def acceleration_to_attitude(
     ``yaw`` and ``max_tilt`` in radians, ``mass`` in kg, ``hover_thrust`` normalized (0, 1).
     A NaN or infinite input raises ValueError; the output is always finite.
     """
-    ux, uy, uz = (float(v) for v in u_des_ned)
+    ux, uy, uz = u_des_ned
+    ux, uy, uz = float(ux), float(uy), float(uz)
     _check_finite("u_des_ned", ux, uy, uz)
     _check_finite("yaw", yaw)
     _check_finite("mass/hover_thrust", mass, hover_thrust)

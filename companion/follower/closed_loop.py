@@ -128,13 +128,18 @@ def fly(
     extra_time_s: float = 0.5,
     converged_m: float = 0.1,
     use_measured_accel: bool = False,
+    position_noise_m: float = 0.0,
+    velocity_noise_mps: float = 0.0,
+    seed: int = 0,
 ) -> ClosedLoopRun:
     """Fly ``waypoints_ned`` from ``start_ned`` with a ``Follower`` on a ``LaggedPointMass``.
 
     Runs until the target has waited ``extra_time_s`` at the end of the path, or for
     ``duration_s`` (default: a generous bound from the path length). Times each tick with
-    ``time.perf_counter_ns``.
+    ``time.perf_counter_ns``. Optional white Gaussian noise on the measured position and
+    velocity (seeded); the recorded error is against the true position.
     """
+    rng = np.random.default_rng(seed)
     cfg = FollowerConfig() if config is None else config
     veh = vehicle or LaggedPointMass(position=start_ned, mass=mass_kg)
     fol = Follower(cfg, mass_kg=mass_kg, hover_thrust=assumed_hover_thrust)
@@ -153,13 +158,19 @@ def fly(
     for k in range(n):
         p, v = veh.position.tolist(), veh.velocity.tolist()
         acc = veh.acceleration.tolist() if use_measured_accel else None
+        pm, vm = p, v
+        if position_noise_m > 0.0 or velocity_noise_mps > 0.0:
+            pm = (veh.position + rng.normal(0.0, position_noise_m, 3)).tolist()
+            vm = (veh.velocity + rng.normal(0.0, velocity_noise_mps, 3)).tolist()
         t0 = clock()
-        cmd = fol.tick(0.0 if k == 0 else dt, p, v, acc)
+        cmd = fol.tick(0.0 if k == 0 else dt, pm, vm, acc)
         tns[k] = clock() - t0
         veh.command(cmd.quaternion, cmd.thrust)
         ts[k] = k * dt
         rec["p"][k], rec["v"][k], rec["tgt"][k] = p, v, cmd.target_position
-        err[k], wait[k], hov[k] = cmd.position_error, cmd.waiting_at_end, cmd.hover_thrust
+        tp = cmd.target_position
+        err[k] = math.sqrt((p[0] - tp[0]) ** 2 + (p[1] - tp[1]) ** 2 + (p[2] - tp[2]) ** 2)
+        wait[k], hov[k] = cmd.waiting_at_end, cmd.hover_thrust
         veh.step(dt)
         if cmd.waiting_at_end:
             waited += dt

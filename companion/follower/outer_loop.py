@@ -13,7 +13,8 @@ Waypoints in, attitude and normalized thrust out, ready for ``SET_ATTITUDE_TARGE
 One tick: the virtual target advances along the ``StreamingBSpline`` (slowed by the error of
 the previous tick, eq. 3.26–3.31), the ``PathFollower`` computes ``u_des`` (eq. 3.36), and
 ``acceleration_to_attitude`` turns it into attitude and thrust (eq. 3.40–3.46), using the hover
-thrust learned by the ``HoverThrustEstimator``.
+thrust learned by the ``HoverThrustEstimator``. With the compensated law a ``DragEstimator``
+learns the linear drag and the law feeds it forward.
 
 With ``law = "compensated"`` (default) the tick also runs an ``InnerLoopModel`` of the
 autopilot (command delay + first-order lag): errors are taken at the state predicted for the
@@ -37,6 +38,7 @@ from companion.follower.attitude import (
     acceleration_to_attitude,
 )
 from companion.follower.bspline import StreamingBSpline
+from companion.follower.drag import DragEstimator
 from companion.follower.inner_loop_model import InnerLoopModel
 from companion.follower.path_following import PathFollower
 from companion.follower.virtual_target import VirtualTarget
@@ -65,7 +67,8 @@ class FollowerCommand(NamedTuple):
 
 def _vec(name: str, v) -> tuple[float, float, float]:
     try:
-        x, y, z = (float(c) for c in v)
+        x, y, z = v
+        x, y, z = float(x), float(y), float(z)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name}: expected 3 numbers (north, east, down), got {v!r}") from exc
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
@@ -124,6 +127,13 @@ class Follower:
             process_noise=cfg.hover_process_noise,
             accel_noise=cfg.hover_accel_noise,
         )
+        self.drag = None
+        if self.compensated and cfg.drag_estimator:
+            self.drag = DragEstimator(
+                cfg.drag_initial,
+                process_noise=cfg.drag_process_noise,
+                accel_noise=cfg.drag_accel_noise,
+            )
         self._yaw = math.radians(cfg.yaw_deg)
         self._max_tilt = math.radians(cfg.max_tilt_deg)
         self.reset(clear_path=True, reset_hover=True)
@@ -182,9 +192,13 @@ class Follower:
         self.model.reset(g_init)
         if reset_hover:
             self.estimator.reset(min(max(self.hover_thrust_initial, 0.1), 0.9))
+            if self.drag is not None:
+                self.drag.reset()
         self._prev_target = None
         self._prev_velocity = None
-        self._last_thrust_vertical = None
+        self._win = [0.0] * 9  # window sums: model channels, velocity xy, measured accel
+        self._win_t = 0.0
+        self._win_v0 = None
 
     # -- the tick -------------------------------------------------------------------------------
     def tick(self, dt: float, position_ned, velocity_ned, accel_ned=None) -> FollowerCommand:
@@ -204,15 +218,17 @@ class Follower:
         if self.spline.num_waypoints == 0:
             self.spline.append(p)
         model = self.model
-        thrust_before = model.state[3]
+        before = model.state[:]
         model.advance(dt)
         # Eq. 3.26: the error against the last computed target drives sigma.
         prev = self._prev_target
         if prev is None:
             prev = self.spline.evaluate(self.target.gamma).position
-        err_prev = math.sqrt(sum((p[k] - prev[k]) ** 2 for k in range(3)))
+        err_prev = math.sqrt(
+            (p[0] - prev[0]) ** 2 + (p[1] - prev[1]) ** 2 + (p[2] - prev[2]) ** 2
+        )
         st = self.target.advance(dt, err_prev)
-        self._update_hover(dt, v, a_meas, 0.5 * (thrust_before + model.state[3]))
+        self._accumulate(dt, v, a_meas, before, model.state)
         pd = st.point.position
         if self.compensated:
             ref_now = self.target.reference()
@@ -223,10 +239,17 @@ class Follower:
             tau_d = self.config.inner_loop_tau_s
             w = self.config.thrust_tau_s / tau_d if tau_d > 0.0 else 0.0
             ah, al = ref_h.acceleration, ref_l.acceleration
-            ff = (al[0], al[1], ah[2] + w * (al[2] - ah[2]))
-            e_p = tuple(p_hat[k] - ref_h.position[k] for k in range(3))
-            e_v = tuple(v_hat[k] - ref_h.velocity[k] for k in range(3))
-            e_a = tuple(a_hat[k] - ah[k] for k in range(3))
+            kd = self.drag.k if self.drag is not None else 0.0
+            vl = ref_l.velocity
+            ff = (al[0] + kd * vl[0], al[1] + kd * vl[1], ah[2] + w * (al[2] - ah[2]))
+            rp, rv = ref_h.position, ref_h.velocity
+            e_p = (p_hat[0] - rp[0], p_hat[1] - rp[1], p_hat[2] - rp[2])
+            e_v = (v_hat[0] - rv[0], v_hat[1] - rv[1], v_hat[2] - rv[2])
+            e_a = (
+                a_hat[0] - kd * v_hat[0] - ah[0],
+                a_hat[1] - kd * v_hat[1] - ah[1],
+                a_hat[2] - ah[2],
+            )
             u = self.law.control(e_p, e_v, ff, dt, e_a)
             target_velocity = ref_now.velocity
         else:
@@ -237,7 +260,8 @@ class Follower:
             hx, hy, hz = st.h
             ff = (hx * vd, hy * vd, hz * vd)
             e_p = (p[0] - pd[0], p[1] - pd[1], p[2] - pd[2])
-            e_v = tuple(v[k] - target_velocity[k] for k in range(3))
+            tv_ = target_velocity
+            e_v = (v[0] - tv_[0], v[1] - tv_[1], v[2] - tv_[2])
             u = self.law.control(e_p, e_v, ff, dt)
         hover = self.hover_thrust
         att = acceleration_to_attitude(
@@ -271,15 +295,41 @@ class Follower:
             self.law.saturated,
         )
 
-    def _update_hover(self, dt, v, a_meas, thrust_vertical) -> None:
-        prev_v = self._prev_velocity
+    def _accumulate(self, dt, v, a_meas, before, after) -> None:
+        """Average over ``estimator_window_s`` and feed the hover and drag estimators.
+
+        The measured acceleration is the given one, or the velocity change over the window;
+        the expected one is the inner-loop model's, averaged over the same window.
+        """
+        pv = self._prev_velocity
         self._prev_velocity = v
-        if not self.config.hover_estimator or dt <= 0.0:
+        if pv is None:
+            self._win_v0 = v
+            return
+        if dt <= 0.0:
+            return
+        w = self._win
+        for k in range(4):
+            w[k] += 0.5 * dt * (before[k] + after[k])
+        w[4] += 0.5 * dt * (v[0] + pv[0])
+        w[5] += 0.5 * dt * (v[1] + pv[1])
+        if a_meas is not None:
+            w[6] += dt * a_meas[0]
+            w[7] += dt * a_meas[1]
+            w[8] += dt * a_meas[2]
+        self._win_t += dt
+        t = self._win_t
+        if t < self.config.estimator_window_s - 1e-9:
             return
         if a_meas is not None:
-            az = a_meas[2]
-        elif prev_v is not None:
-            az = (v[2] - prev_v[2]) / dt
+            am = (w[6] / t, w[7] / t, w[8] / t)
         else:
-            return
-        self.estimator.update(dt, thrust_vertical, az)
+            v0 = self._win_v0
+            am = ((v[0] - v0[0]) / t, (v[1] - v0[1]) / t, (v[2] - v0[2]) / t)
+        if self.config.hover_estimator:
+            self.estimator.update(t, w[3] / t, am[2])
+        if self.drag is not None:
+            self.drag.update(t, (w[4] / t, w[5] / t), (am[0] - w[0] / t, am[1] - w[1] / t))
+        self._win = [0.0] * 9
+        self._win_t = 0.0
+        self._win_v0 = v
