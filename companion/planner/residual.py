@@ -6,12 +6,12 @@ our choice, issue 4) runs the waypoint state machine on
     h_res(x) = h(x) * (1 - c(x))
 
 where ``c`` is a smooth coverage field in [0, 1]: 1 under what the sensor (radius ``r``) has
-swept, 0 away from it. ``c`` lives on a raster of cell ``s = r / 2`` over the map bounds: a node
+swept, 0 away from it. ``c`` lives on a raster of cell ``s = r`` over the map bounds: a node
 is 1 when it lies within ``r`` of a covered path segment (``c`` is about 1/2 at distance ``r``,
 and its integral across a straight swath is ``2 r`` to within a cell), and ``c`` is the uniform cubic
 B-spline blend of the 4x4 nodes around a point (a C2 function: values, gradients and Hessians
-are analytic and bounded, so the optimizers and the supervisor see smooth walls about one
-cell wide instead of a step). Marking a segment and every query touch only a few nodes
+are analytic and bounded, so the optimizers and the supervisor see smooth walls about two
+cells wide instead of a step). Marking a segment and every query touch only a few nodes
 around it, never the whole raster; the raster is allocated with ``np.zeros`` (pages are
 committed only where coverage is written), so a 2000x2000-cell map costs nothing up front.
 
@@ -59,7 +59,7 @@ class CoverageField:
         if not r > 0:
             raise ValueError(f"sensor radius must be positive, got {sensor_radius}")
         self.radius = r
-        s = float(cell) if cell is not None else r / 2.0
+        s = float(cell) if cell is not None else r
         n_min, n_max, e_min, e_max = (float(b) for b in bounds)
         while True:
             margin = int(math.ceil(r / s)) + 3

@@ -1,0 +1,371 @@
+"""§3.3.1, Fig. 3.7: the waypoint generation state machine, one waypoint per call.
+
+States (SPEC §5): 1 ``GLOBAL`` and 2 ``LOCAL`` (the hybrid algorithm's iterates are the
+waypoints, tagged with the mode that produced them), 3 ``SPIRAL_FIT`` (the least-squares fit
+at the stop point; its waypoint is the fitted centre) and 4 ``SPIRAL`` (the CLV spiral).
+
+* 1 <-> 2 when the supervisor switches; 2 -> 3 when consecutive iterates move less than
+  ``stall_distance_m``. **Choice**: a stall in state 1 is a stop too (the adaptive step
+  settles on a peak flatter than ``m`` without the supervisor ever switching; without it the
+  generator would hover there forever). So is ``max_iter`` iterations without a stop.
+* 3 -> 4 at once. 4 -> 1 when the angle between ``grad h`` at the new waypoint and
+  ``center - waypoint`` exceeds ``exit_angle_deg``, or ``h(waypoint) < exit_ratio * h(center)``,
+  or the spiral has grown past the map's diagonal. Both tests use the map as received, also in
+  coverage mode (on the residual map the covered inside of the spiral would always "exit").
+* ``update_map`` (SPEC §5): in state 2 the generator stays local only if the supervisor still
+  says local at the last waypoint; in states 3/4 the spiral goes on only if the last waypoint
+  is in a non-plateau region (supervisor local), else state 1; state 1 restarts the global
+  method. The optimizer restarts on the new map at the last waypoint, which is also the first
+  point of the new map's disc union (eq. 1.4); the union of eq. 1.2 starts empty.
+
+Modes (``PlannerConfig.mode``): ``thesis`` runs exactly this on the map. ``coverage`` runs it on
+``ResidualMap(map, coverage)``: the emitted path (and ``observe``d positions) is swept with the
+sensor radius into a coverage field, committed whenever the optimizer restarts (after a spiral,
+a jump, a new map), so a climb never sees its own footprint. At a stop the generator spirals
+only if the point is mostly uncovered (``c < 1/2``), is not within ``Dr/2`` of an earlier
+centre on this map and its residual is at least ``exit_ratio`` times the best residual among the
+map's candidate points (``peaks.candidate_points``); otherwise it *jumps*: straight-line GLOBAL
+waypoints to the candidate with the best ``residual / (distance + Dr)``, then a fresh climb.
+
+Spacing for flight (choice): an iterate farther than ``waypoint_spacing_m`` from the last
+waypoint is reached through evenly spaced intermediate waypoints (same state); iterates
+within ``stall_distance_m`` of the last waypoint are not emitted. Every waypoint is clipped
+to the map bounds (an iterate clipped at the boundary restarts the optimizer there).
+
+``done``: thesis mode - the optimizer stopped on a centre already spiralled on this map (the
+thesis would circle the same peak forever) or on a zero plateau; coverage mode - no candidate
+point has residual uncertainty left (above 1e-3 of the highest candidate's). Once done,
+``next_waypoint`` returns the last waypoint again until ``update_map``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from companion.config import PlannerConfig
+from companion.maps import GridMap
+from companion.planner.hybrid import LOCAL as OPT_LOCAL
+from companion.planner.hybrid import HybridOptimizer
+from companion.planner.oracle import map_oracle
+from companion.planner.peaks import candidate_points
+from companion.planner.residual import CoverageField, ResidualMap
+from companion.planner.spiral import ClvSpiral, fit_cell, fit_quadratic
+
+__all__ = ["Waypoint", "WaypointGenerator", "GLOBAL", "LOCAL", "SPIRAL_FIT", "SPIRAL", "STATES"]
+
+GLOBAL, LOCAL, SPIRAL_FIT, SPIRAL = "GLOBAL", "LOCAL", "SPIRAL_FIT", "SPIRAL"
+STATES = (GLOBAL, LOCAL, SPIRAL_FIT, SPIRAL)
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """One waypoint: ``xy`` (north, east) m, the state that produced it, its running
+    ``index`` and the ``map_index`` of the map it was planned on (0 = the first map)."""
+
+    xy: np.ndarray
+    state: str
+    index: int
+    map_index: int
+
+
+class WaypointGenerator:
+    """The Fig. 3.7 state machine over ``umap`` from ``start`` (north, east) m.
+
+    The first ``next_waypoint()`` returns ``start`` (clipped to the bounds). ``covered_waypoints()``
+    gives the waypoints of each map's disc union (eq. 1.2, radius ``config.sensor_radius_m``).
+    """
+
+    def __init__(self, umap, config: PlannerConfig | None = None, start=(0.0, 0.0)):
+        self.config = config if config is not None else PlannerConfig()
+        self.coverage_mode = self.config.mode == "coverage"
+        self._history: list[list[np.ndarray]] = []
+        self._spiral_centres: list[list[np.ndarray]] = []
+        self._queue: deque[tuple[np.ndarray, str]] = deque()
+        self._index = 0
+        self._last_wp: Waypoint | None = None
+        self.map_index = -1
+        self._install(umap)
+        self._last = self._clip(np.asarray(start, dtype=float).reshape(2))
+        if not np.all(np.isfinite(self._last)):
+            raise ValueError(f"start must be finite, got {start!r}")
+        self._opt.reset(self._last)
+        self._state = self._opt_state()
+        self._queue.append((self._last.copy(), self._state))
+        self._first = True
+
+    # -- public ----------------------------------------------------------------------------
+    @property
+    def state(self) -> str:
+        """The machine's current state (that of the next waypoint it will compute)."""
+        return self._state
+
+    @property
+    def done(self) -> bool:
+        return self._done
+
+    @property
+    def surface(self):
+        """The map the machine climbs: the map itself (thesis) or the residual map (coverage)."""
+        return self._surface
+
+    @property
+    def spiral(self) -> ClvSpiral | None:
+        """The current (or last) spiral of this map, if any."""
+        return self._spiral
+
+    def spiral_centres(self, map_index: int | None = None) -> np.ndarray:
+        """Centres of the spirals flown on a map (default: the current one), shape (n, 2)."""
+        c = self._spiral_centres[self.map_index if map_index is None else map_index]
+        return np.array(c).reshape(-1, 2)
+
+    def covered_waypoints(self, map_index: int | None = None) -> np.ndarray:
+        """Eq. 1.2: the waypoints whose discs form a map's union (default: the current map).
+        The first point of map k > 0 is the last waypoint of map k - 1 (eq. 1.4)."""
+        h = self._history[self.map_index if map_index is None else map_index]
+        return np.array(h).reshape(-1, 2)
+
+    @property
+    def num_maps(self) -> int:
+        return len(self._history)
+
+    def next_waypoint(self) -> Waypoint:
+        """Compute and return the next waypoint (one per call)."""
+        if not self._queue and self._reset_at is not None:
+            self._restart(self._reset_at)
+        if self._queue:
+            return self._emit(*self._queue.popleft())
+        if self._done:
+            return self._last_wp  # type: ignore[return-value]
+        if self._state == SPIRAL_FIT or self._state == SPIRAL:
+            wp = self._spiral_step()
+        else:
+            wp = self._optimizer_step()
+        return wp if wp is not None else self._last_wp  # type: ignore[return-value]
+
+    def update_map(self, new_map) -> None:
+        """A new map arrives (SPEC §5 rules per state; union of eq. 1.2 reset; eq. 1.4)."""
+        state = self._state
+        spiral, fit_point = self._spiral, self._fit_point
+        self._install(new_map)
+        self._history[-1].append(self._last.copy())  # eq. 1.4
+        x = self._last
+        local_here = self._opt.supervisor_wants_local(x)
+        self._opt.reset(x)
+        if state in (SPIRAL_FIT, SPIRAL) and local_here and spiral is not None:
+            if state == SPIRAL_FIT:
+                self._start_spiral(fit_point)
+            else:
+                self._spiral, self._gamma = spiral, self._gamma_kept
+                self._h_center = float(self._map.value(spiral.center))
+            self._state = state
+        else:
+            self._state = self._opt_state()
+
+    def observe(self, position_xy) -> None:
+        """The sensor was at ``position_xy`` (the flown trajectory): coverage mode sweeps the path
+        from the previous observation (visible at the next optimizer restart)."""
+        p = np.asarray(position_xy, dtype=float).reshape(2)
+        if not np.all(np.isfinite(p)):
+            return
+        if self._observed is None:
+            self._field.add_segment(p, p)
+            self._observed = p
+        elif math.hypot(*(p - self._observed)) >= 0.5 * self._field.cell:
+            self._field.add_segment(self._observed, p)
+            self._observed = p
+
+    # -- installation ----------------------------------------------------------------------
+    def _install(self, umap) -> None:
+        cfg = self.config
+        self._map = umap
+        self.map_index += 1
+        self._history.append([])
+        self._spiral_centres.append([])
+        self._field = CoverageField(umap.bounds, cfg.sensor_radius_m)
+        self._surface = ResidualMap(umap, self._field) if self.coverage_mode else umap
+        dx = umap.resolution if isinstance(umap, GridMap) else cfg.second_difference_step
+        self._opt = HybridOptimizer(
+            self._surface,
+            cfg.method,
+            adaptive_local=cfg.adaptive_local,
+            a0=cfg.adaptive_a0,
+            up=cfg.adaptive_up,
+            down=cfg.adaptive_down,
+            dx=dx,
+            oracle=map_oracle(umap),
+        )
+        b = umap.bounds
+        self._diagonal = math.hypot(b[1] - b[0], b[3] - b[2])
+        self._candidates: np.ndarray | None = None
+        self._h_ref = 0.0
+        self._queue.clear()
+        self._reset_at: np.ndarray | None = None
+        self._spiral: ClvSpiral | None = None
+        self._fit_point = None
+        self._gamma = self._gamma_kept = 0
+        self._h_center = 0.0
+        self._done = False
+        self._observed = None
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _clip(self, x: np.ndarray) -> np.ndarray:
+        b = self._map.bounds
+        return np.array([min(max(x[0], b[0]), b[1]), min(max(x[1], b[2]), b[3])])
+
+    def _opt_state(self) -> str:
+        return LOCAL if self._opt.mode == OPT_LOCAL else GLOBAL
+
+    def _emit(self, xy: np.ndarray, state: str) -> Waypoint:
+        xy = self._clip(xy)
+        if self._first:
+            self._first = False
+            self._field.add_segment(xy, xy)
+        else:
+            self._field.add_segment(self._last, xy)
+        self._last = xy
+        self._history[-1].append(xy.copy())
+        wp = Waypoint(xy, state, self._index, self.map_index)
+        self._index += 1
+        self._last_wp = wp
+        return wp
+
+    def _emit_towards(self, x: np.ndarray, state: str, spacing: float | None = None) -> Waypoint:
+        """Emit ``x``, through evenly spaced intermediate waypoints if it is far (choice)."""
+        cap = self.config.waypoint_spacing_m if spacing is None else spacing
+        d = math.hypot(*(x - self._last))
+        n = int(math.ceil(d / cap - 1e-9)) if cap > 0 and d > cap else 1
+        start = self._last.copy()
+        for k in range(1, n + 1):
+            self._queue.append((start + (x - start) * (k / n), state))
+        return self._emit(*self._queue.popleft())
+
+    def _restart(self, x: np.ndarray) -> None:
+        """Make the path so far visible in the residual map and restart the optimizer at ``x``."""
+        self._reset_at = None
+        self._field.commit()
+        self._opt.reset(x)
+        self._state = self._opt_state()
+
+    def _near_earlier_centre(self, x: np.ndarray) -> bool:
+        limit = 0.5 * self.config.spiral_radius_step_m
+        return any(math.hypot(*(x - c)) < limit for c in self._spiral_centres[-1])
+
+    # -- states 1 and 2 ----------------------------------------------------------------------
+    def _optimizer_step(self) -> Waypoint | None:
+        cfg = self.config
+        x = self._opt.x
+        for _ in range(cfg.max_steps_per_waypoint):
+            prev = self._opt.x.copy()
+            x, _ = self._opt.step()
+            xc = self._clip(x)
+            if xc[0] != x[0] or xc[1] != x[1]:
+                self._opt.reset(xc)  # the constraint phi in X: restart on the boundary
+            x = xc
+            self._state = self._opt_state()
+            if math.hypot(*(x - prev)) < cfg.stall_distance_m or self._opt.iteration >= cfg.max_iter:
+                return self._on_stop(x)
+            if math.hypot(*(x - self._last)) >= cfg.stall_distance_m:
+                return self._emit_towards(x, self._state)
+        return self._emit_towards(x, self._state)
+
+    def _on_stop(self, x: np.ndarray) -> Waypoint | None:
+        """The optimizer stopped at ``x``: fit and spiral, jump (coverage) or finish."""
+        if self.coverage_mode:
+            c = float(self._field.evaluate(x))
+            h_res = float(self._surface.value(x))
+            worth = c < 0.5 and h_res > 0 and not self._near_earlier_centre(x)
+            if worth:
+                best = self._best_candidate(commit=False)
+                worth = best is None or h_res >= self.config.exit_ratio * best[1]
+            if worth:
+                return self._enter_fit(x)
+            return self._jump()
+        if self._near_earlier_centre(x) or not float(self._map.value(x)) > 0:
+            self._done = True
+            return None
+        return self._enter_fit(x)
+
+    # -- coverage mode's jump ----------------------------------------------------------------
+    def _best_candidate(self, commit: bool = True):
+        """(point, residual) of the best uncovered candidate, or None when nothing is left."""
+        if self._candidates is None:
+            self._candidates = candidate_points(self._map)
+            self._h_ref = float(np.max(self._map.value(self._candidates), initial=0.0))
+        if commit:
+            self._field.commit()
+        if self._candidates.shape[0] == 0:
+            return None
+        vals = np.asarray(self._surface.value(self._candidates), dtype=float)
+        ok = vals > 1e-3 * self._h_ref
+        if not np.any(ok):
+            return None
+        dist = np.hypot(*(self._candidates - self._last).T)
+        score = np.where(ok, vals / (dist + self.config.spiral_radius_step_m), -np.inf)
+        i = int(np.argmax(score))
+        return self._candidates[i], float(vals[i])
+
+    def _jump(self) -> Waypoint | None:
+        best = self._best_candidate(commit=True)
+        if best is None:
+            self._done = True
+            return None
+        target = best[0].copy()
+        self._state = GLOBAL
+        self._reset_at = target
+        if math.hypot(*(target - self._last)) < self.config.stall_distance_m:
+            self._restart(target)
+            return self._optimizer_step()
+        spacing = self.config.waypoint_spacing_m or self.config.spiral_speed
+        return self._emit_towards(target, GLOBAL, spacing)
+
+    # -- states 3 and 4 ----------------------------------------------------------------------
+    def _enter_fit(self, x: np.ndarray) -> Waypoint:
+        """State 3: the least-squares fit at the stop point; its waypoint is the centre."""
+        self._fit_point = x.copy()
+        self._start_spiral(x)
+        self._state = SPIRAL_FIT
+        self._field.commit()
+        return self._emit(self._spiral.center.copy(), SPIRAL_FIT)  # type: ignore[union-attr]
+
+    def _start_spiral(self, x: np.ndarray) -> None:
+        cfg = self.config
+        fit = fit_quadratic(self._surface, x, cfg.fit_half_width_cells, fit_cell(self._map, cfg.fit_cell_m))
+        center = self._clip(fit.center)
+        self._spiral = ClvSpiral(center, fit.shape, cfg.spiral_speed, cfg.spiral_radius_step_m)
+        self._spiral_centres[-1].append(center.copy())
+        self._gamma = self._gamma_kept = 0
+        self._h_center = float(self._map.value(center))
+
+    def _spiral_exit(self, p: np.ndarray, gamma: int) -> bool:
+        """State 4 -> 1 (SPEC §5): gradient angle, value ratio, or the spiral outgrew the map."""
+        cfg = self.config
+        sp = self._spiral
+        g = np.asarray(self._map.gradient(p), dtype=float)
+        v = sp.center - p  # type: ignore[union-attr]
+        ng, nv = math.hypot(*g), math.hypot(*v)
+        if ng > 0 and nv > 0:
+            cos = float(g @ v) / (ng * nv)
+            if math.degrees(math.acos(max(-1.0, min(1.0, cos)))) > cfg.exit_angle_deg:
+                return True
+        if float(self._map.value(p)) < cfg.exit_ratio * self._h_center:
+            return True
+        return sp.radius(gamma) * max(sp.shape.a, sp.shape.b) > self._diagonal  # type: ignore[union-attr]
+
+    def _spiral_step(self) -> Waypoint | None:
+        """State 4: the next spiral point (points clipped onto the last waypoint are skipped)."""
+        for _ in range(self.config.max_steps_per_waypoint):
+            self._gamma += 1
+            self._gamma_kept = self._gamma
+            p = self._clip(self._spiral.point(self._gamma))  # type: ignore[union-attr]
+            self._state = SPIRAL
+            if self._spiral_exit(p, self._gamma):
+                self._state = GLOBAL
+                self._reset_at = p.copy()
+                return self._emit(p, SPIRAL)
+            if math.hypot(*(p - self._last)) >= self.config.stall_distance_m:
+                return self._emit(p, SPIRAL)
+        return self._emit(p, SPIRAL)
