@@ -38,6 +38,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="relative error of the assumed hover thrust, e.g. 0.3 (default 0)",
     )
     parser.add_argument("--repeat", type=int, default=1, help="runs per case (tick-time median)")
+    g = parser.add_argument_group("the vehicle model (the follower keeps its configured model)")
+    g.add_argument("--tau-direction", type=float, default=0.1, help="thrust-direction lag, s")
+    g.add_argument("--tau-thrust", type=float, default=0.05, help="thrust-magnitude lag, s")
+    g.add_argument("--delay", type=float, default=0.02, help="command delay, s")
+    g.add_argument("--drag", type=float, default=0.0, help="linear drag, N/(m/s) (SIH: 1.0)")
+    g.add_argument("--velocity-noise", type=float, default=0.0, help="velocity noise std, m/s")
+    g.add_argument("--position-noise", type=float, default=0.0, help="position noise std, m")
+    parser.add_argument(
+        "--robustness", action="store_true",
+        help="also fly a mismatched vehicle: drag 1.0, tau_dir 0.15 s, delay 40 ms, noise",
+    )
 
 
 def _goal(v_des: float):
@@ -64,16 +75,8 @@ def _parse_list(text: str, allowed=None, kind=str):
     return items
 
 
-def main(args) -> int:
-    speeds = _parse_list(args.speeds, kind=float)
-    shapes = _parse_list(args.shapes, SHAPES)
-    laws = _parse_list(args.laws, LAWS)
-    assumed = 0.49 * (1.0 + args.hover_error)
-    print(
-        "follower on the lagged point mass: tau_dir 0.10 s, tau_thrust 0.05 s, delay 20 ms, "
-        f"{args.rate:g} Hz; assumed hover thrust {assumed:.3f} (true 0.49)"
-    )
-    print("metrics from the first ||e_p|| <= 0.1 m to the end of the path\n")
+def _table(args, shapes, speeds, laws, vehicle_kw, noise_kw, assumed, title):
+    print(title)
     header = (
         f"{'shape':6} {'V_des':>5} {'law':6} {'conv s':>6} {'RMSE m':>7} {'max m':>6} "
         f"{'speed':>6} {'tick us':>7}  goal"
@@ -87,13 +90,13 @@ def main(args) -> int:
         for v in speeds:
             for law in laws:
                 ticks = []
-                for _ in range(max(args.repeat, 1)):
-                    veh = LaggedPointMass(position=start)
+                for rep in range(max(args.repeat, 1)):
+                    veh = LaggedPointMass(position=start, **vehicle_kw)
                     run = fly(start, wps, _config(law, v), rate_hz=args.rate, vehicle=veh,
-                              assumed_hover_thrust=assumed)
+                              assumed_hover_thrust=assumed, seed=rep, **noise_kw)
                     ticks.append(run.tick_ns)
-                tick_us = float(np.median(np.concatenate(ticks))) / 1000.0
-                all_ticks[law].append(np.concatenate(ticks))
+                ns = np.concatenate(ticks)
+                all_ticks[law].append(ns)
                 goal = _goal(v)
                 verdict = ""
                 if goal is not None:
@@ -103,9 +106,31 @@ def main(args) -> int:
                         failures.append(f"{shape} at {v:g} m/s")
                 print(
                     f"{shape:6} {v:5.2f} {law:6} {run.convergence_time:6.2f} {run.rmse:7.4f} "
-                    f"{run.max_error:6.3f} {run.mean_speed:6.3f} {tick_us:7.1f}  {verdict}"
+                    f"{run.max_error:6.3f} {run.mean_speed:6.3f} {np.median(ns) / 1000:7.1f}  "
+                    f"{verdict}"
                 )
     print()
+    return all_ticks, failures
+
+
+def main(args) -> int:
+    speeds = _parse_list(args.speeds, kind=float)
+    shapes = _parse_list(args.shapes, SHAPES)
+    laws = _parse_list(args.laws, LAWS)
+    assumed = 0.49 * (1.0 + args.hover_error)
+    vehicle_kw = dict(
+        tau_direction=args.tau_direction, tau_thrust=args.tau_thrust, delay=args.delay,
+        drag=args.drag,
+    )
+    noise_kw = dict(velocity_noise_mps=args.velocity_noise, position_noise_m=args.position_noise)
+    title = (
+        f"follower on the lagged point mass: tau_dir {args.tau_direction:g} s, tau_thrust "
+        f"{args.tau_thrust:g} s, delay {args.delay * 1000:g} ms, drag {args.drag:g} N/(m/s), "
+        f"{args.rate:g} Hz; assumed hover thrust {assumed:.3f} (true 0.49)\n"
+        "metrics from the first ||e_p|| <= 0.1 m to the end of the path; thesis = eq. 3.36 "
+        "(FollowerConfig.thesis_law()), ours = FollowerConfig() defaults\n"
+    )
+    all_ticks, failures = _table(args, shapes, speeds, laws, vehicle_kw, noise_kw, assumed, title)
     for law in laws:
         if all_ticks[law]:
             ns = np.concatenate(all_ticks[law])
@@ -121,5 +146,15 @@ def main(args) -> int:
             "goals (ours): "
             + ("tracking met" if not failures else "tracking MISSED for " + ", ".join(failures))
             + ("; tick met" if tick_ok else "; tick MISSED")
+        )
+    if args.robustness:
+        print()
+        vk = dict(tau_direction=0.15, tau_thrust=0.08, delay=0.04, drag=1.0)
+        nk = dict(velocity_noise_mps=0.01, position_noise_m=0.003)
+        _table(
+            args, shapes, speeds, laws, vk, nk, assumed,
+            "robustness: vehicle tau_dir 0.15 s, tau_thrust 0.08 s, delay 40 ms, drag 1.0 "
+            "N/(m/s), noise 3 mm / 0.01 m/s; the follower still assumes 0.1 s / 0.05 s / 20 ms "
+            "and learns the drag in flight\n",
         )
     return 0

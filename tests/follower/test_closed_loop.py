@@ -61,12 +61,12 @@ def test_at_2_m_per_s(shape, request):
     assert run.max_error < 0.5
 
 
-@pytest.mark.parametrize("factor", [0.7, 1.3])
-def test_wrong_hover_thrust_is_learned_in_flight(test2_short, factor):
+@pytest.mark.parametrize("factor, measured", [(0.7, False), (1.3, False), (0.7, True)])
+def test_wrong_hover_thrust_is_learned_in_flight(test2_short, factor, measured):
     start, wps = test2_short
     veh = LaggedPointMass(position=start, hover_thrust=0.49)
     run = fly(start, wps, FollowerConfig(), vehicle=veh, assumed_hover_thrust=0.49 * factor,
-              duration_s=10.0)
+              duration_s=10.0, use_measured_accel=measured)
     h = run.hover_thrust
     assert abs(h[0] - 0.49 * factor) < 1e-12
     assert np.all(np.abs(h[int(2.0 * 50):] - 0.49) < 0.01)  # within 2 % after 2 s
