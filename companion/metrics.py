@@ -222,6 +222,11 @@ class CoverageRaster:
         """Add the area swept by the disc moving along the polyline ``path_xy`` (N, 2)."""
         self.stamp_points(resample_polyline(path_xy, self.sample_spacing)[0])
 
+    def score_curve(self, path_xy, lengths) -> np.ndarray:
+        """Stamp ``path_xy`` (on top of what is covered) and return the covered fraction after
+        its first ``l`` metres for each ``l`` in ``lengths`` (see ``score_curve``)."""
+        return _curve_on(self, path_xy, lengths)
+
     def covered_mass(self) -> float:
         return float((self.coverage * self.mass).sum())
 
@@ -272,11 +277,11 @@ def score_curve(umap, path_xy, radius: float, lengths, cell: float | None = None
     Lengths beyond the path's own length give the score of the whole path. Non-decreasing in
     ``l`` by construction (the union only grows). Returns an array shaped like ``lengths``.
     """
-    raster = CoverageRaster(umap, radius, cell)
-    return _curve_on(raster, path_xy, lengths)
+    return CoverageRaster(umap, radius, cell).score_curve(path_xy, lengths)
 
 
 def _curve_on(raster: CoverageRaster, path_xy, lengths) -> np.ndarray:
+    """Stamp ``path_xy`` on ``raster`` in order of arc length, reading the score at ``lengths``."""
     ls = np.asarray(lengths, dtype=float)
     flat = ls.reshape(-1)
     pts, s = resample_polyline(path_xy, raster.sample_spacing)
