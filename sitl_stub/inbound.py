@@ -176,8 +176,9 @@ def _setpoint(msg, last_thrust, local_from_global, home_alt_m):
         if mask & M.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE:
             thrust = last_thrust
         else:
-            if mask & 32:
-                thrust = -msg.thrust_body[2]
+            body = getattr(msg, "thrust_body", None)   # MAVLink field added after common 1.0
+            if mask & 32 and body is not None:
+                thrust = -body[2]
             else:
                 thrust = msg.thrust
             if not _finite(thrust):

@@ -194,7 +194,10 @@ class Telemetry:
         return M.MAVLink_named_value_int_message(self.ms(), name.encode()[:10], int(value))
 
     def timesync(self, ts1: int, target_system: int, target_component: int):
-        return M.MAVLink_timesync_message(self.us() * 1000, ts1, target_system, target_component)
+        if "target_system" in M.MAVLink_timesync_message.fieldnames:  # newer common.xml
+            return M.MAVLink_timesync_message(self.us() * 1000, ts1, target_system,
+                                              target_component)
+        return M.MAVLink_timesync_message(self.us() * 1000, ts1)
 
     def command_ack(self, command: int, result: int, target_system: int, target_component: int):
         return M.MAVLink_command_ack_message(command, result, 255, 0, target_system,

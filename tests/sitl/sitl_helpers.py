@@ -33,6 +33,7 @@ class RawClient:
         self.parser.robust_parsing = True
         self.target = None
         self.received: list = []
+        self.pending: list = []
 
     @property
     def port(self) -> int:
@@ -64,17 +65,23 @@ class RawClient:
         return out
 
     async def recv_match(self, mtype: str, cond=None, timeout: float = 5.0):
+        """Next message of ``mtype`` (and ``cond``) not yet matched, oldest first."""
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            for m in self.drain():
+        while True:
+            self.pending.extend(self.drain())
+            del self.pending[:-20000]
+            for i, m in enumerate(self.pending):
                 if m.get_type() == mtype and (cond is None or cond(m)):
+                    del self.pending[: i + 1]
                     return m
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no {mtype} within {timeout} s")
             await asyncio.sleep(0.001)
-        raise TimeoutError(f"no {mtype} within {timeout} s")
 
     async def command(self, command: int, *params, target=(1, 1), timeout: float = 3.0):
         p = list(params) + [0.0] * (7 - len(params))
-        self.drain()
+        self.pending.extend(self.drain())
+        self.pending = [m for m in self.pending if m.get_type() != "COMMAND_ACK"]
         self.send(M.MAVLink_command_long_message(target[0], target[1], command, 0, *p))
         return await self.recv_match("COMMAND_ACK", lambda m: m.command == command, timeout)
 
