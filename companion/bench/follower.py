@@ -46,6 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--velocity-noise", type=float, default=0.0, help="velocity noise std, m/s")
     g.add_argument("--position-noise", type=float, default=0.0, help="position noise std, m")
     parser.add_argument(
+        "--sitl-stub", action="store_true",
+        help="also fly the sitl_stub's physics and PX4-like inner loop (in process, no MAVLink)",
+    )
+    parser.add_argument(
         "--robustness", action="store_true",
         help="also fly a mismatched vehicle: drag 1.0, tau_dir 0.15 s, delay 40 ms, noise",
     )
@@ -113,6 +117,85 @@ def _table(args, shapes, speeds, laws, vehicle_kw, noise_kw, assumed, title):
     return all_ticks, failures
 
 
+def _fly_stub(start, wps, cfg: FollowerConfig, rate_hz: float):
+    """The follower on ``sitl_stub.sim.Simulation`` (MuJoCo quadx, PX4-like attitude and rate
+    loops, SIH drag), stepped in process: take off to 1 m, switch to OFFBOARD, fly the path.
+    Returns the ``ClosedLoopRun`` arrays the tables use (tick time is the follower's only)."""
+    import time
+
+    from companion.follower import Follower
+    from companion.follower.closed_loop import ClosedLoopRun
+    from sitl_stub.autopilot import AttitudeSetpoint, Mode
+    from sitl_stub.config import load_sim_config
+    from sitl_stub.sim import Simulation
+
+    sim_cfg = load_sim_config(None)
+    sim = Simulation(sim_cfg)
+    sim.dyn.reset_pose((float(start[0]), float(start[1]), None))
+    ap = sim.autopilot
+    ap.takeoff_alt_param = -float(start[2])
+    ap.takeoff(math.nan, sim.time_s, sim.dyn.state())
+    ap.arm(True, False, sim.time_s, sim.dyn.state())
+    dt = 1.0 / rate_hz
+    steps = max(1, round(dt / sim.dt))
+    dt = steps * sim.dt
+    for _ in range(int(6.0 / dt)):  # climb and settle in TAKEOFF
+        sim.run_steps(steps)
+    fol = Follower(cfg, mass_kg=sim_cfg.vehicle.mass_kg, hover_thrust=0.49)
+    fol.extend(wps)
+    rows, ticks = [], []
+    waited = 0
+    for k in range(int(200.0 / dt)):
+        tr = sim.truth()
+        t0 = time.perf_counter_ns()
+        cmd = fol.tick(0.0 if k == 0 else dt, tr["position_ned"], tr["velocity_ned"])
+        ticks.append(time.perf_counter_ns() - t0)
+        ap.offer_setpoint(AttitudeSetpoint(cmd.quaternion, None, cmd.thrust), sim.time_s)
+        if k == 5:  # PX4 wants the stream first
+            ap.set_mode(Mode.OFFBOARD, sim.time_s, sim.dyn.state())
+        sim.run_steps(steps)
+        if k > 5:
+            rows.append((k * dt, *tr["position_ned"], *tr["velocity_ned"],
+                         *cmd.target_position, cmd.position_error, cmd.waiting_at_end,
+                         cmd.hover_thrust))
+        if cmd.waiting_at_end:
+            waited += 1
+            if waited * dt >= 0.5:
+                break
+    a = np.array(rows, dtype=float)
+    return ClosedLoopRun(a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7:10], a[:, 10],
+                         a[:, 11].astype(bool), a[:, 12], np.array(ticks[6:], dtype=float))
+
+
+def _stub_table(args, shapes, speeds, laws) -> None:
+    print(
+        "sitl_stub vehicle (MuJoCo quadx, PX4-like inner loop, SIH drag), stepped in process; "
+        "same metrics\n"
+    )
+    header = f"{'shape':6} {'V_des':>5} {'law':6} {'conv s':>6} {'RMSE m':>7} {'max m':>6} {'speed':>6}  goal"
+    print(header)
+    print("-" * len(header))
+    for shape in shapes:
+        start, wps = SHAPES[shape]()
+        for v in speeds:
+            for law in laws:
+                try:
+                    run = _fly_stub(start, wps, _config(law, v), args.rate)
+                except (ImportError, AttributeError, TypeError) as exc:
+                    print(f"sitl_stub not usable here ({type(exc).__name__}: {exc})")
+                    return
+                goal = _goal(v)
+                verdict = ""
+                if goal is not None:
+                    ok = run.rmse <= goal[0] and run.mean_speed >= goal[1]
+                    verdict = "met" if ok else "MISSED"
+                print(
+                    f"{shape:6} {v:5.2f} {law:6} {run.convergence_time:6.2f} {run.rmse:7.4f} "
+                    f"{run.max_error:6.3f} {run.mean_speed:6.3f}  {verdict}"
+                )
+    print()
+
+
 def main(args) -> int:
     speeds = _parse_list(args.speeds, kind=float)
     shapes = _parse_list(args.shapes, SHAPES)
@@ -147,6 +230,9 @@ def main(args) -> int:
             + ("tracking met" if not failures else "tracking MISSED for " + ", ".join(failures))
             + ("; tick met" if tick_ok else "; tick MISSED")
         )
+    if args.sitl_stub:
+        print()
+        _stub_table(args, shapes, speeds, laws)
     if args.robustness:
         print()
         vk = dict(tau_direction=0.15, tau_thrust=0.08, delay=0.04, drag=1.0)
