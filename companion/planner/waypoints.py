@@ -84,6 +84,7 @@ class WaypointGenerator:
         self.coverage_mode = self.config.mode == "coverage"
         self._history: list[list[np.ndarray]] = []
         self._spiral_centres: list[list[np.ndarray]] = []
+        self._spirals: list[list[list]] = []  # per map: [ClvSpiral, last gamma flown]
         self._queue: deque[tuple[np.ndarray, str]] = deque()
         self._index = 0
         self._last_wp: Waypoint | None = None
@@ -122,6 +123,10 @@ class WaypointGenerator:
         c = self._spiral_centres[self.map_index if map_index is None else map_index]
         return np.array(c).reshape(-1, 2)
 
+    def spirals(self, map_index: int | None = None) -> list[tuple[ClvSpiral, int]]:
+        """The spirals flown on a map (default: the current one) with the last ``gamma`` reached."""
+        return [(sp, g) for sp, g in self._spirals[self.map_index if map_index is None else map_index]]
+
     def covered_waypoints(self, map_index: int | None = None) -> np.ndarray:
         """Eq. 1.2: the waypoints whose discs form a map's union (default: the current map).
         The first point of map k > 0 is the last waypoint of map k - 1 (eq. 1.4)."""
@@ -149,7 +154,7 @@ class WaypointGenerator:
     def update_map(self, new_map) -> None:
         """A new map arrives (SPEC §5 rules per state; union of eq. 1.2 reset; eq. 1.4)."""
         state = self._state
-        spiral, fit_point = self._spiral, self._fit_point
+        spiral, fit_point, gamma = self._spiral, self._fit_point, self._gamma
         self._install(new_map)
         self._history[-1].append(self._last.copy())  # eq. 1.4
         x = self._last
@@ -159,7 +164,9 @@ class WaypointGenerator:
             if state == SPIRAL_FIT:
                 self._start_spiral(fit_point)
             else:
-                self._spiral, self._gamma = spiral, self._gamma_kept
+                self._spiral, self._gamma = spiral, gamma
+                self._spiral_centres[-1].append(spiral.center.copy())
+                self._spirals[-1].append([spiral, self._gamma])
                 self._h_center = float(self._map.value(spiral.center))
             self._state = state
         else:
@@ -185,6 +192,7 @@ class WaypointGenerator:
         self.map_index += 1
         self._history.append([])
         self._spiral_centres.append([])
+        self._spirals.append([])
         self._field = CoverageField(umap.bounds, cfg.sensor_radius_m)
         self._surface = ResidualMap(umap, self._field) if self.coverage_mode else umap
         dx = umap.resolution if isinstance(umap, GridMap) else cfg.second_difference_step
@@ -206,7 +214,7 @@ class WaypointGenerator:
         self._reset_at: np.ndarray | None = None
         self._spiral: ClvSpiral | None = None
         self._fit_point = None
-        self._gamma = self._gamma_kept = 0
+        self._gamma = 0
         self._h_center = 0.0
         self._done = False
         self._observed = None
@@ -337,7 +345,8 @@ class WaypointGenerator:
         center = self._clip(fit.center)
         self._spiral = ClvSpiral(center, fit.shape, cfg.spiral_speed, cfg.spiral_radius_step_m)
         self._spiral_centres[-1].append(center.copy())
-        self._gamma = self._gamma_kept = 0
+        self._spirals[-1].append([self._spiral, 0])
+        self._gamma = 0
         self._h_center = float(self._map.value(center))
 
     def _spiral_exit(self, p: np.ndarray, gamma: int) -> bool:
@@ -359,7 +368,7 @@ class WaypointGenerator:
         """State 4: the next spiral point (points clipped onto the last waypoint are skipped)."""
         for _ in range(self.config.max_steps_per_waypoint):
             self._gamma += 1
-            self._gamma_kept = self._gamma
+            self._spirals[-1][-1][1] = self._gamma
             p = self._clip(self._spiral.point(self._gamma))  # type: ignore[union-attr]
             self._state = SPIRAL
             if self._spiral_exit(p, self._gamma):

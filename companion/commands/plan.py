@@ -1,0 +1,172 @@
+"""`companion plan`: plan waypoints over a map without a vehicle.
+
+Writes to ``--out``: ``waypoints.csv`` (``x, y, state``: north, east in metres and the state
+that produced each waypoint), ``score.csv`` (the surveillance score against path length: over
+the waypoint discs (SPEC §1, thesis), over the straight path between them, and the upper bound)
+and ``plan.png`` (the map, maxima, waypoints by state, B-spline path, spiral ellipses, score).
+Without ``--map`` the built-in default map (the thesis's six-near-Gaussian map) is used.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib.resources
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from companion.config import PlannerConfig, load_config
+from companion.errors import InputError
+from companion.map_io import load_map
+
+PROGRESS_EVERY = 200  # waypoints between progress lines on stderr
+MAX_WAYPOINTS = 200_000
+SCORE_SAMPLES = 400
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--map", metavar="FILE", help="map file (YAML mixture or grid); default: the built-in map")
+    parser.add_argument("--start", metavar="X,Y", help="start (north,east) in metres; default: the map's south-west corner")
+    parser.add_argument("--out", metavar="DIR", required=True, help="folder for waypoints.csv, score.csv, plan.png")
+    parser.add_argument("--budget", metavar="METRES", type=float, default=200.0, help="path length to plan (default 200)")
+    parser.add_argument("--config", metavar="FILE", help="companion YAML config (its planner section is used)")
+    parser.add_argument("--mode", choices=("thesis", "coverage"), help="planning mode (overrides the config)")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+def _default_map_path():
+    return importlib.resources.files("companion.configs") / "maps" / "default.yaml"
+
+
+def _parse_start(text: str | None, bounds) -> tuple[float, float]:
+    if text is None:
+        return (float(bounds[0]), float(bounds[2]))
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        x, y = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise InputError(f"--start: expected X,Y (two numbers, north,east in metres), got {text!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise InputError(f"--start: expected finite numbers, got {text!r}")
+    if not (bounds[0] <= x <= bounds[1] and bounds[2] <= y <= bounds[3]):
+        raise InputError(
+            f"--start: ({x:g}, {y:g}) is outside the map bounds "
+            f"[{bounds[0]:g}, {bounds[1]:g}] x [{bounds[2]:g}, {bounds[3]:g}]"
+        )
+    return x, y
+
+
+def _planner_config(args) -> PlannerConfig:
+    cfg = load_config(args.config).planner
+    if args.mode is not None:
+        cfg = dataclasses.replace(cfg, mode=args.mode)
+    return cfg
+
+
+def plan_waypoints(umap, cfg: PlannerConfig, start, budget: float, progress=None):
+    """Run the generator until the path is ``budget`` metres long or it is done.
+
+    Returns ``(points (N, 2), states, generator)``.
+    """
+    from companion.planner.waypoints import WaypointGenerator
+
+    gen = WaypointGenerator(umap, cfg, start=start)
+    pts, states = [], []
+    length = 0.0
+    while len(pts) < MAX_WAYPOINTS:
+        wp = gen.next_waypoint()
+        if pts:
+            length += math.hypot(*(wp.xy - pts[-1]))
+        pts.append(wp.xy)
+        states.append(wp.state)
+        if progress is not None and len(pts) % PROGRESS_EVERY == 0:
+            progress(len(pts), length)
+        if length >= budget or gen.done:
+            break
+    return np.array(pts).reshape(-1, 2), states, gen
+
+
+def score_table(umap, pts: np.ndarray, radius: float) -> dict[str, np.ndarray]:
+    """Score against path length at up to ``SCORE_SAMPLES`` waypoints: waypoint discs (SPEC §1,
+    thesis), the straight path between waypoints, and the upper bound."""
+    from companion.metrics import CoverageRaster, score_curve, upper_bound
+
+    cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]) if len(pts) else np.zeros(0)
+    idx = np.unique(np.linspace(0, len(pts) - 1, min(len(pts), SCORE_SAMPLES)).round().astype(int))
+    raster = CoverageRaster(umap, radius)
+    discs = np.empty(idx.shape)
+    done = 0
+    for k, i in enumerate(idx):
+        raster.stamp_points(pts[done : i + 1])
+        done = i + 1
+        discs[k] = raster.covered_fraction()
+    lengths = cum[idx]
+    return {
+        "length_m": lengths,
+        "waypoint_score": discs,
+        "path_score": np.asarray(score_curve(umap, pts, radius, lengths), dtype=float),
+        "upper_bound": np.asarray(upper_bound(umap, lengths, radius), dtype=float),
+    }
+
+
+def main(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.budget) and args.budget > 0):
+        raise InputError(f"--budget: expected a positive number of metres, got {args.budget:g}")
+    cfg = _planner_config(args)
+    if args.map is None:
+        with importlib.resources.as_file(_default_map_path()) as p:
+            umap = load_map(p)
+    else:
+        if not Path(args.map).is_file():
+            raise InputError(f"--map: {args.map}: no such file")
+        umap = load_map(args.map)
+    start = _parse_start(args.start, umap.bounds)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out: cannot create {out} ({exc.strerror or exc})") from exc
+
+    def progress(n, length):
+        if not args.quiet:
+            print(f"plan: {n} waypoints, {length:.1f} / {args.budget:g} m", file=sys.stderr, flush=True)
+
+    pts, states, gen = plan_waypoints(umap, cfg, start, args.budget, progress)
+    with open(out / "waypoints.csv", "w", encoding="utf-8") as f:
+        f.write("x,y,state\n")
+        for (x, y), s in zip(pts, states):
+            f.write(f"{x:.6f},{y:.6f},{s}\n")
+    table = score_table(umap, pts, cfg.sensor_radius_m)
+    cols = list(table)
+    with open(out / "score.csv", "w", encoding="utf-8") as f:
+        f.write(",".join(cols) + "\n")
+        for row in zip(*(table[c] for c in cols)):
+            f.write(",".join(f"{v:.6f}" for v in row) + "\n")
+
+    from companion.planner.peaks import local_maxima
+    from companion.plots import plot_plan
+
+    spirals = [sp for k in range(gen.num_maps) for sp in gen.spirals(k)]
+    plot_plan(
+        umap,
+        pts,
+        states,
+        out / "plan.png",
+        spirals=spirals,
+        maxima=local_maxima(umap)[0],
+        score_lengths=table["length_m"],
+        scores={"waypoint discs": table["waypoint_score"], "path": table["path_score"], "upper bound": table["upper_bound"]},
+        title=f"companion plan ({cfg.mode} mode, {cfg.method}), start ({start[0]:g}, {start[1]:g})",
+    )
+    length = float(table["length_m"][-1]) if len(pts) > 1 else 0.0
+    print(
+        f"{len(pts)} waypoints, {length:.1f} m, {len(spirals)} spirals{' (done)' if gen.done else ''}; "
+        f"score: waypoint discs {table['waypoint_score'][-1]:.3f}, path {table['path_score'][-1]:.3f}"
+    )
+    print(f"wrote {out / 'waypoints.csv'}, {out / 'score.csv'}, {out / 'plan.png'}")
+    return 0
