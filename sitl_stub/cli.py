@@ -1,0 +1,140 @@
+"""``sitl-stub``: run the MuJoCo PX4-like vehicle as a MAVLink endpoint (or its benchmark).
+
+    sitl-stub [--url URL] [--instance I] [--speed N] [--lockstep] [--config FILE]
+              [--log FILE] [--signing-key FILE] [--duration S] [--bench [--quick]]
+
+Defaults are PX4 SITL instance I: bind UDP 14580+I, send to 127.0.0.1:14540+I, system id 1+I.
+``--speed inf`` runs as fast as possible.  Exit 0 on success (SIGINT/SIGTERM stop cleanly and
+write the log), 2 on bad input with one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import math
+import signal
+import sys
+
+from companion.errors import InputError
+
+__all__ = ["main", "build_parser"]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one clear line, exit 2
+        self.exit(2, f"sitl-stub: error: {message}\n")
+
+
+def _speed(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--speed must be a number or inf, got {text!r}") from None
+    if not (value > 0.0) or math.isnan(value):
+        raise argparse.ArgumentTypeError(f"--speed must be positive, got {text!r}")
+    return value
+
+
+def _instance(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--instance must be an integer, got {text!r}") from None
+    if not 0 <= value <= 200:
+        raise argparse.ArgumentTypeError(f"--instance must be within 0..200, got {value}")
+    return value
+
+
+def _duration(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--duration must be seconds, got {text!r}") from None
+    if not (value > 0.0) or not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"--duration must be positive, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="sitl-stub", description="MuJoCo quadrotor with a PX4-like inner loop, "
+                                              "speaking MAVLink like PX4 SITL.")
+    p.add_argument("--url", help="udp://:PORT / udpin://HOST:PORT (listen) or "
+                                 "udpout://HOST:PORT (send to); default PX4 SITL ports")
+    p.add_argument("--instance", type=_instance, default=0,
+                   help="PX4 SITL instance I: ports 14580+I / 14540+I, system id 1+I")
+    p.add_argument("--speed", type=_speed, default=1.0, help="x real time (inf = max)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="each pose waits for the next setpoint while a stream is alive")
+    p.add_argument("--config", help="vehicle YAML (configs/vehicle.yaml)")
+    p.add_argument("--log", help="ground truth at 100 Hz to FILE (.npz or .csv)")
+    p.add_argument("--signing-key", help="32-byte MAVLink 2 signing key file (hex or raw)")
+    p.add_argument("--duration", type=_duration, help="stop after S simulated seconds")
+    p.add_argument("--bench", action="store_true", help="run the benchmark and print figures")
+    p.add_argument("--quick", action="store_true", help="shorter benchmark")
+    return p
+
+
+async def _serve(args, cfg, key) -> int:
+    from sitl_stub.server import StubServer
+    stub = StubServer(cfg, url=args.url, instance=args.instance, speed=args.speed,
+                      lockstep=args.lockstep, signing_key=key, log_path=args.log)
+    await stub.start()
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    host, _ = stub.bind_addr
+    remote = f"{stub.remote[0]}:{stub.remote[1]}" if stub.remote else "-"
+    print(f"sitl-stub: system {stub.sysid}, listening udp {host}:{stub.port}, sending to {remote}, "
+          f"speed {args.speed:g}x{', lockstep' if args.lockstep else ''}"
+          f"{', signed' if key else ''}", flush=True)
+    try:
+        while not stop.is_set():
+            if stub.error is not None:
+                raise stub.error
+            if args.duration is not None and stub.time_s >= args.duration:
+                break
+            try:
+                await asyncio.wait_for(stop.wait(), 0.05)
+            except asyncio.TimeoutError:
+                pass
+    finally:
+        await stub.stop()
+    c = stub.counters
+    drops = {k: v for k, v in c.items() if k in (
+        "malformed", "unknown_message", "foreign_target", "unsigned", "bad_signature", "replay",
+        "nan_setpoint", "nonunit_quaternion", "bad_setpoint") and v}
+    print(f"sitl-stub: stopped at t={stub.time_s:.2f} s, setpoints {c['setpoints']}, "
+          f"commands {c['commands']}, dropped {drops or 'none'}"
+          f"{', log ' + str(args.log) if args.log else ''}", flush=True)
+    return 0
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``sitl-stub`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        from sitl_stub.config import load_sim_config
+        from sitl_stub.signing import load_signing_key
+        from sitl_stub.urls import resolve_endpoint
+        cfg = load_sim_config(args.config)
+        key = load_signing_key(args.signing_key) if args.signing_key else None
+        resolve_endpoint(args.url, args.instance)
+        if args.log:
+            from sitl_stub.groundtruth import GroundTruthLog
+            GroundTruthLog(args.log)
+        if args.bench:
+            from sitl_stub.bench import run_all
+            run_all(quick=args.quick)
+            return 0
+        return asyncio.run(_serve(args, cfg, key))
+    except InputError as exc:
+        print(f"sitl-stub: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
