@@ -13,6 +13,7 @@ from companion.follower.attitude import (
     quaternion_from_euler,
 )
 from companion.follower.bspline import StreamingBSpline
+from companion.follower.drag import DragEstimator
 from companion.follower.inner_loop_model import InnerLoopModel
 from companion.follower.outer_loop import Follower, FollowerCommand
 from companion.follower.path_following import PathFollower
@@ -20,6 +21,7 @@ from companion.follower.virtual_target import VirtualTarget, sigma, speed_profil
 
 __all__ = [
     "AttitudeCommand",
+    "DragEstimator",
     "Follower",
     "FollowerCommand",
     "HoverThrustEstimator",

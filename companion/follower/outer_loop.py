@@ -82,6 +82,13 @@ class Follower:
     ``config`` is a ``FollowerConfig``; ``mass_kg`` and ``hover_thrust`` come from the
     ``VehicleConfig``. The follower assumes the vehicle is airborne: the mission calls
     ``reset()`` before handing control to it (after takeoff, after a failsafe).
+
+    Streaming: ``remaining_segments`` is the path left ahead of the target (segments, about
+    one waypoint spacing each); append waypoints while it is still >= 2 or so and the target
+    never stops. If it runs out, the target brakes (``end_deceleration``) and waits on the
+    last point (``waiting_at_end``) until a waypoint arrives, then starts again smoothly
+    (``start_acceleration``). One tick costs about 50 us of pure Python (``companion bench
+    follower`` prints it).
     """
 
     def __init__(
@@ -182,7 +189,8 @@ class Follower:
         """Restart the loop: integral, inner-loop model, target at the path start (or no path).
 
         Call it on takeoff and after a failsafe. ``clear_path`` forgets the waypoints too;
-        ``reset_hover`` forgets the learned hover thrust.
+        ``reset_hover`` forgets the learned hover thrust and drag (kept by default: they
+        describe the airframe, not the flight).
         """
         if clear_path:
             self.spline.clear()
