@@ -26,7 +26,7 @@ import numpy as np
 
 from companion.metrics import CoverageRaster, densify_polyline, polyline_length, truncate_polyline
 
-__all__ = ["lawnmower", "lawnmower_length", "greedy", "ergodic", "ErgodicRun", "random_walk"]
+__all__ = ["lawnmower", "lawnmower_length", "greedy", "ergodic", "ergodic_run", "ErgodicRun", "random_walk"]
 
 DEFAULT_SPACING = 0.1  # m between returned samples
 
@@ -92,12 +92,15 @@ def lawnmower_length(bounds, start, radius: float) -> float:
     return polyline_length(_lawnmower_vertices(bounds, start, radius))
 
 
-def lawnmower(bounds, start, radius: float, budget: float | None = None, spacing: float = DEFAULT_SPACING) -> np.ndarray:
+def lawnmower(
+    bounds, start, radius: float, budget: float | None = None, spacing: float = DEFAULT_SPACING
+) -> np.ndarray:
     """Boustrophedon over ``bounds`` (north_min, north_max, east_min, east_max): lanes ``2 r``
     apart along the longer side, the outer ones ``r`` in from the edges, each running edge to
-    edge, entered at the pattern corner nearest ``start`` after a straight transit from it. ``budget`` (m) truncates the path; None flies all of it.
-    Returns (M, 2) positions at most ``spacing`` m apart (exactly, along each straight
-    piece), corners included, so the polyline's length is the distance flown."""
+    edge, entered at the pattern corner nearest ``start`` after a straight transit from it.
+    ``budget`` (m) truncates the path; None flies all of it. Returns (M, 2) positions at
+    most ``spacing`` m apart (exactly, along each straight piece), corners included, so the
+    polyline's length is the distance flown."""
     _check(radius, spacing, budget)
     verts = _lawnmower_vertices(bounds, start, radius)
     if budget is not None:
@@ -243,8 +246,11 @@ def ergodic_run(
     z = np.zeros((n_coefficients, n_coefficients))
     t = 0.0
     direction = np.zeros(2)
-    dt = spacing
+    step_len = np.full(n_steps + 1, spacing)  # the last step ends exactly on the budget
+    if n_steps:
+        step_len[n_steps - 1] = budget - spacing * (n_steps - 1)
     for n in range(n_steps + 1):
+        dt = step_len[n]  # left Riemann sum: the time spent going to the next position
         a1, a2 = w1 * (pos[0] - b[0]), w2 * (pos[1] - b[2])
         c1, s1, c2, s2 = np.cos(a1), np.sin(a1), np.cos(a2), np.sin(a2)
         z += dt * np.outer(c1, c2)
@@ -266,7 +272,7 @@ def ergodic_run(
             centroid = np.array([p.sum(axis=1) @ raster.north, p.sum(axis=0) @ raster.east])
             d = centroid - pos
             direction = d / max(float(np.hypot(*d)), 1e-12) if d.any() else np.array([1.0, 0.0])
-        step = pos + spacing * direction
+        step = pos + step_len[n] * direction
         pos = step if outside.any() else np.clip(step, lo, hi)
         out[n + 1] = pos
     return ErgodicRun(out, metric)

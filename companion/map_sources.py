@@ -196,7 +196,13 @@ class SimulatedEstimator:
     map is returned by that ``observe`` call and by the next ``poll()``.
     """
 
-    def __init__(self, prior_map, config: EstimatorConfig | None = None, rng: np.random.Generator | None = None, t0: float = 0.0):
+    def __init__(
+        self,
+        prior_map,
+        config: EstimatorConfig | None = None,
+        rng: np.random.Generator | None = None,
+        t0: float = 0.0,
+    ):
         self.config = config or EstimatorConfig()
         self.rng = rng if rng is not None else np.random.default_rng(0)
         check_map(prior_map, "prior map")

@@ -43,7 +43,7 @@ __all__ = [
     "random_walk",
 ]
 
-_BASELINES = ("lawnmower", "lawnmower_length", "greedy", "ergodic", "random_walk", "ErgodicRun")
+_BASELINES = ("lawnmower", "lawnmower_length", "greedy", "ergodic", "ergodic_run", "random_walk", "ErgodicRun")
 
 # Points x stencil cells stamped per chunk; bounds the temporaries of a long trajectory.
 _STAMP_ELEMENTS = 1 << 20

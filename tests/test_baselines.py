@@ -118,3 +118,31 @@ def test_greedy_heads_for_uncovered_mass():
     arrive = int(np.argmax(d < R))
     assert arrive > 0
     assert trajectory_score(gm, path, R) > 0.8 * upper_bound(gm, polyline_length(path) - arrive * 0.1, R)
+
+
+def test_coverage_benchmark_runs_end_to_end(tmp_path, capsys):
+    import argparse
+
+    from companion.bench import coverage
+
+    parser = argparse.ArgumentParser()
+    coverage.add_arguments(parser)
+    args = parser.parse_args(["--maps", "1", "--starts", "1", "--out", str(tmp_path)])
+    assert coverage.main(args) == 0
+    printed = capsys.readouterr().out
+    for word in ("thesis", "coverage", "lawnmower", "greedy", "ergodic", "upper bound", "Goals"):
+        assert word in printed
+    assert (tmp_path / "coverage.png").stat().st_size > 10_000
+    rows = (tmp_path / "coverage.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 4 * 6  # six_near + one protocol map, 4 budgets, 6 rows
+    # the upper bound holds for every method at every budget
+    import csv
+
+    table = list(csv.DictReader(rows))
+    for r in table:
+        ub = next(
+            float(u["score"])
+            for u in table
+            if u["method"] == "upper bound" and u["map"] == r["map"] and u["budget_pct"] == r["budget_pct"]
+        )
+        assert float(r["score"]) <= ub + 1e-6
