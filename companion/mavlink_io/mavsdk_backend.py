@@ -100,6 +100,7 @@ class MavsdkVehicle:
         self._action = self._offboard = None
         self._telemetry = self._direct = None
         self._offboard_active = False
+        self._setpoints_blocked = False
 
     @classmethod
     async def open(cls, url: str | MavlinkUrl, config: LinkConfig | None = None, *,
@@ -329,13 +330,27 @@ class MavsdkVehicle:
                          self._action.set_takeoff_altitude(float(altitude_m)))
         await self._call(22, "takeoff", self._action.takeoff())
 
+    async def _leave_offboard(self) -> bool:
+        """Stop MAVSDK's 20 Hz setpoint resending (Offboard.stop, which also switches PX4
+        to Hold). True if offboard was active."""
+        if not self._offboard_active:
+            return False
+        self._offboard_active = False
+        self._setpoints_blocked = True  # a later set_attitude would restart the resending
+        await self._call(176, "offboard stop", self._in_thread(self._offboard.stop))
+        return True
+
     async def land(self) -> None:
+        """Action.land (after Offboard.stop if offboard was active: OFFBOARD -> Hold -> Land)."""
         self._need()
+        await self._leave_offboard()
         await self._call(21, "land", self._action.land())
 
     async def hold(self) -> None:
+        """Offboard.stop if offboard is active (it ends in Hold), else Action.hold."""
         self._need()
-        await self._call(176, "hold", self._action.hold())
+        if not await self._leave_offboard():
+            await self._call(176, "hold", self._action.hold())
 
     async def set_mode(self, mode: str) -> None:
         """OFFBOARD -> Offboard.start; AUTO.LOITER/LAND/TAKEOFF/RTL -> Action; else DO_SET_MODE."""
@@ -343,15 +358,12 @@ class MavsdkVehicle:
         self._need()
         name = f"set_mode {mode}"
         if (main, sub) == (6, 0):
+            self._setpoints_blocked = False
             await self._call(176, name, self._in_thread(self._offboard.start))
             self._offboard_active = True
             return
-        if self._offboard_active:
-            self._offboard_active = False
-            try:  # stop MAVSDK's own 20 Hz setpoint resending before leaving OFFBOARD
-                await self._in_thread(self._offboard.stop)
-            except self._mavsdk_mod.MavsdkError:
-                pass
+        if await self._leave_offboard() and (main, sub) == (4, 3):
+            return  # Offboard.stop already switched to Hold
         actions = {(4, 3): self._action.hold, (4, 6): self._action.land,
                    (4, 2): self._action.takeoff, (4, 5): self._action.return_to_launch}
         if (main, sub) in actions:
@@ -388,10 +400,19 @@ class MavsdkVehicle:
     def send_attitude_target(self, q_wxyz: Any, thrust: float,
                              time_s: float | None = None) -> bool:
         """Offboard.set_attitude with the guard of the pymavlink backend (``time_s`` unused:
-        MAVSDK stamps SET_ATTITUDE_TARGET itself)."""
+        MAVSDK stamps SET_ATTITUDE_TARGET itself).
+
+        After offboard was left (``hold``, ``land``, another mode) setpoints are dropped
+        (False, counted ``setpoint_after_offboard``) until ``set_mode("OFFBOARD")``: MAVSDK
+        would otherwise resend the last one at 20 Hz indefinitely. On re-entry MAVSDK flies
+        the last setpoint sent before leaving until the next one arrives.
+        """
         q, thrust = check_attitude_setpoint(q_wxyz, thrust, self.limits)
         if self._offboard is None:
             raise LinkError("no autopilot discovered yet (call connect() first)")
+        if self._setpoints_blocked:
+            self._count("setpoint_after_offboard")
+            return False
         from mavsdk.plugins.offboard import Attitude
 
         roll, pitch, yaw = quaternion_to_euler(q)
