@@ -78,7 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
 async def _serve(args, cfg, key) -> int:
     from sitl_stub.server import StubServer
     stub = StubServer(cfg, url=args.url, instance=args.instance, speed=args.speed,
-                      lockstep=args.lockstep, signing_key=key, log_path=args.log)
+                      lockstep=args.lockstep, signing_key=key, log_path=args.log,
+                      duration_s=args.duration)
     await stub.start()
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
@@ -93,7 +94,7 @@ async def _serve(args, cfg, key) -> int:
         while not stop.is_set():
             if stub.error is not None:
                 raise stub.error
-            if args.duration is not None and stub.time_s >= args.duration:
+            if stub.finished:
                 break
             try:
                 await asyncio.wait_for(stop.wait(), 0.05)

@@ -34,6 +34,7 @@ from sitl_stub.config import SimConfig
 from sitl_stub.frames import FrameWriter
 from sitl_stub.groundtruth import LOG_RATE_HZ, GroundTruthLog
 from sitl_stub.inbound import Inbound
+from sitl_stub.signing import enable_outgoing_signing
 from sitl_stub.sim import Simulation
 from sitl_stub.telemetry import POSE_STREAMS, STREAMS, Telemetry
 from sitl_stub.urls import resolve_endpoint
@@ -65,7 +66,8 @@ class StubServer:
     def __init__(self, config: SimConfig | None = None, *, url: str | None = None,
                  instance: int = 0, speed: float = 1.0, lockstep: bool = False,
                  signing_key: bytes | None = None, log_path=None, bind_port: int | None = None,
-                 remote: tuple | None = None, bind_host: str | None = None):
+                 remote: tuple | None = None, bind_host: str | None = None,
+                 duration_s: float | None = None):
         if not 0 <= instance <= 200:
             raise InputError(f"instance must be within 0..200, got {instance}")
         if not (speed > 0.0):
@@ -81,11 +83,12 @@ class StubServer:
         self.inbound = Inbound(self.sysid, 1, signing_key)
         self.mav = M.MAVLink(None, self.sysid, 1)
         if signing_key is not None:
-            self.mav.setup_signing(signing_key, sign_outgoing=True)
+            enable_outgoing_signing(self.mav, signing_key)
             self._fast = {}
         else:
             self._fast = self.telemetry.fast_frames(FrameWriter(self.mav))
         self.speed = speed
+        self.duration_s = duration_s      # stop simulating at this sim time (None: never)
         self.clock = SimClock(speed)
         self.lockstep = Lockstep(self.cfg.lockstep_timeout_s) if lockstep else None
         self._lockstep_engaged = False
@@ -152,6 +155,11 @@ class StubServer:
         await self.stop()
 
     # -- inspection -----------------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        """The simulation task ended (``duration_s`` reached, or an error)."""
+        return self._task is not None and self._task.done()
+
     @property
     def port(self) -> int:
         """UDP port the stub is bound to (after start)."""
@@ -333,9 +341,10 @@ class StubServer:
         if log is not None:
             log.append(sim)
             next_log = log_period
-        while not self._stopping:
+        end = self.duration_s if self.duration_s is not None else math.inf
+        while not self._stopping and sim.time_s < end - 1e-9:
             t = sim.time_s
-            t_next = t + _MAX_CHUNK_S
+            t_next = min(t + _MAX_CHUNK_S, end)
             for name, interval in self.interval.items():
                 if interval > 0.0:
                     due = self._next_due[name]

@@ -18,7 +18,8 @@ from pathlib import Path
 
 from companion.errors import InputError
 
-__all__ = ["SigningKeyError", "load_signing_key", "SignatureVerifier", "SIGNED_FLAG"]
+__all__ = ["SigningKeyError", "load_signing_key", "SignatureVerifier", "SIGNED_FLAG",
+           "enable_outgoing_signing"]
 
 SIGNED_FLAG = 0x01
 _STAMP = struct.Struct("<IH")
@@ -46,6 +47,16 @@ def load_signing_key(path: str | Path) -> bytes:
         return data
     raise SigningKeyError(
         f"{path}: signing key must be 32 raw bytes or 64 hex digits, got {len(data)} bytes")
+
+
+def enable_outgoing_signing(mav, key: bytes, link_id: int = 0) -> None:
+    """Make a pymavlink ``MAVLink`` codec sign every frame it packs (timestamp = now)."""
+    import time
+    mav.signing.secret_key = bytes(key)
+    mav.signing.sign_outgoing = True
+    mav.signing.link_id = link_id
+    epoch_2015 = 1420070400
+    mav.signing.timestamp = max(mav.signing.timestamp, int((time.time() - epoch_2015) * 100_000))
 
 
 class SignatureVerifier:

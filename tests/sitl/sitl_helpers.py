@@ -8,6 +8,8 @@ import time
 
 from pymavlink.dialects.v20 import common as M
 
+from sitl_stub.signing import enable_outgoing_signing
+
 
 def free_udp_port() -> int:
     """A UDP port that was free a moment ago (for clients that must bind by number)."""
@@ -28,7 +30,7 @@ class RawClient:
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
         self.mav = M.MAVLink(None, sysid, compid)
         if key is not None:
-            self.mav.setup_signing(key, sign_outgoing=True)
+            enable_outgoing_signing(self.mav, key)
         self.parser = M.MAVLink(None)
         self.parser.robust_parsing = True
         self.target = None
