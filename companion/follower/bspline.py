@@ -109,7 +109,8 @@ class StreamingBSpline:
     @property
     def gamma_max(self) -> float:
         """SPEC §6 (erratum of eq. 3.30): ``N - 3``, the end of the last complete segment."""
-        return float(max(len(self._xs) - 3, 0))
+        n = len(self._xs)
+        return float(n - 3) if n > 3 else 0.0
 
     @property
     def control_points(self) -> np.ndarray:
@@ -158,20 +159,31 @@ class StreamingBSpline:
         a1 = 3.0 * t - 2.0
         a2 = 1.0 - 3.0 * t
         a3 = t
-        out = []
-        for c in (self._xs, self._ys, self._zs):
-            p0, p1, p2, p3 = c[i], c[i + 1], c[i + 2], c[i + 3]
-            out.append(
-                (
-                    b0 * p0 + b1 * p1 + b2 * p2 + b3 * p3,
-                    d0 * p0 + d1 * p1 + d2 * p2 + d3 * p3,
-                    a0 * p0 + a1 * p1 + a2 * p2 + a3 * p3,
-                    -p0 + 3.0 * p1 - 3.0 * p2 + p3,
-                )
-            )
-        x, y, zz = out
+        xs, ys, zs = self._xs, self._ys, self._zs
+        x0, x1, x2, x3 = xs[i], xs[i + 1], xs[i + 2], xs[i + 3]
+        y0, y1, y2, y3 = ys[i], ys[i + 1], ys[i + 2], ys[i + 3]
+        z0, z1, z2, z3 = zs[i], zs[i + 1], zs[i + 2], zs[i + 3]
         return SplinePoint(
-            (x[0], y[0], zz[0]), (x[1], y[1], zz[1]), (x[2], y[2], zz[2]), (x[3], y[3], zz[3])
+            (
+                b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3,
+                b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3,
+                b0 * z0 + b1 * z1 + b2 * z2 + b3 * z3,
+            ),
+            (
+                d0 * x0 + d1 * x1 + d2 * x2 + d3 * x3,
+                d0 * y0 + d1 * y1 + d2 * y2 + d3 * y3,
+                d0 * z0 + d1 * z1 + d2 * z2 + d3 * z3,
+            ),
+            (
+                a0 * x0 + a1 * x1 + a2 * x2 + a3 * x3,
+                a0 * y0 + a1 * y1 + a2 * y2 + a3 * y3,
+                a0 * z0 + a1 * z1 + a2 * z2 + a3 * z3,
+            ),
+            (
+                -x0 + 3.0 * (x1 - x2) + x3,
+                -y0 + 3.0 * (y1 - y2) + y3,
+                -z0 + 3.0 * (z1 - z2) + z3,
+            ),
         )
 
     def position(self, gamma: float) -> Vec3:

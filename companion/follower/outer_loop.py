@@ -242,15 +242,32 @@ class Follower:
             ref_now = self.target.reference()
             horizon = self.config.command_delay_s + 0.5 * dt
             p_hat, v_hat, a_hat = model.predict(p, v, horizon)
-            ref_h = self.target.preview(horizon)
-            ref_l = self.target.preview(horizon + self.config.inner_loop_tau_s)
             tau_d = self.config.inner_loop_tau_s
+            lead = horizon + tau_d
+            ref_l = self.target.preview(lead)  # where the lag makes the command count
+            # The reference at t + horizon: third-order Taylor from now, with the jerk of the
+            # chord to the look-ahead (one spline evaluation less than a second preview).
+            r0p, r0v, a0 = ref_now.position, ref_now.velocity, ref_now.acceleration
+            al = ref_l.acceleration
+            il = 1.0 / lead if lead > 0.0 else 0.0
+            j0, j1, j2 = (al[0] - a0[0]) * il, (al[1] - a0[1]) * il, (al[2] - a0[2]) * il
+            h1, h2 = horizon, 0.5 * horizon * horizon
+            h3 = h2 * horizon / 3.0
+            rp = (
+                r0p[0] + r0v[0] * h1 + a0[0] * h2 + j0 * h3,
+                r0p[1] + r0v[1] * h1 + a0[1] * h2 + j1 * h3,
+                r0p[2] + r0v[2] * h1 + a0[2] * h2 + j2 * h3,
+            )
+            rv = (
+                r0v[0] + a0[0] * h1 + j0 * h2,
+                r0v[1] + a0[1] * h1 + j1 * h2,
+                r0v[2] + a0[2] * h1 + j2 * h2,
+            )
+            ah = (a0[0] + j0 * h1, a0[1] + j1 * h1, a0[2] + j2 * h1)
             w = self.config.thrust_tau_s / tau_d if tau_d > 0.0 else 0.0
-            ah, al = ref_h.acceleration, ref_l.acceleration
             kd = self.drag.k if self.drag is not None else 0.0
             vl = ref_l.velocity
             ff = (al[0] + kd * vl[0], al[1] + kd * vl[1], ah[2] + w * (al[2] - ah[2]))
-            rp, rv = ref_h.position, ref_h.velocity
             e_p = (p_hat[0] - rp[0], p_hat[1] - rp[1], p_hat[2] - rp[2])
             e_v = (v_hat[0] - rv[0], v_hat[1] - rv[1], v_hat[2] - rv[2])
             e_a = (
