@@ -105,7 +105,7 @@ class FollowerConfig:
     command_delay_s: float = field(default=0.02, metadata=_rng(0.0, 1.0))
     # Speed-profile limits (0 disables each): lateral acceleration on curves, target start
     # acceleration from rest, braking to stop on the end of the path.
-    max_lateral_acceleration: float = field(default=2.0, metadata=_rng(0.0, None))
+    max_lateral_acceleration: float = field(default=2.5, metadata=_rng(0.0, None))
     start_acceleration: float = field(default=1.5, metadata=_rng(0.0, None))
     end_deceleration: float = field(default=1.0, metadata=_rng(0.0, None))
     max_gamma_step: float = field(default=1.0, metadata=_rng(0.0, None))  # segments per tick
