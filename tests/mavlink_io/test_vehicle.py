@@ -210,3 +210,26 @@ async def test_close_ends_pose_stream(fast_link):
     finally:
         await vehicle.close()
         fake.close()
+
+
+async def test_ack_for_another_gcs_is_ignored(fast_link):
+    vehicle, fake = await _pair(fast_link)
+    fake.behaviour[400] = "ignore"
+    try:
+        await vehicle.connect()
+        from pymavlink.dialects.v20 import common as mav
+
+        async def foreign_acks():
+            for _ in range(10):
+                fake.send(mav.MAVLink_command_ack_message(400, 0, 0, 0, 255, 190))
+                await asyncio.sleep(0.05)
+
+        spam = asyncio.create_task(foreign_acks())
+        with pytest.raises(CommandError) as err:
+            await vehicle.arm()
+        await spam
+        assert err.value.timed_out
+        assert vehicle.drop_counts()["ack_not_for_us"] >= 5
+    finally:
+        await vehicle.close()
+        fake.close()
