@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 
 import numpy as np
 
@@ -97,7 +98,8 @@ def _table(args, shapes, speeds, laws, vehicle_kw, noise_kw, assumed, title):
                 for rep in range(max(args.repeat, 1)):
                     veh = LaggedPointMass(position=start, **vehicle_kw)
                     run = fly(start, wps, _config(law, v), rate_hz=args.rate, vehicle=veh,
-                              assumed_hover_thrust=assumed, seed=rep, **noise_kw)
+                              assumed_hover_thrust=assumed, seed=rep,
+                              clock=time.perf_counter_ns, **noise_kw)
                     ticks.append(run.tick_ns)
                 ns = np.concatenate(ticks)
                 all_ticks[law].append(ns)
@@ -121,7 +123,6 @@ def _fly_stub(start, wps, cfg: FollowerConfig, rate_hz: float):
     """The follower on ``sitl_stub.sim.Simulation`` (MuJoCo quadx, PX4-like attitude and rate
     loops, SIH drag), stepped in process: take off to 1 m, switch to OFFBOARD, fly the path.
     Returns the ``ClosedLoopRun`` arrays the tables use (tick time is the follower's only)."""
-    import time
 
     from companion.follower import Follower
     from companion.follower.closed_loop import ClosedLoopRun

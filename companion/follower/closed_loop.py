@@ -12,8 +12,8 @@ tick the target reaches the end of the path; RMSE and max of ``||e_p||`` and the
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -75,7 +75,7 @@ class ClosedLoopRun:
     error: np.ndarray  # ||e_p|| per tick, m
     waiting: np.ndarray  # target at the end of the path
     hover_thrust: np.ndarray  # estimate in use
-    tick_ns: np.ndarray  # time spent in Follower.tick, ns
+    tick_ns: np.ndarray  # time spent in Follower.tick (clock units, ns), zeros untimed
     converged_m: float = 0.1
 
     def window(self) -> slice:
@@ -131,12 +131,14 @@ def fly(
     position_noise_m: float = 0.0,
     velocity_noise_mps: float = 0.0,
     seed: int = 0,
+    clock: Callable[[], int] | None = None,
 ) -> ClosedLoopRun:
     """Fly ``waypoints_ned`` from ``start_ned`` with a ``Follower`` on a ``LaggedPointMass``.
 
     Runs until the target has waited ``extra_time_s`` at the end of the path, or for
-    ``duration_s`` (default: a generous bound from the path length). Times each tick with
-    ``time.perf_counter_ns``. Optional white Gaussian noise on the measured position and
+    ``duration_s`` (default: a generous bound from the path length). With ``clock`` (e.g.
+    ``time.perf_counter_ns``, passed by the benchmark; this package reads no clock itself)
+    each ``Follower.tick`` is timed, in the clock's units. Optional white Gaussian noise on the measured position and
     velocity (seeded); the recorded error is against the true position.
     """
     rng = np.random.default_rng(seed)
@@ -154,7 +156,9 @@ def fly(
     wait = np.zeros(n, dtype=bool)
     waited = 0.0
     k_last = n
-    clock = time.perf_counter_ns
+    if clock is None:
+        def clock() -> int:
+            return 0
     for k in range(n):
         p, v = veh.position.tolist(), veh.velocity.tolist()
         acc = veh.acceleration.tolist() if use_measured_accel else None

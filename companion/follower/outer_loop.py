@@ -217,9 +217,12 @@ class Follower:
         estimator uses the difference of successive velocities. With no waypoint yet, the
         current position becomes the first waypoint (hold).
         """
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt >= 0.0):
+        try:
+            dt = float(dt)
+        except (TypeError, ValueError):
+            raise ValueError(f"dt: expected a number of seconds, got {dt!r}") from None
+        if not (math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f"dt: expected a finite number of seconds >= 0, got {dt!r}")
-        dt = float(dt)
         p = _vec("position_ned", position_ned)
         v = _vec("velocity_ned", velocity_ned)
         a_meas = None if accel_ned is None else _vec("accel_ned", accel_ned)
