@@ -23,12 +23,13 @@ offboard-loss failsafe while the process lives (``close()`` stops offboard); ``s
 from __future__ import annotations
 
 import asyncio
+import collections
 import json
 import logging
 import math
 import time
 from types import SimpleNamespace
-from typing import Any, AsyncIterator, Callable
+from typing import Any, Callable
 
 from companion.config import LinkConfig
 from companion.mavlink_io.errors import CommandError, LinkError
@@ -40,7 +41,8 @@ from companion.mavlink_io.setpoint import (SetpointLimits, check_attitude_setpoi
 from companion.mavlink_io.signing import SigningConfig
 from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
 from companion.mavlink_io.urls import MavlinkUrl
-from companion.mavlink_io.vehicle import LANDED_STATES, _PoseSubscription, signing_from_config
+from companion.mavlink_io.streams import PoseStreams
+from companion.mavlink_io.vehicle import signing_from_config
 
 __all__ = ["MavsdkVehicle"]
 
@@ -64,7 +66,7 @@ def _num(value: Any) -> float:
         else math.nan
 
 
-class MavsdkVehicle:
+class MavsdkVehicle(PoseStreams):
     """The MAVSDK backend of the vehicle interface (see module docstring)."""
 
     backend = "mavsdk"
@@ -84,7 +86,7 @@ class MavsdkVehicle:
         self.pose: Pose | None = None
         self.last_heartbeat_monotonic: float | None = None
         self.last_statustext: tuple[float, str] | None = None
-        self.dropped: dict[str, int] = {}
+        self.dropped: collections.Counter[str] = collections.Counter()
         self._assembler = PoseAssembler("local_position")
         self._subs: list[_PoseSubscription] = []
         self._state_changed = asyncio.Event()
@@ -118,7 +120,7 @@ class MavsdkVehicle:
         return cls(transport, config, limits)
 
     def _count(self, reason: str) -> None:
-        self.dropped[reason] = self.dropped.get(reason, 0) + 1
+        self.dropped[reason] += 1
 
     # ------------------------------------------------------------------ link
     def add_frame_observer(self, observer: FrameObserver) -> None:
@@ -204,12 +206,7 @@ class MavsdkVehicle:
                 continue
             pose = self._assembler.local_position(msg, time.monotonic())
             if pose is not None:
-                self.pose = pose
-                for sub in self._subs:
-                    if len(sub.items) == sub.items.maxlen:
-                        self._count("pose_overrun")
-                    sub.items.append(pose)
-                    sub.event.set()
+                self._publish(pose)
 
     async def _state_streams(self) -> None:
         async def armed() -> None:
@@ -235,19 +232,11 @@ class MavsdkVehicle:
         await asyncio.gather(armed(), mode(), landed(), text())
 
     # ------------------------------------------------------------------ state
-    def heartbeat_age(self) -> float:
-        t = self.last_heartbeat_monotonic
-        return math.inf if t is None else time.monotonic() - t
-
-    def pose_age(self) -> float:
-        return math.inf if self.pose is None else time.monotonic() - self.pose.received_monotonic_s
-
     def drop_counts(self) -> dict[str, int]:
-        out = dict(self.transport.dropped)
-        for src in (self._assembler.dropped, self.dropped):
-            for k, v in src.items():
-                out[k] = out.get(k, 0) + v
-        return out
+        out = collections.Counter(self.transport.dropped)
+        out.update(self._assembler.dropped)
+        out.update(self.dropped)
+        return dict(out)
 
     def stats(self) -> dict[str, Any]:
         codec = self.transport.codec
@@ -255,42 +244,6 @@ class MavsdkVehicle:
                 "poses": self._assembler.accepted, "to_mavsdk": self._bridge.to_mavsdk,
                 "from_mavsdk": self._bridge.to_vehicle, "link": dict(self.transport.counters),
                 "dropped": self.drop_counts()}
-
-    async def poses(self, maxlen: int = 1) -> AsyncIterator[Pose]:
-        sub = _PoseSubscription(maxlen)
-        self._subs.append(sub)
-        try:
-            while True:
-                while not sub.items:
-                    if self._closed:
-                        raise LinkError("vehicle closed")
-                    sub.event.clear()
-                    await sub.event.wait()
-                yield sub.items.popleft()
-        finally:
-            self._subs.remove(sub)
-
-    async def next_pose(self, timeout_s: float | None = None) -> Pose:
-        gen = self.poses()
-        try:
-            return await asyncio.wait_for(gen.__anext__(), timeout_s)
-        except asyncio.TimeoutError:
-            raise LinkError(f"no pose within {timeout_s:g} s") from None
-        finally:
-            await gen.aclose()
-
-    async def wait_for(self, predicate: Callable[[Any], bool], timeout_s: float,
-                       what: str = "condition") -> None:
-        deadline = time.monotonic() + timeout_s
-        while not predicate(self):
-            remaining = deadline - time.monotonic()
-            if remaining <= 0 or self._closed:
-                raise LinkError(f"timed out after {timeout_s:g} s waiting for {what}")
-            self._state_changed.clear()
-            try:
-                await asyncio.wait_for(self._state_changed.wait(), min(remaining, 0.1))
-            except asyncio.TimeoutError:
-                pass
 
     # ------------------------------------------------------------------ commands
     async def _in_thread(self, fn: Callable[[], Any]) -> Any:
@@ -394,9 +347,6 @@ class MavsdkVehicle:
         return ack
 
     # ------------------------------------------------------------------ setpoints
-    def set_setpoint_limits(self, limits: SetpointLimits) -> None:
-        self.limits = limits
-
     def send_attitude_target(self, q_wxyz: Any, thrust: float,
                              time_s: float | None = None) -> bool:
         """Offboard.set_attitude with the guard of the pymavlink backend (``time_s`` unused:
@@ -438,9 +388,7 @@ class MavsdkVehicle:
         for task in self._tasks:
             task.cancel()
         await asyncio.gather(*self._tasks, return_exceptions=True)
-        for sub in self._subs:
-            sub.event.set()
-        self._state_changed.set()
+        self._wake_all()
         self._bridge.close()
         await self._loop.run_in_executor(None, self._core.destroy)
         self.transport.close()

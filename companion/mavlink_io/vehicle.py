@@ -27,7 +27,7 @@ import collections
 import logging
 import math
 import time
-from typing import Any, AsyncIterator, Callable
+from typing import Any, Callable
 
 from companion.config import LinkConfig
 from companion.mavlink_io.commands import CommandSender
@@ -36,6 +36,7 @@ from companion.mavlink_io.pose import Pose, PoseAssembler
 from companion.mavlink_io.px4_modes import decode_px4_mode, encode_px4_mode
 from companion.mavlink_io.setpoint import SetpointLimits, check_attitude_setpoint
 from companion.mavlink_io.signing import SigningConfig, load_key_env, load_key_file
+from companion.mavlink_io.streams import PoseStreams
 from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
 from companion.mavlink_io.urls import MavlinkUrl
 
@@ -62,14 +63,7 @@ def signing_from_config(config: LinkConfig) -> SigningConfig | None:
     return SigningConfig(key=key, link_id=config.signing_link_id)
 
 
-class _PoseSubscription:
-    def __init__(self, maxlen: int) -> None:
-        self.items: collections.deque[Pose] = collections.deque(maxlen=maxlen)
-        self.event = asyncio.Event()
-        self.overruns = 0
-
-
-class Vehicle:
+class Vehicle(PoseStreams):
     """The pymavlink backend of the vehicle interface (see module docstring)."""
 
     backend = "pymavlink"
@@ -255,25 +249,7 @@ class Vehicle:
         self.flight_mode = decode_px4_mode(msg.custom_mode)
         self._state_changed.set()
 
-    def _publish(self, pose: Pose) -> None:
-        self.pose = pose
-        for sub in self._subs:
-            if len(sub.items) == sub.items.maxlen:
-                sub.overruns += 1
-                self.dropped["pose_overrun"] += 1
-            sub.items.append(pose)
-            sub.event.set()
-
     # ------------------------------------------------------------------ state
-    def heartbeat_age(self) -> float:
-        """Wall seconds since the autopilot's last HEARTBEAT (inf if none yet)."""
-        t = self.last_heartbeat_monotonic
-        return math.inf if t is None else time.monotonic() - t
-
-    def pose_age(self) -> float:
-        """Wall seconds since the last accepted pose (inf if none yet)."""
-        return math.inf if self.pose is None else time.monotonic() - self.pose.received_monotonic_s
-
     def drop_counts(self) -> dict[str, int]:
         """All refused input by reason: frames (codec), pose samples, routing."""
         out = collections.Counter(self.transport.dropped)
@@ -288,45 +264,6 @@ class Vehicle:
                 "poses": self._assembler.accepted, "commands_sent": self._commands.sent,
                 "commands_retransmitted": self._commands.retransmitted,
                 "link": dict(self.transport.counters), "dropped": self.drop_counts()}
-
-    async def poses(self, maxlen: int = 1) -> AsyncIterator[Pose]:
-        """Async stream of poses; keeps the newest ``maxlen`` if the reader falls behind."""
-        sub = _PoseSubscription(maxlen)
-        self._subs.append(sub)
-        try:
-            while True:
-                while not sub.items:
-                    if self._closed:
-                        raise LinkError("vehicle closed")
-                    sub.event.clear()
-                    await sub.event.wait()
-                yield sub.items.popleft()
-        finally:
-            self._subs.remove(sub)
-
-    async def next_pose(self, timeout_s: float | None = None) -> Pose:
-        """The next pose to arrive (``LinkError`` after ``timeout_s`` wall seconds)."""
-        gen = self.poses()
-        try:
-            return await asyncio.wait_for(gen.__anext__(), timeout_s)
-        except asyncio.TimeoutError:
-            raise LinkError(f"no pose within {timeout_s:g} s") from None
-        finally:
-            await gen.aclose()
-
-    async def wait_for(self, predicate: Callable[["Vehicle"], bool], timeout_s: float,
-                       what: str = "condition") -> None:
-        """Wait until ``predicate(self)`` holds (checked on HEARTBEAT / EXTENDED_SYS_STATE)."""
-        deadline = time.monotonic() + timeout_s
-        while not predicate(self):
-            remaining = deadline - time.monotonic()
-            if remaining <= 0 or self._closed:
-                raise LinkError(f"timed out after {timeout_s:g} s waiting for {what}")
-            self._state_changed.clear()
-            try:
-                await asyncio.wait_for(self._state_changed.wait(), remaining)
-            except asyncio.TimeoutError:
-                pass
 
     # ------------------------------------------------------------------ commands
     async def command_long(self, command: int, params: tuple[float, ...], name: str,
@@ -395,10 +332,6 @@ class Vehicle:
         raise CommandError(0, f"PARAM_SET {name}", None, detail="no PARAM_VALUE echo")
 
     # ------------------------------------------------------------------ setpoints
-    def set_setpoint_limits(self, limits: SetpointLimits) -> None:
-        """Replace the bounds of the attitude setpoint guard."""
-        self.limits = limits
-
     def send_attitude_target(self, q_wxyz: Any, thrust: float,
                              time_s: float | None = None) -> bool:
         """SET_ATTITUDE_TARGET, type_mask 7 (body rates ignored): attitude + thrust.
@@ -431,9 +364,7 @@ class Vehicle:
         except (asyncio.CancelledError, Exception):  # noqa: BLE001
             pass
         self._commands.close()
-        for sub in self._subs:
-            sub.event.set()
-        self._state_changed.set()
+        self._wake_all()
         self.transport.close()
 
     async def __aenter__(self) -> "Vehicle":

@@ -1,0 +1,106 @@
+"""What both backends share: pose fan-out to async streams, state waits, link-health ages.
+
+A class using ``PoseStreams`` sets ``self._subs = []``, ``self._state_changed =
+asyncio.Event()``, ``self._closed``, ``self.pose``, ``self.last_heartbeat_monotonic`` and
+``self.dropped`` (a Counter), calls ``_publish(pose)`` for each accepted pose and sets
+``_state_changed`` when armed / mode / landed state change.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import math
+import time
+from typing import Any, AsyncIterator, Callable
+
+from companion.mavlink_io.errors import LinkError
+from companion.mavlink_io.pose import Pose
+from companion.mavlink_io.setpoint import SetpointLimits
+
+__all__ = ["PoseStreams"]
+
+
+class _PoseSubscription:
+    def __init__(self, maxlen: int) -> None:
+        self.items: collections.deque[Pose] = collections.deque(maxlen=maxlen)
+        self.event = asyncio.Event()
+
+
+class PoseStreams:
+    """Mixin: ``poses()``, ``next_pose()``, ``wait_for()``, ``heartbeat_age()``, ``pose_age()``."""
+
+    _subs: list[_PoseSubscription]
+    _state_changed: asyncio.Event
+    _closed: bool
+    pose: Pose | None
+    last_heartbeat_monotonic: float | None
+    dropped: collections.Counter[str]
+    limits: SetpointLimits
+
+    def _publish(self, pose: Pose) -> None:
+        self.pose = pose
+        for sub in self._subs:
+            if len(sub.items) == sub.items.maxlen:
+                self.dropped["pose_overrun"] += 1
+            sub.items.append(pose)
+            sub.event.set()
+
+    def _wake_all(self) -> None:
+        for sub in self._subs:
+            sub.event.set()
+        self._state_changed.set()
+
+    def heartbeat_age(self) -> float:
+        """Wall seconds since the autopilot's last HEARTBEAT (inf if none yet)."""
+        t = self.last_heartbeat_monotonic
+        return math.inf if t is None else time.monotonic() - t
+
+    def pose_age(self) -> float:
+        """Wall seconds since the last accepted pose (inf if none yet)."""
+        return math.inf if self.pose is None else time.monotonic() - self.pose.received_monotonic_s
+
+    async def poses(self, maxlen: int = 1) -> AsyncIterator[Pose]:
+        """Async stream of poses, one per accepted tick; if the reader falls behind, the
+        newest ``maxlen`` are kept (older ones counted ``pose_overrun``). Raises
+        ``LinkError`` when the vehicle is closed."""
+        sub = _PoseSubscription(maxlen)
+        self._subs.append(sub)
+        try:
+            while True:
+                while not sub.items:
+                    if self._closed:
+                        raise LinkError("vehicle closed")
+                    sub.event.clear()
+                    await sub.event.wait()
+                yield sub.items.popleft()
+        finally:
+            self._subs.remove(sub)
+
+    async def next_pose(self, timeout_s: float | None = None) -> Pose:
+        """The next pose to arrive (``LinkError`` after ``timeout_s`` wall seconds)."""
+        gen = self.poses()
+        try:
+            return await asyncio.wait_for(gen.__anext__(), timeout_s)
+        except asyncio.TimeoutError:
+            raise LinkError(f"no pose within {timeout_s:g} s") from None
+        finally:
+            await gen.aclose()
+
+    async def wait_for(self, predicate: Callable[[Any], bool], timeout_s: float,
+                       what: str = "condition") -> None:
+        """Wait until ``predicate(vehicle)`` holds (``LinkError`` after ``timeout_s``)."""
+        deadline = time.monotonic() + timeout_s
+        while not predicate(self):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or self._closed:
+                raise LinkError(f"timed out after {timeout_s:g} s waiting for {what}")
+            self._state_changed.clear()
+            try:
+                await asyncio.wait_for(self._state_changed.wait(), min(remaining, 0.25))
+            except asyncio.TimeoutError:
+                pass
+
+    def set_setpoint_limits(self, limits: SetpointLimits) -> None:
+        """Replace the bounds of the attitude setpoint guard."""
+        self.limits = limits
