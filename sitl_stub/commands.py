@@ -28,6 +28,7 @@ class CommandHandler:
     def __init__(self, server):
         self.server = server
         self.count = 0
+        self.results: dict = {}       # (command id, MAV_RESULT) -> count, for inspection
 
     def handle(self, msg) -> None:
         """One COMMAND_LONG / COMMAND_INT: act, then ACK."""
@@ -45,6 +46,7 @@ class CommandHandler:
         except (ValueError, OverflowError, TypeError):
             result = MAV_RESULT["DENIED"]
             srv.say(4, f"Command {cmd} denied: invalid parameters")
+        self.results[(cmd, result)] = self.results.get((cmd, result), 0) + 1
         srv.send(srv.telemetry.command_ack(cmd, result, msg.get_srcSystem(),
                                            msg.get_srcComponent()))
         sim = srv.sim

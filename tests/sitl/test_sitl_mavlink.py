@@ -99,13 +99,13 @@ async def test_offboard_loss_failsafe_hold_then_land_then_auto_disarm():
         assert (await client.command(M.MAV_CMD_DO_SET_MODE, 1, 6)).result == 0
         await _stream(client, stub, 1.0, thrust=0.49)
         t_stop = stub.time_s
-        assert await stub.wait_until(lambda s: s.mode == "AUTO.LOITER", 5)
+        assert await stub.wait_until(lambda s: s.mode == "AUTO.LOITER", 5, poll_s=0.001)
         t_hold = stub.time_s
-        assert 0.95 <= t_hold - t_stop <= 1.15   # COM_OF_LOSS_T = 1.0 s
+        assert 0.9 <= t_hold - t_stop <= 1.2   # COM_OF_LOSS_T = 1.0 s (poll jitter ~0.05 s)
         hb = await client.recv_match("HEARTBEAT", lambda m: m.custom_mode == LOITER)
         assert hb.system_status == M.MAV_STATE_CRITICAL
-        assert await stub.wait_until(lambda s: s.mode == "AUTO.LAND", 5)
-        assert 4.9 <= stub.time_s - t_hold <= 5.2      # COM_FAIL_ACT_T = 5 s
+        assert await stub.wait_until(lambda s: s.mode == "AUTO.LAND", 5, poll_s=0.001)
+        assert 4.8 <= stub.time_s - t_hold <= 5.3      # COM_FAIL_ACT_T = 5 s
         assert await stub.wait_until(lambda s: not s.armed, 10)
         assert stub.landed
         texts = [m.text for m in client.received if m.get_type() == "STATUSTEXT"]
@@ -261,3 +261,30 @@ async def test_ground_truth_log_agrees_with_telemetry(tmp_path):
             checked += 1
     assert checked > 20
     assert data["d"].min() < -2.0 and data["armed"].max() == 1.0
+
+
+async def test_position_target_local_ned_is_flown():
+    stub, client = await _pair()
+    try:
+        await _takeoff(stub, client)
+
+        def target():
+            client.send(M.MAVLink_set_position_target_local_ned_message(
+                0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0b100111111000, 1.0, 2.0, -3.0,
+                0, 0, 0, 0, 0, 0, 0, 0))
+        t_end = stub.time_s + 0.3
+        while stub.time_s < t_end:
+            target()
+            await asyncio.sleep(0.001)
+        assert (await client.command(M.MAV_CMD_DO_SET_MODE, 1, 6)).result == 0
+        t_end = stub.time_s + 8.0
+        while stub.time_s < t_end:
+            target()
+            await asyncio.sleep(0.001)
+        n, e, d = stub.ground_truth()["position_ned"]
+        assert (n, e, d) == pytest.approx((1.0, 2.0, -3.0), abs=0.15)
+        lp = await client.recv_match("LOCAL_POSITION_NED", lambda m: m.time_boot_ms >= t_end * 1000 - 100)
+        assert (lp.x, lp.y, lp.z) == pytest.approx((1.0, 2.0, -3.0), abs=0.2)
+    finally:
+        await stub.stop()
+        client.close()

@@ -139,3 +139,29 @@ def test_config_errors_name_the_key(tmp_path):
 def test_shipped_vehicle_yaml_loads(configs_dir):
     cfg = load_sim_config(configs_dir / "vehicle.yaml")
     assert cfg == SimConfig()
+
+
+def test_offboard_position_velocity_and_rate_setpoints_are_flown():
+    from sitl_stub.autopilot import PositionSetpoint
+    sim = Simulation(SimConfig())
+    _airborne_offboard(sim)
+    ap = sim.autopilot
+    go = PositionSetpoint((2.0, -1.0, -4.0), (None, None, None), (None, None, None), 0.5, None)
+    for _ in range(50 * 8):
+        ap.offer_setpoint(go, sim.time_s)
+        sim.run_steps(5)
+    pos = sim.state[0]
+    assert max(abs(a - b) for a, b in zip(pos, (2.0, -1.0, -4.0))) < 0.1
+    assert euler_from_quat(sim.state[2])[2] == pytest.approx(0.5, abs=0.05)
+    vel = PositionSetpoint((None, None, None), (1.0, 0.0, 0.0), (None, None, None), None, None)
+    for _ in range(50 * 6):
+        ap.offer_setpoint(vel, sim.time_s)
+        sim.run_steps(5)
+    # PX4's velocity PI (I = 0.4) against SIH's linear drag converges slowly: within 20 % at 6 s.
+    assert sim.state[1][0] == pytest.approx(1.0, abs=0.2) and abs(sim.state[1][2]) < 0.1
+    # Body-rate setpoint (attitude ignored): yaw at 0.5 rad/s.
+    spin = AttitudeSetpoint(None, (0.0, 0.0, 0.5), sim.hover)
+    for _ in range(50 * 2):
+        ap.offer_setpoint(spin, sim.time_s)
+        sim.run_steps(5)
+    assert sim.state[3][2] == pytest.approx(0.5, abs=0.05)
