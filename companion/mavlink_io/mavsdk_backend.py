@@ -88,7 +88,7 @@ class MavsdkVehicle(PoseStreams):
         self.last_statustext: tuple[float, str] | None = None
         self.dropped: collections.Counter[str] = collections.Counter()
         self._assembler = PoseAssembler("local_position")
-        self._subs: list[_PoseSubscription] = []
+        self._subs: list = []  # PoseStreams subscriptions
         self._state_changed = asyncio.Event()
         self._tasks: list[asyncio.Task] = []
         self._closed = False

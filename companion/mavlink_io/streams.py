@@ -28,7 +28,8 @@ class _PoseSubscription:
 
 
 class PoseStreams:
-    """Mixin: ``poses()``, ``next_pose()``, ``wait_for()``, ``heartbeat_age()``, ``pose_age()``."""
+    """Mixin: ``poses()``, ``next_pose()``, ``wait_for()``, ``heartbeat_age()``, ``pose_age()``,
+    ``link_problem()``."""
 
     _subs: list[_PoseSubscription]
     _state_changed: asyncio.Event
@@ -37,6 +38,7 @@ class PoseStreams:
     last_heartbeat_monotonic: float | None
     dropped: collections.Counter[str]
     limits: SetpointLimits
+    config: Any  # LinkConfig
 
     def _publish(self, pose: Pose) -> None:
         self.pose = pose
@@ -59,6 +61,19 @@ class PoseStreams:
     def pose_age(self) -> float:
         """Wall seconds since the last accepted pose (inf if none yet)."""
         return math.inf if self.pose is None else time.monotonic() - self.pose.received_monotonic_s
+
+    def link_problem(self) -> str | None:
+        """None while the link is healthy, else what is wrong: no/late HEARTBEAT beyond
+        ``config.heartbeat_timeout_s`` or a pose older than ``config.pose_timeout_s``
+        (wall clock)."""
+        hb, pose = self.heartbeat_age(), self.pose_age()
+        if hb > self.config.heartbeat_timeout_s:
+            return (f"heartbeat lost ({hb:.2f} s > {self.config.heartbeat_timeout_s:g} s)"
+                    if math.isfinite(hb) else "no heartbeat yet")
+        if pose > self.config.pose_timeout_s:
+            return (f"pose stale ({pose:.2f} s > {self.config.pose_timeout_s:g} s)"
+                    if math.isfinite(pose) else "no pose yet")
+        return None
 
     async def poses(self, maxlen: int = 1) -> AsyncIterator[Pose]:
         """Async stream of poses, one per accepted tick; if the reader falls behind, the

@@ -86,7 +86,7 @@ class Vehicle(PoseStreams):
         self.last_statustext: tuple[float, str] | None = None
         self.dropped: collections.Counter[str] = collections.Counter()
         self._assembler = PoseAssembler(self.config.pose_source)
-        self._subs: list[_PoseSubscription] = []
+        self._subs: list = []  # PoseStreams subscriptions
         self._listeners: list[Callable[[Any], None]] = []
         self._state_changed = asyncio.Event()
         self._discovered = asyncio.Event()

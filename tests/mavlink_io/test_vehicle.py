@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import math
 
 import numpy as np
@@ -37,6 +38,7 @@ async def test_discovery_streams_and_pose(fast_link):
         assert vehicle.flight_mode == "AUTO.LOITER"
         assert vehicle.landed_state == "ON_GROUND"
         assert vehicle.heartbeat_age() < 1.0 and vehicle.pose_age() < 1.0
+        assert vehicle.link_problem() is None
         # Our heartbeat: an onboard computer, component 191.
         hb = [m for m in fake.of_type("HEARTBEAT")]
         assert hb and hb[0].type == 18 and hb[0].autopilot == 8
@@ -163,9 +165,12 @@ async def test_heartbeat_loss_is_visible(fast_link):
     try:
         await vehicle.connect()
         assert vehicle.heartbeat_age() < 0.5
+        assert vehicle.link_problem() is None or "pose" in vehicle.link_problem()
         fake.send_heartbeat = False
         await asyncio.sleep(0.6)
         assert vehicle.heartbeat_age() > 0.35
+        vehicle.config = dataclasses.replace(vehicle.config, heartbeat_timeout_s=0.3)
+        assert vehicle.link_problem().startswith("heartbeat lost")
     finally:
         await vehicle.close()
         fake.close()
