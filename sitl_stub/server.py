@@ -13,7 +13,8 @@ Defaults follow PX4 SITL instance ``I``: bind UDP ``14580 + I``, send to
 ``127.0.0.1:14540 + I``, system id ``1 + I``, component 1; like PX4, replies go to the address
 the last valid frame came from.  One task runs the simulation: it steps the physics up to the
 next event (a telemetry message due, a 100 Hz log row), publishes, and sleeps as the clock says;
-datagrams are handled between events.  In lockstep, each published pose waits (bounded by
+datagrams are handled between events.  In lockstep, each published pose (LOCAL_POSITION_NED or
+ODOMETRY: the messages a companion ticks on) waits (bounded by
 ``lockstep_timeout_s`` of wall time) for the next setpoint while a setpoint stream is alive; a
 timeout releases lockstep until the next setpoint arrives.
 """
@@ -36,7 +37,7 @@ from sitl_stub.groundtruth import LOG_RATE_HZ, GroundTruthLog
 from sitl_stub.inbound import Inbound
 from sitl_stub.signing import enable_outgoing_signing
 from sitl_stub.sim import Simulation
-from sitl_stub.telemetry import POSE_STREAMS, STREAMS, Telemetry
+from sitl_stub.telemetry import LOCKSTEP_STREAMS, POSE_STREAMS, STREAMS, Telemetry
 from sitl_stub.urls import resolve_endpoint
 
 __all__ = ["StubServer", "EndpointError"]
@@ -268,16 +269,20 @@ class StubServer:
             if due <= t:
                 due = t + interval
             self._next_due[name] = due
-            if name in POSE_STREAMS:
+            if name in LOCKSTEP_STREAMS:
                 pose = True
         if pose:
             self.pose_ticks += 1
         return pose
 
     def set_interval(self, name: str, interval_s: float) -> None:
-        """Stream period (s); 0 disables.  Next message one period from now."""
+        """Stream period (s); 0 disables.  Streams run on a grid from t = 0 (the next multiple
+        of the period), so streams of equal rate stay in phase: ATTITUDE_QUATERNION goes out
+        just before LOCAL_POSITION_NED of the same ``time_boot_ms``."""
         self.interval[name] = interval_s
-        self._next_due[name] = self.sim.time_s + (interval_s if interval_s > 0 else 0.0)
+        if interval_s > 0:
+            t = self.sim.time_s
+            self._next_due[name] = (math.floor(t / interval_s + 1e-9) + 1) * interval_s
 
     # -- input ----------------------------------------------------------------------------------
     def _on_datagram(self, data: bytes, addr) -> None:

@@ -17,7 +17,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from sitl_stub.autopilot import Mode
 from sitl_stub.inner_loop import euler_from_quat
 
-__all__ = ["STREAMS", "POSE_STREAMS", "Telemetry", "PARAMS"]
+__all__ = ["STREAMS", "POSE_STREAMS", "LOCKSTEP_STREAMS", "Telemetry", "PARAMS"]
 
 M = mavlink2
 EARTH_RADIUS_M = 6371000.0
@@ -37,6 +37,7 @@ STREAMS = {
     "counters": M.MAVLINK_MSG_ID_NAMED_VALUE_INT,
 }
 POSE_STREAMS = ("attitude_quaternion", "local_position_ned", "odometry")
+LOCKSTEP_STREAMS = ("local_position_ned", "odometry")   # a companion ticks on these
 
 _SENSORS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
             | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE

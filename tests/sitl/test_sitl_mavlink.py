@@ -174,6 +174,9 @@ async def test_set_message_interval_rates_within_2_percent():
         lpn, odo = M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, M.MAVLINK_MSG_ID_ODOMETRY
         assert (await client.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, lpn, 1e6 / 30)).result == 0
         assert (await client.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, odo, 1e6 / 25)).result == 0
+        await asyncio.sleep(0.05)   # a later request at the same rate stays in phase
+        aq = M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION
+        assert (await client.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, aq, 1e6 / 30)).result == 0
         assert (await client.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 4242, 1e5)).result == M.MAV_RESULT_DENIED
         client.drain()
         client.received.clear()
@@ -182,6 +185,8 @@ async def test_set_message_interval_rates_within_2_percent():
         msgs = client.drain()
         lp = [m.time_boot_ms for m in msgs if m.get_type() == "LOCAL_POSITION_NED"]
         od = [m.time_usec for m in msgs if m.get_type() == "ODOMETRY"]
+        att = {m.time_boot_ms for m in msgs if m.get_type() == "ATTITUDE_QUATERNION"}
+        assert set(lp[1:]) <= att
         rate_lp = (len(lp) - 1) / ((lp[-1] - lp[0]) / 1e3)
         rate_od = (len(od) - 1) / ((od[-1] - od[0]) / 1e6)
         assert rate_lp == pytest.approx(30.0, rel=0.02)
