@@ -1,8 +1,18 @@
+import pathlib
+
 import pytest
 
 from companion.config import LinkConfig
 
-pytestmark = pytest.mark.timeout(30)
+_HERE = pathlib.Path(__file__).parent
+
+
+def pytest_collection_modifyitems(items):
+    """Every test here gets a 30 s timeout unless it sets its own."""
+    for item in items:
+        if _HERE in pathlib.Path(str(item.fspath)).parents and \
+                item.get_closest_marker("timeout") is None:
+            item.add_marker(pytest.mark.timeout(30))
 
 
 @pytest.fixture

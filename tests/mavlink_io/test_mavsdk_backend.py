@@ -14,7 +14,7 @@ pytest.importorskip("mavsdk")
 from companion.mavlink_io import open_vehicle  # noqa: E402
 from companion.mavlink_io.errors import CommandError  # noqa: E402
 from companion.mavlink_io.signing import SigningConfig  # noqa: E402
-from tests.mavlink_io.fake_px4 import FakePX4  # noqa: E402
+from .fake_px4 import FakePX4  # noqa: E402
 
 KEY = bytes(range(32))
 

@@ -13,7 +13,7 @@ from companion.mavlink_io.codec import MavlinkCodec
 from companion.mavlink_io.errors import SigningKeyError
 from companion.mavlink_io.signing import SigningConfig, load_key_env, load_key_file
 from companion.mavlink_io.vehicle import Vehicle, signing_from_config
-from tests.mavlink_io.fake_px4 import FakePX4
+from .fake_px4 import FakePX4
 
 KEY = bytes(range(32))
 OTHER = bytes(range(1, 33))

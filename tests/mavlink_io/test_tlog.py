@@ -9,7 +9,7 @@ from pymavlink import mavutil
 
 from companion.mavlink_io.tlog import TlogWriter
 from companion.mavlink_io.vehicle import Vehicle
-from tests.mavlink_io.fake_px4 import FakePX4
+from .fake_px4 import FakePX4
 
 
 def test_tlog_format_reads_back(tmp_path):

@@ -12,7 +12,7 @@ import pytest
 from companion.config import LinkConfig
 from companion.mavlink_io.errors import CommandError, LinkError
 from companion.mavlink_io.vehicle import Vehicle
-from tests.mavlink_io.fake_px4 import FakePX4
+from .fake_px4 import FakePX4
 
 
 async def _pair(config: LinkConfig, **fake_kw):
