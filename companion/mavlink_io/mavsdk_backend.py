@@ -44,7 +44,7 @@ from companion.mavlink_io.urls import MavlinkUrl
 from companion.mavlink_io.streams import PoseStreams
 from companion.mavlink_io.vehicle import signing_from_config
 
-__all__ = ["MavsdkVehicle"]
+__all__ = ["MavsdkVehicle", "route_mavsdk_logs"]
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +64,24 @@ def _num(value: Any) -> float:
     """A JSON number as float; anything else (null, string) as NaN so validation drops it."""
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) \
         else math.nan
+
+
+def route_mavsdk_logs(logger_name: str = "mavsdk") -> None:
+    """Send MAVSDK core's log lines to Python ``logging`` instead of stdout.
+
+    MAVSDK's log sink is process-wide (its own global), so this affects every MAVSDK
+    instance in the process; calling it again is harmless.
+    """
+    import mavsdk
+
+    logger = logging.getLogger(logger_name)
+    levels = {0: logging.DEBUG, 1: logging.INFO, 2: logging.WARNING, 3: logging.ERROR}
+
+    def sink(level: Any, message: str, file: str | None, line: int) -> bool:
+        logger.log(levels.get(int(level), logging.INFO), "%s", message)
+        return True  # suppress MAVSDK's own printing
+
+    mavsdk.log_subscribe(sink)
 
 
 class MavsdkVehicle(PoseStreams):
@@ -108,9 +126,16 @@ class MavsdkVehicle(PoseStreams):
     async def open(cls, url: str | MavlinkUrl, config: LinkConfig | None = None, *,
                    signing: SigningConfig | None = None,
                    frame_observer: FrameObserver | None = None,
-                   limits: SetpointLimits | None = None) -> "MavsdkVehicle":
-        """Open the link and start MAVSDK's core on it (``connect()`` waits for PX4)."""
+                   limits: SetpointLimits | None = None,
+                   route_logs: bool = True) -> "MavsdkVehicle":
+        """Open the link and start MAVSDK's core on it (``connect()`` waits for PX4).
+
+        ``route_logs``: MAVSDK's log lines go to the ``mavsdk`` Python logger rather than
+        stdout (see ``route_mavsdk_logs``).
+        """
         config = config or LinkConfig()
+        if route_logs:
+            route_mavsdk_logs()
         if signing is None:
             signing = signing_from_config(config)
         transport = await MavlinkTransport.open(url, config.system_id, config.component_id,
