@@ -92,3 +92,27 @@ async def test_signed_offboard_hop(backend):
     assert r["stub"]["unsigned"] == 0 and r["stub"]["bad_signature"] == 0
     assert r["stub"]["replay"] == 0
     assert r["drops"].get("unsigned", 0) == 0 and r["drops"].get("bad_signature", 0) == 0
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
+async def test_takeoff_and_land(backend):
+    cfg = LinkConfig(backend=backend, command_timeout_s=0.5, connect_timeout_s=5.0)
+    vehicle = await open_vehicle("udpin://127.0.0.1:0", cfg)
+    port = vehicle.transport.local_address[1]
+    try:
+        async with stub_server.StubServer(stub_config.SimConfig(), bind_port=0,
+                                          remote=("127.0.0.1", port), speed=20.0):
+            await vehicle.connect()
+            await vehicle.next_pose(5.0)
+            await asyncio.sleep(0.2)  # HOME_POSITION (pymavlink path: AMSL param7)
+            await vehicle.arm()
+            await vehicle.takeoff(1.5)
+            await vehicle.wait_for(lambda v: v.pose is not None and -v.pose.position_ned[2] > 1.4,
+                                   20.0, "climb to 1.5 m")
+            assert -vehicle.pose.position_ned[2] < 1.7
+            await vehicle.land()
+            await vehicle.wait_for(lambda v: v.landed_state == "ON_GROUND" and not v.armed,
+                                   20.0, "landed and disarmed")
+    finally:
+        await vehicle.close()
