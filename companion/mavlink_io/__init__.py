@@ -4,8 +4,21 @@
 backend) or a ``MavsdkVehicle`` (MAVSDK v4 backend) according to ``config.backend``; both
 offer the same interface (``connect``, ``poses``, ``arm``, ``set_mode``, ``takeoff``,
 ``land``, ``hold``, ``disarm``, ``send_attitude_target``, ``heartbeat_age``, ``pose_age``,
-``drop_counts``, ``stats``, ``close``). Only this package touches MAVLink on the companion
-side.
+``drop_counts``, ``stats``, ``link_problem``, ``close``). Only this package touches MAVLink
+on the companion side.
+
+Usage::
+
+    tlog = TlogWriter(log_dir / "flight.tlog")
+    vehicle = await open_vehicle("udp://:14540", config.link, frame_observer=tlog.observe)
+    await vehicle.connect()                       # autopilot found, streams requested
+    vehicle.set_setpoint_limits(SetpointLimits(0.05, 0.95, math.radians(35)))
+    await vehicle.arm()
+    async for pose in vehicle.poses():            # one tick per LOCAL_POSITION_NED
+        q, thrust = controller(pose.time_s, pose.position_ned, pose.velocity_ned)
+        vehicle.send_attitude_target(q, thrust, time_s=pose.time_s)
+        if vehicle.flight_mode != "OFFBOARD":
+            await vehicle.set_mode("OFFBOARD")    # CommandError(result=...) if refused
 """
 
 from __future__ import annotations
