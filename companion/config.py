@@ -104,10 +104,11 @@ class FollowerConfig:
     thrust_tau_s: float = field(default=0.05, metadata=_rng(0.0, 2.0))  # thrust magnitude
     command_delay_s: float = field(default=0.02, metadata=_rng(0.0, 1.0))
     # Speed-profile limits (0 disables each): lateral acceleration on curves, target start
-    # acceleration from rest, braking to stop on the end of the path.
+    # acceleration from rest, braking (to stop on the end of the path and to slow down before
+    # tighter curves ahead).
     max_lateral_acceleration: float = field(default=2.5, metadata=_rng(0.0, None))
     start_acceleration: float = field(default=1.5, metadata=_rng(0.0, None))
-    end_deceleration: float = field(default=1.0, metadata=_rng(0.0, None))
+    braking_deceleration: float = field(default=1.0, metadata=_rng(0.0, None))
     max_gamma_step: float = field(default=1.0, metadata=_rng(0.0, None))  # segments per tick
     integral_limit: float = field(default=2.0, metadata=_rng(0.0, None))  # m s, per axis
     # Limit of the relative closing speed (Kp/Kv) e_p far from the path, m/s (0 = off).
@@ -133,7 +134,7 @@ class FollowerConfig:
             law="thesis",
             max_lateral_acceleration=0.0,
             start_acceleration=0.0,
-            end_deceleration=0.0,
+            braking_deceleration=0.0,
             approach_speed=0.0,
             hover_estimator=False,
             drag_estimator=False,
