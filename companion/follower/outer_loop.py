@@ -85,7 +85,7 @@ class Follower:
 
     Streaming: ``remaining_segments`` is the path left ahead of the target (segments, about
     one waypoint spacing each); append waypoints while it is still >= 2 or so and the target
-    never stops. If it runs out, the target brakes (``end_deceleration``) and waits on the
+    never stops. If it runs out, the target brakes (``braking_deceleration``) and waits on the
     last point (``waiting_at_end``) until a waypoint arrives, then starts again smoothly
     (``start_acceleration``). One tick costs about 50 us of pure Python (``companion bench
     follower`` prints it).
@@ -114,7 +114,7 @@ class Follower:
             curvature_gain=cfg.curvature_gain,
             max_lateral_acceleration=cfg.max_lateral_acceleration,
             start_acceleration=cfg.start_acceleration,
-            end_deceleration=cfg.end_deceleration,
+            braking_deceleration=cfg.braking_deceleration,
             max_gamma_step=cfg.max_gamma_step,
         )
         tau_d, tau_t = cfg.inner_loop_tau_s, cfg.thrust_tau_s

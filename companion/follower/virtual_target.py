@@ -16,7 +16,9 @@ Optional, off in the thesis law (each one a ``FollowerConfig`` field, 0 disables
   flown within the acceleration budget instead of saturating it.
 * ``start_acceleration``: the target's arc speed rises at most this fast (m/s^2), so it does not
   leave a vehicle at rest with a velocity step of ``V_des``.
-* ``end_deceleration``: the target brakes to stop on ``gamma_max`` instead of stopping dead.
+* ``braking_deceleration``: the target brakes to stop on ``gamma_max`` instead of stopping dead,
+  and brakes ahead of segments whose profile speed is lower (a tight turn, a repeated
+  waypoint), at this deceleration (m/s^2).
 
 Everything is plain float arithmetic (no numpy) to keep a tick cheap.
 """
@@ -51,6 +53,7 @@ def _cross(a, b):
 
 _TINY = 1e-9
 _LARGE_STEP = 0.05  # gamma steps above this are refined on the chord length
+_SEGMENT_SAMPLES = (0.0, 0.25, 0.5, 0.75, 1.0)
 
 
 def speed_profile(
@@ -140,7 +143,7 @@ class VirtualTarget:
         curvature_gain: float = 0.0,
         max_lateral_acceleration: float = 0.0,
         start_acceleration: float = 0.0,
-        end_deceleration: float = 0.0,
+        braking_deceleration: float = 0.0,
         max_gamma_step: float = 1.0,
     ) -> None:
         for name, v in (
@@ -149,7 +152,7 @@ class VirtualTarget:
             ("curvature_gain", curvature_gain),
             ("max_lateral_acceleration", max_lateral_acceleration),
             ("start_acceleration", start_acceleration),
-            ("end_deceleration", end_deceleration),
+            ("braking_deceleration", braking_deceleration),
             ("max_gamma_step", max_gamma_step),
         ):
             if not math.isfinite(v) or v < 0.0:
@@ -162,7 +165,7 @@ class VirtualTarget:
         self.curvature_gain = curvature_gain
         self.max_lateral_acceleration = max_lateral_acceleration
         self.start_acceleration = start_acceleration
-        self.end_deceleration = end_deceleration
+        self.braking_deceleration = braking_deceleration
         self.max_gamma_step = max_gamma_step
         self.reset()
 
@@ -172,6 +175,7 @@ class VirtualTarget:
         self.gamma_dot = 0.0
         self._speed = 0.0  # arc speed of the last tick, m/s
         self._sigma = 1.0
+        self._segments: list[tuple[float, float]] = []  # per-segment cache (speed, length)
         self.state: TargetState | None = None
 
     # -- profile with the optional limits -------------------------------------------------------
@@ -179,17 +183,65 @@ class VirtualTarget:
         v_d, dv_d, q = speed_profile(
             pt, self.v_des, self.curvature_gain, self.max_lateral_acceleration
         )
-        if self.end_deceleration > 0.0 and q > _TINY:
-            remaining = max(self.spline.gamma_max - gamma, 0.0)
-            v_end = math.sqrt(2.0 * self.end_deceleration * remaining / q)  # = s_end / q
-            if v_end < v_d:
+        if self.braking_deceleration > 0.0 and q > _TINY:
+            limit, slope = self._braking_limit(gamma)
+            if limit < v_d * q:
                 dq = _dot(pt.d1, pt.d2) / q
-                if v_end > _TINY:
-                    dv_d = (self.end_deceleration / v_end) * (-1.0 / q - remaining * dq / (q * q))
+                if limit > _TINY:  # d/dgamma of limit/q, limit = sqrt(s_j^2 + 2 a dist)
+                    dv_d = self.braking_deceleration * slope / (limit * q) - limit * dq / (q * q)
                 else:
                     dv_d = 0.0
-                v_d = v_end
+                v_d = limit / q
         return v_d, dv_d, q
+
+    def _segment_info(self, j: int) -> tuple[float, float]:
+        """(lowest profile arc speed, arc length) of segment ``j``, sampled once and cached:
+        a segment never changes once its four control points exist."""
+        cache = self._segments
+        while len(cache) <= j:
+            k = len(cache)
+            lowest, length, prev = math.inf, 0.0, None
+            for t in _SEGMENT_SAMPLES:
+                pt = self.spline.evaluate(k + t)
+                v_d, _, q = speed_profile(
+                    pt, self.v_des, self.curvature_gain, self.max_lateral_acceleration
+                )
+                if q > _TINY:
+                    lowest = min(lowest, v_d * q)
+                elif k + t > 0.0:  # a cusp (a waypoint entered 3 times): a corner, stop on it
+                    lowest = 0.0
+                c = pt.position
+                if prev is not None:
+                    length += math.sqrt(
+                        (c[0] - prev[0]) ** 2 + (c[1] - prev[1]) ** 2 + (c[2] - prev[2]) ** 2
+                    )
+                prev = c
+            cache.append((min(lowest, self.v_des), length))
+        return cache[j]
+
+    def _braking_limit(self, gamma: float) -> tuple[float, float]:
+        """Arc speed (m/s) from which the target can still brake at ``braking_deceleration`` to
+        the end of the path (speed 0) and to each slower segment ahead (our choice), and
+        ``d dist / d gamma`` (minus the current segment's length)."""
+        gmax = self.spline.gamma_max
+        if gmax <= 0.0:
+            return 0.0, 0.0
+        a = self.braking_deceleration
+        i = min(int(gamma), int(math.ceil(gmax)) - 1)
+        length_i = self._segment_info(i)[1]
+        dist = (1.0 - (gamma - i)) * length_i  # to the start of segment i + 1
+        reach = self.v_des * self.v_des / (2.0 * a)
+        limit = math.inf
+        j = i + 1
+        while True:
+            if j >= gmax:  # the end of the path: stop there
+                return min(limit, math.sqrt(2.0 * a * max(dist, 0.0))), -length_i
+            speed_j, length_j = self._segment_info(j)
+            limit = min(limit, math.sqrt(speed_j * speed_j + 2.0 * a * dist))
+            dist += length_j
+            if dist > reach + length_j:
+                return limit, -length_i
+            j += 1
 
     def _rates(self, pt, v_d, dv_d, q, sig, speed_cap, dt_cap):
         """gamma_dot, gamma_ddot and the arc speed (m/s) at one point, given the ramp's cap."""

@@ -126,3 +126,14 @@ def test_no_waypoint_means_hold_here_and_reset_clears():
     assert fol.remaining_segments == 2.0 and not fol.waiting_at_end
     fol.reset(clear_path=True)
     assert fol.num_waypoints == 0 and fol.gamma == 0.0
+
+
+@pytest.mark.parametrize("v_des", [0.7, 2.0])
+def test_a_sharp_corner_from_a_repeated_waypoint(v_des):
+    """A planner that stalls repeats a waypoint: the path gets a 90 deg corner (a cusp)."""
+    wps = np.array([(0, 0, -1), (1, 0, -1), (2, 0, -1), (2, 0, -1), (2, 0, -1), (2, 1, -1),
+                    (2, 2, -1), (2, 3, -1)], dtype=float)
+    ours = fly(wps[0], wps, FollowerConfig(v_des=v_des))
+    thesis = fly(wps[0], wps, FollowerConfig.thesis_law(v_des=v_des))
+    assert ours.max_error < 0.15 and ours.rmse < 0.06
+    assert thesis.max_error > 2 * ours.max_error

@@ -16,7 +16,7 @@ def test_thesis_law_switches_every_addition_off():
     cfg = FollowerConfig.thesis_law(v_des=2.0)
     assert cfg.law == "thesis" and cfg.v_des == 2.0
     assert cfg.max_lateral_acceleration == 0 and cfg.start_acceleration == 0
-    assert cfg.end_deceleration == 0 and cfg.approach_speed == 0
+    assert cfg.braking_deceleration == 0 and cfg.approach_speed == 0
     assert not cfg.hover_estimator and not cfg.drag_estimator
     fol = Follower(cfg)
     assert not fol.compensated and fol.drag is None

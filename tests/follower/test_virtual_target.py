@@ -147,7 +147,7 @@ def test_start_ramp_limits_the_target_acceleration():
 
 def test_end_braking_stops_on_the_last_point_without_overshoot():
     spline = straight(n=6)
-    target = VirtualTarget(spline, v_des=1.0, end_deceleration=1.0)
+    target = VirtualTarget(spline, v_des=1.0, braking_deceleration=1.0)
     speeds = []
     for _ in range(500):
         s = target.advance(0.02, 0.0)
@@ -186,3 +186,43 @@ def test_bad_inputs_raise():
         target.advance(0.02, math.inf)
     with pytest.raises(ValueError):
         VirtualTarget(straight(), v_des=-1.0)
+
+
+def test_brakes_to_a_stop_on_a_corner_made_by_a_repeated_waypoint():
+    pts = [(0, 0, -1), (1, 0, -1), (2, 0, -1), (2, 0, -1), (2, 0, -1), (2, 1, -1), (2, 2, -1)]
+    spline = StreamingBSpline(pts)
+    target = VirtualTarget(spline, v_des=2.0, braking_deceleration=1.0, start_acceleration=1.0,
+                           max_lateral_acceleration=2.0)
+    corner = 4.0  # the knot where the three copies meet: p_d' = 0 and the path turns 90 deg
+    assert spline.evaluate(corner).d1 == pytest.approx((0.0, 0.0, 0.0), abs=1e-15)
+    near = []
+    for _ in range(1000):
+        s = target.advance(0.02, 0.0)
+        if math.dist(s.point.position, (2.0, 0.0, -1.0)) < 0.05:
+            near.append(s.speed)
+    assert near and min(near) < 0.25  # from 2 m/s it (almost) stops on the corner
+    assert target.waiting_at_end  # and carries on to the end
+
+
+def test_brakes_before_a_tight_turn():
+    # A straight approach, then a 1 m-radius-ish turn: at 3 m/s the turn allows ~1.4 m/s.
+    straight_in = [(float(x), 0.0, -1.0) for x in range(-8, 1)]
+    turn = [(1.0, 0.5, -1.0), (1.2, 1.5, -1.0), (0.8, 2.5, -1.0), (0.0, 3.0, -1.0)]
+    spline = StreamingBSpline(straight_in + turn)
+    fast = VirtualTarget(spline, v_des=3.0, max_lateral_acceleration=2.0, braking_deceleration=1.0)
+    blind = VirtualTarget(spline, v_des=3.0, max_lateral_acceleration=2.0)
+    speeds = {id(fast): [], id(blind): []}
+    for tgt in (fast, blind):
+        prev = None
+        for _ in range(2000):
+            s = tgt.advance(0.01, 0.0)
+            if prev is not None and not s.waiting_at_end:
+                speeds[id(tgt)].append((s.gamma, s.speed))
+            prev = s
+    # Deceleration of the target's arc speed on the way into the turn (per 10 ms tick),
+    # leaving out the last few ticks (the stop on the end of the path).
+    f = np.array([v for _, v in speeds[id(fast)]])[:-5]
+    b = np.array([v for _, v in speeds[id(blind)]])[:-5]
+    assert np.max(-np.diff(f)) <= 1.0 * 0.01 * 1.2  # ~1 m/s^2: it braked ahead of the turn
+    assert np.max(-np.diff(b)) >= 2.5 * 0.01  # the local profile alone drops much faster
+    assert f.min() < 1.6 and b.min() < 1.6  # both fly the turn within the lateral limit
