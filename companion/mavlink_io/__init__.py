@@ -7,18 +7,21 @@ offer the same interface (``connect``, ``poses``, ``arm``, ``set_mode``, ``takeo
 ``drop_counts``, ``stats``, ``link_problem``, ``close``). Only this package touches MAVLink
 on the companion side.
 
-Usage::
+Usage (the control loop runs as its own task, so commands awaited meanwhile never stall
+the setpoint stream; in lockstep the stub waits for one setpoint per pose)::
 
     tlog = TlogWriter(log_dir / "flight.tlog")
     vehicle = await open_vehicle("udp://:14540", config.link, frame_observer=tlog.observe)
     await vehicle.connect()                       # autopilot found, streams requested
     vehicle.set_setpoint_limits(SetpointLimits(0.05, 0.95, math.radians(35)))
-    await vehicle.arm()
-    async for pose in vehicle.poses():            # one tick per LOCAL_POSITION_NED
-        q, thrust = controller(pose.time_s, pose.position_ned, pose.velocity_ned)
-        vehicle.send_attitude_target(q, thrust, time_s=pose.time_s)
-        if vehicle.flight_mode != "OFFBOARD":
-            await vehicle.set_mode("OFFBOARD")    # CommandError(result=...) if refused
+
+    async def control():
+        async for pose in vehicle.poses():        # one tick per LOCAL_POSITION_NED
+            q, thrust = controller(pose.time_s, pose.position_ned, pose.velocity_ned)
+            vehicle.send_attitude_target(q, thrust, time_s=pose.time_s)
+
+    task = asyncio.create_task(control())         # pre-streams setpoints
+    await vehicle.arm(); await vehicle.set_mode("OFFBOARD")  # CommandError if refused
 """
 
 from __future__ import annotations
