@@ -6,8 +6,8 @@ COMMAND_LONG/COMMAND_INT and ``offer_*_setpoint`` for validated offboard setpoin
 on its MAVLink console is queued in ``statustext`` as ``(severity, text)``.
 
 Matched PX4 behaviour (commander.cpp / navigator):
-- arming refused in the air (unless forced with 21196), in OFFBOARD without a setpoint stream;
-  disarming refused in the air unless forced; denials acked TEMPORARILY_REJECTED + STATUSTEXT;
+- arming refused in the air, in OFFBOARD without a setpoint stream, in Land; disarming refused
+  in the air unless forced (param2 = 21196); denials acked TEMPORARILY_REJECTED + STATUSTEXT;
 - auto-disarm COM_DISARM_LAND s after landing, COM_DISARM_PRFLT s after arming without takeoff;
 - OFFBOARD only when setpoints already stream (>= 2 within 1/2 s, i.e. > 2 Hz), offboard loss
   after COM_OF_LOSS_T: failsafe Hold, then Land after COM_FAIL_ACT_T;
@@ -130,11 +130,13 @@ class Autopilot:
         if arm:
             if self.armed:
                 return MAV_RESULT["ACCEPTED"]
-            if not self.landed and not force:
+            # PX4 runs the arming checks for every external arm request (force only matters
+            # for disarming), so ``force`` is ignored here.
+            if not self.landed:
                 return self._deny("Arming denied: vehicle is in the air")
             if self.mode == Mode.OFFBOARD and not self._stream_ok(now):
                 return self._deny("Arming denied: no offboard signal")
-            if self.mode == Mode.LAND and not force:
+            if self.mode == Mode.LAND:
                 return self._deny("Arming denied: not allowed in Land mode")
             self.armed = True
             self._armed_at = now

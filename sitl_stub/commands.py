@@ -63,9 +63,12 @@ class CommandHandler:
         now = sim.time_s
         state = sim.dyn.state()
         if cmd == M.MAV_CMD_COMPONENT_ARM_DISARM:
-            if not math.isfinite(p[0]) or p[0] not in (0.0, 1.0):
-                return MAV_RESULT["DENIED"], None
-            return ap.arm(p[0] == 1.0, p[1] == 21196.0, now, state), None
+            action = round(p[0]) if math.isfinite(p[0]) else -1
+            if action not in (0, 1):
+                srv.say(3, f"Unsupported ARM_DISARM param: {p[0]:.3f}")
+                return MAV_RESULT["UNSUPPORTED"], None
+            forced = math.isfinite(p[1]) and round(p[1]) == 21196
+            return ap.arm(action == 1, forced, now, state), None
         if cmd == M.MAV_CMD_DO_SET_MODE:
             if not (int(p[0]) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED):
                 srv.say(4, "Mode change denied: only PX4 custom modes")
@@ -74,13 +77,14 @@ class CommandHandler:
             if main != 4:
                 sub = 0
             name = MODES_BY_CUSTOM.get((main, sub))
-            if name is None:
+            if name is None:  # PX4 would switch; the stub has no such mode: transition denied
                 srv.say(4, f"Mode {main}/{sub} not supported by the SITL stub")
-                return MAV_RESULT["DENIED"], None
+                return MAV_RESULT["TEMPORARILY_REJECTED"], None
             return ap.set_mode(name, now, state), None
         if cmd == M.MAV_CMD_NAV_TAKEOFF:
             return ap.takeoff(p[6], now, state), None
         if cmd == M.MAV_CMD_NAV_LAND:
+            srv.say(6, "Landing at current position")
             return ap.set_mode(Mode.LAND, now, state), None
         if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
             name = _BY_ID.get(int(p[0]))

@@ -78,8 +78,10 @@ async def test_offboard_refused_without_stream_then_accepted_with_one():
         hb = await client.recv_match("HEARTBEAT", lambda m: m.custom_mode == OFFBOARD)
         assert hb.base_mode & M.MAV_MODE_FLAG_GUIDED_ENABLED
         # Unknown/unsupported modes are refused, COMMAND_INT works like COMMAND_LONG.
-        ack = await client.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 5)  # AUTO.RTL
-        assert ack.result == M.MAV_RESULT_DENIED
+        ack = await client.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 5)  # AUTO.RTL: not in the stub
+        assert ack.result == M.MAV_RESULT_TEMPORARILY_REJECTED
+        ack = await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 7)
+        assert ack.result == M.MAV_RESULT_UNSUPPORTED
         assert (await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result == 1  # no stream
         await _stream(client, stub, 0.3)
         client.send(M.MAVLink_command_int_message(1, 1, 0, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0,
@@ -123,6 +125,8 @@ async def test_disarm_refused_in_air_with_reason():
         assert ack.result == M.MAV_RESULT_TEMPORARILY_REJECTED
         assert "not landed" in (await client.recv_match("STATUSTEXT")).text
         assert stub.armed
+        ack = await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196)   # forced
+        assert ack.result == M.MAV_RESULT_ACCEPTED and not stub.armed
     finally:
         await stub.stop()
         client.close()
