@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from companion.config import FollowerConfig
+from companion.errors import InputError
 from companion.follower.closed_loop import fly, thesis_test1_waypoints, thesis_test2_waypoints
 from companion.follower.testing_model import LaggedPointMass
 
@@ -71,12 +72,21 @@ def _config(law: str, v_des: float) -> FollowerConfig:
     return FollowerConfig(v_des=v_des)
 
 
-def _parse_list(text: str, allowed=None, kind=str):
-    items = [kind(x) for x in text.split(",") if x.strip()]
+def _parse_list(text: str, allowed=None, kind=str, what="value"):
+    try:
+        items = [kind(x.strip()) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(f"bench follower: bad {what} list {text!r}") from None
+    if not items:
+        raise InputError(f"bench follower: empty {what} list")
     if allowed is not None:
         bad = [x for x in items if x not in allowed]
         if bad:
-            raise SystemExit(f"companion bench follower: unknown {bad[0]!r} (known: {', '.join(allowed)})")
+            raise InputError(
+                f"bench follower: unknown {what} {bad[0]!r} (known: {', '.join(allowed)})"
+            )
+    if kind is float and not all(math.isfinite(x) and x > 0 for x in items):
+        raise InputError(f"bench follower: {what} must be finite and > 0, got {text!r}")
     return items
 
 
@@ -198,9 +208,13 @@ def _stub_table(args, shapes, speeds, laws) -> None:
 
 
 def main(args) -> int:
-    speeds = _parse_list(args.speeds, kind=float)
-    shapes = _parse_list(args.shapes, SHAPES)
-    laws = _parse_list(args.laws, LAWS)
+    speeds = _parse_list(args.speeds, kind=float, what="speed")
+    shapes = _parse_list(args.shapes, SHAPES, what="shape")
+    laws = _parse_list(args.laws, LAWS, what="law")
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise InputError(f"bench follower: --rate must be > 0, got {args.rate!r}")
+    if not -0.5 <= args.hover_error <= 0.5:
+        raise InputError("bench follower: --hover-error must be within [-0.5, 0.5]")
     assumed = 0.49 * (1.0 + args.hover_error)
     vehicle_kw = dict(
         tau_direction=args.tau_direction, tau_thrust=args.tau_thrust, delay=args.delay,

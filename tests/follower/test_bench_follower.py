@@ -11,3 +11,9 @@ def test_bench_follower_prints_rows_and_verdicts(capsys):
     ours = next(r for r in rows if " ours " in r).split()
     assert float(ours[4]) <= 0.05 and ours[-1] == "met"  # RMSE column, verdict
     assert "tick (ours): median" in out
+
+
+def test_bench_follower_bad_arguments_exit_2(capsys):
+    assert main(["bench", "follower", "--shapes", "bogus"]) == 2
+    assert "unknown shape 'bogus'" in capsys.readouterr().err
+    assert main(["bench", "follower", "--speeds", "fast"]) == 2
