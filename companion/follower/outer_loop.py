@@ -32,11 +32,7 @@ import math
 from typing import NamedTuple
 
 from companion.config import FollowerConfig
-from companion.follower.attitude import (
-    GRAVITY,
-    HoverThrustEstimator,
-    acceleration_to_attitude,
-)
+from companion.follower.attitude import HoverThrustEstimator, acceleration_to_attitude
 from companion.follower.bspline import StreamingBSpline
 from companion.follower.drag import DragEstimator
 from companion.follower.inner_loop_model import InnerLoopModel
