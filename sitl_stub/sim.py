@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import math
 
+import mujoco
+
 from sitl_stub.autopilot import AttitudeSetpoint, Autopilot, Mode, PositionSetpoint
 from sitl_stub.config import SimConfig
 from sitl_stub.dynamics import Dynamics
@@ -58,35 +60,56 @@ class Simulation:
 
     # -- the loop -------------------------------------------------------------------------------
     def run_steps(self, n: int) -> None:
-        """Advance ``n`` physics steps, running the flight stack at its rates."""
+        """Advance ``n`` physics steps, running the flight stack at its rates.
+
+        The inner loop binds everything it touches to locals and reads MuJoCo's ``qpos`` /
+        ``qvel`` directly (q FRD->NED = (w, x, -y, -z), rates FRD = (p, -q, -r)); this is the
+        hot path (one pass per physics step)."""
         dyn = self.dyn
         pos_div = self.pos_div
         att_div = self.att_div
+        model, data = dyn.model, dyn.data
+        qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
+        step = mujoco.mj_step
+        att_update = self.att.update
+        rate_update = self.rate.update
+        mix = self.mixer.mix
+        k = self.step_count
         while n > 0:
-            k = self.step_count
             if k % pos_div == 0:
+                self.step_count = k
                 self.state = dyn.state()
                 self._outer(self.state)
             if not self.motors_on:
                 # Motors off: nothing runs between position ticks, batch the physics.
                 m = min(n, pos_div - (k % pos_div))
-                dyn.step(m)
-                self.step_count += m
+                step(model, data, m)
+                k += m
                 n -= m
                 continue
-            state = dyn.state() if k % pos_div else self.state
-            q, rates = state[2], state[3]
-            if self.direct_rates is not None:
-                self.rate_sp = self.direct_rates
-            elif k % att_div == 0:
-                self.rate_sp = self.att.update(q, self.q_sp)
-            torque = self.rate.update(rates, self.rate_sp, self.autopilot.landed)
-            u = self.mixer.mix(torque, self.thrust_sp)
+            # Until the next position tick the setpoints are constant.
+            m = min(n, pos_div - (k % pos_div))
+            direct = self.direct_rates
+            q_sp = self.q_sp
+            thrust = self.thrust_sp
+            landed = self.autopilot.landed
+            rate_sp = self.rate_sp
+            u = self.motor_cmd
+            for _ in range(m):
+                w, x, y, z = qpos[3:7].tolist()
+                p, q, r = qvel[3:6].tolist()
+                if direct is not None:
+                    rate_sp = direct
+                elif k % att_div == 0:
+                    rate_sp = att_update((w, x, -y, -z), q_sp)
+                u = mix(rate_update((p, -q, -r), rate_sp, landed), thrust)
+                ctrl[0], ctrl[1], ctrl[2], ctrl[3] = u
+                step(model, data)
+                k += 1
+            self.rate_sp = rate_sp
             self.motor_cmd = u
-            dyn.set_motors(u)
-            dyn.step(1)
-            self.step_count += 1
-            n -= 1
+            n -= m
+        self.step_count = k
         self.state = dyn.state()
 
     def _outer(self, state) -> None:
