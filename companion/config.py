@@ -155,6 +155,9 @@ class MissionConfig:
     # How often the flown position is handed to the planner (coverage) and the estimator.
     observe_period_s: float = field(default=0.1, metadata=_rng(0.0, None))
     map_poll_period_s: float = field(default=0.5, metadata=_rng(0.01, None))
+    # The survey starts once the vehicle hovers within this distance of the start point.
+    start_tolerance_m: float = field(default=0.1, metadata=_rng(0.0, None))
+    transit_timeout_s: float = field(default=120.0, metadata=_rng(0.0, None))  # vehicle seconds
     # Phase timeouts, wall seconds.
     takeoff_timeout_s: float = field(default=30.0, metadata=_rng(0.0, None))
     land_timeout_s: float = field(default=60.0, metadata=_rng(0.0, None))

@@ -45,7 +45,7 @@ TICK_COLUMNS: dict[str, int] = {
     "latency_us": 1,  # pose frame received -> setpoint sent, microseconds (wall clock)
     "surveying": 1,  # 1 while the survey phase runs, 0 during climb / transit
 }
-STATE_CODES = {"NONE": 0, "GLOBAL": 1, "LOCAL": 2, "SPIRAL_FIT": 3, "SPIRAL": 4, "FIXED": 5}
+STATE_CODES = {"NONE": 0, "GLOBAL": 1, "LOCAL": 2, "SPIRAL_FIT": 3, "SPIRAL": 4, "FIXED": 5, "START": 6, "TRANSIT": 7}
 
 
 def _jsonable(obj: Any) -> Any:

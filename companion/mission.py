@@ -239,7 +239,7 @@ class Mission:
 
         def climbed(veh) -> bool:
             p = veh.pose
-            return p is not None and p.position_ned[2] <= target_down + 0.1 and abs(p.velocity_ned[2]) < 0.3
+            return p is not None and abs(p.position_ned[2] - target_down) <= 0.05 and abs(p.velocity_ned[2]) < 0.1
 
         deadline = time.monotonic() + self.config.mission.takeoff_timeout_s
         while not climbed(v):
@@ -269,10 +269,16 @@ class Mission:
     async def _phase_survey(self) -> None:
         v = self.vehicle
         mission = self.config.mission
-        start = self.start_xy if self.start_xy is not None else np.asarray(v.pose.position_ned[:2], dtype=float)
+        if self.start_xy is not None and np.hypot(*(v.pose.position_ned[:2] - self.start_xy)) > mission.start_tolerance_m:
+            await self._transit(self.start_xy)
+            if self._stopping() or self._failsafe.is_set():
+                return
+        start = np.asarray(v.pose.position_ned[:2], dtype=float) if self.start_xy is None else self.start_xy
         self.waypoints = self.make_waypoints(start)
-        if self.start_xy is not None:
-            self._append((self.start_xy[0], self.start_xy[1]), "START")
+        # The survey path starts where the vehicle hovers (the start, after the transit).
+        here = v.pose.position_ned
+        self.follower.reset(clear_path=True)
+        self._append((float(here[0]), float(here[1])), "START")
         self._survey_t0 = v.pose.time_s
         self._surveying = True
         self._event("phase", f"survey for up to {mission.duration_s:g} s")
@@ -303,6 +309,26 @@ class Mission:
             self._surveying = False
             self.outcome.survey_time_s = float(v.pose.time_s - self._survey_t0)
         self._event("phase", f"survey ended: {self._stop_reason or 'failsafe'} after {self.outcome.survey_time_s:.1f} s")
+
+    async def _transit(self, xy) -> None:
+        """Fly to the survey start and stop there (not part of the survey or its metrics)."""
+        v = self.vehicle
+        self._event("phase", f"transit to the start N {xy[0]:.2f} E {xy[1]:.2f}")
+        for _ in range(3):  # entered 3 times: the path ends on it, at rest
+            self._append(xy, "TRANSIT")
+        tol = self.config.mission.start_tolerance_m
+        deadline = v.pose.time_s + self.config.mission.transit_timeout_s
+        while not self._stopping() and not self._failsafe.is_set():
+            p, vel = v.pose.position_ned, v.pose.velocity_ned
+            if (
+                self.follower.waiting_at_end
+                and np.hypot(*(p[:2] - xy)) <= tol
+                and float(np.linalg.norm(vel)) <= 0.1
+            ):
+                return
+            if v.pose.time_s > deadline:
+                raise LinkError(f"transit to the start did not arrive within {self.config.mission.transit_timeout_s:g} s")
+            await v.next_pose(max(1.0, 5 * self.config.link.pose_timeout_s))
 
     async def _phase_land(self) -> None:
         v = self.vehicle

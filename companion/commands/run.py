@@ -151,9 +151,9 @@ def _map_source(prep: Prepared):
     if prep.umap is None:
         return None
     if prep.estimator:
-        from companion.map_sources import SimulatedEstimator
+        from companion.map_sources import EstimatorConfig, SimulatedEstimator
 
-        return SimulatedEstimator(prep.umap, sensor_radius_m=prep.config.planner.sensor_radius_m)
+        return SimulatedEstimator(prep.umap, EstimatorConfig(sensor_radius_m=prep.config.planner.sensor_radius_m))
     if prep.map_path is not None:
         from companion.map_sources import FileMapSource
 
@@ -162,14 +162,15 @@ def _map_source(prep: Prepared):
 
 
 async def _open_vehicle(prep: Prepared, observer):
-    link = prep.config.link
-    if link.backend == "mavsdk":
-        from companion.mavlink_io.mavsdk_backend import MavsdkVehicle
+    """The vehicle of ``link.backend``, with the setpoint guard set to the follower's limits."""
+    import math
 
-        return await MavsdkVehicle.open(prep.url, link, frame_observer=observer)
-    from companion.mavlink_io.vehicle import Vehicle
+    from companion.mavlink_io import open_vehicle
+    from companion.mavlink_io.setpoint import SetpointLimits
 
-    return await Vehicle.open(prep.url, link, frame_observer=observer)
+    f = prep.config.follower
+    limits = SetpointLimits(f.thrust_min, f.thrust_max, math.radians(f.max_tilt_deg) + 1e-4)
+    return await open_vehicle(prep.url, prep.config.link, frame_observer=observer, limits=limits)
 
 
 async def fly(prep: Prepared, say=None) -> tuple[int, dict]:

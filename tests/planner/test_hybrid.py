@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from companion.maps import GaussianMixture, random_mixture
-from companion.planner import METHODS, HybridOptimizer, maximize
+from companion.planner import METHODS, HybridOptimizer, gm_oracle, maximize
 from companion.planner.verify import check_local_maximum
 
 HYBRIDS = ["A+GD", "A+HB", "A+NE", "A+TM", "A+TRN"]
@@ -87,7 +87,7 @@ def test_unknown_method_and_bad_start(test1):
         maximize(test1, (np.nan, 0), "A+HB")
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(1, 8),
@@ -96,12 +96,19 @@ def test_unknown_method_and_bad_start(test1):
     x0=st.tuples(st.floats(-12, 12), st.floats(-12, 12)),
 )
 def test_converged_means_a_local_maximum(seed, n, method, adaptive_local, x0):
+    """Whenever a run converges, it ends where the gradient ~ 0 and the Hessian is negative
+    definite. 'Gradient ~ 0' is what the stopping rule can promise: a step of at most tol
+    with a step size ~ 1/L bounds ||grad h|| by a few tol * L (L: the oracle's curvature)."""
     gm = random_mixture(n, np.random.default_rng(seed))
-    res = maximize(gm, x0, method, adaptive_local=adaptive_local, max_iter=600)
-    if res.converged:
+    tol = 1e-4
+    res = maximize(gm, x0, method, tol=tol, adaptive_local=adaptive_local, max_iter=600)
+    if not res.converged:
+        return
+    L, _ = gm_oracle(gm)
+    assert np.linalg.norm(gm.gradient(res.x)) <= 10 * tol * L
+    assert np.all(np.linalg.eigvalsh(gm.hessian(res.x)) < 0)
+    if method == "Adaptive" or method == "A+TRN" or adaptive_local:
+        # These reach the peak itself (SPEC §4); fixed Table 2.1 steps may stop early on a
+        # flat peak, where tol / a is a long way from the top.
         check = check_local_maximum(gm, res.x, radius=0.05)
         assert check.verified, (res.x, check)
-        # and directly: gradient ~ 0 and Hessian negative definite at the end point itself
-        peak = float(gm.value(check.maximum))
-        assert np.linalg.norm(gm.gradient(res.x)) <= 0.05 * peak
-        assert np.all(np.linalg.eigvalsh(gm.hessian(check.maximum)) < 0)
