@@ -110,9 +110,9 @@ async def _rtf_no_client(sim_seconds: float) -> dict:
     ap.takeoff(math.nan, 0.0, stub.sim.state)
     async with stub:
         await stub.wait_until(lambda s: s.time_s > 5.0, 60)
-        t_sim0, c0, w0 = stub.time_s, stub.sent["local_position_ned"], time.perf_counter()
+        t_sim0, c0, w0 = stub.time_s, stub.streams.sent["local_position_ned"], time.perf_counter()
         await stub.wait_until(lambda s: s.time_s > t_sim0 + sim_seconds, 600, poll_s=0.02)
-        t_sim1, c1, w1 = stub.time_s, stub.sent["local_position_ned"], time.perf_counter()
+        t_sim1, c1, w1 = stub.time_s, stub.streams.sent["local_position_ned"], time.perf_counter()
     rate = (c1 - c0) / (t_sim1 - t_sim0)
     return {"rtf": (t_sim1 - t_sim0) / (w1 - w0), "pose_rate_hz": rate,
             "rate_error_pct": abs(rate - 50.0) / 50.0 * 100, "mode": stub.mode}
@@ -188,9 +188,9 @@ async def _wall_rate(speed: float, wall_seconds: float) -> dict:
     rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
     async with StubServer(SimConfig(), bind_port=0, remote=rx.getsockname(), speed=speed) as stub:
         await asyncio.sleep(0.5)
-        c0, w0, s0 = stub.sent["local_position_ned"], time.perf_counter(), stub.time_s
+        c0, w0, s0 = stub.streams.sent["local_position_ned"], time.perf_counter(), stub.time_s
         await asyncio.sleep(wall_seconds)
-        c1, w1, s1 = stub.sent["local_position_ned"], time.perf_counter(), stub.time_s
+        c1, w1, s1 = stub.streams.sent["local_position_ned"], time.perf_counter(), stub.time_s
     rx.close()
     wall_rate = (c1 - c0) / (w1 - w0)
     return {"speed_achieved": (s1 - s0) / (w1 - w0), "wall_rate_hz": wall_rate,

@@ -94,7 +94,7 @@ class CommandHandler:
             if us == -1:
                 srv.set_interval(name, 0.0)
             elif us == 0:
-                srv.set_interval(name, srv.default_interval[name])
+                srv.set_interval(name, srv.streams.default[name])
             elif us > 0:
                 srv.set_interval(name, max(us * 1e-6, 1e-3))
             else:
@@ -104,7 +104,7 @@ class CommandHandler:
             name = _BY_ID.get(int(p[0]))
             if name is None:
                 return MAV_RESULT["DENIED"], None
-            interval = srv.interval[name]
+            interval = srv.streams.interval[name]
             us = int(interval * 1e6) if interval > 0 else -1
             return _ACCEPTED, lambda: srv.send(M.MAVLink_message_interval_message(int(p[0]), us))
         if cmd == M.MAV_CMD_REQUEST_MESSAGE:

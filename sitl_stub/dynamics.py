@@ -124,11 +124,12 @@ class Dynamics:
                 self._history.popleft()
 
     def measured_state(self):
-        """Published estimate: true state delayed by ``pose_latency_s`` plus Gaussian noise."""
+        """Published estimate: true state delayed by ``pose_latency_s`` (history kept at the
+        50 Hz position-loop ticks, so the delay is quantized to 20 ms) plus Gaussian noise."""
         d = self.dist
         s = self.state()
         if d.pose_latency_s > 0.0 and self._history:
-            t_want = self.data.time - d.pose_latency_s
+            t_want = self.data.time - d.pose_latency_s + 1e-9
             for t, st in reversed(self._history):
                 if t <= t_want:
                     s = st

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import os
 import socket
 import time
 
@@ -31,13 +32,14 @@ from pymavlink.dialects.v20 import common as mavlink2
 from companion.errors import InputError
 from sitl_stub.clock import Lockstep, SimClock
 from sitl_stub.commands import CommandHandler
-from sitl_stub.config import SimConfig
+from sitl_stub.config import SimConfig, load_sim_config
 from sitl_stub.frames import FrameWriter
 from sitl_stub.groundtruth import LOG_RATE_HZ, GroundTruthLog
 from sitl_stub.inbound import Inbound
-from sitl_stub.signing import enable_outgoing_signing
+from sitl_stub.signing import enable_outgoing_signing, load_signing_key
 from sitl_stub.sim import Simulation
-from sitl_stub.telemetry import LOCKSTEP_STREAMS, POSE_STREAMS, STREAMS, Telemetry
+from sitl_stub.streams import StreamSchedule
+from sitl_stub.telemetry import LOCKSTEP_STREAMS, NAMED_COUNTERS, POSE_STREAMS, STREAMS, Telemetry
 from sitl_stub.urls import resolve_endpoint
 
 __all__ = ["StubServer", "EndpointError"]
@@ -64,15 +66,20 @@ class _Protocol(asyncio.DatagramProtocol):
 class StubServer:
     """The PX4-like MAVLink vehicle: simulation + endpoint + clock (async context manager)."""
 
-    def __init__(self, config: SimConfig | None = None, *, url: str | None = None,
+    def __init__(self, config: SimConfig | str | None = None, url: str | None = None,
                  instance: int = 0, speed: float = 1.0, lockstep: bool = False,
-                 signing_key: bytes | None = None, log_path=None, bind_port: int | None = None,
+                 signing_key: bytes | str | None = None, *, log_path=None,
+                 bind_port: int | None = None,
                  remote: tuple | None = None, bind_host: str | None = None,
                  duration_s: float | None = None):
         if not 0 <= instance <= 200:
             raise InputError(f"instance must be within 0..200, got {instance}")
         if not (speed > 0.0):
             raise InputError(f"speed must be positive (inf = as fast as possible), got {speed}")
+        if isinstance(config, (str, os.PathLike)):
+            config = load_sim_config(config)
+        if isinstance(signing_key, (str, os.PathLike)):
+            signing_key = load_signing_key(signing_key)
         self.cfg = config or SimConfig()
         self.instance = instance
         self.sysid = 1 + instance
@@ -96,11 +103,7 @@ class StubServer:
         self.commands = CommandHandler(self)
         self.log = GroundTruthLog(log_path) if log_path is not None else None
         rates = self.cfg.telemetry
-        self.default_interval = {n: (1.0 / getattr(rates, n) if getattr(rates, n) > 0 else 0.0)
-                                 for n in STREAMS}
-        self.interval = dict(self.default_interval)
-        self._next_due = {n: 0.0 for n in STREAMS}
-        self.sent = {n: 0 for n in STREAMS}
+        self.streams = StreamSchedule({n: getattr(rates, n) for n in STREAMS})
         self.setpoints_received = 0
         self.tx_errors = 0
         self.pose_ticks = 0
@@ -167,6 +170,11 @@ class StubServer:
         return self._sock.getsockname()[1]
 
     @property
+    def client_url(self) -> str:
+        """URL a client listening where the stub sends would use (MAVSDK ``udpin://``)."""
+        return f"udpin://{self.remote[0]}:{self.remote[1]}"
+
+    @property
     def armed(self) -> bool:
         return self.sim.autopilot.armed
 
@@ -193,7 +201,7 @@ class StubServer:
         if self.lockstep is not None:
             c["lockstep_waits"] = self.lockstep.waits
             c["lockstep_timeouts"] = self.lockstep.timeouts
-        c.update({f"sent_{k}": v for k, v in self.sent.items()})
+        c.update({f"sent_{k}": v for k, v in self.streams.sent.items()})
         return c
 
     def ground_truth(self) -> dict:
@@ -233,42 +241,28 @@ class StubServer:
         """Build and send one message of stream ``name`` now."""
         tel = self.telemetry
         if name == "counters":
-            for k in ("malformed", "foreign_target", "unsigned", "bad_signature", "replay",
-                      "nan_setpoint", "nonunit_quaternion", "bad_setpoint", "unknown_message"):
-                self.send(tel.named_value_int(_short(k), self.inbound.counters[k]))
+            for k in NAMED_COUNTERS:
+                self.send(tel.named_value_int(NAMED_COUNTERS[k], self.inbound.counters[k]))
             self.send(tel.named_value_int("SETPOINTS", self.setpoints_received))
+            return
+        if tel.pose is None and (name in POSE_STREAMS or name in ("attitude",
+                                                                  "global_position_int")):
+            tel.sample_pose()
+        fast = self._fast.get(name)
+        if fast is not None and self.remote is not None:
+            try:
+                self._sock.sendto(fast(), self.remote)
+            except OSError:
+                self.tx_errors += 1
         else:
-            if name in POSE_STREAMS or name in ("attitude", "global_position_int"):
-                if tel.pose is None:
-                    tel.sample_pose()
-            fast = self._fast.get(name)
-            if fast is not None and self.remote is not None:
-                try:
-                    self._sock.sendto(fast(), self.remote)
-                except OSError:
-                    self.tx_errors += 1
-            else:
-                self.send(getattr(tel, name)())
-        self.sent[name] += 1
+            self.send(getattr(tel, name)())
 
     def _publish_due(self, t: float) -> bool:
-        """Send every stream that is due at sim time ``t``; True if a pose message went out."""
-        tel = self.telemetry
-        tel.pose = None
+        """Send every stream due at sim time ``t``; True if a lockstep pose went out."""
+        self.telemetry.pose = None
         pose = False
-        for name, interval in self.interval.items():
-            if interval <= 0.0:
-                continue
-            due = self._next_due[name]
-            if due > t + 1e-9:
-                continue
-            if name in POSE_STREAMS and tel.pose is None:
-                tel.sample_pose()
+        for name in self.streams.due(t):
             self.send_stream(name)
-            due += interval
-            if due <= t:
-                due = t + interval
-            self._next_due[name] = due
             if name in LOCKSTEP_STREAMS:
                 pose = True
         if pose:
@@ -276,13 +270,8 @@ class StubServer:
         return pose
 
     def set_interval(self, name: str, interval_s: float) -> None:
-        """Stream period (s); 0 disables.  Streams run on a grid from t = 0 (the next multiple
-        of the period), so streams of equal rate stay in phase: ATTITUDE_QUATERNION goes out
-        just before LOCAL_POSITION_NED of the same ``time_boot_ms``."""
-        self.interval[name] = interval_s
-        if interval_s > 0:
-            t = self.sim.time_s
-            self._next_due[name] = (math.floor(t / interval_s + 1e-9) + 1) * interval_s
+        """Stream period (s), 0 = off (see ``StreamSchedule``)."""
+        self.streams.set_interval(name, interval_s, self.sim.time_s)
 
     # -- input ----------------------------------------------------------------------------------
     def _on_datagram(self, data: bytes, addr) -> None:
@@ -349,12 +338,7 @@ class StubServer:
         end = self.duration_s if self.duration_s is not None else math.inf
         while not self._stopping and sim.time_s < end - 1e-9:
             t = sim.time_s
-            t_next = min(t + _MAX_CHUNK_S, end)
-            for name, interval in self.interval.items():
-                if interval > 0.0:
-                    due = self._next_due[name]
-                    if due < t_next:
-                        t_next = due
+            t_next = self.streams.next_time(min(t + _MAX_CHUNK_S, end))
             if log is not None and next_log < t_next:
                 t_next = next_log
             n = int(math.ceil((t_next - t) / dt - 1e-6))
@@ -387,12 +371,3 @@ class StubServer:
                     self._last_hb_wall = now
                     self.send(self.telemetry.heartbeat())
                 await asyncio.sleep(d)
-
-
-def _short(reason: str) -> str:
-    """NAMED_VALUE_INT names are 10 chars: DROP_ + abbreviation."""
-    abbrev = {"malformed": "MALF", "foreign_target": "FOREIGN", "unsigned": "UNSIGN",
-              "bad_signature": "BADSIG", "replay": "REPLAY", "nan_setpoint": "NAN",
-              "nonunit_quaternion": "NONUNIT", "bad_setpoint": "BADSP",
-              "unknown_message": "UNKNOWN"}
-    return ("D_" + abbrev[reason])[:10]

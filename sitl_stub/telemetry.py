@@ -17,7 +17,8 @@ from pymavlink.dialects.v20 import common as mavlink2
 from sitl_stub.autopilot import Mode
 from sitl_stub.inner_loop import euler_from_quat
 
-__all__ = ["STREAMS", "POSE_STREAMS", "LOCKSTEP_STREAMS", "Telemetry", "PARAMS"]
+__all__ = ["STREAMS", "POSE_STREAMS", "LOCKSTEP_STREAMS", "NAMED_COUNTERS", "Telemetry",
+           "PARAMS"]
 
 M = mavlink2
 EARTH_RADIUS_M = 6371000.0
@@ -38,6 +39,11 @@ STREAMS = {
 }
 POSE_STREAMS = ("attitude_quaternion", "local_position_ned", "odometry")
 LOCKSTEP_STREAMS = ("local_position_ned", "odometry")   # a companion ticks on these
+# drop counter -> NAMED_VALUE_INT name (10 chars max) of the "counters" stream
+NAMED_COUNTERS = {"malformed": "D_MALF", "foreign_target": "D_FOREIGN", "unsigned": "D_UNSIGN",
+                  "bad_signature": "D_BADSIG", "replay": "D_REPLAY", "nan_setpoint": "D_NAN",
+                  "nonunit_quaternion": "D_NONUNIT", "bad_setpoint": "D_BADSP",
+                  "unknown_message": "D_UNKNOWN"}
 
 _SENSORS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
             | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE

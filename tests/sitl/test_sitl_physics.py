@@ -165,3 +165,20 @@ def test_offboard_position_velocity_and_rate_setpoints_are_flown():
         ap.offer_setpoint(spin, sim.time_s)
         sim.run_steps(5)
     assert sim.state[3][2] == pytest.approx(0.5, abs=0.05)
+
+
+def test_pose_latency_delays_the_published_estimate():
+    cfg = sim_config_from_dict({"disturbances": {"pose_latency_s": 0.1}})
+    sim = Simulation(cfg)
+    ap = sim.autopilot
+    ap.arm(True, False, sim.time_s, sim.state)
+    ap.takeoff(math.nan, sim.time_s, sim.state)
+    history = []
+    for _ in range(100):                      # 2 s of climbing, sampled at 50 Hz
+        sim.run_steps(sim.pos_div)
+        history.append((sim.time_s, sim.state[0][2]))
+    measured = sim.dyn.measured_state()[0][2]
+    t_now = sim.time_s
+    delayed = min(history, key=lambda h: abs(h[0] - (t_now - 0.1)))
+    assert measured == pytest.approx(delayed[1], abs=1e-9)
+    assert abs(measured - sim.state[0][2]) > 0.05   # climbing at ~1.5 m/s

@@ -1,0 +1,52 @@
+"""Telemetry stream schedule in simulation time: one period per stream, on a grid from t = 0.
+
+A stream of period ``P`` is due at ``P, 2P, 3P, ...`` (the first message at t = 0); the server
+publishes it at the first physics step at or after that time, so the long-run rate is exact and
+the jitter is below one physics step.  Streams of equal rate stay in phase (a changed period
+restarts on the grid), so e.g. ATTITUDE_QUATERNION and LOCAL_POSITION_NED share
+``time_boot_ms``.  Period 0 = off.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["StreamSchedule"]
+
+
+class StreamSchedule:
+    """Periods (s) and next due times (s) of named streams."""
+
+    def __init__(self, rates_hz: dict):
+        self.default = {n: (1.0 / r if r > 0 else 0.0) for n, r in rates_hz.items()}
+        self.interval = dict(self.default)
+        self.next_due = {n: 0.0 for n in rates_hz}
+        self.sent = {n: 0 for n in rates_hz}
+
+    def set_interval(self, name: str, interval_s: float, now: float) -> None:
+        """New period for ``name`` (0 = off), next message on the period's grid after ``now``."""
+        self.interval[name] = interval_s
+        if interval_s > 0:
+            self.next_due[name] = (math.floor(now / interval_s + 1e-9) + 1) * interval_s
+
+    def next_time(self, horizon: float) -> float:
+        """Earliest due time of an active stream, or ``horizon`` if later."""
+        t = horizon
+        nd = self.next_due
+        for name, interval in self.interval.items():
+            if interval > 0.0 and nd[name] < t:
+                t = nd[name]
+        return t
+
+    def due(self, t: float) -> list:
+        """Names due at ``t`` (in declaration order); advances their next due time."""
+        out = []
+        nd = self.next_due
+        for name, interval in self.interval.items():
+            if interval <= 0.0 or nd[name] > t + 1e-9:
+                continue
+            due = nd[name] + interval
+            nd[name] = due if due > t else t + interval
+            self.sent[name] += 1
+            out.append(name)
+        return out
