@@ -9,6 +9,7 @@ Matched PX4 behaviour (commander.cpp / navigator):
 - arming refused in the air, in OFFBOARD without a setpoint stream, in Land; disarming refused
   in the air unless forced (param2 = 21196); denials acked TEMPORARILY_REJECTED + STATUSTEXT;
 - auto-disarm COM_DISARM_LAND s after landing, COM_DISARM_PRFLT s after arming without takeoff;
+  on disarm the mode returns to the last user mode that allows arming (not Land/Takeoff);
 - OFFBOARD only when setpoints already stream (>= 2 within 1/2 s, i.e. > 2 Hz), offboard loss
   after COM_OF_LOSS_T: failsafe Hold, then Land after COM_FAIL_ACT_T;
 - NAV_TAKEOFF -> AUTO.TAKEOFF to MIS_TAKEOFF_ALT (param7 AMSL if given), then AUTO.LOITER;
@@ -82,6 +83,7 @@ class Autopilot:
         self.hover = hover_thrust
         self.armed = False
         self.mode = Mode.LOITER
+        self.mode_after_disarm = Mode.LOITER   # last user mode that allows arming (PX4 intention)
         self.landed = True
         self.ever_in_air = False
         self.failsafe = False
@@ -154,9 +156,12 @@ class Autopilot:
         return MAV_RESULT["ACCEPTED"]
 
     def _disarm(self, text: str) -> None:
+        """PX4 ``UserModeIntention::onDisarm``: back to the last user mode that allows arming
+        (Land and Takeoff do not; failsafe modes were never the user's)."""
         self.armed = False
         self.failsafe = False
         self._say(6, text)
+        self.mode = self.mode_after_disarm
 
     def set_mode(self, name: str, now: float, state) -> int:
         """Switch to a PX4 mode by name; OFFBOARD needs a live setpoint stream."""
@@ -164,6 +169,8 @@ class Autopilot:
             return self._deny("Switching to Offboard denied: no setpoint stream")
         self._enter(name, state)
         self.failsafe = False
+        if name not in (Mode.LAND, Mode.TAKEOFF):
+            self.mode_after_disarm = name
         return MAV_RESULT["ACCEPTED"]
 
     def takeoff(self, alt_amsl: float, now: float, state) -> int:

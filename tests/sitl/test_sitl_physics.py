@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 
 from sitl_stub.autopilot import AttitudeSetpoint, Mode
@@ -101,6 +100,8 @@ def test_rests_on_ground_and_takes_off_and_lands():
     ap.set_mode(Mode.LAND, sim.time_s, sim.state)
     sim.run_steps(int(8.0 / sim.dt))
     assert ap.landed and not ap.armed  # COM_DISARM_LAND = 2 s
+    assert ap.mode == Mode.LOITER      # PX4: back to the last armable user mode
+    assert ap.arm(True, False, sim.time_s, sim.state) == 0
     assert sim.state[0][2] == pytest.approx(-0.05, abs=0.01)
 
 
