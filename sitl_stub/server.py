@@ -16,7 +16,8 @@ next event (a telemetry message due, a 100 Hz log row), publishes, and sleeps as
 datagrams are handled between events.  In lockstep, each published pose (LOCAL_POSITION_NED or
 ODOMETRY: the messages a companion ticks on) waits (bounded by
 ``lockstep_timeout_s`` of wall time) for the next setpoint while a setpoint stream is alive; a
-timeout releases lockstep until the next setpoint arrives.
+timeout releases lockstep until the next setpoint arrives.  Outgoing frames are bundled into
+datagrams of up to ~1.4 kB (as PX4's UDP link does), flushed at the end of every event.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ __all__ = ["StubServer", "EndpointError"]
 
 M = mavlink2
 _MAX_CHUNK_S = 0.05
+_DATAGRAM_BYTES = 1400
 
 
 class EndpointError(InputError):
@@ -108,6 +110,8 @@ class StubServer:
         self.tx_errors = 0
         self.pose_ticks = 0
         self._sock = None
+        self._tx: list = []
+        self._tx_len = 0
         self._transport = None
         self._task = None
         self._stopping = False
@@ -146,6 +150,7 @@ class StubServer:
             except asyncio.CancelledError:
                 pass
             self._task = None
+        self.flush()
         if self._transport is not None:
             self._transport.close()
             self._transport = None
@@ -220,16 +225,31 @@ class StubServer:
         return bool(predicate(self))
 
     # -- output ---------------------------------------------------------------------------------
-    def send(self, msg, addr=None) -> None:
-        """Pack (and sign) ``msg`` and send it to the current remote (or ``addr``)."""
-        addr = addr or self.remote
-        if addr is None or self._sock is None:
-            return
+    def send(self, msg) -> None:
+        """Pack (and sign) ``msg`` and queue it for the current remote (see ``flush``)."""
         mav = self.mav
         buf = msg.pack(mav)
         mav.seq = (mav.seq + 1) & 0xFF
+        self._queue(buf)
+
+    def _queue(self, frame: bytes) -> None:
+        """Frames are bundled into datagrams of up to ~1.4 kB, as PX4's UDP link does."""
+        self._tx.append(frame)
+        self._tx_len += len(frame)
+        if self._tx_len > _DATAGRAM_BYTES:
+            self.flush()
+
+    def flush(self) -> None:
+        """Send the queued frames as one datagram to the current remote."""
+        if not self._tx:
+            return
+        data = b"".join(self._tx)
+        self._tx.clear()
+        self._tx_len = 0
+        if self.remote is None or self._sock is None:
+            return
         try:
-            self._sock.sendto(buf, addr)
+            self._sock.sendto(data, self.remote)
         except OSError:
             self.tx_errors += 1
 
@@ -249,11 +269,8 @@ class StubServer:
                                                                   "global_position_int")):
             tel.sample_pose()
         fast = self._fast.get(name)
-        if fast is not None and self.remote is not None:
-            try:
-                self._sock.sendto(fast(), self.remote)
-            except OSError:
-                self.tx_errors += 1
+        if fast is not None:
+            self._queue(fast())
         else:
             self.send(getattr(tel, name)())
 
@@ -277,12 +294,15 @@ class StubServer:
     def _on_datagram(self, data: bytes, addr) -> None:
         try:
             for msg in self.inbound.frames(data):
-                self.remote = (addr[0], addr[1])
+                if self.remote != addr:
+                    self.flush()
+                    self.remote = (addr[0], addr[1])
                 self._handle(msg)
         except Exception as exc:  # a bug must not kill the endpoint; count it, keep going
             self.inbound.counters["malformed"] += 1
             self.last_handler_error = exc
             self.say(3, f"stub: error handling frame: {type(exc).__name__}")
+        self.flush()
 
     def _handle(self, msg) -> None:
         mid = msg.get_msgId()
@@ -355,6 +375,7 @@ class StubServer:
                 for sev, text in ap.statustext:
                     self.say(sev, text)
                 ap.statustext.clear()
+            self.flush()
             if pose and lockstep is not None and self._lockstep_engaged:
                 if not ap.offboard_signal(t):
                     self._lockstep_engaged = False
@@ -370,4 +391,5 @@ class StubServer:
                 if now - self._last_hb_wall > 1.0:
                     self._last_hb_wall = now
                     self.send(self.telemetry.heartbeat())
+                    self.flush()
                 await asyncio.sleep(d)
