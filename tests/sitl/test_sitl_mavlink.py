@@ -103,7 +103,9 @@ async def test_offboard_loss_failsafe_hold_then_land_then_auto_disarm():
         t_stop = stub.time_s
         assert await stub.wait_until(lambda s: s.mode == "AUTO.LOITER", 5, poll_s=0.001)
         t_hold = stub.time_s
-        assert 0.9 <= t_hold - t_stop <= 1.2   # COM_OF_LOSS_T = 1.0 s (poll jitter ~0.05 s)
+        last_setpoint = stub.sim.autopilot.setpoint_times[1]
+        assert last_setpoint <= t_stop + 0.05
+        assert 1.0 <= t_hold - last_setpoint <= 1.15   # COM_OF_LOSS_T = 1.0 s (+ poll jitter)
         hb = await client.recv_match("HEARTBEAT", lambda m: m.custom_mode == LOITER)
         assert hb.system_status == M.MAV_STATE_CRITICAL
         assert await stub.wait_until(lambda s: s.mode == "AUTO.LAND", 5, poll_s=0.001)

@@ -103,10 +103,10 @@ async def test_mavsdk_offboard_loss_triggers_failsafe_hold_then_land():
             assert await stub.wait_until(lambda s: s.mode == "OFFBOARD", 5)
             # The link drops: no more setpoints (nor anything else) from the client.
             await mavsdk.remove_connection(handle)
-            t_lost = stub.time_s
-            assert await stub.wait_until(lambda s: s.mode == "AUTO.LOITER", 10)
-            # Hold after COM_OF_LOSS_T = 1 s (sim time; setpoints arrive every ~0.2 s sim).
-            assert 0.9 <= stub.time_s - t_lost <= 1.6
+            assert await stub.wait_until(lambda s: s.mode == "AUTO.LOITER", 10, poll_s=0.001)
+            # Hold COM_OF_LOSS_T = 1 s (sim time) after the last setpoint (50 Hz failsafe check).
+            last_setpoint = stub.sim.autopilot.setpoint_times[1]
+            assert 1.0 <= stub.time_s - last_setpoint <= 1.1
             assert stub.sim.autopilot.failsafe
             assert await stub.wait_until(lambda s: s.mode == "AUTO.LAND", 10)
             assert await stub.wait_until(lambda s: not s.armed, 30)
