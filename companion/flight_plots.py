@@ -44,6 +44,7 @@ def plot_flight(record: FlightRecord, out_dir: Path) -> list[Path]:
         return paths
     time = t["t"] - t["t"][0]
     survey = _survey_mask(t)
+    on = t["streaming"] > 0.5  # ticks answered with a setpoint
 
     fig, ax = plt.subplots(figsize=(7, 6))
     if record.maps:
@@ -69,7 +70,7 @@ def plot_flight(record: FlightRecord, out_dir: Path) -> list[Path]:
     paths.append(_save(fig, out_dir / "top_view.png"))
 
     fig, ax = plt.subplots(figsize=(7, 3.2))
-    ax.plot(time, t["position_error"], lw=0.8)
+    ax.plot(time[on], t["position_error"][on], lw=0.8)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("||p - p_d|| (m)")
     ax.set_title("position error")
@@ -78,7 +79,7 @@ def plot_flight(record: FlightRecord, out_dir: Path) -> list[Path]:
 
     fig, ax = plt.subplots(figsize=(7, 3.2))
     ax.plot(time, np.linalg.norm(t["velocity"][:, :2], axis=1), lw=0.8, label="speed")
-    ax.plot(time, np.linalg.norm(t["target_velocity"][:, :2], axis=1), lw=0.8, label="desired speed")
+    ax.plot(time[on], np.linalg.norm(t["target_velocity"][on, :2], axis=1), lw=0.8, label="desired speed")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("m/s")
     ax.set_title("horizontal speed")
@@ -87,8 +88,8 @@ def plot_flight(record: FlightRecord, out_dir: Path) -> list[Path]:
     paths.append(_save(fig, out_dir / "speed.png"))
 
     fig, ax = plt.subplots(figsize=(7, 3.2))
-    ax.plot(time, t["thrust"], lw=0.8, label="thrust command")
-    ax.plot(time, t["hover_thrust"], lw=0.8, label="hover thrust estimate")
+    ax.plot(time[on], t["thrust"][on], lw=0.8, label="thrust command")
+    ax.plot(time[on], t["hover_thrust"][on], lw=0.8, label="hover thrust estimate")
     ax.plot(time, -t["position"][:, 2], lw=0.8, label="altitude (m)")
     ax.set_xlabel("time (s)")
     ax.legend(fontsize=8)

@@ -44,6 +44,8 @@ TICK_COLUMNS: dict[str, int] = {
     "tick_us": 1,  # compute time of the control tick (pose in -> setpoint out), microseconds
     "latency_us": 1,  # pose frame received -> setpoint sent, microseconds (wall clock)
     "surveying": 1,  # 1 while the survey phase runs, 0 during climb / transit
+    "streaming": 1,  # 1 when this pose was answered with a setpoint (the columns above are set)
+    "airborne": 1,  # 1 while armed and not on the ground
 }
 STATE_CODES = {"NONE": 0, "GLOBAL": 1, "LOCAL": 2, "SPIRAL_FIT": 3, "SPIRAL": 4, "FIXED": 5, "START": 6, "TRANSIT": 7}
 

@@ -141,6 +141,7 @@ class Mission:
         self._failsafe = asyncio.Event()
         self._control_error: BaseException | None = None
         self._altitude = config.mission.altitude_m
+        self._last_appended: tuple[float, float, float] | None = None
 
     # ------------------------------------------------------------------ public
     def request_stop(self, reason: str = "stop requested") -> None:
@@ -278,6 +279,7 @@ class Mission:
         # The survey path starts where the vehicle hovers (the start, after the transit).
         here = v.pose.position_ned
         self.follower.reset(clear_path=True)
+        self._last_appended = None
         self._append((float(here[0]), float(here[1])), "START")
         self._survey_t0 = v.pose.time_s
         self._surveying = True
@@ -364,6 +366,10 @@ class Mission:
     # ------------------------------------------------------------------ tasks
     def _append(self, xy, state: str) -> None:
         ned = (float(xy[0]), float(xy[1]), -self._altitude)
+        last = self._last_appended
+        if state != "TRANSIT" and last is not None and math.dist(last, ned) < 1e-3:
+            return  # the same point again (the survey's first waypoint is often its start)
+        self._last_appended = ned
         self.follower.append_waypoint(ned)
         self.log.waypoint(ned, state, self._vt() or 0.0)
 
@@ -386,6 +392,13 @@ class Mission:
             async for pose in v.poses():
                 if not self._streaming:
                     self._prev_t = None
+                    self.log.tick(
+                        t=pose.time_s,
+                        position=pose.position_ned,
+                        velocity=pose.velocity_ned,
+                        q=pose.q_wxyz,
+                        airborne=1.0 if (v.armed and v.landed_state != "ON_GROUND") else 0.0,
+                    )
                     continue
                 t0 = time.perf_counter_ns()
                 t = pose.time_s
@@ -401,6 +414,7 @@ class Mission:
                     self._event("guard", f"setpoint refused: {exc}")
                     v.send_attitude_target((1.0, 0.0, 0.0, 0.0), self.follower.hover_thrust, t)
                 t1 = time.perf_counter_ns()
+                latency_us = (time.monotonic() - pose.received_monotonic_s) * 1e6
                 if self._surveying and t - self._last_observe_t >= observe_period:
                     self._last_observe_t = t
                     if observe is None:
@@ -426,8 +440,10 @@ class Mission:
                     thrust=cmd.thrust,
                     hover_thrust=cmd.hover_thrust,
                     tick_us=(t1 - t0) / 1000.0,
-                    latency_us=(time.monotonic() - pose.received_monotonic_s) * 1e6,
+                    latency_us=latency_us,
                     surveying=1.0 if self._surveying else 0.0,
+                    streaming=1.0,
+                    airborne=1.0,
                 )
         except LinkError:
             return  # the vehicle was closed

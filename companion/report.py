@@ -55,6 +55,8 @@ def build_report(record: FlightRecord, sensor_radius_m: float | None = None) -> 
     speed = np.linalg.norm(t["velocity"][mask][:, :2], axis=1) if mask.any() else np.zeros(0)
     target_speed = np.linalg.norm(t["target_velocity"][mask][:, :2], axis=1) if mask.any() else np.zeros(0)
     surveying = t["surveying"] > 0.5
+    streaming = t["streaming"] > 0.5
+    airborne = np.flatnonzero(t["airborne"] > 0.5)
     report = {
         "scenario": meta.get("scenario"),
         "end_reason": outcome.get("reason"),
@@ -64,22 +66,23 @@ def build_report(record: FlightRecord, sensor_radius_m: float | None = None) -> 
         "mean_speed_mps": float(speed.mean()) if speed.size else None,
         "mean_desired_speed_mps": float(target_speed.mean()) if target_speed.size else None,
         "tracked_time_s": float(mask.sum() * np.median(np.diff(t["t"]))) if mask.sum() > 1 else 0.0,
-        "flight_time_s": float(t["t"][-1] - t["t"][0]) if len(t["t"]) > 1 else 0.0,
+        "flight_time_s": float(t["t"][airborne[-1]] - t["t"][airborne[0]]) if airborne.size > 1 else 0.0,
         "survey_time_s": outcome.get("survey_time_s"),
         "waypoints": len(record.waypoints),
         "landed": bool(outcome.get("landed", False)),
         "disarmed": bool(outcome.get("disarmed", False)),
         "failsafes": [e for e in record.events if e.get("kind") == "failsafe"],
-        "control_tick_us": _percentiles(t["tick_us"]),
-        "pose_to_setpoint_latency_us": _percentiles(t["latency_us"][t["latency_us"] > 0]),
+        "control_tick_us": _percentiles(t["tick_us"][streaming]),
+        "pose_to_setpoint_latency_us": _percentiles(t["latency_us"][streaming]),
         "ticks": int(len(t["t"])),
         "hover_thrust_final": float(t["hover_thrust"][-1]) if len(t["t"]) else None,
         "link": meta.get("link_stats"),
         "wall_time_s": meta.get("wall_time_s"),
         "real_time_factor": None,
     }
-    if report["wall_time_s"]:
-        report["real_time_factor"] = report["flight_time_s"] / report["wall_time_s"]
+    if report["wall_time_s"] and len(t["t"]) > 1:
+        # vehicle time that passed while the companion ran, over the wall time it took
+        report["real_time_factor"] = float(t["t"][-1] - t["t"][0]) / report["wall_time_s"]
     scores = []
     if record.maps:
         times = [m[0] for m in record.maps] + [math.inf]
