@@ -145,10 +145,15 @@ class WaypointGenerator:
             return self._emit(*self._queue.popleft())
         if self._done:
             return self._last_wp  # type: ignore[return-value]
-        if self._state == SPIRAL_FIT or self._state == SPIRAL:
-            wp = self._spiral_step()
-        else:
-            wp = self._optimizer_step()
+        for _ in range(16):  # a jump onto the current point or a finish computes no waypoint
+            if self._state == SPIRAL_FIT or self._state == SPIRAL:
+                wp = self._spiral_step()
+            else:
+                wp = self._optimizer_step()
+            if wp is not None or self._done:
+                break
+            if self._queue:
+                return self._emit(*self._queue.popleft())
         return wp if wp is not None else self._last_wp  # type: ignore[return-value]
 
     def update_map(self, new_map) -> None:
@@ -209,6 +214,7 @@ class WaypointGenerator:
         b = umap.bounds
         self._diagonal = math.hypot(b[1] - b[0], b[3] - b[2])
         self._candidates: np.ndarray | None = None
+        self._alive = np.zeros(0, dtype=bool)
         self._h_ref = 0.0
         self._queue.clear()
         self._reset_at: np.ndarray | None = None
@@ -288,7 +294,7 @@ class WaypointGenerator:
             worth = c < 0.5 and h_res > 0 and not self._near_earlier_centre(x)
             if worth:
                 best = self._best_candidate(commit=False)
-                worth = best is None or h_res >= self.config.exit_ratio * best[1]
+                worth = best is None or h_res >= self.config.exit_ratio * best[3]
             if worth:
                 return self._enter_fit(x)
             return self._jump()
@@ -299,34 +305,39 @@ class WaypointGenerator:
 
     # -- coverage mode's jump ----------------------------------------------------------------
     def _best_candidate(self, commit: bool = True):
-        """(point, residual) of the best uncovered candidate, or None when nothing is left."""
+        """The best candidate to head for: ``(index, point, residual, highest residual)`` among
+        candidates not yet jumped to and mostly uncovered (c < 1/2), or None if none is left."""
         if self._candidates is None:
             self._candidates = candidate_points(self._map)
+            self._alive = np.ones(self._candidates.shape[0], dtype=bool)
             self._h_ref = float(np.max(self._map.value(self._candidates), initial=0.0))
         if commit:
             self._field.commit()
-        if self._candidates.shape[0] == 0:
+        if not np.any(self._alive):
             return None
         vals = np.asarray(self._surface.value(self._candidates), dtype=float)
-        ok = vals > 1e-3 * self._h_ref
+        cov = np.asarray(self._field.evaluate(self._candidates), dtype=float)
+        ok = self._alive & (cov < 0.5) & (vals > 1e-3 * self._h_ref)
         if not np.any(ok):
             return None
         dist = np.hypot(*(self._candidates - self._last).T)
         score = np.where(ok, vals / (dist + self.config.spiral_radius_step_m), -np.inf)
         i = int(np.argmax(score))
-        return self._candidates[i], float(vals[i])
+        return i, self._candidates[i], float(vals[i]), float(vals[ok].max())
 
     def _jump(self) -> Waypoint | None:
+        """Head straight for the best candidate (each candidate is jumped to at most once)."""
         best = self._best_candidate(commit=True)
         if best is None:
             self._done = True
             return None
-        target = best[0].copy()
+        i, target = best[0], best[1].copy()
+        self._alive[i] = False
         self._state = GLOBAL
-        self._reset_at = target
         if math.hypot(*(target - self._last)) < self.config.stall_distance_m:
             self._restart(target)
-            return self._optimizer_step()
+            return None  # next_waypoint() climbs from here
+        self._reset_at = target
         spacing = self.config.waypoint_spacing_m or self.config.spiral_speed
         return self._emit_towards(target, GLOBAL, spacing)
 
