@@ -29,7 +29,7 @@ SCORE_SAMPLES = 400
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", metavar="FILE", help="map file (YAML mixture or grid); default: the built-in map")
-    parser.add_argument("--start", metavar="X,Y", help="start (north,east) in metres; default: the map's south-west corner")
+    parser.add_argument("--start", metavar="X,Y", help="start (north,east) in metres, e.g. --start=-9,9; default: the map's lower corner")
     parser.add_argument("--out", metavar="DIR", required=True, help="folder for waypoints.csv, score.csv, plan.png")
     parser.add_argument("--budget", metavar="METRES", type=float, default=200.0, help="path length to plan (default 200)")
     parser.add_argument("--config", metavar="FILE", help="companion YAML config (its planner section is used)")
