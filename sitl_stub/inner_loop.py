@@ -105,7 +105,10 @@ class AttitudeController:
     """PX4 ``AttitudeControl``: attitude setpoint (q_sp) -> body rate setpoint (rad/s, FRD)."""
 
     def __init__(self, p: ControlParams):
-        self.gain = (p.roll_p, p.pitch_p, p.yaw_p)
+        # PX4 setProportionalGain: the yaw gain is divided by the yaw weight to compensate the
+        # weighting of the yaw error in the reduced/full attitude mix.
+        yaw_p = p.yaw_p / p.yaw_weight if p.yaw_weight > 1e-4 else p.yaw_p
+        self.gain = (p.roll_p, p.pitch_p, yaw_p)
         self.rate_max = tuple(math.radians(v) for v in
                               (p.roll_rate_max_deg, p.pitch_rate_max_deg, p.yaw_rate_max_deg))
         self.yaw_w = p.yaw_weight

@@ -183,3 +183,16 @@ def test_pose_latency_delays_the_published_estimate():
     delayed = min(history, key=lambda h: abs(h[0] - (t_now - 0.1)))
     assert measured == pytest.approx(delayed[1], abs=1e-9)
     assert abs(measured - sim.state[0][2]) > 0.05   # climbing at ~1.5 m/s
+
+
+def test_yaw_setpoint_is_tracked_with_px4_yaw_weighting():
+    sim = Simulation(SimConfig())
+    _airborne_offboard(sim)
+    ap = sim.autopilot
+    sp = AttitudeSetpoint(quat_from_euler(0.0, 0.0, math.radians(90.0)), None, sim.hover)
+    for _ in range(50 * 4):
+        ap.offer_setpoint(sp, sim.time_s)
+        sim.run_steps(5)
+    roll, pitch, yaw = euler_from_quat(sim.state[2])
+    assert math.degrees(yaw) == pytest.approx(90.0, abs=2.0)
+    assert abs(math.degrees(roll)) < 1.0 and abs(math.degrees(pitch)) < 1.0
