@@ -224,8 +224,9 @@ def run_all(quick: bool = False, out=print) -> dict:
         out(f"RTF lockstep, client answering every pose: {b['rtf']:.1f}x, pose rate "
             f"{b['pose_rate_hz']:.3f} Hz sim (error {b['rate_error_pct']:.3f} %), "
             f"waits {b['lockstep_waits']}, timeouts {b['lockstep_timeouts']}")
-    c = asyncio.run(_wall_rate(20.0, 2.0 if quick else 5.0))
-    res["wall_rate"] = c
-    out(f"--speed 20: achieved {c['speed_achieved']:.2f}x, LOCAL_POSITION_NED "
-        f"{c['wall_rate_hz']:.1f} Hz wall (error {c['rate_error_pct']:.2f} %)")
+    for speed in ((20.0,) if quick else (1.0, 20.0)):
+        c = asyncio.run(_wall_rate(speed, 2.0 if quick else 5.0))
+        res[f"wall_rate_speed_{speed:g}"] = c
+        out(f"--speed {speed:g}: achieved {c['speed_achieved']:.3f}x, LOCAL_POSITION_NED "
+            f"{c['wall_rate_hz']:.1f} Hz wall (error {c['rate_error_pct']:.2f} %)")
     return res
