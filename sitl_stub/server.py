@@ -361,8 +361,11 @@ class StubServer:
             t_next = self.streams.next_time(min(t + _MAX_CHUNK_S, end))
             if log is not None and next_log < t_next:
                 t_next = next_log
-            n = int(math.ceil((t_next - t) / dt - 1e-6))
-            sim.run_steps(n if n > 0 else 1)
+            # Same 1e-9 s tolerance as StreamSchedule.due: n == 0 only when something is due
+            # now (e.g. the first messages at t = 0), so every pass makes progress.
+            n = int(math.ceil((t_next - t - 1e-9) / dt))
+            if n > 0:
+                sim.run_steps(n)
             t = sim.time_s
             count = ap.setpoint_count
             pose = self._publish_due(t)
