@@ -87,3 +87,13 @@ def test_url_forms():
         resolve_endpoint("udp://:x")
     with pytest.raises(UrlError):
         resolve_endpoint("udpout://127.0.0.1:0")
+
+
+@pytest.mark.timeout(120)
+def test_bench_quick_prints_the_figures():
+    r = _run("--bench", "--quick", timeout=110)
+    assert r.returncode == 0, r.stderr
+    for needle in ("raw mj_step rate", "hover hold", "roll step", "RTF no client",
+                   "RTF lockstep", "--speed 20"):
+        assert needle in r.stdout
+    assert "failed" not in r.stdout
