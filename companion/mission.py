@@ -276,11 +276,12 @@ class Mission:
                 return
         start = np.asarray(v.pose.position_ned[:2], dtype=float) if self.start_xy is None else self.start_xy
         self.waypoints = self.make_waypoints(start)
-        # The survey path starts where the vehicle hovers (the start, after the transit).
-        here = v.pose.position_ned
+        # The survey path starts on the start point itself (the vehicle hovers within
+        # start_tolerance_m of it): its measured position a few cm off would put a kink, even a
+        # step backwards, between the first two control points.
         self.follower.reset(clear_path=True)
         self._last_appended = None
-        self._append((float(here[0]), float(here[1])), "START")
+        self._append((float(start[0]), float(start[1])), "START")
         self._survey_t0 = v.pose.time_s
         self._surveying = True
         self._event("phase", f"survey for up to {mission.duration_s:g} s")
