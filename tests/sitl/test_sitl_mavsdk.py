@@ -10,6 +10,7 @@ import pytest
 from mavsdk.asyncio import Autopilot, ComponentType, Configuration, Mavsdk, Vehicle
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.offboard import Attitude, OffboardAsync
+from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState, TelemetryAsync
 
 from sitl_stub.server import StubServer
@@ -51,13 +52,22 @@ async def test_mavsdk_discovers_px4_and_flies_arm_takeoff_offboard_land():
             assert await _eventually(tel.armed, lambda a: a is False) is False
             await _eventually(tel.flight_mode, lambda m: m == FlightMode.HOLD)
 
+            # Parameters and stream rates through MAVSDK's own plugins.
+            param = ParamAsync(system)
+            assert await param.get_param_float("MIS_TAKEOFF_ALT") == pytest.approx(2.5)
+            assert await param.get_param_int("SYS_HITL") == 0
+            await action.set_takeoff_altitude(3.0)
+            assert stub.sim.autopilot.takeoff_alt_param == pytest.approx(3.0)
+            await tel.set_rate_position_velocity_ned(25.0)
+            assert stub.streams.interval["local_position_ned"] == pytest.approx(0.04)
+
             await action.arm()
             await _eventually(tel.armed, lambda a: a is True)
             assert stub.armed
 
             await action.takeoff()
             await _eventually(tel.landed_state, lambda s: s == LandedState.IN_AIR)
-            pos = await _eventually(tel.position, lambda p: p.relative_altitude_m > 2.3, 30)
+            pos = await _eventually(tel.position, lambda p: p.relative_altitude_m > 2.8, 30)
             await _eventually(tel.flight_mode, lambda m: m == FlightMode.HOLD)
             truth = stub.ground_truth()
             assert pos.relative_altitude_m == pytest.approx(-truth["position_ned"][2], abs=0.3)
