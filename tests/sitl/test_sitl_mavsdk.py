@@ -51,6 +51,9 @@ async def test_mavsdk_discovers_px4_and_flies_arm_takeoff_offboard_land():
             await _eventually(tel.landed_state, lambda s: s == LandedState.ON_GROUND)
             assert await _eventually(tel.armed, lambda a: a is False) is False
             await _eventually(tel.flight_mode, lambda m: m == FlightMode.HOLD)
+            await _eventually(tel.health_all_ok, lambda ok: ok is True)
+            home = await _eventually(tel.home, lambda h: abs(h.latitude_deg - 47.397742) < 1e-6)
+            assert home.absolute_altitude_m == pytest.approx(488.0, abs=0.01)
 
             # Parameters and stream rates through MAVSDK's own plugins.
             param = ParamAsync(system)
