@@ -8,7 +8,8 @@ the event loop (so datagrams get read), or ``None`` when the loop may keep compu
 Falling behind by more than ``max_lag_s`` re-bases the clock instead of bursting to catch up.
 
 Lockstep (``Lockstep``): after a pose is published while an offboard stream is alive, the
-simulation waits, at most ``timeout_s`` of wall time, for the next setpoint before advancing.
+simulation waits, at most ``timeout_s`` of wall time, for the next setpoint before advancing;
+the speed factor still caps the pace (``--speed inf --lockstep``: as fast as the client answers).
 """
 
 from __future__ import annotations

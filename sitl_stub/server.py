@@ -387,8 +387,7 @@ class StubServer:
                     clock.mark_yielded()
                     if not ok:
                         self._lockstep_engaged = False
-                    continue
-            d = clock.delay(t)
+            d = clock.delay(t)      # --speed stays an upper bound in lockstep too
             if d is not None:
                 now = time.monotonic()
                 if now - self._last_hb_wall > 1.0:

@@ -104,3 +104,23 @@ async def test_lockstep_waits_for_one_setpoint_per_pose_and_releases_on_silence(
     finally:
         await stub.stop()
         client.close()
+
+
+async def test_lockstep_respects_the_speed_cap():
+    client = RawClient()
+    stub = await StubServer(bind_port=0, remote=client.addr, speed=10.0, lockstep=True).start()
+    client.target = ("127.0.0.1", stub.port)
+    try:
+        client.send(_att())
+        loop = asyncio.get_running_loop()
+        t_wall0, t_sim0 = loop.time(), stub.time_s
+        while loop.time() - t_wall0 < 1.0:
+            if [m for m in client.drain() if m.get_type() == "LOCAL_POSITION_NED"]:
+                client.send(_att())
+            await asyncio.sleep(0.002)
+        advanced = stub.time_s - t_sim0
+        assert 7.0 <= advanced <= 10.5            # answered every pose, paced at 10x
+        assert stub.counters["lockstep_waits"] > 300
+    finally:
+        await stub.stop()
+        client.close()
