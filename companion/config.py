@@ -75,6 +75,11 @@ class PlannerConfig:
     waypoint_spacing_m: float = field(default=1.0, metadata=_rng(0.0, None))
     # Optimizer iterations tried per next_waypoint() call before emitting the iterate anyway.
     max_steps_per_waypoint: int = field(default=50, metadata=_rng(1, None))
+    # Coverage mode only: an optimizer step longer than this is cut to it (halved further until
+    # the residual increases) and the optimizer restarts there (0 = off). The residual map's
+    # covered edges are steeper than the map's own peaks, so Table 2.1 steps (tuned to the
+    # map's L) could throw an iterate across the map.
+    max_step_m: float = field(default=4.0, metadata=_rng(0.0, None))
 
 
 @dataclass(frozen=True)

@@ -62,9 +62,10 @@ def local_maxima(umap, max_points: int = 64, max_components: int = 200) -> tuple
     return pts, vals[order]
 
 
-def candidate_points(umap, samples: int = 48, keep: int = 256) -> np.ndarray:
-    """Local maxima plus the ``keep`` highest points of a ``samples``x``samples`` sampling of the
-    bounds: the places the coverage mode may head for next, shape (n, 2)."""
+def candidate_points(umap, samples: int = 48, keep: int | None = None) -> np.ndarray:
+    """Local maxima plus the ``keep`` (default: all) highest points with positive value of a
+    ``samples``x``samples`` sampling of the bounds: the places the coverage mode may head for
+    next, shape (n, 2)."""
     peaks, _ = local_maxima(umap)
     b = umap.bounds
     north = np.linspace(b[0], b[1], samples)
@@ -72,6 +73,6 @@ def candidate_points(umap, samples: int = 48, keep: int = 256) -> np.ndarray:
     nn, ee = np.meshgrid(north, east, indexing="ij")
     grid = np.stack([nn.ravel(), ee.ravel()], axis=1)
     vals = np.asarray(umap.value(grid), dtype=float)
-    top = grid[np.argsort(-vals, kind="stable")[:keep]]
-    top = top[vals[np.argsort(-vals, kind="stable")[:keep]] > 0]
+    order = np.argsort(-vals, kind="stable")[:keep]
+    top = grid[order][vals[order] > 0]
     return np.concatenate([peaks.reshape(-1, 2), top], axis=0)

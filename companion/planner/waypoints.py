@@ -25,7 +25,10 @@ a jump, a new map), so a climb never sees its own footprint. At a stop the gener
 only if the point is mostly uncovered (``c < 1/2``), is not within ``Dr/2`` of an earlier
 centre on this map and its residual is at least ``exit_ratio`` times the best residual among the
 map's candidate points (``peaks.candidate_points``); otherwise it *jumps*: straight-line GLOBAL
-waypoints to the candidate with the best ``residual / (distance + Dr)``, then a fresh climb.
+waypoints to the candidate with the best ``residual / (distance + Dr)`` (each candidate is
+headed for once), then a fresh climb. An optimizer step longer than ``max_step_m`` is cut to
+it, halved until the residual increases, and the optimizer restarts there: the residual's
+covered edges are stiffer than the map's ``L``, and Table 2.1 steps would bounce off them.
 
 Spacing for flight (choice): an iterate farther than ``waypoint_spacing_m`` from the last
 waypoint is reached through evenly spaced intermediate waypoints (same state); iterates
@@ -276,8 +279,11 @@ class WaypointGenerator:
             prev = self._opt.x.copy()
             x, _ = self._opt.step()
             xc = self._clip(x)
+            step = math.hypot(*(xc - prev))
+            if self.coverage_mode and cfg.max_step_m > 0 and step > cfg.max_step_m:
+                xc = self._trust_step(prev, (xc - prev) / step)
             if xc[0] != x[0] or xc[1] != x[1]:
-                self._opt.reset(xc)  # the constraint phi in X: restart on the boundary
+                self._opt.reset(xc)  # the constraint phi in X (or the step cap): restart there
             x = xc
             self._state = self._opt_state()
             if math.hypot(*(x - prev)) < cfg.stall_distance_m or self._opt.iteration >= cfg.max_iter:
@@ -285,6 +291,20 @@ class WaypointGenerator:
             if math.hypot(*(x - self._last)) >= cfg.stall_distance_m:
                 return self._emit_towards(x, self._state)
         return self._emit_towards(x, self._state)
+
+    def _trust_step(self, prev: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """Coverage mode's step cap (choice): from ``prev`` along ``direction``, the longest of
+        ``max_step_m``, its half, quarter, ... that increases the residual (down to the stall
+        distance, which then ends the climb)."""
+        cfg = self.config
+        h0 = float(self._surface.value(prev))
+        t = cfg.max_step_m
+        while t > cfg.stall_distance_m:
+            cand = self._clip(prev + direction * t)
+            if float(self._surface.value(cand)) > h0:
+                return cand
+            t *= 0.5
+        return self._clip(prev + direction * t)
 
     def _on_stop(self, x: np.ndarray) -> Waypoint | None:
         """The optimizer stopped at ``x``: fit and spiral, jump (coverage) or finish."""
