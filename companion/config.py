@@ -80,6 +80,9 @@ class PlannerConfig:
     # covered edges are steeper than the map's own peaks, so Table 2.1 steps (tuned to the
     # map's L) could throw an iterate across the map.
     max_step_m: float = field(default=4.0, metadata=_rng(0.0, None))
+    # Coverage mode only: a spiral also ends where h < this times the highest residual left
+    # among the map's candidate points (0 = only the thesis's exits).
+    coverage_exit_ratio: float = field(default=0.25, metadata=_rng(0.0, 1.0))
 
 
 @dataclass(frozen=True)

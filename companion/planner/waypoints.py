@@ -10,7 +10,10 @@ at the stop point; its waypoint is the fitted centre) and 4 ``SPIRAL`` (the CLV 
   generator would hover there forever). So is ``max_iter`` iterations without a stop.
 * 3 -> 4 at once. 4 -> 1 when the angle between ``grad h`` at the new waypoint and
   ``center - waypoint`` exceeds ``exit_angle_deg``, or ``h(waypoint) < exit_ratio * h(center)``,
-  or the spiral has grown past the map's diagonal. Both tests use the map as received, also in
+  or the spiral has grown past the map's diagonal. Coverage mode adds (choice):
+  ``h(waypoint) < coverage_exit_ratio * `` the highest residual among the candidate points at
+  the spiral's start (better uncertainty is waiting elsewhere; +0.02-0.03 of score at 25-50 %
+  budgets on protocol maps, none at 10 %). Both tests use the map as received, also in
   coverage mode (on the residual map the covered inside of the spiral would always "exit").
 * ``update_map`` (SPEC §5): in state 2 the generator stays local only if the supervisor still
   says local at the last waypoint; in states 3/4 the spiral goes on only if the last waypoint
@@ -176,6 +179,7 @@ class WaypointGenerator:
                 self._spiral_centres[-1].append(spiral.center.copy())
                 self._spirals[-1].append([spiral, self._gamma])
                 self._h_center = float(self._map.value(spiral.center))
+                self._spiral_floor = self.config.exit_ratio * self._h_center
             self._state = state
         else:
             self._state = self._opt_state()
@@ -224,7 +228,7 @@ class WaypointGenerator:
         self._spiral: ClvSpiral | None = None
         self._fit_point = None
         self._gamma = 0
-        self._h_center = 0.0
+        self._h_center = self._spiral_floor = 0.0
         self._done = False
         self._observed = None
 
@@ -379,6 +383,11 @@ class WaypointGenerator:
         self._spirals[-1].append([self._spiral, 0])
         self._gamma = 0
         self._h_center = float(self._map.value(center))
+        self._spiral_floor = self.config.exit_ratio * self._h_center
+        if self.coverage_mode and self.config.coverage_exit_ratio > 0:
+            best = self._best_candidate(commit=False)
+            if best is not None:
+                self._spiral_floor = max(self._spiral_floor, self.config.coverage_exit_ratio * best[3])
 
     def _spiral_exit(self, p: np.ndarray, gamma: int) -> bool:
         """State 4 -> 1 (SPEC §5): gradient angle, value ratio, or the spiral outgrew the map."""
@@ -391,7 +400,7 @@ class WaypointGenerator:
             cos = float(g @ v) / (ng * nv)
             if math.degrees(math.acos(max(-1.0, min(1.0, cos)))) > cfg.exit_angle_deg:
                 return True
-        if float(self._map.value(p)) < cfg.exit_ratio * self._h_center:
+        if float(self._map.value(p)) < self._spiral_floor:
             return True
         return sp.radius(gamma) * max(sp.shape.a, sp.shape.b) > self._diagonal  # type: ignore[union-attr]
 
