@@ -167,8 +167,9 @@ class WaypointGenerator:
         state = self._state
         spiral, fit_point, gamma = self._spiral, self._fit_point, self._gamma
         self._install(new_map)
-        self._history[-1].append(self._last.copy())  # eq. 1.4
-        x = self._last
+        if not self._first:  # (before the first waypoint, the start is still to be emitted)
+            self._history[-1].append(self._last.copy())  # eq. 1.4
+        x = self._clip(self._last)
         local_here = self._opt.supervisor_wants_local(x)
         self._opt.reset(x)
         if state in (SPIRAL_FIT, SPIRAL) and local_here and spiral is not None:
@@ -183,6 +184,8 @@ class WaypointGenerator:
             self._state = state
         else:
             self._state = self._opt_state()
+        if self._first:
+            self._queue.append((self._last.copy(), self._state))
 
     def observe(self, position_xy) -> None:
         """The sensor was at ``position_xy`` (the flown trajectory): coverage mode sweeps the path
@@ -249,7 +252,9 @@ class WaypointGenerator:
             self._field.add_segment(self._last, xy)
         self._last = xy
         self._history[-1].append(xy.copy())
-        wp = Waypoint(xy, state, self._index, self.map_index)
+        out = xy.copy()
+        out.setflags(write=False)
+        wp = Waypoint(out, state, self._index, self.map_index)
         self._index += 1
         self._last_wp = wp
         return wp

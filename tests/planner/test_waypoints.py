@@ -308,3 +308,20 @@ def test_runs_on_a_grid_map(single):
         wps = run(gen, n=150)
         assert SPIRAL in {w.state for w in wps}
         assert isinstance(wps[0], Waypoint)
+
+
+def test_update_before_the_first_waypoint_still_starts_at_the_start(single, six_near):
+    gen = WaypointGenerator(single, COVERAGE, start=(-6.0, 4.0))
+    gen.update_map(six_near)
+    w = gen.next_waypoint()
+    assert np.array_equal(w.xy, [-6.0, 4.0]) and w.map_index == 1 and w.index == 0
+    assert gen.covered_waypoints().shape == (1, 2)
+
+
+def test_waypoints_are_read_only_copies(single):
+    gen = WaypointGenerator(single, THESIS, start=(-6.0, 4.0))
+    w = gen.next_waypoint()
+    with pytest.raises(ValueError):
+        w.xy[0] = 3.0
+    gen.next_waypoint()
+    assert np.array_equal(gen.covered_waypoints()[0], [-6.0, 4.0])
