@@ -12,7 +12,7 @@ import numpy as np
 from companion.maps import GaussianMixture, GridMap
 from companion.planner.hybrid import maximize
 
-__all__ = ["local_maxima", "candidate_points"]
+__all__ = ["local_maxima", "candidate_points", "Candidates"]
 
 
 def _clip(umap, pts: np.ndarray) -> np.ndarray:
@@ -76,3 +76,43 @@ def candidate_points(umap, samples: int = 48, keep: int | None = None) -> np.nda
     order = np.argsort(-vals, kind="stable")[:keep]
     top = grid[order][vals[order] > 0]
     return np.concatenate([peaks.reshape(-1, 2), top], axis=0)
+
+
+class Candidates:
+    """The coverage mode's places to head for on one map (computed on first use, once).
+
+    ``best(residual, coverage, here, dr)`` picks, among the points not yet ``consume``d that are
+    mostly uncovered (``c < 1/2``) and have residual above 1e-3 of the highest point's value,
+    the one with the best ``residual / (distance + dr)``; it returns ``(index, point, residual,
+    highest residual)`` or None when nothing is left.
+    """
+
+    def __init__(self, umap):
+        self.map = umap
+        self.points: np.ndarray | None = None
+        self.alive = np.zeros(0, dtype=bool)
+        self.h_ref = 0.0
+
+    def _ensure(self) -> np.ndarray:
+        if self.points is None:
+            self.points = candidate_points(self.map)
+            self.alive = np.ones(self.points.shape[0], dtype=bool)
+            self.h_ref = float(np.max(self.map.value(self.points), initial=0.0))
+        return self.points
+
+    def best(self, residual, coverage, here, dr: float):
+        pts = self._ensure()
+        if not np.any(self.alive):
+            return None
+        vals = np.asarray(residual.value(pts), dtype=float)
+        cov = np.asarray(coverage.evaluate(pts), dtype=float)
+        ok = self.alive & (cov < 0.5) & (vals > 1e-3 * self.h_ref)
+        if not np.any(ok):
+            return None
+        dist = np.hypot(*(pts - np.asarray(here, dtype=float)).T)
+        score = np.where(ok, vals / (dist + dr), -np.inf)
+        i = int(np.argmax(score))
+        return i, pts[i].copy(), float(vals[i]), float(vals[ok].max())
+
+    def consume(self, i: int) -> None:
+        self.alive[i] = False

@@ -57,7 +57,7 @@ from companion.maps import GridMap
 from companion.planner.hybrid import LOCAL as OPT_LOCAL
 from companion.planner.hybrid import HybridOptimizer
 from companion.planner.oracle import map_oracle
-from companion.planner.peaks import candidate_points
+from companion.planner.peaks import Candidates
 from companion.planner.residual import CoverageField, ResidualMap
 from companion.planner.spiral import ClvSpiral, fit_cell, fit_quadratic
 
@@ -223,9 +223,7 @@ class WaypointGenerator:
         )
         b = umap.bounds
         self._diagonal = math.hypot(b[1] - b[0], b[3] - b[2])
-        self._candidates: np.ndarray | None = None
-        self._alive = np.zeros(0, dtype=bool)
-        self._h_ref = 0.0
+        self._candidates = Candidates(umap)
         self._queue.clear()
         self._reset_at: np.ndarray | None = None
         self._spiral: ClvSpiral | None = None
@@ -334,25 +332,10 @@ class WaypointGenerator:
 
     # -- coverage mode's jump ----------------------------------------------------------------
     def _best_candidate(self, commit: bool = True):
-        """The best candidate to head for: ``(index, point, residual, highest residual)`` among
-        candidates not yet jumped to and mostly uncovered (c < 1/2), or None if none is left."""
-        if self._candidates is None:
-            self._candidates = candidate_points(self._map)
-            self._alive = np.ones(self._candidates.shape[0], dtype=bool)
-            self._h_ref = float(np.max(self._map.value(self._candidates), initial=0.0))
+        """``peaks.Candidates.best`` from the last waypoint (after a commit if asked)."""
         if commit:
             self._field.commit()
-        if not np.any(self._alive):
-            return None
-        vals = np.asarray(self._surface.value(self._candidates), dtype=float)
-        cov = np.asarray(self._field.evaluate(self._candidates), dtype=float)
-        ok = self._alive & (cov < 0.5) & (vals > 1e-3 * self._h_ref)
-        if not np.any(ok):
-            return None
-        dist = np.hypot(*(self._candidates - self._last).T)
-        score = np.where(ok, vals / (dist + self.config.spiral_radius_step_m), -np.inf)
-        i = int(np.argmax(score))
-        return i, self._candidates[i], float(vals[i]), float(vals[ok].max())
+        return self._candidates.best(self._surface, self._field, self._last, self.config.spiral_radius_step_m)
 
     def _jump(self) -> Waypoint | None:
         """Head straight for the best candidate (each candidate is jumped to at most once)."""
@@ -360,8 +343,8 @@ class WaypointGenerator:
         if best is None:
             self._done = True
             return None
-        i, target = best[0], best[1].copy()
-        self._alive[i] = False
+        i, target = best[0], best[1]
+        self._candidates.consume(i)
         self._state = GLOBAL
         if math.hypot(*(target - self._last)) < self.config.stall_distance_m:
             self._restart(target)
