@@ -15,11 +15,12 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["free_udp_port", "script", "StubProcess", "FlightRun", "fly_scenario"]
+__all__ = ["free_udp_port", "script", "StubProcess", "CompanionProcess", "FlightRun", "fly_scenario"]
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:
@@ -88,6 +89,87 @@ class StubProcess:
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+
+class CompanionProcess:
+    """``companion run ARGS`` in a child process whose output lines are collected as they come.
+
+    A reader thread per pipe keeps ``lines`` (``(time.time(), line)`` of stdout) and
+    ``stderr_lines``; ``wait_for_line(text, timeout)`` blocks until a stdout line containing
+    ``text`` arrived (the arrival time) or the process ended or the timeout passed (None), so a
+    test can act on a phase ("[phase] survey") without sleeping. ``kill()``, ``send_signal``,
+    ``wait`` as on ``Popen``.
+    """
+
+    def __init__(self, args: list[str]):
+        self.cmd = script("companion") + ["run"] + list(args)
+        self.proc = subprocess.Popen(self.cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     stdin=subprocess.DEVNULL, text=True, bufsize=1)
+        self.started = time.time()
+        self.lines: list[tuple[float, str]] = []
+        self.stderr_lines: list[str] = []
+        self._cond = threading.Condition()
+        self._readers = [threading.Thread(target=self._read, args=(self.proc.stdout, self.lines, True), daemon=True),
+                         threading.Thread(target=self._read, args=(self.proc.stderr, self.stderr_lines, False), daemon=True)]
+        for r in self._readers:
+            r.start()
+
+    def _read(self, pipe, out: list, stamped: bool) -> None:
+        for line in pipe:
+            with self._cond:
+                out.append((time.time(), line.rstrip("\n")) if stamped else line.rstrip("\n"))
+                self._cond.notify_all()
+        with self._cond:
+            self._cond.notify_all()
+
+    def wait_for_line(self, text: str, timeout_s: float) -> float | None:
+        """Arrival time of the first stdout line containing ``text`` (None: not within the timeout
+        or the process ended without it)."""
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while True:
+                for t, line in self.lines:
+                    if text in line:
+                        return t
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or (self.proc.poll() is not None and not self._readers[0].is_alive()):
+                    return None
+                self._cond.wait(min(remaining, 0.5))
+
+    def wait(self, timeout_s: float) -> int:
+        """Wait for the exit (kill -9 after ``timeout_s``); returns the exit status."""
+        try:
+            self.proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        for r in self._readers:
+            r.join(5.0)
+        return self.proc.returncode
+
+    def send_signal(self, sig: int) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+
+    def kill(self) -> None:
+        """SIGKILL (kill -9): the companion gets no chance to land the vehicle."""
+        self.send_signal(signal.SIGKILL)
+
+    @property
+    def stdout(self) -> str:
+        return "\n".join(line for _, line in self.lines)
+
+    @property
+    def stderr(self) -> str:
+        return "\n".join(self.stderr_lines)
+
+    def __enter__(self) -> "CompanionProcess":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.wait(10.0)
 
 
 @dataclass

@@ -103,14 +103,17 @@ def prepare(args: argparse.Namespace) -> Prepared:
     base = _config_dict(args.config)
     umap = waypoints = start = None
     map_path = None
-    if args.scenario:
-        sc = load_scenario(args.scenario, base)
-        config, umap, waypoints, start, name = sc.config, sc.umap, sc.waypoints, sc.start, sc.name
-    else:
-        config = from_dict(CompanionConfig, base)
-        map_path = Path(args.map) if args.map else builtin_path("maps", "default.yaml")
-        umap = load_map(map_path)
-        name = map_path.stem
+    try:
+        if args.scenario:
+            sc = load_scenario(args.scenario, base)
+            config, umap, waypoints, start, name = sc.config, sc.umap, sc.waypoints, sc.start, sc.name
+        else:
+            config = from_dict(CompanionConfig, base)
+            map_path = Path(args.map) if args.map else builtin_path("maps", "default.yaml")
+            umap = load_map(map_path)
+            name = map_path.stem
+    except MemoryError:  # e.g. a .npy header claiming a huge array: refuse, never a traceback
+        raise InputError(f"{args.scenario or args.map}: map too large to load into memory") from None
     if args.start is not None:
         start = _parse_start(args.start)
     if umap is not None and start is not None:

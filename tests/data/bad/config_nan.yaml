@@ -1,0 +1,2 @@
+follower:
+  v_des: .nan

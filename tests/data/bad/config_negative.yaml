@@ -1,0 +1,2 @@
+mission:
+  altitude_m: -5

@@ -1,0 +1,2 @@
+folower:
+  v_des: 0.7

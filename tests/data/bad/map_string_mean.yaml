@@ -1,0 +1,4 @@
+type: gaussian_mixture
+bounds: [-10, 10, -10, 10]
+components:
+  - {weight: 0.5, mean: [north, -2.0], std: [1.0, 2.0]}

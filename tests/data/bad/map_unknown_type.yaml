@@ -1,0 +1,2 @@
+type: banana
+bounds: [-10, 10, -10, 10]

@@ -1,0 +1,2 @@
+name: x
+waypoints: [[0, 0], [1]]

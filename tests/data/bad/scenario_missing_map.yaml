@@ -1,0 +1,2 @@
+name: x
+map: no_such_map.yaml

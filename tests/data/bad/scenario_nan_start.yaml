@@ -1,0 +1,3 @@
+name: x
+start: [.nan, 0]
+waypoints: [[0, 0], [1, 1]]

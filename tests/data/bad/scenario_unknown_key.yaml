@@ -1,0 +1,3 @@
+name: x
+waypoints: [[0, 0], [1, 1]]
+speed: 3
