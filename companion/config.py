@@ -82,7 +82,12 @@ class PlannerConfig:
     max_step_m: float = field(default=4.0, metadata=_rng(0.0, None))
     # Coverage mode only: a spiral also ends where h < this times the highest residual left
     # among the map's candidate points (0 = only the thesis's exits).
-    coverage_exit_ratio: float = field(default=0.25, metadata=_rng(0.0, 1.0))
+    coverage_exit_ratio: float = field(default=0.15, metadata=_rng(0.0, 1.0))
+    # Coverage mode's optimizer (``method`` is the thesis mode's). Trust-region Newton accepts
+    # only steps that increase h_res, so the residual's steep covered edges cannot throw it.
+    coverage_method: str = field(
+        default="A+TRN", metadata={"choices": ("Adaptive", "A+GD", "A+HB", "A+NE", "A+TM", "A+TRN")}
+    )
 
 
 @dataclass(frozen=True)

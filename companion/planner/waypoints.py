@@ -12,8 +12,7 @@ at the stop point; its waypoint is the fitted centre) and 4 ``SPIRAL`` (the CLV 
   ``center - waypoint`` exceeds ``exit_angle_deg``, or ``h(waypoint) < exit_ratio * h(center)``,
   or the spiral has grown past the map's diagonal. Coverage mode adds (choice):
   ``h(waypoint) < coverage_exit_ratio * `` the highest residual among the candidate points at
-  the spiral's start (better uncertainty is waiting elsewhere; +0.02-0.03 of score at 25-50 %
-  budgets on protocol maps, none at 10 %). Both tests use the map as received, also in
+  the spiral's start (better uncertainty is waiting elsewhere). Both tests use the map as received, also in
   coverage mode (on the residual map the covered inside of the spiral would always "exit").
 * ``update_map`` (SPEC §5): in state 2 the generator stays local only if the supervisor still
   says local at the last waypoint; in states 3/4 the spiral goes on only if the last waypoint
@@ -21,7 +20,8 @@ at the stop point; its waypoint is the fitted centre) and 4 ``SPIRAL`` (the CLV 
   method. The optimizer restarts on the new map at the last waypoint, which is also the first
   point of the new map's disc union (eq. 1.4); the union of eq. 1.2 starts empty.
 
-Modes (``PlannerConfig.mode``): ``thesis`` runs exactly this on the map. ``coverage`` runs it on
+Modes (``PlannerConfig.mode``): ``thesis`` runs exactly this on the map with ``method``.
+``coverage`` runs it with ``coverage_method`` (default A+TRN, see ``PlannerConfig``) on
 ``ResidualMap(map, coverage)``: the emitted path (and ``observe``d positions) is swept with the
 sensor radius into a coverage field, committed whenever the optimizer restarts (after a spiral,
 a jump, a new map), so a climb never sees its own footprint. At a stop the generator spirals
@@ -213,7 +213,7 @@ class WaypointGenerator:
         dx = umap.resolution if isinstance(umap, GridMap) else cfg.second_difference_step
         self._opt = HybridOptimizer(
             self._surface,
-            cfg.method,
+            cfg.coverage_method if self.coverage_mode else cfg.method,
             adaptive_local=cfg.adaptive_local,
             a0=cfg.adaptive_a0,
             up=cfg.adaptive_up,
@@ -314,21 +314,28 @@ class WaypointGenerator:
         return self._clip(prev + direction * t)
 
     def _on_stop(self, x: np.ndarray) -> Waypoint | None:
-        """The optimizer stopped at ``x``: fit and spiral, jump (coverage) or finish."""
+        """The optimizer stopped at ``x``: fit and spiral, jump (coverage) or finish.
+
+        A stop on (or fitted onto) a centre already spiralled on this map never spirals again."""
         if self.coverage_mode:
-            c = float(self._field.evaluate(x))
-            h_res = float(self._surface.value(x))
-            worth = c < 0.5 and h_res > 0 and not self._near_earlier_centre(x)
-            if worth:
+            fit = None
+            if float(self._field.evaluate(x)) < 0.5 and float(self._surface.value(x)) > 0:
+                fit = self._fit(x)
+                if self._near_earlier_centre(x) or self._near_earlier_centre(self._clip(fit.center)):
+                    fit = None
+            if fit is not None:
                 best = self._best_candidate(commit=False)
-                worth = best is None or h_res >= self.config.exit_ratio * best[3]
-            if worth:
-                return self._enter_fit(x)
+                if best is None or float(self._surface.value(x)) >= self.config.exit_ratio * best[3]:
+                    return self._enter_fit(x, fit)
             return self._jump()
-        if self._near_earlier_centre(x) or not float(self._map.value(x)) > 0:
+        if not float(self._map.value(x)) > 0:
             self._done = True
             return None
-        return self._enter_fit(x)
+        fit = self._fit(x)
+        if self._near_earlier_centre(x) or self._near_earlier_centre(self._clip(fit.center)):
+            self._done = True
+            return None
+        return self._enter_fit(x, fit)
 
     # -- coverage mode's jump ----------------------------------------------------------------
     def _best_candidate(self, commit: bool = True):
@@ -354,17 +361,22 @@ class WaypointGenerator:
         return self._emit_towards(target, GLOBAL, spacing)
 
     # -- states 3 and 4 ----------------------------------------------------------------------
-    def _enter_fit(self, x: np.ndarray) -> Waypoint:
+    def _fit(self, x: np.ndarray):
+        """Eq. 3.20–3.21 at ``x`` on the surface the optimizer climbed."""
+        cfg = self.config
+        return fit_quadratic(self._surface, x, cfg.fit_half_width_cells, fit_cell(self._map, cfg.fit_cell_m))
+
+    def _enter_fit(self, x: np.ndarray, fit) -> Waypoint:
         """State 3: the least-squares fit at the stop point; its waypoint is the centre."""
         self._fit_point = x.copy()
-        self._start_spiral(x)
+        self._start_spiral(x, fit)
         self._state = SPIRAL_FIT
         self._field.commit()
         return self._emit(self._spiral.center.copy(), SPIRAL_FIT)  # type: ignore[union-attr]
 
-    def _start_spiral(self, x: np.ndarray) -> None:
+    def _start_spiral(self, x: np.ndarray, fit=None) -> None:
         cfg = self.config
-        fit = fit_quadratic(self._surface, x, cfg.fit_half_width_cells, fit_cell(self._map, cfg.fit_cell_m))
+        fit = self._fit(x) if fit is None else fit
         center = self._clip(fit.center)
         self._spiral = ClvSpiral(center, fit.shape, cfg.spiral_speed, cfg.spiral_radius_step_m)
         self._spiral_centres[-1].append(center.copy())
