@@ -63,7 +63,8 @@ def main() -> int:
         ("grid 100x100", protocol_grid(100, 15.0), (-14.0, -10.0)),
         ("grid 2000x2000", protocol_grid(2000, 100.0), (-95.0, -70.0)),
     ]
-    print(f"mode {args.mode}, method {cfg.method}, up to {args.calls} calls")
+    method = cfg.coverage_method if args.mode == "coverage" else cfg.method
+    print(f"mode {args.mode}, method {method}, up to {args.calls} calls")
     print(f"{'map':18s} {'calls':>6s} {'p50 ms':>7s} {'mean ms':>7s} {'p90 ms':>7s} {'p99 ms':>7s} {'max ms':>7s} {'path m':>8s}")
     for name, umap, start in cases:
         t, states, length, done = time_calls(umap, cfg, start, args.calls)

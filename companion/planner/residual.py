@@ -150,26 +150,56 @@ class CoverageField:
         H = np.stack([np.stack([cnn, cne], -1), np.stack([cne, cee], -1)], -2) / (s * s)
         return c, grad, H
 
-    def point(self, x) -> tuple[float, np.ndarray, np.ndarray] | None:
-        """Fast single-point query: ``(c, grad, Hessian)`` at ``x`` (2,), or None where the
-        4x4 nodes around ``x`` are all uncovered (c = 0 with zero derivatives)."""
-        u = (x[0] - self.origin[0]) / self.cell
-        v = (x[1] - self.origin[1]) / self.cell
+    def _scalar_patch(self, x):
+        """The 4x4 nodes around one point as nested lists, and its fractions; None if all 0."""
+        u = (float(x[0]) - self.origin[0]) / self.cell
+        v = (float(x[1]) - self.origin[1]) / self.cell
         u = min(max(u, 1.0), self.shape[0] - 3.0)
         v = min(max(v, 1.0), self.shape[1] - 3.0)
         k, m = min(int(u), self.shape[0] - 3), min(int(v), self.shape[1] - 3)
         patch = self.raster[k - 1 : k + 3, m - 1 : m + 3]
         if not patch.any():
             return None
-        P = patch.astype(float)
-        wn, dn, sn = _bspline_rows(np.array(u - k))
-        we, de, se = _bspline_rows(np.array(v - m))
+        return patch.tolist(), u - k, v - m
+
+    @staticmethod
+    def _rows(t: float):
+        """``_bspline_rows`` for one fraction, in plain floats (no numpy overhead)."""
+        t2, t3, u = t * t, t * t * t, 1.0 - t
+        w = (u * u * u / 6.0, (3 * t3 - 6 * t2 + 4) / 6.0, (-3 * t3 + 3 * t2 + 3 * t + 1) / 6.0, t3 / 6.0)
+        d = (-0.5 * u * u, 1.5 * t2 - 2 * t, -1.5 * t2 + t + 0.5, 0.5 * t2)
+        s = (u, 3 * t - 2, 1 - 3 * t, t)
+        return w, d, s
+
+    def value_at(self, x) -> float:
+        """Fast single-point ``c(x)``."""
+        q = self._scalar_patch(x)
+        if q is None:
+            return 0.0
+        P, t, u = q
+        wn, we = self._rows(t)[0], self._rows(u)[0]
+        return sum(wn[i] * sum(P[i][j] * we[j] for j in range(4)) for i in range(4))
+
+    def point(self, x) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """Fast single-point query: ``(c, grad, Hessian)`` at ``x`` (2,), or None where the
+        4x4 nodes around ``x`` are all uncovered (c = 0 with zero derivatives)."""
+        q = self._scalar_patch(x)
+        if q is None:
+            return None
+        P, t, u = q
+        wn, dn, sn = self._rows(t)
+        we, de, se = self._rows(u)
+        Pwe = [sum(P[i][j] * we[j] for j in range(4)) for i in range(4)]
+        Pde = [sum(P[i][j] * de[j] for j in range(4)) for i in range(4)]
+        Pse = [sum(P[i][j] * se[j] for j in range(4)) for i in range(4)]
         s = self.cell
-        Pwe, Pde, Pse = P @ we, P @ de, P @ se
-        grad = np.array([dn @ Pwe, wn @ Pde]) / s
-        cne = dn @ Pde
-        H = np.array([[sn @ Pwe, cne], [cne, wn @ Pse]]) / (s * s)
-        return float(wn @ Pwe), grad, H
+        c = sum(wn[i] * Pwe[i] for i in range(4))
+        gn = sum(dn[i] * Pwe[i] for i in range(4)) / s
+        ge = sum(wn[i] * Pde[i] for i in range(4)) / s
+        hnn = sum(sn[i] * Pwe[i] for i in range(4)) / (s * s)
+        hne = sum(dn[i] * Pde[i] for i in range(4)) / (s * s)
+        hee = sum(wn[i] * Pse[i] for i in range(4)) / (s * s)
+        return c, np.array([gn, ge]), np.array([[hnn, hne], [hne, hee]])
 
 
 class ResidualMap:
@@ -186,23 +216,34 @@ class ResidualMap:
         self.bounds = base.bounds
         if hasattr(base, "resolution"):
             self.resolution = base.resolution  # the fit window and supervisor use the grid cell
+        self._memo: tuple[tuple[float, float], float, np.ndarray] | None = None
+
+    def _base_hg(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """The base map's value and gradient at one point, memoized for the last point asked
+        (the supervisor and the optimizer query the same iterate one after the other)."""
+        key = (float(x[0]), float(x[1]))
+        if self._memo is None or self._memo[0] != key:
+            self._memo = (key, float(self.base.value(x)), np.asarray(self.base.gradient(x), dtype=float))
+        return self._memo[1], self._memo[2].copy()
 
     def __repr__(self) -> str:
         return f"ResidualMap({self.base!r}, cell={self.field.cell})"
 
     def value(self, xy) -> np.ndarray:
         pts = np.asarray(xy, dtype=float)
+        if pts.shape == (2,):
+            return self.base.value(pts) * (1.0 - self.field.value_at(pts))
         return self.base.value(pts) * (1.0 - self.field.evaluate(pts))
 
     def gradient(self, xy) -> np.ndarray:
         pts = np.asarray(xy, dtype=float)
         if pts.shape == (2,):
             q = self.field.point(pts)
-            g = self.base.gradient(pts)
             if q is None:
-                return g
+                return self.base.gradient(pts)
+            h, g = self._base_hg(pts)
             c, gc, _ = q
-            return g * (1.0 - c) - float(self.base.value(pts)) * gc
+            return g * (1.0 - c) - h * gc
         c, gc = self.field.evaluate(pts, 1)
         return self.base.gradient(pts) * (1.0 - c)[..., None] - self.base.value(pts)[..., None] * gc
 
@@ -215,7 +256,7 @@ class ResidualMap:
             if q is None:
                 return sd
             c, gc, Hc = q
-            h, g = float(self.base.value(pts)), self.base.gradient(pts)
+            h, g = self._base_hg(pts)
             return sd * (1.0 - c) - 2.0 * g * gc - h * np.diag(Hc)
         c, gc, Hc = self.field.evaluate(pts, 2)
         h, g = self.base.value(pts), self.base.gradient(pts)

@@ -136,3 +136,10 @@ def test_large_raster_is_lazy_and_marking_is_local():
     f.commit()
     assert f.evaluate([1000.5, 1000.0]) > 0.98
     assert f.raster[:100, :100].sum() == 0
+
+
+def test_scalar_fast_paths_match_the_vectorized_field():
+    f = _field([((0, 0), (2, 1)), ((2, 1), (2, 3))])
+    f.commit()
+    for p in np.random.default_rng(5).uniform(-2, 4, size=(60, 2)):
+        assert f.value_at(p) == pytest.approx(float(f.evaluate(p)), abs=1e-12)
