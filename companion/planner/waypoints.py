@@ -11,9 +11,10 @@ at the stop point; its waypoint is the fitted centre) and 4 ``SPIRAL`` (the CLV 
 * 3 -> 4 at once. 4 -> 1 when the angle between ``grad h`` at the new waypoint and
   ``center - waypoint`` exceeds ``exit_angle_deg``, or ``h(waypoint) < exit_ratio * h(center)``,
   or the spiral has grown past the map's diagonal. Coverage mode adds (choice):
-  ``h(waypoint) < coverage_exit_ratio * `` the highest residual among the candidate points at
-  the spiral's start (better uncertainty is waiting elsewhere). Both tests use the map as received, also in
-  coverage mode (on the residual map the covered inside of the spiral would always "exit").
+  ``h(waypoint) < coverage_exit_ratio *`` the highest residual among the candidate points at
+  the spiral's start (better uncertainty is waiting elsewhere). The angle and value tests use
+  the map as received, also in coverage mode (on the residual map the covered inside of the
+  spiral would always "exit").
 * ``update_map`` (SPEC §5): in state 2 the generator stays local only if the supervisor still
   says local at the last waypoint; in states 3/4 the spiral goes on only if the last waypoint
   is in a non-plateau region (supervisor local), else state 1; state 1 restarts the global
@@ -25,8 +26,8 @@ Modes (``PlannerConfig.mode``): ``thesis`` runs exactly this on the map with ``m
 ``ResidualMap(map, coverage)``: the emitted path (and ``observe``d positions) is swept with the
 sensor radius into a coverage field, committed whenever the optimizer restarts (after a spiral,
 a jump, a new map), so a climb never sees its own footprint. At a stop the generator spirals
-only if the point is mostly uncovered (``c < 1/2``), is not within ``Dr/2`` of an earlier
-centre on this map and its residual is at least ``exit_ratio`` times the best residual among the
+only if the point is mostly uncovered (``c < 1/2``), neither it nor its fitted centre is
+within ``Dr/2`` of an earlier centre on this map, and its residual is at least ``exit_ratio`` times the best residual among the
 map's candidate points (``peaks.candidate_points``); otherwise it *jumps*: straight-line GLOBAL
 waypoints to the candidate with the best ``residual / (distance + Dr)`` (each candidate is
 headed for once), then a fresh climb. An optimizer step longer than ``max_step_m`` is cut to
@@ -42,6 +43,11 @@ to the map bounds (an iterate clipped at the boundary restarts the optimizer the
 thesis would circle the same peak forever) or on a zero plateau; coverage mode - no candidate
 point has residual uncertainty left (above 1e-3 of the highest candidate's). Once done,
 ``next_waypoint`` returns the last waypoint again until ``update_map``.
+
+Cost: one call is a few map queries (one optimizer step or one spiral point) plus marking the
+swept capsule on the local coverage raster, independent of the map's size. Rare calls cost
+more: the candidate points are computed once per map at the first coverage-mode stop (tens of
+ms on a 2000x2000 grid) and every stop evaluates the residual at them (about 0.3 ms).
 """
 
 from __future__ import annotations
@@ -69,8 +75,8 @@ STATES = (GLOBAL, LOCAL, SPIRAL_FIT, SPIRAL)
 
 @dataclass(frozen=True)
 class Waypoint:
-    """One waypoint: ``xy`` (north, east) m, the state that produced it, its running
-    ``index`` and the ``map_index`` of the map it was planned on (0 = the first map)."""
+    """One waypoint: ``xy`` (north, east) m (a read-only array), the state that produced it,
+    its running ``index`` and the ``map_index`` of the map it was planned on (0 = the first)."""
 
     xy: np.ndarray
     state: str
@@ -189,9 +195,10 @@ class WaypointGenerator:
 
     def observe(self, position_xy) -> None:
         """The sensor was at ``position_xy`` (the flown trajectory): coverage mode sweeps the path
-        from the previous observation (visible at the next optimizer restart)."""
+        from the previous observation (visible at the next optimizer restart). Thesis mode
+        ignores it (its waypoints follow the map alone)."""
         p = np.asarray(position_xy, dtype=float).reshape(2)
-        if not np.all(np.isfinite(p)):
+        if not self.coverage_mode or not np.all(np.isfinite(p)):
             return
         if self._observed is None:
             self._field.add_segment(p, p)
