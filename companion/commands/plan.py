@@ -152,6 +152,7 @@ def main(args: argparse.Namespace) -> int:
     from companion.plots import plot_plan
 
     spirals = [sp for k in range(gen.num_maps) for sp in gen.spirals(k)]
+    method = cfg.coverage_method if cfg.mode == "coverage" else cfg.method
     plot_plan(
         umap,
         pts,
@@ -161,7 +162,7 @@ def main(args: argparse.Namespace) -> int:
         maxima=local_maxima(umap)[0],
         score_lengths=table["length_m"],
         scores={"waypoint discs": table["waypoint_score"], "path": table["path_score"], "upper bound": table["upper_bound"]},
-        title=f"companion plan ({cfg.mode} mode, {cfg.method}), start ({start[0]:g}, {start[1]:g})",
+        title=f"companion plan ({cfg.mode} mode, {method}), start ({start[0]:g}, {start[1]:g})",
     )
     length = float(table["length_m"][-1]) if len(pts) > 1 else 0.0
     print(
