@@ -190,11 +190,7 @@ def _stub_table(args, shapes, speeds, laws) -> None:
         start, wps = SHAPES[shape]()
         for v in speeds:
             for law in laws:
-                try:
-                    run = _fly_stub(start, wps, _config(law, v), args.rate)
-                except (ImportError, AttributeError, TypeError) as exc:
-                    print(f"sitl_stub not usable here ({type(exc).__name__}: {exc})")
-                    return
+                run = _fly_stub(start, wps, _config(law, v), args.rate)
                 goal = _goal(v)
                 verdict = ""
                 if goal is not None:
