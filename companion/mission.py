@@ -170,6 +170,14 @@ class Mission:
                 self.outcome.error = f"control loop: {self._control_error}"
             self._surveying = False
             self.outcome.reason = self._stop_reason or self.outcome.reason
+            if watchdog is not None and self._failsafe.is_set():
+                # hold first, land once the link is back (the watchdog waits for it, bounded
+                # by recovery_timeout_s); landing at once would race the hold request and its
+                # retries, and the vehicle would switch between Hold and Land
+                try:
+                    await watchdog
+                except (asyncio.CancelledError, Exception):  # noqa: BLE001
+                    pass
             await self._phase_land()
             self._streaming = False
             for task in (control, watchdog):
@@ -405,6 +413,9 @@ class Mission:
                 t = pose.time_s
                 dt = 0.0 if self._prev_t is None else t - self._prev_t
                 self._prev_t = t
+                if dt < 0.0:  # the vehicle's clock went back (a new time base): restart dt
+                    self._event("link", f"vehicle time went back {-dt:.3f} s; control time step restarted")
+                    dt = 0.0
                 p, vel = pose.position_ned, pose.velocity_ned
                 if self._surveying:
                     self._feed_waypoints()
@@ -471,7 +482,8 @@ class Mission:
                 continue
             self._failsafe.set()
             self._streaming = False
-            rec = self.log.event("failsafe", f"{why}: holding", self._vt(), action="hold")
+            rec = self.log.event("failsafe", f"{why}: holding", self._vt(), action="hold",
+                                 pose_age_s=v.pose_age(), heartbeat_age_s=v.heartbeat_age())
             self.outcome.failsafes.append(rec)
             self.say(f"[failsafe] {why}: holding")
             self.request_stop("failsafe: " + why)

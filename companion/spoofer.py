@@ -37,7 +37,7 @@ from pymavlink.generator.mavcrc import x25crc
 from companion.mavlink_io.codec import MavlinkCodec
 from companion.mavlink_io.signing import signing_timestamp_now
 
-__all__ = ["Spoofer", "FuzzFrames", "Fuzzer", "PROTECTED_IDS"]
+__all__ = ["Spoofer", "SpoofThread", "FuzzFrames", "Fuzzer", "PROTECTED_IDS"]
 
 PROTECTED_IDS = {M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET, M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED,
                  M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT, M.MAVLINK_MSG_ID_COMMAND_LONG,
@@ -94,6 +94,10 @@ class Spoofer:
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.bind(("127.0.0.1", 0))
         self._lock = threading.Lock()
+        #: clear it to stop the frames to the companion (e.g. before it closes its link, so
+        #: that every frame sent to it was seen by it)
+        self.companion_enabled = threading.Event()
+        self.companion_enabled.set()
 
     def close(self) -> None:
         self._sock.close()
@@ -150,7 +154,7 @@ class Spoofer:
             kind = "replayed_command" if _msg_id(frame) in (M.MAVLINK_MSG_ID_COMMAND_LONG,
                                                             M.MAVLINK_MSG_ID_COMMAND_INT) else "replayed_setpoint"
             self._to_vehicle(kind, frame)
-        comp = self.companion()
+        comp = self.companion() if self.companion_enabled.is_set() else None
         if comp is not None:
             hb = M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, 0, 0, M.MAV_STATE_CRITICAL, 3)
             lpn = M.MAVLink_local_position_ned_message(4_000_000_000, 40.0, -40.0, -30.0, 5.0, 5.0, 0.0)
@@ -218,7 +222,10 @@ class FuzzFrames:
 
     CATEGORIES = ("random_bytes", "bit_flips", "truncated", "length_byte", "crc_damage",
                   "bad_flags", "mavlink1", "foreign_system", "foreign_target", "nan_fields",
-                  "stale_timestamp", "oversized", "multi_frame")
+                  "stale_timestamp", "oversized")
+    #: categories whose header and declared length stay intact (not last in a datagram)
+    DELIMITED = ("payload_bit_flips", "crc_damage", "foreign_system", "foreign_target", "nan_fields",
+                 "stale_timestamp", "oversized")
 
     def __init__(self, direction: str, seed: int = 0, autopilot: tuple[int, int] = (1, 1)):
         if direction not in ("up", "down"):
@@ -240,6 +247,12 @@ class FuzzFrames:
         self._v1 = M.MAVLink(None, sysid, compid if direction == "down" else 191)
         self._v1.WIRE_PROTOCOL_VERSION = "1.0"
         rng = self.rng
+        if direction == "up":  # the stub obeys commands from any system, and old setpoints
+            skip = ("foreign_system", "stale_timestamp", "oversized")
+        else:
+            skip = ()
+        self._categories = (tuple(c for c in self.DELIMITED if c not in skip),
+                            tuple(c for c in self.CATEGORIES if c not in skip[1:]))
         self._pool = [_pack(self._src, m) for m in self._genuine(time_ms=60_000)]
         self._pools = {"mavlink1": [], "foreign_system": [], "foreign_target": [],
                        "nan_fields": [], "stale_timestamp": []}
@@ -259,8 +272,12 @@ class FuzzFrames:
             value = rng.choice((NAN, INF, -INF, 1e38))
             self._pools["nan_fields"] += [_pack(self._src, m) for m in self._genuine(60_000, nan=value)
                                           if m.get_msgId() in nan_ids]
+            # stale ATTITUDE_QUATERNION (and SET_ATTITUDE_TARGET up): refused as out of order.
+            # Not LOCAL_POSITION_NED: after 50 backward stamps in a row the pose assembler
+            # takes a new time base (an autopilot reboot, by design), so a burst of them is a
+            # forged pose on an unsigned link, not fuzz
             self._pools["stale_timestamp"] += [_pack(self._src, m)
-                                               for m in self._genuine(rng.randrange(0, 1000))[:2]]
+                                               for m in self._genuine(rng.randrange(0, 1000))[1:2]]
 
     # -- genuine-looking frames ------------------------------------------------------------------
     def _genuine(self, time_ms: int, sysid: int | None = None, nan: float | None = None) -> list:
@@ -344,6 +361,11 @@ class FuzzFrames:
                 i = rng.randrange(len(base))
                 base[i] ^= 1 << rng.randrange(8)
             return bytes(base)
+        if cat == "payload_bit_flips":
+            for _ in range(rng.randint(1, 3)):
+                i = rng.randrange(10, len(base))
+                base[i] ^= 1 << rng.randrange(8)
+            return bytes(base)
         if cat == "truncated":
             return bytes(base[: rng.randrange(0, len(base))])
         if cat == "length_byte":
@@ -374,30 +396,35 @@ class FuzzFrames:
             crc = x25crc(payload)
             crc.accumulate(bytes([crc_extra]))
             return bytes([0xFD]) + payload + struct.pack("<H", crc.crc)
-        if cat == "multi_frame":
-            parts = [self._one(rng.choice(self.CATEGORIES[:-1])) for _ in range(rng.randint(2, 5))]
-            return b"".join(parts)
         raise ValueError(cat)
 
-    def next(self) -> tuple[str, bytes]:
-        """One datagram the receiver must refuse entirely, and its category."""
+    def next(self, max_frames: int = 1) -> tuple[int, bytes]:
+        """One datagram of 1..``max_frames`` hostile frames the receiver must all refuse;
+        returns ``(frames, datagram)``. Frames that keep their header and length intact come
+        first; the last may be anything (a truncated or length-damaged frame, random bytes), so
+        the receiver's parser meets every frame of the datagram."""
+        rng = self.rng
+        delimited, last = self._categories
         for _ in range(100):
-            cat = self.rng.choice(self.CATEGORIES)
-            data = self._one(cat)
+            n = rng.randint(1, max_frames)
+            cats = [rng.choice(delimited) for _ in range(n - 1)] + [rng.choice(last)]
+            data = b"".join(self._one(c) for c in cats)
             if not self._obeyed(data):
-                self.counts[cat] += 1
-                return cat, data
+                for c in cats:
+                    self.counts[c] += 1
+                return n, data
             self.replaced += 1
         raise RuntimeError("could not generate a refusable datagram")  # pragma: no cover
 
 
 class Fuzzer:
-    """Send exactly ``count`` fuzz datagrams per direction through ``inject(direction, data)``
-    at most ``rate_hz`` datagrams per second per direction, in a thread."""
+    """Send exactly ``count`` fuzz frames per direction through ``inject(direction, data)``,
+    in datagrams of 1..``max_frames`` frames, at most ``rate_hz`` datagrams per second per
+    direction, in a thread. ``sent`` counts frames, ``datagrams`` datagrams."""
 
     def __init__(self, inject: Callable[[str, bytes], bool], count: int = 100_000,
-                 rate_hz: float = 20_000.0, seed: int = 0, directions=("up", "down"),
-                 can_send: Callable[[str], bool] | None = None):
+                 rate_hz: float = 5_000.0, seed: int = 0, directions=("up", "down"),
+                 can_send: Callable[[str], bool] | None = None, max_frames: int = 6):
         if not 0 < count <= 10_000_000 or not 0 < rate_hz <= 1e6:
             raise ValueError("count must be in 1..1e7 and rate_hz in (0, 1e6]")
         self.inject = inject
@@ -405,8 +432,20 @@ class Fuzzer:
         self.rate_hz = rate_hz
         self.directions = tuple(directions)
         self.can_send = can_send or (lambda _d: True)
+        self.max_frames = max_frames
         self.frames = {d: FuzzFrames(d, seed) for d in self.directions}
         self.sent = collections.Counter()
+        self.datagrams = collections.Counter()
+        # generated up front, so that sending is cheap and the flight is not slowed by it
+        self._queued: dict[str, list[tuple[int, bytes]]] = {}
+        for d in self.directions:
+            out, total = [], 0
+            while total < count:
+                n, data = self.frames[d].next(min(max_frames, count - total))
+                out.append((n, data))
+                total += n
+            out.reverse()
+            self._queued[d] = out
         self.failed = collections.Counter()
         self.started_at: float | None = None
         self.finished_at: float | None = None
@@ -424,21 +463,24 @@ class Fuzzer:
 
     def _run(self) -> None:
         self.started_at = time.time()
-        batch = 50
+        batch = 10
         period = batch / self.rate_hz
         next_t = time.monotonic()
         try:
-            while not self._stop.is_set() and min(self.sent[d] for d in self.directions) < self.count:
+            while not self._stop.is_set() and any(self._queued[d] for d in self.directions):
                 for d in self.directions:
                     if not self.can_send(d):
                         continue
-                    gen = self.frames[d]
-                    for _ in range(min(batch, self.count - self.sent[d])):
-                        _, data = gen.next()
+                    queue = self._queued[d]
+                    for _ in range(batch):
+                        if not queue:
+                            break
+                        n, data = queue.pop()
                         if self.inject(d, data):
-                            self.sent[d] += 1
+                            self.sent[d] += n
+                            self.datagrams[d] += 1
                         else:
-                            self.failed[d] += 1
+                            self.failed[d] += n
                 next_t += period
                 delay = next_t - time.monotonic()
                 if delay > 0:
