@@ -2,8 +2,9 @@
 
     python benchmarks/waypoints.py [--calls N] [--mode coverage|thesis]
 
-Maps: the six-near-Gaussian mixture, a 100x100 grid and a 2000x2000 grid (the same kind of
-15-Gaussian thesis-protocol map, scaled to the grid's extent). Prints the median, p90, p99 and
+Maps: the six-near-Gaussian mixture; a 100x100 grid of a 15-Gaussian thesis-protocol map on
+[-15, 15]^2; the same map sampled 2000x2000 ("s", 1.5 cm cells: same path, 400x the cells);
+and a 2000x2000 grid of such a map scaled to [-100, 100]^2 ("L", 0.1 m cells). Prints the median, p90, p99 and
 max per call in milliseconds, and the path length planned. Calls that only hand out an
 already computed intermediate waypoint (a long jump split at ``waypoint_spacing_m``) are
 counted too: that is what the mission sees; the mean includes the rare expensive calls
@@ -61,7 +62,8 @@ def main() -> int:
     cases = [
         ("six_near mixture", load_map("configs/maps/six_near.yaml"), (9.0, -9.0)),
         ("grid 100x100", protocol_grid(100, 15.0), (-14.0, -10.0)),
-        ("grid 2000x2000", protocol_grid(2000, 100.0), (-95.0, -70.0)),
+        ("grid 2000x2000 s", protocol_grid(2000, 15.0), (-14.0, -10.0)),  # the 100x100 map, finer
+        ("grid 2000x2000 L", protocol_grid(2000, 100.0), (-95.0, -70.0)),  # a 200 m map, 0.1 m cells
     ]
     method = cfg.coverage_method if args.mode == "coverage" else cfg.method
     print(f"mode {args.mode}, method {method}, up to {args.calls} calls")

@@ -12,9 +12,9 @@ at the stop point; its waypoint is the fitted centre) and 4 ``SPIRAL`` (the CLV 
   ``center - waypoint`` exceeds ``exit_angle_deg``, or ``h(waypoint) < exit_ratio * h(center)``,
   or the spiral has grown past the map's diagonal. Coverage mode adds (choice):
   ``h(waypoint) < coverage_exit_ratio *`` the highest residual among the candidate points at
-  the spiral's start (better uncertainty is waiting elsewhere). The angle and value tests use
-  the map as received, also in coverage mode (on the residual map the covered inside of the
-  spiral would always "exit").
+  the spiral's start (better uncertainty is waiting elsewhere). In coverage mode the angle and
+  value tests read the residual map, which stays as it was at the spiral's start until the
+  spiral ends (so the spiral's own footprint does not end it; earlier coverage does).
 * ``update_map`` (SPEC §5): in state 2 the generator stays local only if the supervisor still
   says local at the last waypoint; in states 3/4 the spiral goes on only if the last waypoint
   is in a non-plateau region (supervisor local), else state 1; state 1 restarts the global
@@ -185,7 +185,7 @@ class WaypointGenerator:
                 self._spiral, self._gamma = spiral, gamma
                 self._spiral_centres[-1].append(spiral.center.copy())
                 self._spirals[-1].append([spiral, self._gamma])
-                self._h_center = float(self._map.value(spiral.center))
+                self._h_center = float(self._surface.value(spiral.center))
                 self._spiral_floor = self.config.exit_ratio * self._h_center
             self._state = state
         else:
@@ -332,7 +332,8 @@ class WaypointGenerator:
                     fit = None
             if fit is not None:
                 best = self._best_candidate(commit=False)
-                if best is None or float(self._surface.value(x)) >= self.config.exit_ratio * best[3]:
+                ratio = max(self.config.exit_ratio, self.config.coverage_exit_ratio)
+                if best is None or float(self._surface.value(x)) >= ratio * best[3]:
                     return self._enter_fit(x, fit)
             return self._jump()
         if not float(self._map.value(x)) > 0:
@@ -389,7 +390,7 @@ class WaypointGenerator:
         self._spiral_centres[-1].append(center.copy())
         self._spirals[-1].append([self._spiral, 0])
         self._gamma = 0
-        self._h_center = float(self._map.value(center))
+        self._h_center = float(self._surface.value(center))
         self._spiral_floor = self.config.exit_ratio * self._h_center
         if self.coverage_mode and self.config.coverage_exit_ratio > 0:
             best = self._best_candidate(commit=False)
@@ -400,14 +401,14 @@ class WaypointGenerator:
         """State 4 -> 1 (SPEC §5): gradient angle, value ratio, or the spiral outgrew the map."""
         cfg = self.config
         sp = self._spiral
-        g = np.asarray(self._map.gradient(p), dtype=float)
+        g = np.asarray(self._surface.gradient(p), dtype=float)
         v = sp.center - p  # type: ignore[union-attr]
         ng, nv = math.hypot(*g), math.hypot(*v)
         if ng > 0 and nv > 0:
             cos = float(g @ v) / (ng * nv)
             if math.degrees(math.acos(max(-1.0, min(1.0, cos)))) > cfg.exit_angle_deg:
                 return True
-        if float(self._map.value(p)) < self._spiral_floor:
+        if float(self._surface.value(p)) < self._spiral_floor:
             return True
         return sp.radius(gamma) * max(sp.shape.a, sp.shape.b) > self._diagonal  # type: ignore[union-attr]
 
