@@ -378,8 +378,7 @@ class WaypointGenerator:
         """State 3: the least-squares fit at the stop point; its waypoint is the centre."""
         self._fit_point = x.copy()
         self._start_spiral(x, fit)
-        self._state = SPIRAL_FIT
-        self._field.commit()
+        self._state = SPIRAL_FIT  # (the climb's footprint is committed when the spiral ends)
         return self._emit(self._spiral.center.copy(), SPIRAL_FIT)  # type: ignore[union-attr]
 
     def _start_spiral(self, x: np.ndarray, fit=None) -> None:
