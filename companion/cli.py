@@ -63,9 +63,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Options whose value is a coordinate pair that may start with a minus sign ("-9,9"), which
+# argparse would otherwise take for an option.
+_PAIR_OPTIONS = ("--start",)
+
+
+def _join_negative_pairs(argv: Sequence[str]) -> list[str]:
+    out: list[str] = []
+    it = iter(argv)
+    for arg in it:
+        if arg in _PAIR_OPTIONS:
+            value = next(it, None)
+            if value is not None:
+                out.append(f"{arg}={value}")
+                continue
+        out.append(arg)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_pairs(sys.argv[1:] if argv is None else argv))
     try:
         return int(args._main(args) or 0)
     except InputError as exc:

@@ -34,7 +34,7 @@ __all__ = [
     "from_dict",
 ]
 
-PLANNER_METHODS = ("Adaptive", "A+GD", "A+HB", "A+NE", "A+TM", "A+NAG")
+PLANNER_METHODS = ("Adaptive", "A+GD", "A+HB", "A+NE", "A+TM", "A+TRN")  # companion.planner.hybrid.METHODS
 
 
 class ConfigError(InputError):

@@ -64,3 +64,10 @@ def test_not_a_mapping_and_bad_yaml(tmp_path):
 
 def test_empty_file_gives_defaults(tmp_path):
     assert load_config(write(tmp_path, "")) == CompanionConfig()
+
+
+def test_every_planner_method_of_the_config_exists():
+    from companion.config import PLANNER_METHODS
+    from companion.planner import METHODS
+
+    assert set(PLANNER_METHODS) == set(METHODS)

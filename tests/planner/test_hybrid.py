@@ -97,17 +97,19 @@ def test_unknown_method_and_bad_start(test1):
 )
 def test_converged_means_a_local_maximum(seed, n, method, adaptive_local, x0):
     """Whenever a run converges, it ends where the gradient ~ 0 and the Hessian is negative
-    definite. 'Gradient ~ 0' is what the stopping rule can promise: a step of at most tol
-    with a step size ~ 1/L bounds ||grad h|| by a few tol * L (L: the oracle's curvature)."""
+    definite. For the fixed Table 2.1 steps 'gradient ~ 0' is what the stopping rule can
+    promise: a step of at most tol with a step size ~ 1/L bounds ||grad h|| by a few tol * L
+    (L: the oracle's curvature). The sign-adapted steps promise more: the peak itself."""
     gm = random_mixture(n, np.random.default_rng(seed))
     tol = 1e-4
     res = maximize(gm, x0, method, tol=tol, adaptive_local=adaptive_local, max_iter=600)
     if not res.converged:
         return
-    L, _ = gm_oracle(gm)
-    assert np.linalg.norm(gm.gradient(res.x)) <= 10 * tol * L
     assert np.all(np.linalg.eigvalsh(gm.hessian(res.x)) < 0)
-    if method == "Adaptive" or method == "A+TRN" or adaptive_local:
+    if method in ("A+GD", "A+HB", "A+NE", "A+TM") and not adaptive_local:
+        L, _ = gm_oracle(gm)
+        assert np.linalg.norm(gm.gradient(res.x)) <= 10 * tol * L
+    else:
         # These reach the peak itself (SPEC §4); fixed Table 2.1 steps may stop early on a
         # flat peak, where tol / a is a long way from the top.
         check = check_local_maximum(gm, res.x, radius=0.05)
