@@ -5,14 +5,17 @@ Every flight runs ``sitl-stub`` (lockstep) and ``companion run`` as processes wi
 same harness injects the faults, watches the vehicle's own telemetry (``VehicleWatch``) and
 counts what went over the link. For each fault the table shows what was injected, how many
 frames were dropped or refused (companion side from ``report.json``'s link statistics, stub
-side from the counters in its ``--log`` file), the tracking RMSE over the first ``window``
-seconds of the survey (``survey_rmse``, the same window for every flight so they compare) and
-whether the vehicle ended landed and disarmed (the stub's ground truth).
+side from the counters in its ``--log`` file), the tracking RMSE of the survey
+(``survey_rmse``; test1_circle is flown to its end, whose RMSE repeats from flight to flight)
+and its ratio to the matching clean flight, and whether the vehicle ended landed and disarmed
+(the stub's ground truth); the figures behind it follow (blackout detection delay, touchdown
+speed after kill -9, spoofed and fuzz frame counts, the stub's lockstep lag).
 
-Faults are given in vehicle time and scaled to wall time by the simulation speed (30 ms of
-jitter at 50x is 0.6 ms of wall time); the companion's link watchdog works in wall time, as
-designed, so the blackout is 2 s of wall time. ``fly(...)`` is also what ``tests/faults``
-use.
+Link delays are given in vehicle time and scaled to wall time by the simulation speed (30 ms of
+jitter at 20x is 1.5 ms of wall time); the companion's link watchdog works in wall time, as
+designed, so the blackout is 2 s of wall time. The default speed is 20x, not 50x: at 50x the
+stub's lockstep can lock several ticks behind the companion (see ``lockstep_lag``), which
+spoils RMSE comparisons. ``fly(...)`` is also what ``tests/faults`` use.
 """
 
 from __future__ import annotations
@@ -320,9 +323,9 @@ LOSSY_STUB = {"lockstep_timeout_s": 0.01}
 HOLD_STUB = {"lockstep_timeout_s": 0.5}
 
 
-def run_all(out_dir: Path, speed: float = 50.0, duration_s: float = 5.0, fuzz_count: int = 100_000,
-            say=print) -> list[FaultRun]:
-    """Every fault of the table, one flight each; returns the runs."""
+def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, duration3_s: float = 15.0,
+            fuzz_count: int = 100_000, say=print) -> list[FaultRun]:
+    """Every fault of the table, one flight each (test1_circle unless said); returns the runs."""
     from companion.spoofer import Fuzzer, SpoofThread, Spoofer
 
     runs: list[FaultRun] = []
@@ -333,62 +336,60 @@ def run_all(out_dir: Path, speed: float = 50.0, duration_s: float = 5.0, fuzz_co
         say(f"  {run.name}: exit {run.returncode}, {run.wall_time_s:.1f} s wall")
         return run
 
-    done(fly("clean", out_dir / "clean", speed=speed, duration_s=duration_s, injected="nothing (clean proxy)"))
+    done(fly("clean", out_dir / "clean", speed=speed, duration_s=duration_s, injected="nothing (a clean proxy)"))
 
     lossy = lossy_link(speed)
-    done(fly("clean (scenario 3)", out_dir / "clean3", scenario="test3_six_near_a", speed=speed,
-             duration_s=duration_s, stub_config=LOSSY_STUB, companion_config=LOSSY_COMPANION,
-             injected="nothing; test3_six_near_a, the lossy flight's settings"))
-    done(fly("loss+jitter+dup+reorder", out_dir / "lossy", scenario="test3_six_near_a", speed=speed,
-             duration_s=duration_s, up=lossy, down=lossy, seed=7, stub_config=LOSSY_STUB,
-             companion_config=LOSSY_COMPANION,
-             injected="both ways: 20% loss, 30 ms jitter, 5% dup, 5% reorder (vehicle ms)"))
+    common3 = dict(scenario="test3_six_near_a", speed=speed, duration_s=duration3_s, stub_config=LOSSY_STUB,
+                   companion_config=LOSSY_COMPANION)
+    done(fly("clean, scenario 3", out_dir / "clean3", injected="nothing (test3_six_near_a)", **common3))
+    done(fly("loss+jitter+dup+reorder", out_dir / "lossy", up=lossy, down=lossy, seed=7,
+             injected="test3; both ways 20% loss, 30 ms jitter, 5% dup, 5% reorder", **common3))
 
     def blackout(f: Flight) -> None:
         if f.wait_survey_moving():
             f.notes["blackout"] = f.proxy.blackout("down", 2.0)
     run = done(fly("pose blackout 2 s", out_dir / "blackout", speed=speed, duration_s=duration_s,
-                   stub_config=HOLD_STUB, action=blackout, injected="stub->companion dropped for 2 s wall"))
+                   stub_config=HOLD_STUB, action=blackout, injected="stub->companion dropped for 2 s (wall)"))
     run.notes.update(detection_delay(run))
+    run.notes.pop("blackout", None)
 
-    spoofer_box: dict = {}
+    box: dict = {}
 
     def spoof(f: Flight) -> None:
-        spoofer = spoofer_box["s"] = Spoofer(("127.0.0.1", f.stub.port), lambda: f.proxy.client)
-        f.notes["spoofer"] = spoofer
+        spoofer = box["spoofer"] = Spoofer(("127.0.0.1", f.stub.port), lambda: f.proxy.client)
         f.companion.wait_for_line("[phase] OFFBOARD", 60.0)
-        thread = SpoofThread(spoofer, period_s=0.01).start()
-        f.notes["spoof_thread"] = thread
-        f.companion.proc.wait()
+        thread = SpoofThread(spoofer, period_s=0.005, max_rounds=5000).start()
+        f.companion.wait_for_line("[phase] landing", 60.0)
+        spoofer.companion_enabled.clear()
+        f.companion.wait_for_line("[phase] landed and disarmed", 60.0)
         thread.stop()
 
     def record(direction: str, data: bytes) -> None:
-        if "s" in spoofer_box:
-            spoofer_box["s"].record(direction, data)
-    done(fly("clean (signed)", out_dir / "signed", speed=speed, duration_s=duration_s, signing_key=key,
-             injected="nothing; signed link"))
-    run = done(fly("spoofing (signed)", out_dir / "spoof", speed=speed, duration_s=duration_s, signing_key=key,
+        if "spoofer" in box:
+            box["spoofer"].record(direction, data)
+    done(fly("clean, signed", out_dir / "signed", speed=speed, duration_s=duration_s, signing_key=key,
+             injected="nothing (signed link)"))
+    run = done(fly("spoofing, signed", out_dir / "spoof", speed=speed, duration_s=duration_s, signing_key=key,
                    action=spoof, tap=record, injected="unsigned, wrong-key, replayed setpoints+commands"))
-    sp = run.notes.pop("spoofer")
-    run.notes.pop("spoof_thread", None)
-    run.notes["spoofed_to_vehicle"] = sp.to_vehicle_total()
-    run.notes["spoofed_by_form"] = sp.by_form()
-    run.notes["spoofed_to_companion"] = sp.sent["unsigned_to_companion"]
+    sp = box.pop("spoofer")
+    run.notes.update(spoofed_to_vehicle=sp.to_vehicle_total(), spoofed_by_form=sp.by_form(),
+                     spoofed_to_companion=sp.sent["unsigned_to_companion"])
     sp.close()
 
+    fuzzer = Fuzzer(None, count=fuzz_count, rate_hz=8_000.0, seed=11)
+
     def fuzz(f: Flight) -> None:
-        f.companion.wait_for_line("[phase] autopilot found", 60.0)
-        fz = Fuzzer(f.proxy.inject, count=fuzz_count, rate_hz=25_000.0, seed=11,
-                    can_send=lambda d: d == "up" or f.proxy.client is not None)
-        f.notes["fuzzer"] = fz
-        fz.start()
-        fz.done.wait(120.0)
-        f.notes["fuzz_done_before_exit"] = f.companion.proc.poll() is None
-        fz.stop()
-    run = done(fly("fuzz", out_dir / "fuzz", speed=speed, duration_s=max(duration_s, 20.0), action=fuzz,
-                   window_s=duration_s, injected=f"{fuzz_count} mutated/random datagrams each way"))
-    fz = run.notes.pop("fuzzer")
-    run.notes["fuzz_sent"] = dict(fz.sent)
+        fuzzer.inject = f.proxy.inject
+        fuzzer.can_send = lambda d: d == "up" or f.proxy.client is not None
+        fuzzer.start()
+        fuzzer.done.wait(120.0)
+        f.notes["companion_alive_when_fuzz_done"] = f.companion.proc.poll() is None
+        fuzzer.stop()
+    run = done(fly("fuzz", out_dir / "fuzz", speed=speed, duration_s=duration_s, action=fuzz,
+                   companion_config={"link": {"target_system": 1}},
+                   injected=f"{fuzz_count} hostile frames each way"))
+    run.notes.update(fuzz_frames=dict(fuzzer.sent), fuzz_datagrams=dict(fuzzer.datagrams),
+                     fuzz_seconds=round((fuzzer.finished_at or 0) - (fuzzer.started_at or 0), 2))
 
     def kill(f: Flight) -> None:
         if f.wait_survey_moving():
@@ -396,15 +397,15 @@ def run_all(out_dir: Path, speed: float = 50.0, duration_s: float = 5.0, fuzz_co
             f.companion.kill()
             f.companion.proc.wait()
             f.notes["stub_landed_disarmed"] = f.watch.wait_until(lambda w: w.on_ground_disarmed, 60.0)
-    done(fly("kill -9", out_dir / "kill9", speed=speed, duration_s=30.0, stub_config=HOLD_STUB, action=kill,
-             window_s=duration_s, injected="SIGKILL to the companion mid-survey"))
+    done(fly("kill -9", out_dir / "kill9", speed=speed, duration_s=duration_s, stub_config=HOLD_STUB,
+             action=kill, injected="SIGKILL to the companion mid-survey"))
 
     for signame in ("SIGINT", "SIGTERM"):
         def interrupt(f: Flight, sig=getattr(signal, signame)) -> None:
             if f.wait_survey_moving():
                 f.companion.send_signal(sig)
-        done(fly(signame, out_dir / signame.lower(), speed=speed, duration_s=30.0, action=interrupt,
-                 window_s=duration_s, injected=f"{signame} to the companion mid-survey"))
+        done(fly(signame, out_dir / signame.lower(), speed=speed, duration_s=duration_s, action=interrupt,
+                 injected=f"{signame} to the companion mid-survey"))
     return runs
 
 
@@ -424,26 +425,35 @@ def _fmt(x, spec=".4f") -> str:
 
 
 def table(runs: list[FaultRun]) -> list[str]:
+    """One line per flight: exit, ground truth, RMSE (and its ratio to the matching clean
+    flight), frames refused by each side, what was injected."""
     ref = {r.name: r.rmse_m for r in runs}
-    lines = [f"{'fault':<24} {'exit':>4} {'landed':>6} {'disarm':>6} {'RMSE m':>7} {'xref':>5}  "
-             f"{'companion refused':<34} {'stub refused':<40} injected"]
+    lines = [f"{'fault':<24} {'exit':>4} {'landed':>6} {'disarmed':>8} {'RMSE m':>7} {'x clean':>7}  "
+             f"{'companion refused':<36} {'stub refused':<40} injected"]
     for r in runs:
-        base = ref.get("clean (scenario 3)") if "scenario 3" in r.injected or r.name.startswith("loss") else (
-            ref.get("clean (signed)") if "signed" in r.name or "spoof" in r.name else ref.get("clean"))
-        ratio = (r.rmse_m / base) if (r.rmse_m and base) else None
-        cd = r.companion_drops()
-        sd = r.stub_drops()
-        cs = f"{sum(cd.values())} " + ",".join(f"{k}:{v}" for k, v in sorted(cd.items(), key=lambda kv: -kv[1])[:3])
+        if "scenario 3" in r.name or r.name.startswith("loss"):
+            base = ref.get("clean, scenario 3")
+        elif "signed" in r.name:
+            base = ref.get("clean, signed")
+        else:
+            base = ref.get("clean")
+        ratio = (r.rmse_m / base) if (r.rmse_m and base and r.report) else None
+        rmse = r.rmse_m if r.report else None
+        cd, sd = r.companion_drops(), r.stub_drops()
+        cs = "-" if r.report is None else f"{sum(cd.values())} " + ",".join(
+            f"{k}:{v}" for k, v in sorted(cd.items(), key=lambda kv: -kv[1])[:3])
         ss = f"{sum(sd.values())} " + ",".join(f"{k}:{v}" for k, v in sorted(sd.items(), key=lambda kv: -kv[1])[:3])
-        lines.append(f"{r.name:<24} {str(r.returncode):>4} {str(r.landed):>6} {str(r.disarmed):>6} "
-                     f"{_fmt(r.rmse_m):>7} {_fmt(ratio, '.2f'):>5}  {cs:<34.34} {ss:<40.40} {r.injected}")
+        lines.append(f"{r.name:<24} {str(r.returncode):>4} {str(r.landed):>6} {str(r.disarmed):>8} "
+                     f"{_fmt(rmse):>7} {_fmt(ratio, '.2f'):>7}  {cs:<36.36} {ss:<40.40} {r.injected}")
     return lines
 
 
 def details(runs: list[FaultRun]) -> list[str]:
+    """Per flight: the figures behind the table (detection delay, touchdown speed, counts)."""
     out = []
     for r in runs:
         extra = {k: v for k, v in r.notes.items() if k not in ("blackout",)}
+        extra["lockstep_lag_ticks"] = r.lag_ticks
         if r.truth.get("touchdown_speed_mps") is not None:
             extra["touchdown_speed_mps"] = round(r.truth["touchdown_speed_mps"], 3)
         px = {d: {k: v for k, v in c.items() if k != "forwarded" and v} for d, c in r.proxy.items()}
@@ -452,8 +462,11 @@ def details(runs: list[FaultRun]) -> list[str]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--speed", type=float, default=50.0, help="simulation speed (lockstep), default 50")
-    parser.add_argument("--duration", type=float, default=5.0, help="survey seconds per flight (default 5)")
+    parser.add_argument("--speed", type=float, default=20.0, help="simulation speed (lockstep), default 20")
+    parser.add_argument("--duration", type=float, default=40.0,
+                        help="survey seconds of test1_circle (default 40: to its end, ~35 s)")
+    parser.add_argument("--duration3", type=float, default=15.0,
+                        help="survey seconds of test3_six_near_a for the lossy link (default 15)")
     parser.add_argument("--fuzz-count", type=int, default=100_000, help="fuzz datagrams each way (default 100000)")
     parser.add_argument("--out", metavar="DIR", help="keep the flight logs here (default: a temporary folder)")
 
@@ -463,13 +476,15 @@ def main(args: argparse.Namespace) -> int:
         raise InputError(f"--speed: expected a positive number, got {args.speed}")
     if not (args.duration > 0 and math.isfinite(args.duration)):
         raise InputError(f"--duration: expected a positive number of seconds, got {args.duration}")
+    if not (args.duration3 > 0 and math.isfinite(args.duration3)):
+        raise InputError(f"--duration3: expected a positive number of seconds, got {args.duration3}")
     if not 1 <= args.fuzz_count <= 10_000_000:
         raise InputError(f"--fuzz-count: expected 1..10000000, got {args.fuzz_count}")
     with tempfile.TemporaryDirectory(prefix="bench-faults-") as tmp:
         out = Path(args.out) if args.out else Path(tmp)
-        print(f"companion bench faults: test1_circle (test3_six_near_a for the lossy link), "
-              f"{args.duration:g} s survey window, speed {args.speed:g}x lockstep", flush=True)
-        runs = run_all(out, args.speed, args.duration, args.fuzz_count)
+        print(f"companion bench faults: test1_circle ({args.duration:g} s survey), test3_six_near_a "
+              f"({args.duration3:g} s) for the lossy link, speed {args.speed:g}x lockstep", flush=True)
+        runs = run_all(out, args.speed, args.duration, args.duration3, args.fuzz_count)
         print()
         for line in table(runs) + [""] + details(runs):
             print(line)

@@ -89,3 +89,90 @@ def _companion_setpoints(run) -> int:
         if m is None:
             return n
         n += 1
+
+
+# ------------------------------------------------------------------ in-process, no flight
+import asyncio  # noqa: E402
+import socket  # noqa: E402
+import time  # noqa: E402
+
+from pymavlink.dialects.v20 import common as M  # noqa: E402
+
+from companion.config import LinkConfig  # noqa: E402
+from companion.mavlink_io.errors import LinkError  # noqa: E402
+from companion.mavlink_io.signing import SigningConfig  # noqa: E402
+from companion.mavlink_io.vehicle import Vehicle  # noqa: E402
+
+
+def _sender(key=None):
+    mav = M.MAVLink(None, 1, 1)
+    if key is not None:
+        mav.signing.secret_key = key
+        mav.signing.sign_outgoing = True
+        mav.signing.timestamp = int((time.time() - 1420070400) * 100_000)
+    return mav
+
+
+def _frame(mav, msg):
+    buf = bytes(msg.pack(mav))
+    mav.seq = (mav.seq + 1) & 0xFF
+    return buf
+
+
+@pytest.mark.timeout(30)
+async def test_companion_ignores_unsigned_vehicle_frames_when_signing_is_on():
+    key = os.urandom(32)
+    vehicle = await Vehicle.open("udpin://127.0.0.1:0", LinkConfig(), signing=SigningConfig(key))
+    port = vehicle.transport.local_address[1]
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            plain, wrong = _sender(), _sender(os.urandom(32))
+            hb = M.MAVLink_heartbeat_message(2, 12, 128 | 1, 6 << 16, 4, 3)
+            lpn = M.MAVLink_local_position_ned_message(1000, 40.0, -40.0, -30.0, 0, 0, 0)
+            for _ in range(20):
+                s.sendto(_frame(plain, hb), ("127.0.0.1", port))
+                s.sendto(_frame(plain, lpn), ("127.0.0.1", port))
+                s.sendto(_frame(wrong, hb), ("127.0.0.1", port))
+            with pytest.raises(LinkError):
+                await vehicle.wait_autopilot(0.5)
+            dropped = vehicle.drop_counts()
+            assert dropped["unsigned"] == 40 and dropped["bad_signature"] == 20
+            assert vehicle.autopilot is None and vehicle.pose is None and not vehicle.armed
+            # the same HEARTBEAT signed with the link's key is heard
+            s.sendto(_frame(_sender(key), hb), ("127.0.0.1", port))
+            assert await vehicle.wait_autopilot(2.0) == (1, 1)
+            assert vehicle.armed
+    finally:
+        await vehicle.close()
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.xfail(strict=True, reason="sitl_stub/server.py: with a signing key, an unsigned non-protected "
+                   "frame (HEARTBEAT) from another address still moves the stub's reply address there")
+async def test_unsigned_heartbeat_does_not_redirect_the_signed_stubs_telemetry():
+    from sitl_stub.server import StubServer
+
+    key = os.urandom(32)
+    owner = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    owner.bind(("127.0.0.1", 0))
+    owner.setblocking(False)
+    intruder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    intruder.bind(("127.0.0.1", 0))
+    intruder.setblocking(False)
+    stub = await StubServer(bind_port=0, remote=owner.getsockname(), speed=20.0, signing_key=key,
+                            bind_host="127.0.0.1").start()
+    try:
+        hb = M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)  # a GCS, unsigned
+        intruder.sendto(_frame(_sender(), hb), ("127.0.0.1", stub.port))
+        await stub.wait_until(lambda s: s.inbound.counters["accepted"] >= 1, 2.0)
+        await asyncio.sleep(0.2)  # let telemetry flow (a negative check: nothing may arrive)
+        try:
+            got = intruder.recv(65535)
+        except BlockingIOError:
+            got = None
+        assert got is None, "the stub now sends its telemetry to the intruder"
+        assert stub.remote == owner.getsockname()
+    finally:
+        await stub.stop()
+        owner.close()
+        intruder.close()
