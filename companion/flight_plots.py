@@ -50,20 +50,20 @@ def plot_flight(record: FlightRecord, out_dir: Path) -> list[Path]:
     if record.maps:
         _, grid, means = record.maps[-1]
         b = grid.bounds
-        # north up, east right: imshow rows = north, so transpose to (east, north) image axes
-        ax.imshow(grid.values, origin="lower", extent=(b[2], b[3], b[0], b[1]), cmap="viridis", alpha=0.85)
+        # x = north, y = east, as in `companion plan` and the thesis's figures
+        ax.imshow(grid.values.T, origin="lower", extent=(b[0], b[1], b[2], b[3]), cmap="viridis", alpha=0.85)
         if means is not None and len(means):
-            ax.scatter(means[:, 1], means[:, 0], marker="x", c="k", s=30, label="Gaussian means")
+            ax.scatter(means[:, 0], means[:, 1], marker="x", c="k", s=30, label="Gaussian means")
     pos, tgt = t["position"], t["target_position"]
-    ax.plot(tgt[survey, 1], tgt[survey, 0], "w--" if record.maps else "k--", lw=1.2, label="desired path")
-    ax.plot(pos[:, 1], pos[:, 0], "r-", lw=1.0, label="flown path")
+    ax.plot(tgt[survey, 0], tgt[survey, 1], "w--" if record.maps else "k--", lw=1.2, label="desired path")
+    ax.plot(pos[:, 0], pos[:, 1], "r-", lw=1.0, label="flown path")
     for state, colour in STATE_COLOURS.items():
         pts = [(w[0], w[1]) for w in record.waypoints if w[3] == state]
         if pts:
             p = np.array(pts)
-            ax.scatter(p[:, 1], p[:, 0], s=12, c=colour, edgecolors="k", linewidths=0.3, label=state.lower(), zorder=3)
-    ax.set_xlabel("east (m)")
-    ax.set_ylabel("north (m)")
+            ax.scatter(p[:, 0], p[:, 1], s=12, c=colour, edgecolors="k", linewidths=0.3, label=state.lower(), zorder=3)
+    ax.set_xlabel("x = north (m)")
+    ax.set_ylabel("y = east (m)")
     ax.set_aspect("equal")
     ax.set_title("top view: desired and flown path")
     ax.legend(loc="upper right", fontsize=7)
