@@ -139,6 +139,10 @@ class Mission:
         self._state = "NONE"
         self._last_observe_t = -math.inf
         self._failsafe = asyncio.Event()
+        # OFFBOARD accepted and seen in the HEARTBEAT, until landing: the autopilot leaving it
+        # (its own failsafe, a pilot) ends the mission
+        self._expect_offboard = False
+        self._seen_offboard = False
         self._control_error: BaseException | None = None
         self._altitude = config.mission.altitude_m
         self._last_appended: tuple[float, float, float] | None = None
@@ -273,6 +277,7 @@ class Mission:
             await v.next_pose(max(1.0, 5 * self.config.link.pose_timeout_s))
         self._event("phase", "setpoints streaming; switching to OFFBOARD")
         await v.set_mode("OFFBOARD")
+        self._expect_offboard = True
         self._event("phase", "OFFBOARD")
 
     async def _phase_survey(self) -> None:
@@ -343,6 +348,7 @@ class Mission:
 
     async def _phase_land(self) -> None:
         v = self.vehicle
+        self._expect_offboard = False
         if v.autopilot is None or not v.armed:
             self.outcome.landed = v.autopilot is not None and v.landed_state in ("ON_GROUND", "UNDEFINED")
             self.outcome.disarmed = v.autopilot is not None and not v.armed
@@ -474,6 +480,21 @@ class Mission:
             if not self._streaming or self._failsafe.is_set():
                 continue
             why = None
+            mode = getattr(v, "flight_mode", "UNKNOWN")
+            if self._expect_offboard and mode == "OFFBOARD":
+                self._seen_offboard = True
+            if self._expect_offboard and self._seen_offboard and mode not in ("OFFBOARD", "UNKNOWN"):
+                # the autopilot took over (e.g. its offboard-loss failsafe): no hold request,
+                # which would cancel an autopilot landing; stop and let the land phase land
+                self._failsafe.set()
+                self._streaming = False
+                msg = f"the autopilot left OFFBOARD for {mode}"
+                rec = self.log.event("failsafe", msg, self._vt(), action="autopilot",
+                                     pose_age_s=v.pose_age(), heartbeat_age_s=v.heartbeat_age())
+                self.outcome.failsafes.append(rec)
+                self.say(f"[failsafe] {msg}")
+                self.request_stop("failsafe: " + msg)
+                return
             if v.pose_age() > link.pose_timeout_s:
                 why = f"pose stale for {v.pose_age():.2f} s (limit {link.pose_timeout_s:g} s)"
             elif v.heartbeat_age() > link.heartbeat_timeout_s:

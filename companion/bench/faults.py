@@ -43,7 +43,8 @@ from companion.mavlink_io.codec import MavlinkCodec
 from companion.scenario import builtin_path
 
 __all__ = ["add_arguments", "main", "fly", "Flight", "FaultRun", "VehicleWatch", "survey_rmse",
-           "lockstep_lag", "detection_delay", "HOLD_STUB", "LOSSY_STUB", "LOSSY_COMPANION",
+           "lockstep_lag", "detection_delay", "HOLD_STUB", "PATIENT_STUB", "LOSSY_STUB", "LOSSY_COMPANION",
+           "LOSSY_SPEED", "FUZZ_STUB",
            "touchdown", "STUB_DROPS", "COMPANION_DROPS", "lossy_link", "run_all"]
 
 #: stub counters that are refused frames (sitl_stub.inbound.DROP_REASONS)
@@ -242,6 +243,27 @@ def touchdown(truth_path: str | Path, after_s: float = 0.0) -> dict:
     return out
 
 
+#: the companion on a lossy link: more, shorter command retries (a command and its ack both
+#: have to get through; with 4 attempts of 1 s a 20 % loss each way fails ~2 % of commands)
+LOSSY_COMPANION = {"link": {"command_timeout_s": 0.25, "command_retries": 10}}
+#: the stub on the lossy link: a short lockstep wait, so a lost pose costs 20 ms of wall time
+#: (while it waits the simulation is frozen: no vehicle time passes); flown at LOSSY_SPEED
+LOSSY_STUB = {"lockstep_timeout_s": 0.02}
+#: speed of the lossy flight: after a lockstep wait gives up the vehicle flies on at this speed,
+#: and the stub's offboard-loss failsafe (COM_OF_LOSS_T = 1 s of vehicle time) must not fire
+#: because the loaded host stalled a process for 1 s / speed of wall time (50 ms at 20x)
+LOSSY_SPEED = 5.0
+#: the stub of every other flight: a long lockstep wait (0.5 s of wall time), so a stalled
+#: process on a loaded host, a fuzz burst or the companion's 0.3 s watchdog never lets the
+#: vehicle fly on without setpoints (at 20x, 0.1 s of wall time is 2 s of vehicle time)
+PATIENT_STUB = {"lockstep_timeout_s": 0.5}
+HOLD_STUB = PATIENT_STUB
+#: the stub of the fuzz flight: a fuzz flood can make the kernel drop a genuine pose or setpoint
+#: datagram; the lockstep wait must then give up (0.15 s) before the companion's 0.3 s pose
+#: watchdog fires, yet outlast a process stalled by the load
+FUZZ_STUB = {"lockstep_timeout_s": 0.15}
+
+
 def _yaml(path: Path, data: dict) -> Path:
     path.write_text(yaml.safe_dump(data))
     return path
@@ -249,7 +271,7 @@ def _yaml(path: Path, data: dict) -> Path:
 
 def fly(name: str, log_dir: str | Path, *, scenario: str = "test1_circle", duration_s: float = 5.0,
         speed: float = 50.0, up: LinkFaults | None = None, down: LinkFaults | None = None,
-        seed: int = 0, signing_key: bytes | None = None, stub_config: dict | None = None,
+        seed: int = 0, signing_key: bytes | None = None, stub_config: dict | None = PATIENT_STUB,
         companion_config: dict | None = None, action: Callable[[Flight], None] | None = None,
         tap: Callable[[str, bytes], None] | None = None, window_s: float | None = None,
         injected: str = "", timeout_s: float = 150.0, after_exit: Callable[[Flight], None] | None = None,
@@ -312,17 +334,6 @@ def lossy_link(speed: float) -> LinkFaults:
                       reorder_hold_s=0.05).scaled(speed)
 
 
-#: the companion on a lossy link: more, shorter command retries (a command and its ack both
-#: have to get through; with 4 attempts of 1 s a 20 % loss each way fails ~2 % of commands)
-LOSSY_COMPANION = {"link": {"command_timeout_s": 0.25, "command_retries": 10}}
-#: the stub for the lossy flights: a short lockstep wait, so a lost pose costs 10 ms of wall
-#: time, not 100 ms (while it waits the simulation is frozen: no vehicle time passes)
-LOSSY_STUB = {"lockstep_timeout_s": 0.01}
-#: the stub for the blackout / kill flights: a long lockstep wait (0.5 s), so the vehicle does
-#: not fly on for tens of vehicle seconds while the companion's 0.3 s wall-time watchdog runs
-HOLD_STUB = {"lockstep_timeout_s": 0.5}
-
-
 def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, duration3_s: float = 15.0,
             fuzz_count: int = 100_000, say=print) -> list[FaultRun]:
     """Every fault of the table, one flight each (test1_circle unless said); returns the runs."""
@@ -338,18 +349,18 @@ def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, durati
 
     done(fly("clean", out_dir / "clean", speed=speed, duration_s=duration_s, injected="nothing (a clean proxy)"))
 
-    lossy = lossy_link(speed)
-    common3 = dict(scenario="test3_six_near_a", speed=speed, duration_s=duration3_s, stub_config=LOSSY_STUB,
+    lossy = lossy_link(LOSSY_SPEED)
+    common3 = dict(scenario="test3_six_near_a", speed=LOSSY_SPEED, duration_s=duration3_s, stub_config=LOSSY_STUB,
                    companion_config=LOSSY_COMPANION)
-    done(fly("clean, scenario 3", out_dir / "clean3", injected="nothing (test3_six_near_a)", **common3))
+    done(fly("clean, scenario 3", out_dir / "clean3", injected=f"nothing (test3_six_near_a at {LOSSY_SPEED:g}x)", **common3))
     done(fly("loss+jitter+dup+reorder", out_dir / "lossy", up=lossy, down=lossy, seed=7,
-             injected="test3; both ways 20% loss, 30 ms jitter, 5% dup, 5% reorder", **common3))
+             injected=f"test3 at {LOSSY_SPEED:g}x; both ways 20% loss, 30 ms jitter, 5% dup, 5% reorder", **common3))
 
     def blackout(f: Flight) -> None:
         if f.wait_survey_moving():
             f.notes["blackout"] = f.proxy.blackout("down", 2.0)
     run = done(fly("pose blackout 2 s", out_dir / "blackout", speed=speed, duration_s=duration_s,
-                   stub_config=HOLD_STUB, action=blackout, injected="stub->companion dropped for 2 s (wall)"))
+                   action=blackout, injected="stub->companion dropped for 2 s (wall)"))
     run.notes.update(detection_delay(run))
     run.notes.pop("blackout", None)
 
@@ -376,7 +387,7 @@ def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, durati
                      spoofed_to_companion=sp.sent["unsigned_to_companion"])
     sp.close()
 
-    fuzzer = Fuzzer(None, count=fuzz_count, rate_hz=8_000.0, seed=11)
+    fuzzer = Fuzzer(None, count=fuzz_count, rate_hz=8_000.0, seed=11, max_frames=10)
 
     def fuzz(f: Flight) -> None:
         fuzzer.inject = f.proxy.inject
@@ -385,7 +396,7 @@ def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, durati
         fuzzer.done.wait(120.0)
         f.notes["companion_alive_when_fuzz_done"] = f.companion.proc.poll() is None
         fuzzer.stop()
-    run = done(fly("fuzz", out_dir / "fuzz", speed=speed, duration_s=duration_s, action=fuzz,
+    run = done(fly("fuzz", out_dir / "fuzz", speed=speed, duration_s=duration_s, action=fuzz, stub_config=FUZZ_STUB,
                    companion_config={"link": {"target_system": 1}},
                    injected=f"{fuzz_count} hostile frames each way"))
     run.notes.update(fuzz_frames=dict(fuzzer.sent), fuzz_datagrams=dict(fuzzer.datagrams),
@@ -397,8 +408,7 @@ def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, durati
             f.companion.kill()
             f.companion.proc.wait()
             f.notes["stub_landed_disarmed"] = f.watch.wait_until(lambda w: w.on_ground_disarmed, 60.0)
-    done(fly("kill -9", out_dir / "kill9", speed=speed, duration_s=duration_s, stub_config=HOLD_STUB,
-             action=kill, injected="SIGKILL to the companion mid-survey"))
+    done(fly("kill -9", out_dir / "kill9", speed=speed, duration_s=duration_s, action=kill, injected="SIGKILL to the companion mid-survey"))
 
     for signame in ("SIGINT", "SIGTERM"):
         def interrupt(f: Flight, sig=getattr(signal, signame)) -> None:
@@ -437,8 +447,9 @@ def table(runs: list[FaultRun]) -> list[str]:
             base = ref.get("clean, signed")
         else:
             base = ref.get("clean")
-        ratio = (r.rmse_m / base) if (r.rmse_m and base and r.report) else None
-        rmse = r.rmse_m if r.report else None
+        full = r.report is not None and str(r.report.get("end_reason")) in ("duration reached", "waypoints done")
+        rmse = r.rmse_m if full else None
+        ratio = (rmse / base) if (rmse and base) else None
         cd, sd = r.companion_drops(), r.stub_drops()
         cs = "-" if r.report is None else f"{sum(cd.values())} " + ",".join(
             f"{k}:{v}" for k, v in sorted(cd.items(), key=lambda kv: -kv[1])[:3])

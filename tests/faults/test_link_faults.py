@@ -15,7 +15,7 @@ import signal
 import numpy as np
 import pytest
 
-from companion.bench.faults import (HOLD_STUB, LOSSY_COMPANION, LOSSY_STUB, detection_delay, fly,
+from companion.bench.faults import (LOSSY_COMPANION, LOSSY_SPEED, LOSSY_STUB, detection_delay, fly,
                                     lossy_link)
 
 from .conftest import DURATION3_S, DURATION_S, SPEED
@@ -39,14 +39,15 @@ def _mode_change_time(truth_file, t0: float, mode: int) -> float | None:
 
 @pytest.mark.timeout(150)
 def test_lossy_jittery_duplicating_reordering_link_scenario_3(tmp_path):
-    common = dict(scenario="test3_six_near_a", speed=SPEED, duration_s=DURATION3_S,
+    common = dict(scenario="test3_six_near_a", speed=LOSSY_SPEED, duration_s=DURATION3_S,
                   stub_config=LOSSY_STUB, companion_config=LOSSY_COMPANION)
     clean = fly("clean3", tmp_path / "clean", **common)
     assert clean.returncode == 0 and clean.rmse_m, clean.explain()
-    faults = lossy_link(SPEED)
+    faults = lossy_link(LOSSY_SPEED)
     run = fly("lossy", tmp_path / "lossy", up=faults, down=faults, seed=7, **common)
     assert run.returncode == 0, run.explain()
-    assert run.landed and run.disarmed and run.report["failsafes"] == []
+    assert run.landed and run.disarmed and run.report["failsafes"] == [], run.explain()
+    assert run.report["end_reason"] == "duration reached"
     assert run.rmse_m <= 2.0 * clean.rmse_m, (run.rmse_m, clean.rmse_m)
     for d in ("up", "down"):  # the faults really happened, both ways
         c = run.proxy[d]
@@ -64,7 +65,7 @@ def test_two_second_pose_blackout_ends_in_a_reported_hold(tmp_path):
         flight.notes["blackout"] = flight.proxy.blackout("down", 2.0)
 
     run = fly("blackout", tmp_path / "blackout", speed=SPEED, duration_s=DURATION_S,
-              stub_config=HOLD_STUB, action=blackout)
+              action=blackout)
     assert run.returncode == 1, run.explain()  # a failsafe is not a successful mission
     fs = run.report["failsafes"]
     assert len(fs) >= 1 and fs[0]["action"] == "hold" and "pose stale" in fs[0]["message"], fs
@@ -95,7 +96,7 @@ def test_kill_9_mid_survey_the_stub_lands_and_disarms(tmp_path):
         flight.companion.proc.wait()
         flight.notes["seen_on_ground_disarmed"] = flight.watch.wait_until(lambda w: w.on_ground_disarmed, 60.0)
 
-    run = fly("kill -9", tmp_path / "kill", speed=SPEED, duration_s=30.0, stub_config=HOLD_STUB, action=kill)
+    run = fly("kill -9", tmp_path / "kill", speed=SPEED, duration_s=30.0, action=kill)
     assert run.returncode == -signal.SIGKILL, run.explain()
     assert run.report is None  # it had no chance to write one
     assert run.notes["seen_on_ground_disarmed"], run.explain()

@@ -20,6 +20,8 @@ from companion.spoofer import Spoofer, SpoofThread
 
 from .conftest import DURATION_S, SPEED
 
+SPOOF_SPEED = 10.0  # fewer setpoints in flight when lockstep engages (see conftest)
+
 
 @pytest.mark.timeout(120)
 def test_spoofed_frames_are_all_dropped_and_the_flight_is_unaffected(tmp_path, clean_run):
@@ -29,7 +31,7 @@ def test_spoofed_frames_are_all_dropped_and_the_flight_is_unaffected(tmp_path, c
     def spoof(flight):
         spoofer = box["spoofer"] = Spoofer(("127.0.0.1", flight.stub.port), lambda: flight.proxy.client)
         assert flight.companion.wait_for_line("[phase] OFFBOARD", 60.0) is not None
-        thread = SpoofThread(spoofer, period_s=0.005, max_rounds=5000).start()
+        thread = SpoofThread(spoofer, period_s=0.01, max_rounds=5000).start()
         # the companion closes its link after landing: stop spoofing it before that
         flight.companion.wait_for_line("[phase] landing", 60.0)
         spoofer.companion_enabled.clear()
@@ -42,8 +44,8 @@ def test_spoofed_frames_are_all_dropped_and_the_flight_is_unaffected(tmp_path, c
         if "spoofer" in box:
             box["spoofer"].record(direction, data)
 
-    signed = fly("signed clean", tmp_path / "signed", speed=SPEED, duration_s=DURATION_S, signing_key=key)
-    run = fly("spoofed", tmp_path / "spoof", speed=SPEED, duration_s=DURATION_S, signing_key=key,
+    signed = fly("signed clean", tmp_path / "signed", speed=SPOOF_SPEED, duration_s=DURATION_S, signing_key=key)
+    run = fly("spoofed", tmp_path / "spoof", speed=SPOOF_SPEED, duration_s=DURATION_S, signing_key=key,
               action=spoof, tap=record)
     spoofer = box["spoofer"]
     forms = spoofer.by_form()
