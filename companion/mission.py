@@ -21,7 +21,9 @@ is exhausted and the target waits at the end of the path, when the surveillance 
 time: a pose older than ``link.pose_timeout_s`` or a heartbeat older than
 ``link.heartbeat_timeout_s`` makes the companion stop streaming and ask for AUTO.LOITER
 (hold); the failsafe is logged and reported, and when the link comes back the vehicle is
-landed. Nothing here raises out of ``run()`` for a link or autopilot problem: the outcome is
+landed (not before: a land request would race the hold). The autopilot leaving OFFBOARD by
+itself (its offboard-loss failsafe, a pilot) is a failsafe too: streaming stops, no hold is
+requested (it would cancel an autopilot landing) and the vehicle is landed. Nothing here raises out of ``run()`` for a link or autopilot problem: the outcome is
 in the returned summary.
 """
 

@@ -364,6 +364,13 @@ def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, durati
     run.notes.update(detection_delay(run))
     run.notes.pop("blackout", None)
 
+    def up_blackout(f: Flight) -> None:
+        if f.wait_survey_moving():
+            f.proxy.blackout("up", 2.0)
+    run = done(fly("setpoint blackout 2 s", out_dir / "up_blackout", speed=speed, duration_s=duration_s,
+                   action=up_blackout, stub_config={"lockstep_timeout_s": 0.05}, injected="companion->stub dropped for 2 s (wall)"))
+    run.notes["failsafe"] = (run.failsafes() or [{}])[0].get("message")
+
     box: dict = {}
 
     def spoof(f: Flight) -> None:

@@ -3,6 +3,8 @@
 - 20 % loss, 30 ms jitter, duplicates and reordering both ways (vehicle time; the proxy scales
   it to wall time by the simulation speed): the scenario-3 mission completes, RMSE <= 2x clean;
 - a 2 s pose blackout (stub -> companion): the companion holds and reports it in report.json;
+- a 2 s setpoint blackout (companion -> stub): the stub's own failsafe holds, the companion
+  sees the vehicle leave OFFBOARD, reports it and lands the vehicle when the link is back;
 - kill -9 of the companion mid-survey: the stub's offboard-loss failsafe holds, lands (at most
   1 m/s at touchdown, from the stub's ground truth) and disarms;
 - SIGINT or SIGTERM mid-survey: the companion lands, disarms and exits 0.
@@ -85,6 +87,27 @@ def test_two_second_pose_blackout_ends_in_a_reported_hold(tmp_path):
     t_hold = _mode_change_time(truth, t_b, LOITER)
     assert t_hold - streaming[streaming <= t_hold].max() < 0.5
     assert run.report["landed"] and run.report["disarmed"] and run.landed and run.disarmed
+
+
+@pytest.mark.timeout(120)
+def test_setpoint_blackout_the_autopilots_failsafe_is_seen_and_reported(tmp_path):
+    """companion -> stub dropped for 2 s: the stub's offboard-loss failsafe holds; the companion,
+    still hearing the vehicle, sees it leave OFFBOARD, reports it and lands it afterwards."""
+    def blackout(flight):
+        assert flight.wait_survey_moving(), "the survey did not start"
+        flight.notes["vehicle_t"] = flight.watch.time_s
+        flight.notes["blackout"] = flight.proxy.blackout("up", 2.0)
+
+    # a short lockstep wait: the stub flies on (and keeps sending poses) without setpoints
+    run = fly("setpoint blackout", tmp_path / "up", speed=SPEED, duration_s=DURATION_S, action=blackout,
+              stub_config={"lockstep_timeout_s": 0.05})
+    assert run.returncode == 1, run.explain()
+    fs = run.report["failsafes"]
+    assert fs and fs[0]["action"] == "autopilot" and "left OFFBOARD for AUTO.LOITER" in fs[0]["message"], fs
+    modes = _modes_after(run.log_dir / "ground_truth.npz", run.notes["vehicle_t"])
+    assert modes[:3] == [OFFBOARD, LOITER, LAND], modes
+    assert run.report["landed"] and run.report["disarmed"] and run.landed and run.disarmed
+    assert run.truth["touchdown_speed_mps"] <= 1.0
 
 
 @pytest.mark.timeout(120)
