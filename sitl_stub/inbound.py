@@ -108,6 +108,8 @@ class Inbound:
                 if reason is not None:
                     self.drop(reason)
                     return None
+            # Only a frame whose signature checked out may steer the endpoint (reply address).
+            msg._authenticated = bool(signed)
         ts = getattr(msg, "target_system", None)
         if ts is not None:
             tc = getattr(msg, "target_component", 0)

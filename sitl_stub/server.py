@@ -294,7 +294,11 @@ class StubServer:
     def _on_datagram(self, data: bytes, addr) -> None:
         try:
             for msg in self.inbound.frames(data):
-                if self.remote != addr:
+                # Like PX4, replies go where the last frame came from; with a signing key only a
+                # validly signed frame may move them (an unsigned heartbeat must not redirect
+                # the telemetry to whoever sent it).
+                if self.remote != addr and (self.inbound.verifier is None
+                                            or getattr(msg, "_authenticated", False)):
                     self.flush()
                     self.remote = (addr[0], addr[1])
                 self._handle(msg)

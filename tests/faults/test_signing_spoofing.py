@@ -149,8 +149,6 @@ async def test_companion_ignores_unsigned_vehicle_frames_when_signing_is_on():
 
 
 @pytest.mark.timeout(30)
-@pytest.mark.xfail(strict=True, reason="sitl_stub/server.py: with a signing key, an unsigned non-protected "
-                   "frame (HEARTBEAT) from another address still moves the stub's reply address there")
 async def test_unsigned_heartbeat_does_not_redirect_the_signed_stubs_telemetry():
     from sitl_stub.server import StubServer
 
