@@ -394,7 +394,7 @@ def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, durati
                      spoofed_to_companion=sp.sent["unsigned_to_companion"])
     sp.close()
 
-    fuzzer = Fuzzer(None, count=fuzz_count, rate_hz=8_000.0, seed=11, max_frames=10)
+    fuzzer = Fuzzer(None, count=fuzz_count, rate_hz=5_000.0, seed=11, max_frames=10)
 
     def fuzz(f: Flight) -> None:
         fuzzer.inject = f.proxy.inject

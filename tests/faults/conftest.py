@@ -4,7 +4,8 @@ Speed 20x, not 50x: at 50x the stub's lockstep can lock several control ticks be
 companion (setpoints in flight when lockstep engages each release a later wait; seen 0, 1, 7
 and 9 ticks in identical flights), which makes the tracking RMSE of two clean flights differ by
 up to 3x. At 20x the flights here ran 0 ticks behind and repeated to the micrometre, and they
-take no longer (the lockstepped part runs as fast as the companion answers either way).
+take no longer. The spoofing flights run at 10x (a loaded stub locked 2-3 ticks behind at
+20x) and the lossy link at 5x (see ``companion.bench.faults.LOSSY_SPEED``).
 """
 
 from __future__ import annotations
