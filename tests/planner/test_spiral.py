@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from companion.maps import GaussianMixture
-from companion.planner.spiral import ClvSpiral, SpiralShape, fit_cell, fit_quadratic, spiral_shape
+from companion.planner.spiral import ClvSpiral, SpiralShape, StadiumSpiral, fit_cell, fit_quadratic, spiral_shape
 
 
 class QuadraticMap:
@@ -104,3 +104,70 @@ def test_fit_cell_is_grid_resolution_on_a_raster():
     assert fit_cell(grid, 0.1) == 0.25 and fit_cell(gm, 0.1) == 0.1
     fit = fit_quadratic(grid, (0.1, 0.1), 5, fit_cell(grid, 0.1))
     assert fit.shape.elliptic and _angle_diff(fit.shape.alpha, 0.0) < math.radians(5)
+
+
+# -- coverage mode's stadium spiral ---------------------------------------------------------------
+def _ring_crossings(sp, n_points, direction):
+    """Distances from the core of the points where the spiral crosses the half-line from the
+    core's nearest point along ``direction`` (local frame), in order."""
+    pts = sp.points(np.arange(n_points))
+    d = (pts - sp.center) @ sp._rot  # local (major, minor)
+    u = np.asarray(direction, float) / np.linalg.norm(direction)
+    out = []
+    for p, q in zip(d[:-1], d[1:]):
+        # a ray from the origin (circle) or from the segment's end/middle: use the support
+        # point of the segment in that direction
+        base = np.array([sp.half_length * np.sign(u[0]) if abs(u[0]) > 1e-9 else 0.0, 0.0])
+        n = np.array([-u[1], u[0]])
+        sp_, sq = (p - base) @ n, (q - base) @ n
+        if sp_ * sq < 0 or (sp_ == 0 and sq != 0):
+            t = sp_ / (sp_ - sq)
+            x = p + t * (q - p) - base
+            if x @ u > 0:
+                out.append(float(x @ u))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("half_length", [0.0, 1.5, 4.0])
+@pytest.mark.parametrize("V,Dr", [(1.0, 2.0), (0.5, 1.0)])
+def test_stadium_spiral_points_are_V_apart_and_rings_Dr_apart_everywhere(half_length, V, Dr):
+    shape = SpiralShape(2.0, 0.5, 0.7, True)
+    sp = StadiumSpiral((3.0, -2.0), shape, half_length, speed=V, radius_step=Dr)
+    n = 600
+    pts = sp.points(np.arange(n))
+    steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    assert np.all(steps <= V * (1 + 1e-9))  # V of arc length: chords are never longer
+    far = np.array([sp.radius(g) for g in range(1, n)]) >= 2 * V
+    assert np.all(steps[far] >= 0.97 * V)  # and within 3 % of V off the innermost ring
+    # rings cross every ray from the core Dr apart: the major axis, the minor axis, diagonals
+    for direction in [(1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1)]:
+        r = _ring_crossings(sp, n, direction)
+        assert len(r) >= 4, direction
+        # (crossings of the polyline through the points; the innermost ring is the most bent)
+        assert np.allclose(np.diff(r[1:]), Dr, rtol=0.02, atol=0.02 * Dr), (direction, r)
+    a, b = sp.semi_axes_at(n - 1)
+    assert a == pytest.approx(half_length + sp.radius(n - 1)) and b == pytest.approx(sp.radius(n - 1))
+    assert sp.extent(n - 1) == pytest.approx(a)
+
+
+def test_stadium_spiral_without_core_is_the_archimedean_clv_spiral():
+    sp = StadiumSpiral((1.0, 1.0), SpiralShape(1.0, 1.0, 0.0, False), 0.0, speed=1.0, radius_step=2.0)
+    clv = ClvSpiral((1.0, 1.0), SpiralShape(1.0, 1.0, 0.0, False), speed=1.0, radius_step=2.0)
+    for g in range(1, 200):
+        assert np.linalg.norm(sp.point(g) - [1.0, 1.0]) == pytest.approx(sp.radius(g))
+    for turn in range(3, 7):
+        # the CLV spiral's radius is the area approximation of the same curve: turn * Dr after
+        # about pi turn^2 Dr / V metres
+        g = math.pi * turn * turn * 2.0
+        assert sp.radius(g) == pytest.approx(clv.radius(g), rel=0.03)
+    assert np.allclose(sp.point(0), [1.0, 1.0])
+
+
+def test_stadium_spiral_runs_along_the_major_axis_and_core_point_is_nearest():
+    sp = StadiumSpiral((0.0, 0.0), SpiralShape(2.0, 0.5, math.pi / 2, True), 3.0, speed=1.0, radius_step=2.0)
+    # the run out from the centre goes along the major axis (here: east)
+    assert np.allclose(sp.point(2.0), [0.0, 2.0], atol=1e-9)
+    assert np.allclose(sp.core_point([5.0, 1.0]), [0.0, 1.0])
+    assert np.allclose(sp.core_point([0.0, -9.0]), [0.0, -3.0])
+    with pytest.raises(ValueError):
+        StadiumSpiral((0.0, 0.0), SpiralShape(1.0, 1.0, 0.0, False), -1.0)
