@@ -88,6 +88,21 @@ class PlannerConfig:
     coverage_method: str = field(
         default="A+TRN", metadata={"choices": ("Adaptive", "A+GD", "A+HB", "A+NE", "A+TM", "A+TRN")}
     )
+    # Coverage mode only: the spiral. "stadium" (default): rings 2 r apart in every direction
+    # (the sensor's swath) around a core segment along the fitted major axis, of half-length
+    # coverage_stadium_scale * (s1 - s2) (the fitted peak's spreads), at most the cap; "clv":
+    # the thesis's elliptic CLV spiral (eq. 3.24, a * b = 1, Dr), whose rings are Dr * a apart
+    # along the major axis (gaps) and Dr * b along the minor one (overlap).
+    coverage_spiral: Literal["stadium", "clv"] = "stadium"
+    coverage_stadium_scale: float = field(default=1.0, metadata=_rng(0.0, None))
+    coverage_stadium_max_half_length_m: float = field(default=6.0, metadata=_rng(0.0, None))
+    # Coverage mode only: a stop spirals only if the mean coverage on the first ring it would
+    # fly (radius 2 r) is at most this (1 = no test); otherwise it jumps. A spiral started
+    # against covered ground sweeps it again; 0.15 lets the path that led there cross the ring.
+    coverage_spiral_max_covered: float = field(default=0.15, metadata=_rng(0.0, 1.0))
+    # Coverage mode only: a jump heads for the candidate with the best residual / (distance +
+    # this), i.e. the residual discounted by distance on this scale (m).
+    coverage_transit_horizon_m: float = field(default=6.0, metadata=_rng(0.0, None))
 
 
 @dataclass(frozen=True)

@@ -27,10 +27,17 @@ Modes (``PlannerConfig.mode``): ``thesis`` runs exactly this on the map with ``m
 sensor radius into a coverage field, committed whenever the optimizer restarts (after a spiral,
 a jump, a new map), so a climb never sees its own footprint. At a stop the generator spirals
 only if the point is mostly uncovered (``c < 1/2``), neither it nor its fitted centre is
-within ``Dr/2`` of an earlier centre on this map, and its residual is at least ``exit_ratio`` times the best residual among the
-map's candidate points (``peaks.candidate_points``); otherwise it *jumps*: straight-line GLOBAL
-waypoints to the candidate with the best ``residual / (distance + Dr)`` (each candidate is
-headed for once), then a fresh climb. An optimizer step longer than ``max_step_m`` is cut to
+within ``Dr/2`` of an earlier centre on this map, the first ring a spiral there would fly
+(radius ``2 r``) is at most ``coverage_spiral_max_covered`` covered (a spiral against covered
+ground sweeps it again), and its residual is at least ``exit_ratio`` times the best residual
+among the map's candidate points (``peaks.candidate_points``); otherwise it *jumps*:
+straight-line GLOBAL waypoints to the candidate with the best ``residual / (distance + T)``,
+``T = coverage_transit_horizon_m`` (each candidate is headed for once), then a fresh climb.
+Coverage mode's spiral is ``spiral.StadiumSpiral`` (``coverage_spiral``): rings ``2 r`` apart
+in every direction (the sensor's swath: no gaps, no overlap, where eq. 3.24's ellipse with
+``a * b = 1`` has rings ``Dr a`` apart on its major axis) around a core segment along the
+fitted major axis, half-length ``s1 - s2`` from the fitted curvatures; its angle exit measures
+toward the nearest core point. An optimizer step longer than ``max_step_m`` is cut to
 it, halved until the residual increases, and the optimizer restarts there: the residual's
 covered edges are stiffer than the map's ``L``, and Table 2.1 steps would bounce off them.
 
@@ -65,7 +72,7 @@ from companion.planner.hybrid import HybridOptimizer
 from companion.planner.oracle import map_oracle
 from companion.planner.peaks import Candidates
 from companion.planner.residual import CoverageField, ResidualMap
-from companion.planner.spiral import ClvSpiral, fit_cell, fit_quadratic
+from companion.planner.spiral import ClvSpiral, StadiumSpiral, fit_cell, fit_quadratic
 
 __all__ = ["Waypoint", "WaypointGenerator", "GLOBAL", "LOCAL", "SPIRAL_FIT", "SPIRAL", "STATES"]
 
@@ -126,7 +133,7 @@ class WaypointGenerator:
         return self._surface
 
     @property
-    def spiral(self) -> ClvSpiral | None:
+    def spiral(self) -> ClvSpiral | StadiumSpiral | None:
         """The current (or last) spiral of this map, if any."""
         return self._spiral
 
@@ -135,7 +142,7 @@ class WaypointGenerator:
         c = self._spiral_centres[self.map_index if map_index is None else map_index]
         return np.array(c).reshape(-1, 2)
 
-    def spirals(self, map_index: int | None = None) -> list[tuple[ClvSpiral, int]]:
+    def spirals(self, map_index: int | None = None) -> list[tuple[ClvSpiral | StadiumSpiral, int]]:
         """The spirals flown on a map (default: the current one) with the last ``gamma`` reached."""
         return [(sp, g) for sp, g in self._spirals[self.map_index if map_index is None else map_index]]
 
@@ -233,7 +240,7 @@ class WaypointGenerator:
         self._candidates = Candidates(umap)
         self._queue.clear()
         self._reset_at: np.ndarray | None = None
-        self._spiral: ClvSpiral | None = None
+        self._spiral: ClvSpiral | StadiumSpiral | None = None
         self._fit_point = None
         self._gamma = 0
         self._h_center = self._spiral_floor = 0.0
@@ -280,6 +287,17 @@ class WaypointGenerator:
         self._field.commit()
         self._opt.reset(x)
         self._state = self._opt_state()
+
+    def _covered_around(self, x: np.ndarray) -> float:
+        """Mean coverage at 16 points of the circle of radius 2 r around ``x`` (the first ring a
+        spiral there would fly); points outside the bounds count as covered."""
+        r = self.config.sensor_radius_m
+        ang = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
+        pts = x + 2.0 * r * np.stack([np.cos(ang), np.sin(ang)], -1)
+        b = self._map.bounds
+        inside = (pts[:, 0] >= b[0]) & (pts[:, 0] <= b[1]) & (pts[:, 1] >= b[2]) & (pts[:, 1] <= b[3])
+        cov = np.where(inside, np.asarray(self._field.evaluate(pts), dtype=float), 1.0)
+        return float(cov.mean())
 
     def _near_earlier_centre(self, x: np.ndarray) -> bool:
         limit = 0.5 * self.config.spiral_radius_step_m
@@ -330,6 +348,8 @@ class WaypointGenerator:
                 fit = self._fit(x)
                 if self._near_earlier_centre(x) or self._near_earlier_centre(self._clip(fit.center)):
                     fit = None
+                elif self._covered_around(self._clip(fit.center)) > self.config.coverage_spiral_max_covered:
+                    fit = None
             if fit is not None:
                 best = self._best_candidate(commit=False)
                 ratio = max(self.config.exit_ratio, self.config.coverage_exit_ratio)
@@ -350,7 +370,7 @@ class WaypointGenerator:
         """``peaks.Candidates.best`` from the last waypoint (after a commit if asked)."""
         if commit:
             self._field.commit()
-        return self._candidates.best(self._surface, self._field, self._last, self.config.spiral_radius_step_m)
+        return self._candidates.best(self._surface, self._field, self._last, self.config.coverage_transit_horizon_m)
 
     def _jump(self) -> Waypoint | None:
         """Head straight for the best candidate (each candidate is jumped to at most once)."""
@@ -385,7 +405,13 @@ class WaypointGenerator:
         cfg = self.config
         fit = self._fit(x) if fit is None else fit
         center = self._clip(fit.center)
-        self._spiral = ClvSpiral(center, fit.shape, cfg.spiral_speed, cfg.spiral_radius_step_m)
+        if self.coverage_mode and cfg.coverage_spiral == "stadium":
+            # rings 2 r apart everywhere: the sensor's swath, no gaps and no overlap
+            self._spiral = StadiumSpiral(
+                center, fit.shape, self._stadium_half_length(fit, center), cfg.spiral_speed, 2.0 * cfg.sensor_radius_m
+            )
+        else:
+            self._spiral = ClvSpiral(center, fit.shape, cfg.spiral_speed, cfg.spiral_radius_step_m)
         self._spiral_centres[-1].append(center.copy())
         self._spirals[-1].append([self._spiral, 0])
         self._gamma = 0
@@ -396,12 +422,27 @@ class WaypointGenerator:
             if best is not None:
                 self._spiral_floor = max(self._spiral_floor, self.config.coverage_exit_ratio * best[3])
 
+    def _stadium_half_length(self, fit, center: np.ndarray) -> float:
+        """The core half-length of coverage mode's spiral: ``s1 - s2``, the difference of the
+        fitted peak's spreads along its axes (a Gaussian peak ``f (1 - x^2 / (2 s^2))`` has
+        curvature ``f / (2 s^2)``), so the ring at distance ``s2`` follows the ``s1 x s2``
+        contour; 0 for a round peak or a failed fit, capped."""
+        cfg = self.config
+        if not fit.shape.elliptic:
+            return 0.0
+        lam = np.linalg.eigvalsh(-0.5 * (fit.Q + fit.Q.T))
+        f = float(self._surface.value(center))
+        if not (lam[0] > 0 and f > 0):
+            return 0.0
+        s1, s2 = math.sqrt(f / (2.0 * lam[0])), math.sqrt(f / (2.0 * lam[1]))
+        return min(cfg.coverage_stadium_scale * (s1 - s2), cfg.coverage_stadium_max_half_length_m)
+
     def _spiral_exit(self, p: np.ndarray, gamma: int) -> bool:
         """State 4 -> 1 (SPEC §5): gradient angle, value ratio, or the spiral outgrew the map."""
         cfg = self.config
         sp = self._spiral
         g = np.asarray(self._surface.gradient(p), dtype=float)
-        v = sp.center - p  # type: ignore[union-attr]
+        v = (sp.core_point(p) if self.coverage_mode else sp.center) - p  # type: ignore[union-attr]
         ng, nv = math.hypot(*g), math.hypot(*v)
         if ng > 0 and nv > 0:
             cos = float(g @ v) / (ng * nv)
@@ -409,7 +450,7 @@ class WaypointGenerator:
                 return True
         if float(self._surface.value(p)) < self._spiral_floor:
             return True
-        return sp.radius(gamma) * max(sp.shape.a, sp.shape.b) > self._diagonal  # type: ignore[union-attr]
+        return sp.extent(gamma) > self._diagonal  # type: ignore[union-attr]
 
     def _spiral_step(self) -> Waypoint | None:
         """State 4: the next spiral point (points clipped onto the last waypoint are skipped)."""

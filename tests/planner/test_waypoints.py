@@ -210,6 +210,59 @@ def test_coverage_mode_visits_more_peaks_than_thesis_mode(six_near):
     assert len(c.spiral_centres()) > len(t.spiral_centres())
 
 
+
+def test_coverage_spiral_rings_are_the_sensor_swath_apart_and_follow_the_peak():
+    """Coverage mode flies a stadium spiral (rings 2 r apart everywhere), its core along the
+    fitted major axis with half-length s1 - s2; thesis mode keeps the CLV spiral of eq. 3.24."""
+    from companion.planner.spiral import ClvSpiral, StadiumSpiral
+
+    gm = GaussianMixture.from_std([1.0], [[1.0, -2.0]], [[3.0, 1.0]], bounds=(-12, 12, -12, 12))
+    cfg = replace(COVERAGE, sensor_radius_m=0.8)
+    gen = WaypointGenerator(gm, cfg, start=(6.0, 3.0))
+    run(gen, budget=40.0)
+    sp = gen.spirals()[0][0]
+    assert isinstance(sp, StadiumSpiral)
+    assert sp.radius_step == pytest.approx(2 * 0.8)
+    assert np.linalg.norm(sp.center - [1.0, -2.0]) < 0.1
+    assert abs(math.cos(sp.shape.alpha)) > math.cos(math.radians(5))  # major axis: north
+    assert sp.half_length == pytest.approx(3.0 - 1.0, rel=0.15)
+    t = WaypointGenerator(gm, THESIS, start=(6.0, 3.0))
+    run(t, budget=40.0)
+    assert isinstance(t.spirals()[0][0], ClvSpiral)
+    clv = WaypointGenerator(gm, replace(cfg, coverage_spiral="clv"), start=(6.0, 3.0))
+    run(clv, budget=40.0)
+    assert isinstance(clv.spirals()[0][0], ClvSpiral)
+
+
+def test_coverage_mode_jumps_instead_of_spiralling_against_covered_ground(six_near):
+    """A stop whose first ring (radius 2 r) is more than ``coverage_spiral_max_covered``
+    covered does not spiral; with the test off (1.0) such stops do spiral."""
+    seen = []
+
+    def record(gen):
+        inner = gen._covered_around
+
+        def spy(x):
+            v = inner(x)
+            seen.append((v, len(gen.spiral_centres())))
+            return v
+
+        gen._covered_around = spy
+
+    gen = WaypointGenerator(six_near, COVERAGE, start=(9.0, -9.0))
+    record(gen)
+    run(gen, budget=250.0)
+    limit = COVERAGE.coverage_spiral_max_covered
+    assert any(v > limit for v, _ in seen)  # the test fired
+    n_spirals = len(gen.spiral_centres())
+    after = [n for _, n in seen[1:]] + [n_spirals]
+    for (v, before), n in zip(seen, after):
+        if v > limit:
+            assert n == before  # no spiral started at that stop
+    off = WaypointGenerator(six_near, replace(COVERAGE, coverage_spiral_max_covered=1.0), start=(9.0, -9.0))
+    run(off, budget=250.0)
+    assert len(off.spiral_centres()) > n_spirals
+
 def test_waypoint_spacing_cap_and_minimum(six_near):
     cfg = replace(COVERAGE, waypoint_spacing_m=0.8)
     wps = run(WaypointGenerator(six_near, cfg, start=(-9.0, 9.0)), budget=120.0)
