@@ -12,7 +12,7 @@ and its ratio to the matching clean flight, and whether the vehicle ended landed
 speed after kill -9, spoofed and fuzz frame counts, the stub's lockstep lag).
 
 Link delays are given in vehicle time and scaled to wall time by the simulation speed (30 ms of
-jitter at 20x is 1.5 ms of wall time); the companion's link watchdog works in wall time, as
+jitter at 2x is 15 ms of wall time); the companion's link watchdog works in wall time, as
 designed, so the blackout is 2 s of wall time. The default speed is 20x, not 50x: at 50x the
 stub's lockstep can lock several ticks behind the companion (see ``lockstep_lag``), which
 spoils RMSE comparisons. ``fly(...)`` is also what ``tests/faults`` use.
@@ -44,7 +44,7 @@ from companion.scenario import builtin_path
 
 __all__ = ["add_arguments", "main", "fly", "Flight", "FaultRun", "VehicleWatch", "survey_rmse",
            "lockstep_lag", "detection_delay", "HOLD_STUB", "PATIENT_STUB", "LOSSY_STUB", "LOSSY_COMPANION",
-           "LOSSY_SPEED", "FUZZ_STUB",
+           "LOSSY_SPEED", "LOSSY_LOCKSTEP", "FUZZ_STUB",
            "touchdown", "STUB_DROPS", "COMPANION_DROPS", "lossy_link", "run_all"]
 
 #: stub counters that are refused frames (sitl_stub.inbound.DROP_REASONS)
@@ -246,13 +246,14 @@ def touchdown(truth_path: str | Path, after_s: float = 0.0) -> dict:
 #: the companion on a lossy link: more, shorter command retries (a command and its ack both
 #: have to get through; with 4 attempts of 1 s a 20 % loss each way fails ~2 % of commands)
 LOSSY_COMPANION = {"link": {"command_timeout_s": 0.25, "command_retries": 10}}
-#: the stub on the lossy link: a short lockstep wait, so a lost pose costs 20 ms of wall time
-#: (while it waits the simulation is frozen: no vehicle time passes); flown at LOSSY_SPEED
-LOSSY_STUB = {"lockstep_timeout_s": 0.02}
-#: speed of the lossy flight: after a lockstep wait gives up the vehicle flies on at this speed,
-#: and the stub's offboard-loss failsafe (COM_OF_LOSS_T = 1 s of vehicle time) must not fire
-#: because the loaded host stalled a process for 1 s / speed of wall time (50 ms at 20x)
-LOSSY_SPEED = 5.0
+#: the lossy link is flown without lockstep, at 2x real time: in lockstep the stub's wait is
+#: released by any setpoint, so every duplicated or reordered setpoint left it one more tick
+#: behind the companion (1-3 ticks seen), which tripled the RMSE; the link's own faults do not
+LOSSY_SPEED = 2.0
+LOSSY_LOCKSTEP = False
+LOSSY_STUB: dict | None = None
+
+
 #: the stub of every other flight: a long lockstep wait (0.5 s of wall time), so a stalled
 #: process on a loaded host, a fuzz burst or the companion's 0.3 s watchdog never lets the
 #: vehicle fly on without setpoints (at 20x, 0.1 s of wall time is 2 s of vehicle time)
@@ -275,7 +276,7 @@ def fly(name: str, log_dir: str | Path, *, scenario: str = "test1_circle", durat
         companion_config: dict | None = None, action: Callable[[Flight], None] | None = None,
         tap: Callable[[str, bytes], None] | None = None, window_s: float | None = None,
         injected: str = "", timeout_s: float = 150.0, after_exit: Callable[[Flight], None] | None = None,
-        ) -> FaultRun:
+        lockstep: bool = True) -> FaultRun:
     """Fly ``scenario`` through a ``FaultProxy`` with the given faults; ``action(flight)`` runs
     in this thread while the companion flies (start a spoofer, kill it, send a signal, ...)."""
     log_dir = Path(log_dir)
@@ -303,7 +304,7 @@ def fly(name: str, log_dir: str | Path, *, scenario: str = "test1_circle", durat
 
     t0 = time.monotonic()
     notes: dict = {}
-    with StubProcess(speed, True, stub_args, log_file=truth_path, output=log_dir / "stub.out") as stub:
+    with StubProcess(speed, lockstep, stub_args, log_file=truth_path, output=log_dir / "stub.out") as stub:
         with FaultProxy(("127.0.0.1", stub.port), up, down, seed=seed, tap=taps,
                         lifetime_s=timeout_s + 60) as proxy:
             with CompanionProcess(["--url", proxy.url] + comp_args) as comp:
@@ -351,10 +352,10 @@ def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, durati
 
     lossy = lossy_link(LOSSY_SPEED)
     common3 = dict(scenario="test3_six_near_a", speed=LOSSY_SPEED, duration_s=duration3_s, stub_config=LOSSY_STUB,
-                   companion_config=LOSSY_COMPANION)
-    done(fly("clean, scenario 3", out_dir / "clean3", injected=f"nothing (test3_six_near_a at {LOSSY_SPEED:g}x)", **common3))
+                   companion_config=LOSSY_COMPANION, lockstep=LOSSY_LOCKSTEP)
+    done(fly("clean, scenario 3", out_dir / "clean3", injected=f"nothing (test3_six_near_a at {LOSSY_SPEED:g}x, no lockstep)", **common3))
     done(fly("loss+jitter+dup+reorder", out_dir / "lossy", up=lossy, down=lossy, seed=7,
-             injected=f"test3 at {LOSSY_SPEED:g}x; both ways 20% loss, 30 ms jitter, 5% dup, 5% reorder", **common3))
+             injected=f"test3 at {LOSSY_SPEED:g}x, no lockstep; both ways 20% loss, 30 ms jitter, 5% dup, 5% reorder", **common3))
 
     def blackout(f: Flight) -> None:
         if f.wait_survey_moving():
@@ -500,8 +501,9 @@ def main(args: argparse.Namespace) -> int:
         raise InputError(f"--fuzz-count: expected 1..10000000, got {args.fuzz_count}")
     with tempfile.TemporaryDirectory(prefix="bench-faults-") as tmp:
         out = Path(args.out) if args.out else Path(tmp)
-        print(f"companion bench faults: test1_circle ({args.duration:g} s survey), test3_six_near_a "
-              f"({args.duration3:g} s) for the lossy link, speed {args.speed:g}x lockstep", flush=True)
+        print(f"companion bench faults: test1_circle ({args.duration:g} s survey) at {args.speed:g}x lockstep; "
+              f"test3_six_near_a ({args.duration3:g} s) at {LOSSY_SPEED:g}x, no lockstep, for the lossy link",
+              flush=True)
         runs = run_all(out, args.speed, args.duration, args.duration3, args.fuzz_count)
         print()
         for line in table(runs) + [""] + details(runs):

@@ -5,7 +5,7 @@ companion (setpoints in flight when lockstep engages each release a later wait; 
 and 9 ticks in identical flights), which makes the tracking RMSE of two clean flights differ by
 up to 3x. At 20x the flights here ran 0 ticks behind and repeated to the micrometre, and they
 take no longer. The spoofing flights run at 10x (a loaded stub locked 2-3 ticks behind at
-20x) and the lossy link at 5x (see ``companion.bench.faults.LOSSY_SPEED``).
+20x) and the lossy link at 2x without lockstep (see ``companion.bench.faults.LOSSY_SPEED``).
 """
 
 from __future__ import annotations

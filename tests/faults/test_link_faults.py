@@ -1,7 +1,8 @@
 """Link faults and an unruly process: the vehicle stays safe and ends on the ground, disarmed.
 
 - 20 % loss, 30 ms jitter, duplicates and reordering both ways (vehicle time; the proxy scales
-  it to wall time by the simulation speed): the scenario-3 mission completes, RMSE <= 2x clean;
+  it to wall time by the simulation speed; 2x real time without lockstep, so the faults reach
+  the vehicle as they would): the scenario-3 mission completes, RMSE <= 2x clean;
 - a 2 s pose blackout (stub -> companion): the companion holds and reports it in report.json;
 - a 2 s setpoint blackout (companion -> stub): the stub's own failsafe holds, the companion
   sees the vehicle leave OFFBOARD, reports it and lands the vehicle when the link is back;
@@ -17,8 +18,8 @@ import signal
 import numpy as np
 import pytest
 
-from companion.bench.faults import (LOSSY_COMPANION, LOSSY_SPEED, LOSSY_STUB, detection_delay, fly,
-                                    lossy_link)
+from companion.bench.faults import (LOSSY_COMPANION, LOSSY_LOCKSTEP, LOSSY_SPEED, LOSSY_STUB,
+                                    detection_delay, fly, lossy_link)
 
 from .conftest import DURATION3_S, DURATION_S, SPEED
 
@@ -39,10 +40,10 @@ def _mode_change_time(truth_file, t0: float, mode: int) -> float | None:
     return float(g["t"][sel[0]]) if sel.size else None
 
 
-@pytest.mark.timeout(150)
+@pytest.mark.timeout(200)
 def test_lossy_jittery_duplicating_reordering_link_scenario_3(tmp_path):
     common = dict(scenario="test3_six_near_a", speed=LOSSY_SPEED, duration_s=DURATION3_S,
-                  stub_config=LOSSY_STUB, companion_config=LOSSY_COMPANION)
+                  stub_config=LOSSY_STUB, companion_config=LOSSY_COMPANION, lockstep=LOSSY_LOCKSTEP)
     clean = fly("clean3", tmp_path / "clean", **common)
     assert clean.returncode == 0 and clean.rmse_m, clean.explain()
     faults = lossy_link(LOSSY_SPEED)
