@@ -42,6 +42,7 @@ from companion.flightlog import STATE_CODES, FlightLog
 from companion.follower import Follower
 from companion.mavlink_io.errors import CommandError, LinkError
 from companion.mavlink_io.setpoint import SetpointError
+from companion.metrics import CoverageRaster
 
 __all__ = ["Mission", "WaypointSource", "FixedWaypoints", "MissionOutcome"]
 
@@ -118,7 +119,7 @@ class Mission:
         start_xy=None,
         map_source=None,
         say: Callable[[str], None] = print,
-        score_fn: Callable[[], float] | None = None,
+        umap=None,
     ):
         self.vehicle = vehicle
         self.config = config
@@ -128,7 +129,11 @@ class Mission:
         self.start_xy = None if start_xy is None else np.asarray(start_xy, dtype=float)
         self.map_source = map_source
         self.say = say
-        self.score_fn = score_fn
+        # The flown trajectory's coverage of the current map (SPEC §1), for mission.target_score.
+        self._coverage = None
+        self._last_xy: tuple[float, float] | None = None
+        if umap is not None and config.mission.target_score > 0:
+            self._coverage = CoverageRaster(umap, config.planner.sensor_radius_m)
         vc = config.vehicle
         self.follower = Follower(config.follower, mass_kg=vc.mass_kg, hover_thrust=vc.hover_thrust)
         self.outcome = MissionOutcome(failsafes=[])
@@ -314,8 +319,8 @@ class Mission:
                 if self.waypoints.done and self.follower.waiting_at_end:
                     self._stop_reason = self._stop_reason or "waypoints done"
                     break
-                if self.score_fn is not None and mission.target_score > 0 and self.score_fn() >= mission.target_score:
-                    self._stop_reason = self._stop_reason or "target score reached"
+                if self._coverage is not None and self._coverage.covered_fraction() >= mission.target_score:
+                    self._stop_reason = self._stop_reason or f"target score {mission.target_score:g} reached"
                     break
                 try:
                     await asyncio.wait_for(self._stop_event.wait(), 0.05)
@@ -425,8 +430,6 @@ class Mission:
                     self._event("link", f"vehicle time went back {-dt:.3f} s; control time step restarted")
                     dt = 0.0
                 p, vel = pose.position_ned, pose.velocity_ned
-                if self._surveying:
-                    self._feed_waypoints()
                 cmd = self.follower.tick(dt, p, vel)
                 try:
                     v.send_attitude_target(cmd.quaternion, cmd.thrust, t)
@@ -435,6 +438,10 @@ class Mission:
                     v.send_attitude_target((1.0, 0.0, 0.0, 0.0), self.follower.hover_thrust, t)
                 t1 = time.perf_counter_ns()
                 latency_us = (time.monotonic() - pose.received_monotonic_s) * 1e6
+                # The setpoint is out: plan in the slack before the next pose (the path keeps
+                # >= 3 segments ahead of the target, so a waypoint is never needed this tick).
+                if self._surveying:
+                    self._feed_waypoints()
                 if self._surveying and t - self._last_observe_t >= observe_period:
                     self._last_observe_t = t
                     if observe is None:
@@ -444,6 +451,9 @@ class Mission:
                         observe(xy)
                     if estimator_observe is not None:
                         estimator_observe(xy, t)
+                    if self._coverage is not None:
+                        self._coverage.stamp_path(np.array([self._last_xy or xy, xy]))
+                        self._last_xy = xy
                 self.log.tick(
                     t=t,
                     position=p,
@@ -538,5 +548,7 @@ class Mission:
                 continue
             if update is not None:
                 update(new)
+            if self._coverage is not None:  # a new map starts a new union (eq. 1.2)
+                self._coverage = CoverageRaster(new, self.config.planner.sensor_radius_m)
             self.log.map_used(self._vt() or 0.0, new)
             self._event("map", "new map received")

@@ -210,6 +210,7 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
             start_xy=prep.start,
             map_source=map_source,
             say=say,
+            umap=prep.umap,
         )
         outcome = await mission.run()
     finally:

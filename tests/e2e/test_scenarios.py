@@ -90,3 +90,19 @@ def test_tlog_is_readable_by_pymavlink(configs_dir, tmp_path):
     assert kinds.get("COMMAND_ACK", 0) >= 3
     ticks = np.load(run.log_dir / "ticks.npz")
     assert ticks["streaming"].sum() <= kinds["SET_ATTITUDE_TARGET"]
+
+
+@pytest.mark.timeout(240)
+def test_target_score_ends_the_survey(configs_dir, tmp_path):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("mission: {target_score: 0.15, duration_s: 90}\n")
+    run = fly_scenario(
+        configs_dir / "scenarios" / "test3_six_near_a.yaml", tmp_path / "score",
+        companion_args=["--config", str(cfg)], timeout_s=200,
+    )
+    assert run.returncode == 0, run.stdout[-1500:] + run.stderr[-1500:]
+    r = run.report
+    assert r["end_reason"].startswith("target score")
+    assert r["surveillance_score"]["trajectory"] >= 0.15
+    assert r["survey_time_s"] < 80  # it stopped well before the duration
+    assert r["landed"] and r["disarmed"]
