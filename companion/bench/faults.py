@@ -44,7 +44,7 @@ from companion.scenario import builtin_path
 
 __all__ = ["add_arguments", "main", "fly", "Flight", "FaultRun", "VehicleWatch", "survey_rmse",
            "lockstep_lag", "detection_delay", "HOLD_STUB", "PATIENT_STUB", "LOSSY_STUB", "LOSSY_COMPANION",
-           "LOSSY_SPEED", "LOSSY_LOCKSTEP", "FUZZ_STUB",
+           "LOSSY_SPEED", "LOSSY_LOCKSTEP", "FUZZ_STUB", "FUZZ_SPEED",
            "touchdown", "STUB_DROPS", "COMPANION_DROPS", "lossy_link", "run_all"]
 
 #: stub counters that are refused frames (sitl_stub.inbound.DROP_REASONS)
@@ -263,6 +263,9 @@ HOLD_STUB = PATIENT_STUB
 #: datagram; the lockstep wait must then give up (0.15 s) before the companion's 0.3 s pose
 #: watchdog fires, yet outlast a process stalled by the load
 FUZZ_STUB = {"lockstep_timeout_s": 0.15}
+#: the fuzz flight at 10x: the stub paces lockstep at --speed too, so the flight (~10 s of wall
+#: time) outlasts the fuzz (~5 s at 5000 datagrams/s each way)
+FUZZ_SPEED = 10.0
 
 
 def _yaml(path: Path, data: dict) -> Path:
@@ -404,7 +407,7 @@ def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, durati
         fuzzer.done.wait(120.0)
         f.notes["companion_alive_when_fuzz_done"] = f.companion.proc.poll() is None
         fuzzer.stop()
-    run = done(fly("fuzz", out_dir / "fuzz", speed=speed, duration_s=duration_s, action=fuzz, stub_config=FUZZ_STUB,
+    run = done(fly("fuzz", out_dir / "fuzz", speed=FUZZ_SPEED, duration_s=duration_s, action=fuzz, stub_config=FUZZ_STUB,
                    companion_config={"link": {"target_system": 1}},
                    injected=f"{fuzz_count} hostile frames each way"))
     run.notes.update(fuzz_frames=dict(fuzzer.sent), fuzz_datagrams=dict(fuzzer.datagrams),

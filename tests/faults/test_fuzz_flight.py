@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import pytest
 
-from companion.bench.faults import COMPANION_DROPS, FUZZ_STUB, STUB_DROPS, fly
+from companion.bench.faults import COMPANION_DROPS, FUZZ_SPEED, FUZZ_STUB, STUB_DROPS, fly
 from companion.spoofer import Fuzzer
 
-from .conftest import DURATION_S, SPEED
+from .conftest import DURATION_S
 
 COUNT = 100_000
 
@@ -36,7 +36,7 @@ def test_fuzz_both_receive_paths_during_a_flight(tmp_path, clean_run):
 
     # the fuzz starts before the companion has heard the autopilot: it is told which system the
     # autopilot is (otherwise the first HEARTBEAT claiming to be an autopilot wins, fuzz or not)
-    run = fly("fuzz", tmp_path / "fuzz", speed=SPEED, duration_s=DURATION_S, action=fuzz,
+    run = fly("fuzz", tmp_path / "fuzz", speed=FUZZ_SPEED, duration_s=DURATION_S, action=fuzz,
               companion_config={"link": {"target_system": 1}}, stub_config=FUZZ_STUB)
     # exactly COUNT frames each way, all sent while the companion flew
     assert dict(fuzzer.sent) == {"up": COUNT, "down": COUNT} and not fuzzer.failed
