@@ -21,7 +21,6 @@ spoils RMSE comparisons. ``fly(...)`` is also what ``tests/faults`` use.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import os
