@@ -18,7 +18,7 @@ import pytest
 from companion.bench.faults import fly
 from companion.spoofer import Spoofer, SpoofThread
 
-from .conftest import DURATION_S, SPEED
+from .conftest import DURATION_S
 
 SPOOF_SPEED = 10.0  # fewer setpoints in flight when lockstep engages (see conftest)
 
