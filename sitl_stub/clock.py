@@ -15,6 +15,7 @@ the speed factor still caps the pace (``--speed inf --lockstep``: as fast as the
 from __future__ import annotations
 
 import asyncio
+import collections
 import math
 import time
 
@@ -66,22 +67,57 @@ class SimClock:
 class Lockstep:
     """Wait for the next setpoint after each published pose (bounded in wall time)."""
 
+    # A client is taken to stamp its setpoints with the pose they answer (as the companion
+    # does) once this many setpoints in a row carried the stamp of a pose we published.
+    STAMPED_STREAK = 5
+    TOLERANCE_MS = 1
+
     def __init__(self, timeout_s: float):
         self.timeout_s = timeout_s
         self._waiter: asyncio.Future | None = None
+        self._expect_ms: int | None = None
+        self._published: collections.deque[int] = collections.deque(maxlen=128)
+        self._streak = 0
         self.waits = 0
         self.timeouts = 0
+        self.stale = 0
         self.wait_time_s = 0.0
 
-    def notify(self) -> None:
-        """A setpoint was accepted: release a pending wait."""
-        w = self._waiter
-        if w is not None and not w.done():
-            w.set_result(None)
+    def published(self, stamp_ms: int) -> None:
+        """A pose stamped ``stamp_ms`` (its ``time_boot_ms``) went out."""
+        self._published.append(stamp_ms)
 
-    async def wait(self) -> bool:
-        """Wait for ``notify``; False on timeout."""
+    def _ours(self, stamp_ms: int) -> bool:
+        tol = self.TOLERANCE_MS
+        return any(abs(stamp_ms - p) <= tol for p in reversed(self._published))
+
+    def notify(self, stamp_ms: int | None = None) -> None:
+        """A setpoint was accepted: release a pending wait, unless it answers an older pose.
+
+        When the client stamps its setpoints with the ``time_boot_ms`` of the pose they answer
+        (the companion does; detected from a streak of such stamps), only the answer to the
+        awaited pose releases the wait: a setpoint still in flight for an earlier pose, or a
+        duplicate, would otherwise leave the simulation a tick ahead of the client for the rest
+        of the flight. A client stamping with its own clock (MAVSDK) releases any wait.
+        """
+        if stamp_ms is not None and stamp_ms > 0 and self._ours(stamp_ms):
+            self._streak += 1
+        else:
+            self._streak = 0
+        w = self._waiter
+        if w is None or w.done():
+            return
+        expect = self._expect_ms
+        if (self._streak >= self.STAMPED_STREAK and expect is not None
+                and stamp_ms < expect - self.TOLERANCE_MS):
+            self.stale += 1
+            return
+        w.set_result(None)
+
+    async def wait(self, expect_ms: int | None = None) -> bool:
+        """Wait for ``notify`` answering the pose stamped ``expect_ms``; False on timeout."""
         loop = asyncio.get_running_loop()
+        self._expect_ms = expect_ms
         self._waiter = fut = loop.create_future()
         handle = loop.call_later(self.timeout_s, _expire, fut)
         t0 = time.perf_counter()

@@ -206,6 +206,7 @@ class StubServer:
         if self.lockstep is not None:
             c["lockstep_waits"] = self.lockstep.waits
             c["lockstep_timeouts"] = self.lockstep.timeouts
+            c["lockstep_stale"] = self.lockstep.stale
         c.update({f"sent_{k}": v for k, v in self.streams.sent.items()})
         return c
 
@@ -284,6 +285,8 @@ class StubServer:
                 pose = True
         if pose:
             self.pose_ticks += 1
+            if self.lockstep is not None:
+                self.lockstep.published(self.telemetry.ms())
         return pose
 
     def set_interval(self, name: str, interval_s: float) -> None:
@@ -323,7 +326,7 @@ class StubServer:
                 self.setpoints_received += 1
                 if self.lockstep is not None:
                     self._lockstep_engaged = True
-                    self.lockstep.notify()
+                    self.lockstep.notify(getattr(msg, "time_boot_ms", None))
         elif mid in (M.MAVLINK_MSG_ID_COMMAND_LONG, M.MAVLINK_MSG_ID_COMMAND_INT):
             self.commands.handle(msg)
         elif mid == M.MAVLINK_MSG_ID_TIMESYNC:
@@ -387,7 +390,7 @@ class StubServer:
                 if not ap.offboard_signal(t):
                     self._lockstep_engaged = False
                 elif ap.setpoint_count == count:
-                    ok = await lockstep.wait()
+                    ok = await lockstep.wait(self.telemetry.ms())
                     clock.mark_yielded()
                     if not ok:
                         self._lockstep_engaged = False
