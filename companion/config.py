@@ -208,7 +208,8 @@ class LinkConfig:
 
     backend: Literal["pymavlink", "mavsdk"] = "pymavlink"
     heartbeat_timeout_s: float = field(default=3.0, metadata=_rng(0.0, None))
-    pose_timeout_s: float = field(default=0.3, metadata=_rng(0.0, None))
+    # 0.25 s: with the watchdog polling every 10 ms a blackout is caught within 0.3 s of wall time.
+    pose_timeout_s: float = field(default=0.25, metadata=_rng(0.0, None))
     command_timeout_s: float = field(default=1.0, metadata=_rng(0.0, None))
     command_retries: int = field(default=3, metadata=_rng(0, None))
     # A command acked MAV_RESULT_IN_PROGRESS gets this long for its final ack.

@@ -134,8 +134,19 @@ def map_from_dict(data, what: str = "map", base_dir: Path | None = None) -> Unce
 
 def _read_npy(path: Path) -> np.ndarray:
     try:
+        with open(path, "rb") as f:
+            major, _minor = np.lib.format.read_magic(f)
+            read_header = np.lib.format.read_array_header_1_0 if major == 1 else np.lib.format.read_array_header_2_0
+            shape, _, dtype = read_header(f)
+        cells = int(np.prod(shape, dtype=np.float64)) if shape else 1
+        if cells > MAX_GRID_CELLS:
+            raise MapError(f"{path}: {'x'.join(map(str, shape))} values is more than the {MAX_GRID_CELLS} cells allowed")
+        if dtype.hasobject:
+            raise MapError(f"{path}: holds Python objects, not numbers")
         return np.load(path, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as exc:
+    except MapError:
+        raise
+    except (ValueError, OSError, EOFError, MemoryError) as exc:
         raise MapError(f"{path}: not a readable .npy array ({exc})") from exc
 
 

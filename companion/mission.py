@@ -488,7 +488,7 @@ class Mission:
         v = self.vehicle
         link = self.config.link
         while True:
-            await asyncio.sleep(0.02)
+            await asyncio.sleep(0.01)
             if not self._streaming or self._failsafe.is_set():
                 continue
             why = None

@@ -114,7 +114,10 @@ def load_scenario(path, base_config: dict | None = None) -> Scenario:
     if "map" in data:
         if not isinstance(data["map"], str):
             raise InputError(f"{where}: map: expected a file name")
-        umap = load_map(path.parent / data["map"])
+        try:
+            umap = load_map(path.parent / data["map"])
+        except InputError as exc:
+            raise InputError(f"{where}: map: {exc}") from exc
     elif "random_map" in data:
         umap = _random_map(data["random_map"], f"{where}: random_map")
     else:

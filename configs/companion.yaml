@@ -19,5 +19,5 @@ vehicle:
   hover_thrust: 0.49
 link:
   backend: pymavlink       # pymavlink | mavsdk
-  pose_timeout_s: 0.3
+  pose_timeout_s: 0.25
   heartbeat_timeout_s: 3.0

@@ -74,9 +74,9 @@ def test_two_second_pose_blackout_ends_in_a_reported_hold(tmp_path):
     assert len(fs) >= 1 and fs[0]["action"] == "hold" and "pose stale" in fs[0]["message"], fs
     delay = detection_delay(run)["detection_delay_s"]
     print(f"\nblackout detected {delay:.3f} s (wall) after it began; pose age then "
-          f"{fs[0]['pose_age_s']:.3f} s (limit 0.3 s)")
-    assert 0.3 <= fs[0]["pose_age_s"] < 0.6
-    assert 0.25 < delay < 1.0  # generous: the figure is printed by the benchmark
+          f"{fs[0]['pose_age_s']:.3f} s (limit 0.25 s)")
+    assert 0.25 <= fs[0]["pose_age_s"] < 0.6
+    assert 0.2 < delay < 1.0  # generous: the figure is printed by the benchmark
     # the stub switched from OFFBOARD to Hold at once (the companion's request), well before its
     # own offboard-loss failsafe (COM_OF_LOSS_T = 1 s of vehicle time) would have
     t_b = run.notes["vehicle_t"]
