@@ -212,23 +212,6 @@ class Mission:
     def _stopping(self) -> bool:
         return self._stop_event.is_set()
 
-    async def _wait_or_stop(self, awaitable, timeout: float):
-        """Await ``awaitable`` unless a stop is requested first (then cancel it)."""
-        task = asyncio.ensure_future(awaitable)
-        stop = asyncio.ensure_future(self._stop_event.wait())
-        done, _ = await asyncio.wait({task, stop}, timeout=timeout, return_when=asyncio.FIRST_COMPLETED)
-        stop.cancel()
-        if task in done:
-            return task.result()
-        task.cancel()
-        try:
-            await task
-        except (asyncio.CancelledError, Exception):  # noqa: BLE001
-            pass
-        if not done:
-            raise asyncio.TimeoutError()
-        return None
-
     # ------------------------------------------------------------------ phases
     async def _phase_connect(self) -> None:
         v = self.vehicle
