@@ -257,12 +257,6 @@ class MavsdkVehicle(PoseStreams):
         await asyncio.gather(armed(), mode(), landed(), text())
 
     # ------------------------------------------------------------------ state
-    def drop_counts(self) -> dict[str, int]:
-        out = collections.Counter(self.transport.dropped)
-        out.update(self._assembler.dropped)
-        out.update(self.dropped)
-        return dict(out)
-
     def stats(self) -> dict[str, Any]:
         codec = self.transport.codec
         return {"rx_frames": codec.rx_frames, "tx_frames": codec.tx_frames,

@@ -2,7 +2,7 @@
 
 A class using ``PoseStreams`` sets ``self._subs = []``, ``self._state_changed =
 asyncio.Event()``, ``self._closed``, ``self.pose``, ``self.last_heartbeat_monotonic`` and
-``self.dropped`` (a Counter), calls ``_publish(pose)`` for each accepted pose and sets
+``self.dropped`` (a Counter), ``self.transport`` and ``self._assembler``, calls ``_publish(pose)`` for each accepted pose and sets
 ``_state_changed`` when armed / mode / landed state change.
 """
 
@@ -39,6 +39,13 @@ class PoseStreams:
     dropped: collections.Counter[str]
     limits: SetpointLimits
     config: Any  # LinkConfig
+
+    def drop_counts(self) -> dict[str, int]:
+        """All refused input by reason: frames (codec), pose samples, routing."""
+        out = collections.Counter(self.transport.dropped)
+        out.update(self._assembler.dropped)
+        out.update(self.dropped)
+        return dict(out)
 
     def _publish(self, pose: Pose) -> None:
         self.pose = pose

@@ -250,13 +250,6 @@ class Vehicle(PoseStreams):
         self._state_changed.set()
 
     # ------------------------------------------------------------------ state
-    def drop_counts(self) -> dict[str, int]:
-        """All refused input by reason: frames (codec), pose samples, routing."""
-        out = collections.Counter(self.transport.dropped)
-        out.update(self._assembler.dropped)
-        out.update(self.dropped)
-        return dict(out)
-
     def stats(self) -> dict[str, Any]:
         """Counters for logs and reports."""
         codec = self.transport.codec
