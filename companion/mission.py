@@ -38,11 +38,11 @@ from typing import Any, Callable, Protocol
 import numpy as np
 
 from companion.config import CompanionConfig
-from companion.flightlog import STATE_CODES, FlightLog
+from companion.logs.flightlog import STATE_CODES, FlightLog
 from companion.follower import Follower
 from companion.mavlink_io.errors import CommandError, LinkError
 from companion.mavlink_io.setpoint import SetpointError
-from companion.metrics import CoverageRaster
+from companion.evaluation.metrics import CoverageRaster
 
 __all__ = ["Mission", "WaypointSource", "FixedWaypoints", "MissionOutcome"]
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from companion.baselines import ergodic_run
+from companion.evaluation.baselines import ergodic_run
 from companion.maps import GaussianMixture, GridMap, random_mixture
-from companion.metrics import (
+from companion.evaluation.metrics import (
     ergodic,
     greedy,
     lawnmower,
@@ -123,7 +123,7 @@ def test_greedy_heads_for_uncovered_mass():
 def test_coverage_benchmark_runs_end_to_end(tmp_path, capsys):
     import argparse
 
-    from companion.bench import coverage
+    from testkit.bench import coverage
 
     parser = argparse.ArgumentParser()
     coverage.add_arguments(parser)

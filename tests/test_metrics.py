@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from companion.maps import GaussianMixture, GridMap
-from companion.metrics import (
+from companion.evaluation.metrics import (
     CoverageRaster,
     mission_scores,
     polyline_length,

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from companion.launch import fly_scenario
-from companion.flightlog import read_flight_log
+from testkit.launch import fly_scenario
+from companion.logs.flightlog import read_flight_log
 
 V_DES = 0.7
 

@@ -5,14 +5,14 @@ companion (setpoints in flight when lockstep engages each release a later wait; 
 and 9 ticks in identical flights), which makes the tracking RMSE of two clean flights differ by
 up to 3x. At 20x the flights here ran 0 ticks behind and repeated to the micrometre, and they
 take no longer. The spoofing flights run at 10x (a loaded stub locked 2-3 ticks behind at
-20x) and the lossy link at 2x without lockstep (see ``companion.bench.faults.LOSSY_SPEED``).
+20x) and the lossy link at 2x without lockstep (see ``testkit.bench.faults.LOSSY_SPEED``).
 """
 
 from __future__ import annotations
 
 import pytest
 
-from companion.bench.faults import fly
+from testkit.bench.faults import fly
 
 SPEED = 20.0
 #: test1_circle flown to its end (its waypoints run out after ~35 s of survey): the RMSE of the

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from companion.cli import main
-from companion.launch import script
+from testkit.launch import script
 
 BAD = Path(__file__).resolve().parents[1] / "data" / "bad"
 CASES = sorted(p.name for p in BAD.iterdir() if p.is_file())

@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from companion.faultproxy import FaultProxy, LinkFaults
+from testkit.faultproxy import FaultProxy, LinkFaults
 
 
 class Ends:

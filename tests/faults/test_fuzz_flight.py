@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import pytest
 
-from companion.bench.faults import COMPANION_DROPS, FUZZ_SPEED, FUZZ_STUB, STUB_DROPS, fly
-from companion.spoofer import Fuzzer
+from testkit.bench.faults import COMPANION_DROPS, FUZZ_SPEED, FUZZ_STUB, STUB_DROPS, fly
+from testkit.spoofer import Fuzzer
 
 from .conftest import DURATION_S
 

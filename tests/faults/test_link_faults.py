@@ -18,7 +18,7 @@ import signal
 import numpy as np
 import pytest
 
-from companion.bench.faults import (LOSSY_COMPANION, LOSSY_LOCKSTEP, LOSSY_SPEED, LOSSY_STUB,
+from testkit.bench.faults import (LOSSY_COMPANION, LOSSY_LOCKSTEP, LOSSY_SPEED, LOSSY_STUB,
                                     detection_delay, fly, lossy_link)
 
 from .conftest import DURATION3_S, DURATION_S, SPEED

@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from companion.config import CompanionConfig
-from companion.flightlog import FlightLog
+from companion.logs.flightlog import FlightLog
 from companion.mavlink_io.pose import Pose
 from companion.mavlink_io.setpoint import SetpointLimits, check_attitude_setpoint
 from companion.mission import FixedWaypoints, Mission

@@ -15,8 +15,8 @@ import os
 
 import pytest
 
-from companion.bench.faults import fly
-from companion.spoofer import Spoofer, SpoofThread
+from testkit.bench.faults import fly
+from testkit.spoofer import Spoofer, SpoofThread
 
 from .conftest import DURATION_S
 

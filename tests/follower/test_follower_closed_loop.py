@@ -7,8 +7,8 @@ import pytest
 
 from companion.config import FollowerConfig
 from companion.follower import Follower
-from companion.follower.closed_loop import fly, thesis_test1_waypoints, thesis_test2_waypoints
-from companion.follower.testing_model import LaggedPointMass
+from testkit.closed_loop import fly, thesis_test1_waypoints, thesis_test2_waypoints
+from testkit.point_mass import LaggedPointMass
 
 
 @pytest.fixture(scope="module")

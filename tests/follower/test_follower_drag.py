@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from companion.config import FollowerConfig
-from companion.follower.closed_loop import fly, thesis_test1_waypoints
+from testkit.closed_loop import fly, thesis_test1_waypoints
 from companion.follower.drag import DragEstimator
-from companion.follower.testing_model import LaggedPointMass
+from testkit.point_mass import LaggedPointMass
 
 
 def test_estimator_learns_k_from_velocity_and_residual():

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.metrics import CoverageRaster, densify_polyline, polyline_length, truncate_polyline
+from companion.evaluation.metrics import CoverageRaster, densify_polyline, polyline_length, truncate_polyline
 
 __all__ = ["lawnmower", "lawnmower_length", "greedy", "ergodic", "ergodic_run", "ErgodicRun", "random_walk"]
 

@@ -12,7 +12,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from companion.errors import InputError
-from companion.launch import fly_scenario
+from testkit.launch import fly_scenario
 from companion.scenario import builtin_path, load_scenario
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from companion.report import write_report
+from companion.evaluation.report import write_report
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -19,7 +19,7 @@ import numpy as np
 
 from companion.config import FollowerConfig
 from companion.follower.outer_loop import Follower
-from companion.follower.testing_model import LaggedPointMass
+from testkit.point_mass import LaggedPointMass
 
 __all__ = [
     "thesis_test1_waypoints",

@@ -1,8 +1,8 @@
 """`companion` command line: run | plan | demo | report | bench.
 
-Each sub-command lives in its own module under ``companion.commands`` exposing
-``add_arguments(parser)`` and ``main(args) -> int``; benchmarks live under
-``companion.bench`` with the same two functions. Exit status: 0 on success, 2 on bad input
+Each sub-command lives in its own module of this package exposing
+``add_arguments(parser)`` and ``main(args) -> int``; benchmarks live in the shipped test kit,
+``testkit.bench``, with the same two functions. Exit status: 0 on success, 2 on bad input
 with one clear line on stderr, 1 when a run itself fails.
 """
 
@@ -18,17 +18,17 @@ from companion.errors import InputError
 
 # (name, module, one-line help); a command is offered only once its module exists.
 COMMANDS = (
-    ("run", "companion.commands.run", "fly a surveillance mission through a MAVLink autopilot"),
-    ("plan", "companion.commands.plan", "plan waypoints over a map without a vehicle"),
-    ("demo", "companion.commands.demo", "start the SITL stub and fly the default scenario"),
-    ("report", "companion.commands.report", "write report.json and figures from a flight log"),
+    ("run", "companion.cli.run", "fly a surveillance mission through a MAVLink autopilot"),
+    ("plan", "companion.cli.plan", "plan waypoints over a map without a vehicle"),
+    ("demo", "companion.cli.demo", "start the SITL stub and fly the default scenario"),
+    ("report", "companion.cli.report", "write report.json and figures from a flight log"),
 )
 BENCHMARKS = (
-    ("planner", "companion.bench.planner", "Chapter 2 protocol: iterations, convergence, cost"),
-    ("follower", "companion.bench.follower", "tracking RMSE, speed and tick time of the follower"),
-    ("coverage", "companion.bench.coverage", "surveillance score against baselines"),
-    ("e2e", "companion.bench.e2e", "the thesis's flight tests through the SITL stub"),
-    ("faults", "companion.bench.faults", "link faults, spoofing and failsafes"),
+    ("planner", "testkit.bench.planner", "Chapter 2 protocol: iterations, convergence, cost"),
+    ("follower", "testkit.bench.follower", "tracking RMSE, speed and tick time of the follower"),
+    ("coverage", "testkit.bench.coverage", "surveillance score against baselines"),
+    ("e2e", "testkit.bench.e2e", "the thesis's flight tests through the SITL stub"),
+    ("faults", "testkit.bench.faults", "link faults, spoofing and failsafes"),
 )
 
 

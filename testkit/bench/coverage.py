@@ -1,7 +1,7 @@
 """`companion bench coverage`: the surveillance score (SPEC §1) of the planner against baselines.
 
 Maps: the thesis's 6-near-Gaussian map (``configs/maps/six_near.yaml``) and the seeded Test 4
-protocol maps (15 equal-weight Gaussians, ``companion.bench.planner.protocol``) rebuilt on the
+protocol maps (15 equal-weight Gaussians, ``testkit.bench.planner.protocol``) rebuilt on the
 bounds [-15, 15]^2 (the thesis's starts reach 15). From each start every method flies the same
 map at the same speed: the planner's two modes (``thesis``, ``coverage``; the polyline through
 ``WaypointGenerator``'s waypoints, no B-spline), the lawnmower, greedy and SMC ergodic
@@ -10,7 +10,7 @@ length from that start; the score is the trajectory score (footprint radius ``r`
 the path) of the first ``budget`` metres. All baselines are causal, so the first ``budget``
 metres of one long run are the run with that budget. A planner that stops early (``done``)
 keeps its score for the larger budgets. ``upper bound`` is the mass of the densest area
-``2 r l + pi r^2`` (``companion.metrics.upper_bound``).
+``2 r l + pi r^2`` (``companion.evaluation.metrics.upper_bound``).
 
 Writes ``coverage.png`` (mean score against path length, as a share of the lawnmower's
 length), ``coverage.csv`` (every run) and ``summary.json`` to ``--out``.
@@ -28,11 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-from companion.baselines import ergodic, greedy, lawnmower, lawnmower_length
+from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower_length
 from companion.config import PlannerConfig
 from companion.map_io import load_map
 from companion.maps import GaussianMixture
-from companion.metrics import CoverageRaster, polyline_length, truncate_polyline
+from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
 
 FRACTIONS = (0.10, 0.25, 0.50, 1.00)
 METHODS = ("thesis", "coverage", "lawnmower", "greedy", "ergodic")
@@ -58,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def benchmark_maps(seed: int, n_maps: int, n_starts: int, six_near: bool = True):
     """[(name, map, starts (n, 2))]: six_near with seeded starts in its bounds, then the
     protocol maps on [-15, 15]^2 with their protocol starts."""
-    from companion.bench.planner import protocol
+    from testkit.bench.planner import protocol
 
     out = []
     if six_near:

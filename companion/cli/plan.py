@@ -94,7 +94,7 @@ def plan_waypoints(umap, cfg: PlannerConfig, start, budget: float, progress=None
 def score_table(umap, pts: np.ndarray, radius: float) -> dict[str, np.ndarray]:
     """Score against path length at up to ``SCORE_SAMPLES`` waypoints: waypoint discs (SPEC §1,
     thesis), the straight path between waypoints, and the upper bound."""
-    from companion.metrics import CoverageRaster, score_curve, upper_bound
+    from companion.evaluation.metrics import CoverageRaster, score_curve, upper_bound
 
     cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]) if len(pts) else np.zeros(0)
     idx = np.unique(np.linspace(0, len(pts) - 1, min(len(pts), SCORE_SAMPLES)).round().astype(int))
@@ -149,7 +149,7 @@ def main(args: argparse.Namespace) -> int:
             f.write(",".join(f"{v:.6f}" for v in row) + "\n")
 
     from companion.planner.peaks import local_maxima
-    from companion.plots import plot_plan
+    from companion.evaluation.plots import plot_plan
 
     spirals = [sp for k in range(gen.num_maps) for sp in gen.spirals(k)]
     method = cfg.coverage_method if cfg.mode == "coverage" else cfg.method

@@ -1,7 +1,7 @@
 """`companion bench follower`: tracking RMSE, speed and tick time of the follower (issue 3).
 
 Flies the thesis's Test 1 and Test 2 shapes (§3.4.1–3.4.2) on the lagged point-mass model of
-``companion.follower.testing_model`` (thrust direction lag 0.1 s, magnitude lag 0.05 s, 20 ms
+``testkit.point_mass`` (thrust direction lag 0.1 s, magnitude lag 0.05 s, 20 ms
 command delay, 50 Hz control), with the plain thesis law (eq. 3.36, ``FollowerConfig.thesis_law``)
 and with the default law (lag-compensated, speed-profile limits, hover estimator), at
 ``V_des = 0.7`` and ``2`` m/s. RMSE, max error and mean speed are measured from the first
@@ -22,8 +22,8 @@ import numpy as np
 
 from companion.config import FollowerConfig
 from companion.errors import InputError
-from companion.follower.closed_loop import fly, thesis_test1_waypoints, thesis_test2_waypoints
-from companion.follower.testing_model import LaggedPointMass
+from testkit.closed_loop import fly, thesis_test1_waypoints, thesis_test2_waypoints
+from testkit.point_mass import LaggedPointMass
 
 SHAPES = {"test1": thesis_test1_waypoints, "test2": thesis_test2_waypoints}
 LAWS = ("thesis", "ours")
@@ -135,7 +135,7 @@ def _fly_stub(start, wps, cfg: FollowerConfig, rate_hz: float):
     Returns the ``ClosedLoopRun`` arrays the tables use (tick time is the follower's only)."""
 
     from companion.follower import Follower
-    from companion.follower.closed_loop import ClosedLoopRun
+    from testkit.closed_loop import ClosedLoopRun
     from sitl_stub.autopilot import AttitudeSetpoint, Mode
     from sitl_stub.config import load_sim_config
     from sitl_stub.sim import Simulation

@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 
 from companion.errors import InputError
-from companion.launch import fly_scenario
+from testkit.launch import fly_scenario
 from companion.scenario import builtin_path
 
 SCENARIOS = ("test1_circle", "test2_spiral", "test3_six_near_a", "test3_six_near_b", "test4_random15")

@@ -27,7 +27,7 @@ import yaml
 
 from companion.config import CompanionConfig, ConfigError, from_dict
 from companion.errors import InputError
-from companion.flightlog import FlightLog
+from companion.logs.flightlog import FlightLog
 from companion.map_io import load_map
 from companion.scenario import builtin_path, load_scenario
 
@@ -178,10 +178,10 @@ async def _open_vehicle(prep: Prepared, observer):
 
 async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     """Connect, fly the mission, write the log and the report; returns (exit code, report)."""
-    from companion.commands.report import summary_lines
+    from companion.cli.report import summary_lines
     from companion.mavlink_io.tlog import TlogWriter
     from companion.mission import Mission
-    from companion.report import write_report
+    from companion.evaluation.report import write_report
 
     if say is None:
         say = (lambda _msg: None) if prep.quiet else (lambda msg: print(msg, flush=True))

@@ -36,8 +36,8 @@ import numpy as np
 import yaml
 
 from companion.errors import InputError
-from companion.faultproxy import FaultProxy, LinkFaults
-from companion.launch import CompanionProcess, StubProcess
+from testkit.faultproxy import FaultProxy, LinkFaults
+from testkit.launch import CompanionProcess, StubProcess
 from companion.mavlink_io.codec import MavlinkCodec
 from companion.scenario import builtin_path
 
@@ -340,7 +340,7 @@ def lossy_link(speed: float) -> LinkFaults:
 def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, duration3_s: float = 15.0,
             fuzz_count: int = 100_000, say=print) -> list[FaultRun]:
     """Every fault of the table, one flight each (test1_circle unless said); returns the runs."""
-    from companion.spoofer import Fuzzer, SpoofThread, Spoofer
+    from testkit.spoofer import Fuzzer, SpoofThread, Spoofer
 
     runs: list[FaultRun] = []
     key = os.urandom(32)

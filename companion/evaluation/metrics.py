@@ -10,7 +10,7 @@ once; a new map starts a new union (``mission_scores``). Disc edges are anti-ali
 on the rim counts the fraction of it inside the disc, to first order), so the area of one disc
 on the raster is within about 1 % of ``pi r^2``.
 
-The baselines (lawnmower, greedy, ergodic) live in ``companion.baselines`` and are re-exported
+The baselines (lawnmower, greedy, ergodic) live in ``companion.evaluation.baselines`` and are re-exported
 here. Pure numpy, deterministic, no I/O.
 """
 
@@ -35,7 +35,7 @@ __all__ = [
     "tracking_rmse",
     "tracking_max",
     "tracking_summary",
-    # re-exported from companion.baselines
+    # re-exported from companion.evaluation.baselines
     "lawnmower",
     "lawnmower_length",
     "greedy",
@@ -50,9 +50,9 @@ _STAMP_ELEMENTS = 1 << 20
 
 
 def __getattr__(name: str):
-    """Re-export the baselines lazily (``companion.baselines`` imports this module)."""
+    """Re-export the baselines lazily (``companion.evaluation.baselines`` imports this module)."""
     if name in _BASELINES:
-        from companion import baselines
+        from companion.evaluation import baselines
 
         return getattr(baselines, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from companion.flightlog import FlightRecord, read_flight_log
-from companion.metrics import surveillance_score, trajectory_score
+from companion.logs.flightlog import FlightRecord, read_flight_log
+from companion.evaluation.metrics import surveillance_score, trajectory_score
 
 __all__ = ["build_report", "write_report", "CONVERGED_M"]
 
@@ -113,7 +113,7 @@ def write_report(directory, plots: bool = True) -> dict:
     report = build_report(record)
     Path(directory, "report.json").write_text(json.dumps(report, indent=1))
     if plots:
-        from companion.flight_plots import plot_flight
+        from companion.evaluation.flight_plots import plot_flight
 
         report["figures"] = [str(p) for p in plot_flight(record, Path(directory))]
         Path(directory, "report.json").write_text(json.dumps(report, indent=1))
