@@ -1,5 +1,7 @@
 # SITL stub vehicle (sitl-stub --config FILE). Every key is optional; the values below are the
 # defaults: PX4's SIH quadx airframe (SIH_* parameters) and PX4's default controller gains.
+# Other frames: sitl-stub --airframe NAME (list: --list-airframes) or --vehicle FILE; the keys
+# this file sets override the frame's.
 # Units SI; angles in degrees (*_deg). An unknown key or a wrong type is an error naming the key.
 vehicle:
   mass_kg: 1.0                         # SIH_MASS
@@ -40,11 +42,10 @@ control:
   thrust_max: 1.0                      # MPC_THR_MAX
   hover_thrust: null                   # MPC_THR_HOVER; null = m g / (4 T_max) = 0.49
 autopilot:
-  offboard_loss_s: 1.0                 # COM_OF_LOSS_T
+  offboard_loss_s: 1.0                 # COM_OF_LOSS_T (OFFBOARD needs a setpoint this recent)
   failsafe_hold_s: 5.0                 # COM_FAIL_ACT_T (hold before the failsafe landing)
   disarm_land_s: 2.0                   # COM_DISARM_LAND
   disarm_preflight_s: 10.0             # COM_DISARM_PRFLT
-  offboard_min_rate_hz: 2.0            # OFFBOARD needs setpoints faster than this
   takeoff_alt_m: 2.5                   # MIS_TAKEOFF_ALT
   takeoff_speed: 1.5                   # MPC_TKO_SPEED
   land_speed: 0.7                      # MPC_LAND_SPEED
@@ -62,6 +63,8 @@ telemetry:                             # Hz, 0 = off; SET_MESSAGE_INTERVAL chang
   sys_status: 2.0
   extended_sys_state: 2.0
   battery_status: 1.0
+  attitude_target: 10.0                # what the autopilot commands (hover thrust when hovering)
+  position_target_local_ned: 10.0      # the position loop's setpoint
   counters: 0.2                        # NAMED_VALUE_INT drop counters (D_MALF, D_NAN, ...)
 disturbances:                          # all off by default
   seed: 0
@@ -69,8 +72,9 @@ disturbances:                          # all off by default
   pose_noise_vel_mps: 0.0
   pose_noise_att_deg: 0.0
   pose_latency_s: 0.0
-  wind_mean_ned: [0.0, 0.0, 0.0]
-  wind_gust_std: 0.0
-  wind_gust_period_s: 2.0
+  wind_mean_ned: [0.0, 0.0, 0.0]       # steady wind, m/s NED (sitl-stub --wind N,E[,D])
+  wind_gust_std: 0.0                   # Dryden-like gusts, sigma m/s per axis (--gusts SIGMA)
+  wind_gust_scale_m: [200.0, 200.0, 50.0]  # scale lengths L_u, L_v, L_w (m)
+  wind_gust_airspeed_min: 1.0          # m/s, floor of the airspeed in the gust time constant L/V
   mass_error: 0.0                      # true mass = mass_kg * (1 + mass_error)
 lockstep_timeout_s: 0.1                # wall-time bound of one lockstep wait

@@ -10,8 +10,9 @@ Matched PX4 behaviour (commander.cpp / navigator):
   in the air unless forced (param2 = 21196); denials acked TEMPORARILY_REJECTED + STATUSTEXT;
 - auto-disarm COM_DISARM_LAND s after landing, COM_DISARM_PRFLT s after arming without takeoff;
   on disarm the mode returns to the last user mode that allows arming (not Land/Takeoff);
-- OFFBOARD only when setpoints already stream (>= 2 within 1/2 s, i.e. > 2 Hz), offboard loss
-  after COM_OF_LOSS_T: failsafe Hold, then Land after COM_FAIL_ACT_T;
+- OFFBOARD (and arming in it) only with an offboard signal: like PX4's ``offboardCheck``, one
+  setpoint received within the last COM_OF_LOSS_T suffices; offboard loss after COM_OF_LOSS_T
+  without one: failsafe Hold, then Land after COM_FAIL_ACT_T;
 - NAV_TAKEOFF -> AUTO.TAKEOFF to MIS_TAKEOFF_ALT (param7 AMSL if given), then AUTO.LOITER;
   NAV_LAND -> AUTO.LAND at MPC_LAND_SPEED; POSCTL/ALTCTL hold position (no sticks).
 """
@@ -105,10 +106,6 @@ class Autopilot:
         self.disarm_land_s = params.disarm_land_s     # COM_DISARM_LAND (PARAM_SET-able)
 
     # -- offboard stream ----------------------------------------------------------------------
-    def _stream_ok(self, now: float) -> bool:
-        window = 1.0 / self.p.offboard_min_rate_hz if self.p.offboard_min_rate_hz > 0 else 1e9
-        return now - self.setpoint_times[0] <= window
-
     def offboard_signal(self, now: float) -> bool:
         """Setpoints arriving recently enough that the offboard link counts as alive."""
         return now - self.setpoint_times[1] <= self.loss_s
@@ -136,7 +133,7 @@ class Autopilot:
             # for disarming), so ``force`` is ignored here.
             if not self.landed:
                 return self._deny("Arming denied: vehicle is in the air")
-            if self.mode == Mode.OFFBOARD and not self._stream_ok(now):
+            if self.mode == Mode.OFFBOARD and not self.offboard_signal(now):
                 return self._deny("Arming denied: no offboard signal")
             if self.mode == Mode.LAND:
                 return self._deny("Arming denied: not allowed in Land mode")
@@ -165,7 +162,7 @@ class Autopilot:
 
     def set_mode(self, name: str, now: float, state) -> int:
         """Switch to a PX4 mode by name; OFFBOARD needs a live setpoint stream."""
-        if name == Mode.OFFBOARD and not self._stream_ok(now):
+        if name == Mode.OFFBOARD and not self.offboard_signal(now):
             return self._deny("Switching to Offboard denied: no setpoint stream")
         self._enter(name, state)
         self.failsafe = False

@@ -21,11 +21,12 @@ import time
 import mujoco
 
 from sitl_stub.autopilot import AttitudeSetpoint, Mode
-from sitl_stub.config import SimConfig
+from sitl_stub.config import SimConfig, load_sim_config
 from sitl_stub.inner_loop import euler_from_quat, quat_from_euler
 from sitl_stub.sim import Simulation
 
-__all__ = ["roll_step_response", "hover_hold", "raw_step_rate", "stack_step_rate", "run_all"]
+__all__ = ["roll_step_response", "hover_hold", "raw_step_rate", "stack_step_rate", "run_all",
+           "attitude_time_constant", "airframe_table", "format_airframe_table"]
 
 
 def _hovering(cfg: SimConfig, alt: float = 3.0) -> Simulation:
@@ -79,6 +80,49 @@ def roll_step_response(cfg: SimConfig | None = None, step_deg: float = 10.0,
             settle = t
     return {"rise_time_s": t90 - t10, "overshoot_pct": max(0.0, (max(rolls) - step_deg) / step_deg * 100),
             "settling_time_s": settle, "final_deg": rolls[-1]}
+
+
+def attitude_time_constant(cfg: SimConfig | None = None, step_deg: float = 10.0) -> float:
+    """Attitude time constant (s): time to 63.2 % of a ``step_deg`` roll step from hover."""
+    sim = _hovering(cfg or SimConfig())
+    ap = sim.autopilot
+    sp = AttitudeSetpoint(quat_from_euler(math.radians(step_deg), 0.0, 0.0), None,
+                          sim.hover / math.cos(math.radians(step_deg)))
+    t0 = sim.time_s
+    for _ in range(int(1.0 / sim.dt)):
+        ap.offer_setpoint(sp, sim.time_s)
+        sim.run_steps(1)
+        if math.degrees(euler_from_quat(sim.state[2])[0]) >= 0.632 * step_deg:
+            return sim.time_s - t0
+    return math.inf
+
+
+def airframe_table(names=None) -> list:
+    """One row per shipped airframe: name, mass (kg), hover thrust, measured attitude time
+    constant (s), rotor time constant (s), linear drag (N/(m/s)), description."""
+    from sitl_stub.airframes import airframe_names, load_airframe
+    from sitl_stub.config import load_sim_config
+    rows = []
+    for name in names or airframe_names():
+        cfg = load_sim_config(airframe=name)
+        v = cfg.vehicle
+        rows.append({"name": name, "mass_kg": v.mass_kg,
+                     "hover_thrust": Simulation(cfg).hover,
+                     "tau_att_s": attitude_time_constant(cfg), "tau_rotor_s": v.motor_tau_s,
+                     "drag_linear": v.drag_linear,
+                     "description": load_airframe(name).description})
+    return rows
+
+
+def format_airframe_table(rows) -> str:
+    """The airframe rows as a fixed-width text table."""
+    lines = [f"{'airframe':12s} {'mass kg':>7s} {'hover':>6s} {'tau_att s':>9s} "
+             f"{'tau_rotor s':>11s} {'drag N/(m/s)':>12s}  description"]
+    for r in rows:
+        lines.append(f"{r['name']:12s} {r['mass_kg']:7.2f} {r['hover_thrust']:6.3f} "
+                     f"{r['tau_att_s']:9.3f} {r['tau_rotor_s']:11.3f} {r['drag_linear']:12.2f}  "
+                     f"{r['description']}")
+    return "\n".join(lines)
 
 
 def raw_step_rate(cfg: SimConfig | None = None, steps: int = 200_000) -> float:
@@ -212,6 +256,13 @@ def run_all(quick: bool = False, out=print) -> dict:
     out(f"10 deg roll step: rise (10-90%) {r['rise_time_s'] * 1000:.0f} ms, overshoot "
         f"{r['overshoot_pct']:.1f} %, settling (5%) {r['settling_time_s'] * 1000:.0f} ms, "
         f"final {r['final_deg']:.2f} deg")
+    rows = airframe_table()
+    res["airframes"] = rows
+    for r in rows:
+        r["hover_dev_m"] = hover_hold(load_sim_config(airframe=r["name"]))
+    out(format_airframe_table(rows))
+    out("hover hold per airframe (10 s at its hover thrust): "
+        + ", ".join(f"{r['name']} {r['hover_dev_m'] * 100:.2f} cm" for r in rows))
     a = asyncio.run(_rtf_no_client(20.0 if quick else 60.0))
     res["no_client"] = a
     out(f"RTF no client (telemetry 50 Hz, hovering): {a['rtf']:.0f}x, pose rate "

@@ -1,7 +1,9 @@
 """``sitl-stub``: run the MuJoCo PX4-like vehicle as a MAVLink endpoint (or its benchmark).
 
     sitl-stub [--url URL] [--instance I] [--speed N] [--lockstep] [--config FILE]
+              [--airframe NAME | --vehicle FILE] [--wind N,E[,D]] [--gusts SIGMA]
               [--log FILE] [--signing-key FILE] [--duration S] [--bench [--quick]]
+    sitl-stub --list-airframes
 
 Defaults are PX4 SITL instance I: bind UDP 14580+I, send to 127.0.0.1:14540+I, system id 1+I.
 ``--speed inf`` runs as fast as possible.  Exit 0 on success (SIGINT/SIGTERM stop cleanly and
@@ -56,9 +58,41 @@ def _duration(text: str) -> float:
     return value
 
 
+def _wind(text: str) -> tuple:
+    parts = text.split(",")
+    try:
+        values = [float(v) for v in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--wind must be N,E[,D] in m/s, got {text!r}") from None
+    if len(values) not in (2, 3) or not all(math.isfinite(v) and abs(v) <= 100.0 for v in values):
+        raise argparse.ArgumentTypeError(f"--wind must be N,E[,D], finite, within +-100 m/s, "
+                                         f"got {text!r}")
+    return tuple(values + [0.0] * (3 - len(values)))
+
+
+def _gusts(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--gusts must be a sigma in m/s, got {text!r}") from None
+    if not 0.0 <= value <= 30.0:
+        raise argparse.ArgumentTypeError(f"--gusts must be within 0..30 m/s, got {text!r}")
+    return value
+
+
+def _airframe_epilog() -> str:
+    from sitl_stub.airframes import DEFAULT_AIRFRAME, airframe_names, load_airframe
+    lines = ["airframes (--airframe NAME; figures: --list-airframes):"]
+    for name in airframe_names():
+        mark = " (default)" if name == DEFAULT_AIRFRAME else ""
+        lines.append(f"  {name:12s} {load_airframe(name).description}{mark}")
+    return "\n".join(lines)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="sitl-stub", description="MuJoCo quadrotor with a PX4-like inner loop, "
-                                              "speaking MAVLink like PX4 SITL.")
+                                              "speaking MAVLink like PX4 SITL.",
+                epilog=_airframe_epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--url", help="udp://:PORT / udpin://HOST:PORT (listen) or "
                                  "udpout://HOST:PORT (send to); default PX4 SITL ports")
     p.add_argument("--instance", type=_instance, default=0,
@@ -66,7 +100,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=_speed, default=1.0, help="x real time (inf = max)")
     p.add_argument("--lockstep", action="store_true",
                    help="each pose waits for the next setpoint while a stream is alive")
-    p.add_argument("--config", help="vehicle YAML (configs/vehicle.yaml)")
+    p.add_argument("--config", help="stub YAML (configs/vehicle.yaml); its keys override the "
+                                    "airframe's")
+    frame = p.add_mutually_exclusive_group()
+    frame.add_argument("--airframe", help="a shipped airframe by name (default sih_quadx)")
+    frame.add_argument("--vehicle", help="an airframe YAML file (name, description, vehicle, "
+                                         "control)")
+    p.add_argument("--list-airframes", action="store_true",
+                   help="print the airframes (mass, hover thrust, time constants, drag) and exit")
+    p.add_argument("--wind", type=_wind, help="steady wind N,E[,D] in m/s (NED)")
+    p.add_argument("--gusts", type=_gusts, help="Dryden-like gusts, sigma in m/s per axis")
     p.add_argument("--log", help="ground truth at 100 Hz to FILE (.npz or .csv)")
     p.add_argument("--signing-key", help="32-byte MAVLink 2 signing key file (hex or raw)")
     p.add_argument("--duration", type=_duration, help="stop after S simulated seconds")
@@ -87,7 +130,8 @@ async def _serve(args, cfg, key) -> int:
         loop.add_signal_handler(sig, stop.set)
     host, _ = stub.bind_addr
     remote = f"{stub.remote[0]}:{stub.remote[1]}" if stub.remote else "-"
-    print(f"sitl-stub: system {stub.sysid}, listening udp {host}:{stub.port}, sending to {remote}, "
+    print(f"sitl-stub: {args.vehicle or args.airframe or 'sih_quadx'} (hover thrust "
+          f"{stub.sim.hover:.3f}), system {stub.sysid}, listening udp {host}:{stub.port}, sending to {remote}, "
           f"speed {args.speed:g}x{', lockstep' if args.lockstep else ''}"
           f"{', signed' if key else ''}", flush=True)
     try:
@@ -119,7 +163,17 @@ def main(argv=None) -> int:
         from sitl_stub.config import load_sim_config
         from sitl_stub.signing import load_signing_key
         from sitl_stub.urls import resolve_endpoint
-        cfg = load_sim_config(args.config)
+        if args.list_airframes:
+            from sitl_stub.bench import airframe_table, format_airframe_table
+            print(format_airframe_table(airframe_table()))
+            return 0
+        overrides = {}
+        if args.wind is not None:
+            overrides["wind_mean_ned"] = list(args.wind)
+        if args.gusts is not None:
+            overrides["wind_gust_std"] = args.gusts
+        cfg = load_sim_config(args.config, airframe=args.airframe, vehicle=args.vehicle,
+                              overrides={"disturbances": overrides} if overrides else None)
         key = load_signing_key(args.signing_key) if args.signing_key else None
         resolve_endpoint(args.url, args.instance)
         if args.log:

@@ -91,7 +91,6 @@ class AutopilotParams:
     failsafe_hold_s: float = field(default=5.0, metadata=_rng(0.0, 600.0))    # COM_FAIL_ACT_T
     disarm_land_s: float = field(default=2.0, metadata=_rng(0.0, 60.0))       # COM_DISARM_LAND
     disarm_preflight_s: float = field(default=10.0, metadata=_rng(0.0, 600.0))  # COM_DISARM_PRFLT
-    offboard_min_rate_hz: float = field(default=2.0, metadata=_rng(0.0, 1000.0))
     takeoff_alt_m: float = field(default=2.5, metadata=_rng(0.1, 1000.0))     # MIS_TAKEOFF_ALT
     takeoff_speed: float = field(default=1.5, metadata=_rng(0.1, 20.0))       # MPC_TKO_SPEED
     land_speed: float = field(default=0.7, metadata=_rng(0.1, 20.0))          # MPC_LAND_SPEED
@@ -114,6 +113,8 @@ class TelemetryRates:
     sys_status: float = field(default=2.0, metadata=_rng(0.0, 1000.0))
     extended_sys_state: float = field(default=2.0, metadata=_rng(0.0, 1000.0))
     battery_status: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
+    attitude_target: float = field(default=10.0, metadata=_rng(0.0, 1000.0))  # PX4 onboard: 10
+    position_target_local_ned: float = field(default=10.0, metadata=_rng(0.0, 1000.0))
     counters: float = field(default=0.2, metadata=_rng(0.0, 1000.0))  # NAMED_VALUE_INT drop counters
 
 
@@ -126,9 +127,10 @@ class Disturbances:
     pose_noise_vel_mps: float = field(default=0.0, metadata=_rng(0.0, 10.0))
     pose_noise_att_deg: float = field(default=0.0, metadata=_rng(0.0, 45.0))
     pose_latency_s: float = field(default=0.0, metadata=_rng(0.0, 1.0))
-    wind_mean_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)   # m/s
-    wind_gust_std: float = field(default=0.0, metadata=_rng(0.0, 30.0))    # m/s, per gust
-    wind_gust_period_s: float = field(default=2.0, metadata=_rng(0.01, 600.0))
+    wind_mean_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)   # steady wind, m/s NED
+    wind_gust_std: float = field(default=0.0, metadata=_rng(0.0, 30.0))    # Dryden sigma, m/s
+    wind_gust_scale_m: tuple[float, float, float] = (200.0, 200.0, 50.0)   # L_u, L_v, L_w (m)
+    wind_gust_airspeed_min: float = field(default=1.0, metadata=_rng(0.1, 100.0))  # m/s
     mass_error: float = field(default=0.0, metadata=_rng(-0.5, 0.5))      # true = nominal*(1+e)
 
 
@@ -147,6 +149,13 @@ class SimConfig:
 def sim_config_from_dict(data: dict[str, Any]) -> SimConfig:
     """Build a ``SimConfig`` from a nested mapping, naming a bad key in the error."""
     cfg = from_dict(SimConfig, data)
+    for name, value in zip("uvw", cfg.disturbances.wind_gust_scale_m):
+        if not value > 0.0:
+            raise ConfigError(f"disturbances.wind_gust_scale_m: L_{name} must be positive, got {value}")
+    for name, value in zip("ned", cfg.disturbances.wind_mean_ned):
+        if not abs(value) <= 100.0:
+            raise ConfigError(f"disturbances.wind_mean_ned: {name} must be within +-100 m/s, "
+                              f"got {value}")
     for name, value in zip("xyz", cfg.vehicle.inertia_kgm2):
         if not value > 0.0:
             raise ConfigError(f"vehicle.inertia_kgm2: {name} must be positive, got {value}")
@@ -160,11 +169,7 @@ def sim_config_from_dict(data: dict[str, Any]) -> SimConfig:
     return cfg
 
 
-def load_sim_config(path: str | Path | None = None) -> SimConfig:
-    """Read the stub's YAML config; ``None`` gives the PX4 SIH quadx defaults."""
-    if path is None:
-        return SimConfig()
-    path = Path(path)
+def _read_yaml(path: Path) -> dict:
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except OSError as exc:
@@ -177,7 +182,45 @@ def load_sim_config(path: str | Path | None = None) -> SimConfig:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
+    return data
+
+
+def _merge(base: dict, top: dict) -> dict:
+    """``top`` over ``base``, section by section (a section's keys merge, values replace)."""
+    out = dict(base)
+    for key, value in top.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = {**out[key], **value}
+        else:
+            out[key] = value
+    return out
+
+
+def load_sim_config(path: str | Path | None = None, *, airframe: str | None = None,
+                    vehicle: str | Path | None = None,
+                    overrides: dict | None = None) -> SimConfig:
+    """The stub's config: defaults (PX4 SIH quadx) <- airframe (a shipped ``airframe`` name or
+    a ``vehicle`` YAML file) <- the YAML config at ``path`` <- ``overrides`` (CLI flags)."""
+    from sitl_stub.airframes import load_airframe, read_vehicle_file
+    if airframe is not None and vehicle is not None:
+        raise ConfigError("--airframe and --vehicle: give one of them, not both")
+    data: dict = {}
+    where = "config"
+    if airframe is not None:
+        data = load_airframe(airframe).sections
+        where = f"airframe {airframe}"
+    elif vehicle is not None:
+        data = read_vehicle_file(vehicle).sections
+        where = str(vehicle)
+    if path is not None:
+        path = Path(path)
+        data = _merge(data, _read_yaml(path))
+        where = str(path)
+    if overrides:
+        data = _merge(data, overrides)
+    if not data:
+        return SimConfig()
     try:
         return sim_config_from_dict(data)
     except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
+        raise ConfigError(f"{where}: {exc}") from exc

@@ -7,7 +7,8 @@ about x, ``q_ned_frd = (w, x, -y, -z)``; body rates ``(p, -q, -r)``.
 
 The free joint's ``qvel`` holds the world-frame linear velocity and the body-frame angular
 velocity, so per-DOF damping gives SIH's linear drag ``-KDV v`` and angular damping ``-KDW w``;
-wind adds the constant force ``KDV * wind`` (drag acts on the air-relative velocity).
+wind (``wind.WindModel``: steady + Dryden-like gusts) adds the force ``KDV * wind``, so the drag
+acts on the air-relative velocity: ``-KDV (v - wind)``.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 from sitl_stub.config import SimConfig
 from sitl_stub.model import build_model
+from sitl_stub.wind import WindModel
 
 __all__ = ["Dynamics"]
 
@@ -37,9 +39,10 @@ class Dynamics:
         self.dt = float(self.model.opt.timestep)
         self.rng = np.random.default_rng(d.seed)
         self.dist = d
-        self._wind_mean = np.array(d.wind_mean_ned, dtype=float)
-        self._wind = self._wind_mean.copy()
-        self._next_gust_s = 0.0
+        self.wind = WindModel(d.wind_mean_ned, d.wind_gust_std, d.wind_gust_scale_m,
+                              d.wind_gust_airspeed_min, seed=d.seed + 1)
+        self._wind = self.wind.wind_ned
+        self._wind_t = 0.0
         self._history: deque = deque()
         mujoco.mj_forward(self.model, self.data)
         self._qpos = self.data.qpos
@@ -64,15 +67,14 @@ class Dynamics:
         mujoco.mj_step(self.model, self.data, nstep=n)
 
     def update_wind(self) -> None:
-        """Draw a new gust every ``wind_gust_period_s`` (call at a low rate, e.g. 50 Hz)."""
-        d = self.dist
-        if d.wind_gust_std <= 0.0:
+        """Advance the gusts to the simulation time (call at a low rate, e.g. 50 Hz)."""
+        if self.dist.wind_gust_std <= 0.0:
             return
-        t = self.data.time
-        if t >= self._next_gust_s:
-            self._next_gust_s = t + d.wind_gust_period_s
-            self._wind = self._wind_mean + self.rng.normal(0.0, d.wind_gust_std, 3)
-            self._apply_wind()
+        t = float(self.data.time)
+        qv = self._qvel
+        self._wind = self.wind.step(t - self._wind_t, (qv[0], -qv[1], -qv[2]))
+        self._wind_t = t
+        self._apply_wind()
 
     def _apply_wind(self) -> None:
         w = self._wind
@@ -110,6 +112,7 @@ class Dynamics:
         w, x, y, zq = q_ned_frd
         d.qpos[3:7] = (w, x, -y, -zq)
         mujoco.mj_forward(self.model, d)
+        self._wind_t = 0.0
         self._apply_wind()
         self._history.clear()
 

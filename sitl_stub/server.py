@@ -337,8 +337,8 @@ class StubServer:
                      M.MAVLINK_MSG_ID_PARAM_SET):
             self.commands.handle_param(msg)
         elif mid == M.MAVLINK_MSG_ID_MISSION_REQUEST_LIST:
-            self.send(M.MAVLink_mission_count_message(msg.get_srcSystem(), msg.get_srcComponent(),
-                                                      0, getattr(msg, "mission_type", 0), 0))
+            self.send(self.telemetry.mission_count(msg.get_srcSystem(), msg.get_srcComponent(),
+                                                   getattr(msg, "mission_type", 0)))
 
     # -- the simulation task ----------------------------------------------------------------------
     async def _run(self) -> None:

@@ -47,6 +47,7 @@ class Simulation:
         self.thrust_sp = 0.0
         self.rate_sp = [0.0, 0.0, 0.0]
         self.direct_rates = None          # offboard body-rate setpoint bypassing attitude P
+        self.position_target = None       # (pos_sp, vel_sp, acc_sp, yaw) of the position loop
         self.motors_on = False
         self._pos_active = False
         self.motor_cmd = [0.0, 0.0, 0.0, 0.0]
@@ -134,6 +135,7 @@ class Simulation:
             sp = ap.setpoint
             if isinstance(sp, AttitudeSetpoint):
                 self._pos_active = False
+                self.position_target = None
                 self.thrust_sp = sp.thrust
                 if sp.q is not None:
                     self.q_sp = sp.q
@@ -146,6 +148,7 @@ class Simulation:
             if all(v is None for v in sp.position + sp.velocity):
                 acc = [a if a is not None else 0.0 for a in sp.acceleration]
                 self._pos_active = False
+                self.position_target = ((None,) * 3, (None,) * 3, tuple(acc), yaw)
                 self.q_sp, self.thrust_sp = self.pos.thrust_to_attitude(acc, yaw)
                 return
             self._position_control(state, sp.position, sp.velocity, sp.acceleration, yaw,
@@ -154,6 +157,7 @@ class Simulation:
         idle = ap.landed and mode in _HOLD_MODES + (Mode.LAND,)
         if idle:
             self._pos_active = False
+            self.position_target = None
             self.thrust_sp = 0.0
             self.q_sp = state[2]
             self.rate.reset()
@@ -172,6 +176,7 @@ class Simulation:
                                    c.vel_down_max)
 
     def _position_control(self, state, pos_sp, vel_sp, acc_ff, yaw, up_max, down_max) -> None:
+        self.position_target = (pos_sp, vel_sp, acc_ff, yaw)
         if not self._pos_active:
             self.pos.reset()
             self._pos_active = True
@@ -185,6 +190,7 @@ class Simulation:
         self.dyn.set_motors(self.motor_cmd)
         self.rate.reset()
         self._pos_active = False
+        self.position_target = None
 
     # -- inspection -----------------------------------------------------------------------------
     def truth(self) -> dict:

@@ -35,6 +35,8 @@ STREAMS = {
     "sys_status": M.MAVLINK_MSG_ID_SYS_STATUS,
     "extended_sys_state": M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
     "battery_status": M.MAVLINK_MSG_ID_BATTERY_STATUS,
+    "attitude_target": M.MAVLINK_MSG_ID_ATTITUDE_TARGET,
+    "position_target_local_ned": M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED,
     "counters": M.MAVLINK_MSG_ID_NAMED_VALUE_INT,
 }
 POSE_STREAMS = ("attitude_quaternion", "local_position_ned", "odometry")
@@ -66,9 +68,13 @@ PARAMS = ("SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE", "COM_OF_LOSS_T"
           "COM_DISARM_PRFLT", "COM_FAIL_ACT_T", "MIS_TAKEOFF_ALT", "MPC_TKO_SPEED", "MPC_LAND_SPEED",
           "MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P", "MC_ROLLRATE_P", "MC_ROLLRATE_I",
           "MC_ROLLRATE_D", "MC_PITCHRATE_P", "MC_PITCHRATE_I", "MC_PITCHRATE_D", "SIH_MASS",
-          "SIH_T_MAX", "SIH_Q_MAX", "SIH_L_ROLL", "SIH_T_TAU", "SIH_KDV", "SIH_KDW")
+          "SIH_T_MAX", "SIH_Q_MAX", "SIH_L_ROLL", "SIH_T_TAU", "SIH_KDV", "SIH_KDW", "MPC_USE_HTE")
 WRITABLE = {"COM_OF_LOSS_T", "COM_DISARM_LAND", "MIS_TAKEOFF_ALT", "MPC_LAND_SPEED"}
-INT_PARAMS = {"SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE"}
+INT_PARAMS = {"SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE", "MPC_USE_HTE"}
+# POSITION_TARGET_LOCAL_NED type_mask bits of (x, y, z), (vx, vy, vz), (afx, afy, afz), yaw
+_POS_BITS, _VEL_BITS, _ACC_BITS = (1, 2, 4), (8, 16, 32), (64, 128, 256)
+_YAW_BIT, _YAW_RATE_BIT = 1024, 2048
+_ATT_IGNORE_RATES, _ATT_IGNORE_ATTITUDE = 7, 128
 
 
 class Telemetry:
@@ -187,7 +193,45 @@ class Telemetry:
                                                 95, 0, M.MAV_BATTERY_CHARGE_STATE_OK, [0, 0, 0, 0],
                                                 0, 0)
 
+    def attitude_target(self):
+        """What the stub's own controllers command (PX4's vehicle_attitude_setpoint): in hold
+        modes the position loop's attitude and thrust (the hover thrust when hovering), in
+        OFFBOARD the setpoint echo; body rates from the attitude loop."""
+        sim = self.sim
+        r = sim.direct_rates if sim.direct_rates is not None else sim.rate_sp
+        mask = _ATT_IGNORE_ATTITUDE if sim.direct_rates is not None else 0
+        return M.MAVLink_attitude_target_message(self.ms(), mask, list(sim.q_sp), float(r[0]),
+                                                 float(r[1]), float(r[2]), float(sim.thrust_sp))
+
+    def position_target_local_ned(self):
+        """The position loop's setpoint (PX4's trajectory_setpoint); fields it does not use are
+        zero with their type_mask bit set (all set while attitude is commanded directly)."""
+        target = self.sim.position_target
+        pos, vel, acc, yaw = target if target is not None else ((None,) * 3, (None,) * 3,
+                                                                (None,) * 3, None)
+        mask = _YAW_RATE_BIT
+        values = []
+        for vec, bits in ((pos, _POS_BITS), (vel or (None,) * 3, _VEL_BITS),
+                          (acc or (None,) * 3, _ACC_BITS)):
+            for v, bit in zip(vec, bits):
+                if v is None:
+                    mask |= bit
+                values.append(0.0 if v is None else float(v))
+        if yaw is None:
+            mask |= _YAW_BIT
+        return M.MAVLink_position_target_local_ned_message(
+            self.ms(), M.MAV_FRAME_LOCAL_NED, mask, *values, 0.0 if yaw is None else float(yaw),
+            0.0)
+
     # -- on request ---------------------------------------------------------------------------
+    def mission_count(self, target_system: int, target_component: int, mission_type: int):
+        """MISSION_COUNT of the (empty) mission; the argument list follows the dialect (pymavlink
+        2.4.50 has no ``opaque_id``, newer common.xml has)."""
+        if "opaque_id" in M.MAVLink_mission_count_message.fieldnames:
+            return M.MAVLink_mission_count_message(target_system, target_component, 0,
+                                                   mission_type, 0)
+        return M.MAVLink_mission_count_message(target_system, target_component, 0, mission_type)
+
     def autopilot_version(self):
         uid = 0x5354554200000000 + self.sysid
         return M.MAVLink_autopilot_version_message(_CAPABILITIES, PX4_VERSION, 0, 0, 0,
@@ -228,6 +272,8 @@ class Telemetry:
             "MC_PITCHRATE_I": c.rate_i[1], "MC_PITCHRATE_D": c.rate_d[1], "SIH_MASS": v.mass_kg,
             "SIH_T_MAX": v.max_thrust_n, "SIH_Q_MAX": v.max_torque_nm, "SIH_L_ROLL": v.arm_roll_m,
             "SIH_T_TAU": v.motor_tau_s, "SIH_KDV": v.drag_linear, "SIH_KDW": v.drag_angular,
+            # the frame's hover thrust is known, not estimated (PX4: 0 = use MPC_THR_HOVER)
+            "MPC_USE_HTE": 0,
         }
         return table.get(name)
 

@@ -82,7 +82,10 @@ async def test_offboard_refused_without_stream_then_accepted_with_one():
         assert ack.result == M.MAV_RESULT_TEMPORARILY_REJECTED
         ack = await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 7)
         assert ack.result == M.MAV_RESULT_UNSUPPORTED
-        assert (await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result == 1  # no stream
+        # no setpoint within COM_OF_LOSS_T (1 s): arming in OFFBOARD is refused
+        last = stub.sim.autopilot.setpoint_times[1]
+        assert await stub.wait_until(lambda s: s.time_s > last + 1.1, 5)
+        assert (await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result == 1
         await _stream(client, stub, 0.3)
         client.send(M.MAVLink_command_int_message(1, 1, 0, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0,
                                                   1, 0, 0, 0, 0, 0, 0))
