@@ -76,6 +76,12 @@ class Dynamics:
         self._wind_t = t
         self._apply_wind()
 
+    def set_wind_mean(self, mean_ned) -> None:
+        """Change the steady wind (m/s, NED) from now on, e.g. a gust front in a test."""
+        self.wind.mean = np.array(mean_ned, dtype=float).reshape(3)
+        self._wind = self.wind.wind_ned
+        self._apply_wind()
+
     def _apply_wind(self) -> None:
         w = self._wind
         k = self.params.drag_linear

@@ -5,7 +5,8 @@ Each NED axis of the gust is the first-order Dryden form (MIL-F-8785C, the longi
 own scale lengths ``L_u, L_v, L_w``), discretised exactly as a Gauss-Markov process:
 ``g[k+1] = a g[k] + sigma sqrt(1 - a^2) n[k]``, ``a = exp(-V dt / L)``, ``n ~ N(0, 1)``, so the
 stationary standard deviation is ``sigma`` whatever the step.  ``V`` is the vehicle's speed
-through the air, floored at ``airspeed_min`` (a hovering vehicle still sees gusts change).
+relative to the steady wind (not to the gust: a gust-dependent time constant would bias the
+mean), floored at ``airspeed_min`` (a vehicle drifting with the wind still sees gusts change).
 The vehicle feels the wind through its linear drag on the air-relative velocity (dynamics).
 """
 
@@ -50,7 +51,7 @@ class WindModel:
     def step(self, dt: float, vehicle_velocity_ned=(0.0, 0.0, 0.0)) -> np.ndarray:
         """Dryden first-order gust update over ``dt`` seconds; returns the wind (m/s, NED)."""
         if self.sigma > 0.0 and dt > 0.0:
-            air = np.asarray(vehicle_velocity_ned, dtype=float) - self.wind_ned
+            air = np.asarray(vehicle_velocity_ned, dtype=float) - self.mean
             speed = max(self.airspeed_min, float(np.linalg.norm(air)))
             a = np.exp(-speed * dt / self.lengths)
             self.gust = a * self.gust + self.sigma * np.sqrt(1.0 - a * a) * self.rng.normal(0.0, 1.0, 3)
