@@ -29,6 +29,7 @@ control:
   rate_i: [0.2, 0.2, 0.1]
   rate_d: [0.003, 0.003, 0.0]
   rate_int_lim: [0.3, 0.3, 0.3]
+  airmode: 0                           # MC_AIRMODE: 0 off (thrust never raised), 1 roll/pitch
   dgyro_cutoff_hz: 30.0                # IMU_DGYRO_CUTOFF
   pos_p: [0.95, 1.0]                   # MPC_XY_P, MPC_Z_P
   vel_p: [1.8, 4.0]                    # MPC_XY_VEL_P_ACC, MPC_Z_VEL_P_ACC

@@ -69,6 +69,7 @@ class ControlParams:
     rate_i: tuple[float, float, float] = (0.2, 0.2, 0.1)       # MC_*RATE_I
     rate_d: tuple[float, float, float] = (0.003, 0.003, 0.0)   # MC_*RATE_D
     rate_int_lim: tuple[float, float, float] = (0.3, 0.3, 0.3)  # MC_*_INT_LIM
+    airmode: int = field(default=0, metadata=_rng(0, 1))   # MC_AIRMODE: 0 off, 1 roll/pitch
     dgyro_cutoff_hz: float = field(default=30.0, metadata=_rng(1.0, 1000.0))  # IMU_DGYRO_CUTOFF
     pos_p: tuple[float, float] = (0.95, 1.0)                  # MPC_XY_P, MPC_Z_P
     vel_p: tuple[float, float] = (1.8, 4.0)                   # MPC_XY_VEL_P_ACC, MPC_Z_VEL_P_ACC

@@ -233,17 +233,22 @@ class RateController:
 
 
 class Mixer:
-    """Quad-x control allocation, PX4-normalized: u_i = T + 0.707(r, p terms) + yaw term."""
+    """Quad-x control allocation, PX4-normalized: u_i = T + 0.707(r, p terms) + yaw term.
+
+    Saturation as PX4's sequential desaturation: roll/pitch first scaled into the motor range,
+    then thrust lowered so no motor exceeds 1; a motor below 0 is handled by MC_AIRMODE:
+    0 (PX4's default) never raises thrust, roll/pitch are scaled down instead; 1 (roll/pitch
+    airmode) raises thrust to keep full roll/pitch authority.  Yaw is clipped last."""
 
     RP = 0.7071067811865476
 
-    def __init__(self):
+    def __init__(self, airmode: int = 0):
         # Per motor: roll coefficient (-y), pitch (+x), yaw (+spin), from ROTORS_FRD.
         self.coef = [(-sy * self.RP, sx * self.RP, spin) for sx, sy, spin in ROTORS_FRD]
+        self.airmode = airmode
 
     def mix(self, torque, thrust: float):
-        """Motor commands in [0, 1]; roll/pitch authority scaled, then thrust shifted, on
-        saturation (PX4 sequential desaturation, airmode off), yaw clipped last."""
+        """Motor commands in [0, 1] for normalized torque (roll, pitch, yaw) and thrust."""
         r, p, y = torque
         k = self.RP
         # motors 1..4 (ROTORS_FRD): roll -y, pitch +x, yaw +spin
@@ -258,8 +263,13 @@ class Mixer:
             a, b, c, d, lo, hi = a * s, b * s, c * s, d * s, lo * s, hi * s
         if thrust + hi > 1.0:
             thrust = 1.0 - hi
-        elif thrust + lo < 0.0 and thrust > 0.0:
-            thrust = min(-lo, 1.0 - hi)
+        elif thrust + lo < 0.0:
+            if self.airmode:
+                if thrust > 0.0:
+                    thrust = min(-lo, 1.0 - hi)
+            else:  # never raise thrust: shrink roll/pitch until the lowest motor sits at 0
+                s = max(0.0, thrust) / -lo
+                a, b, c, d = a * s, b * s, c * s, d * s
         u1 = thrust + a + y
         u2 = thrust + b + y
         u3 = thrust + c - y

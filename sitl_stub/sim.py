@@ -39,7 +39,7 @@ class Simulation:
         self.pos_div = max(1, round(rate_hz / POSITION_RATE_HZ))
         self.att = AttitudeController(c)
         self.rate = RateController(c, self.dt)
-        self.mixer = Mixer()
+        self.mixer = Mixer(c.airmode)
         self.pos = PositionController(c, self.hover, cfg.vehicle.gravity, self.dt * self.pos_div)
         self.autopilot = Autopilot(cfg.autopilot, self.hover)
         self.step_count = 0

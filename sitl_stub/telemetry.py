@@ -68,9 +68,10 @@ PARAMS = ("SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE", "COM_OF_LOSS_T"
           "COM_DISARM_PRFLT", "COM_FAIL_ACT_T", "MIS_TAKEOFF_ALT", "MPC_TKO_SPEED", "MPC_LAND_SPEED",
           "MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P", "MC_ROLLRATE_P", "MC_ROLLRATE_I",
           "MC_ROLLRATE_D", "MC_PITCHRATE_P", "MC_PITCHRATE_I", "MC_PITCHRATE_D", "SIH_MASS",
-          "SIH_T_MAX", "SIH_Q_MAX", "SIH_L_ROLL", "SIH_T_TAU", "SIH_KDV", "SIH_KDW", "MPC_USE_HTE")
+          "SIH_T_MAX", "SIH_Q_MAX", "SIH_L_ROLL", "SIH_T_TAU", "SIH_KDV", "SIH_KDW", "MPC_USE_HTE",
+          "MC_AIRMODE")
 WRITABLE = {"COM_OF_LOSS_T", "COM_DISARM_LAND", "MIS_TAKEOFF_ALT", "MPC_LAND_SPEED"}
-INT_PARAMS = {"SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE", "MPC_USE_HTE"}
+INT_PARAMS = {"SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE", "MPC_USE_HTE", "MC_AIRMODE"}
 # POSITION_TARGET_LOCAL_NED type_mask bits of (x, y, z), (vx, vy, vz), (afx, afy, afz), yaw
 _POS_BITS, _VEL_BITS, _ACC_BITS = (1, 2, 4), (8, 16, 32), (64, 128, 256)
 _YAW_BIT, _YAW_RATE_BIT = 1024, 2048
@@ -273,7 +274,7 @@ class Telemetry:
             "SIH_T_MAX": v.max_thrust_n, "SIH_Q_MAX": v.max_torque_nm, "SIH_L_ROLL": v.arm_roll_m,
             "SIH_T_TAU": v.motor_tau_s, "SIH_KDV": v.drag_linear, "SIH_KDW": v.drag_angular,
             # the frame's hover thrust is known, not estimated (PX4: 0 = use MPC_THR_HOVER)
-            "MPC_USE_HTE": 0,
+            "MPC_USE_HTE": 0, "MC_AIRMODE": c.airmode,
         }
         return table.get(name)
 

@@ -78,8 +78,9 @@ def test_each_frame_hovers_at_its_hover_thrust(name):
     assert dev < 0.05
 
 
-def test_mixer_saturates_at_zero_and_one_roll_pitch_first():
-    mix = Mixer().mix
+@pytest.mark.parametrize("airmode", [0, 1])
+def test_mixer_saturates_at_zero_and_one_roll_pitch_first(airmode):
+    mix = Mixer(airmode).mix
     for thrust in (0.0, 0.02, 0.5, 0.98, 1.0):
         for torque in ((0.0, 0.0, 0.0), (0.4, 0.0, 0.0), (-0.9, 0.6, 0.0), (0.2, 0.1, 0.3)):
             u = mix(torque, thrust)
@@ -89,9 +90,15 @@ def test_mixer_saturates_at_zero_and_one_roll_pitch_first():
     assert max(u) == pytest.approx(1.0)
     left, right = (u[1] + u[2]) / 2.0, (u[0] + u[3]) / 2.0     # motors 2, 3 left; 1, 4 right
     assert left - right == pytest.approx(2 * 0.7071 * 0.4, abs=1e-3)
-    # Near zero thrust, the motors never go negative and roll authority is kept.
+    # Near zero thrust the motors never go negative; MC_AIRMODE 0 (PX4's default) keeps the
+    # thrust and shrinks roll, 1 raises the thrust and keeps the full roll differential.
     u = mix((0.2, 0.0, 0.0), 0.02)
-    assert min(u) == pytest.approx(0.0) and (u[1] + u[2]) - (u[0] + u[3]) > 0.5
+    diff = (u[1] + u[2]) - (u[0] + u[3])
+    assert min(u) == pytest.approx(0.0) and diff > 0.0
+    if airmode:
+        assert diff == pytest.approx(4 * 0.7071 * 0.2, abs=1e-3) and sum(u) / 4 > 0.1
+    else:
+        assert sum(u) / 4 == pytest.approx(0.02) and diff < 4 * 0.7071 * 0.2 / 2
 
 
 @pytest.mark.parametrize("name", ["heavy_lift", "racer_5in"])
