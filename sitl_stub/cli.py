@@ -131,7 +131,8 @@ async def _serve(args, cfg, key) -> int:
     host, _ = stub.bind_addr
     remote = f"{stub.remote[0]}:{stub.remote[1]}" if stub.remote else "-"
     print(f"sitl-stub: {args.vehicle or args.airframe or 'sih_quadx'} (hover thrust "
-          f"{stub.sim.hover:.3f}), system {stub.sysid}, listening udp {host}:{stub.port}, sending to {remote}, "
+          f"{stub.sim.hover:.3f}), system {stub.sysid}, listening udp {host}:{stub.port}, "
+          f"sending to {remote}, "
           f"speed {args.speed:g}x{', lockstep' if args.lockstep else ''}"
           f"{', signed' if key else ''}", flush=True)
     try:

@@ -152,7 +152,8 @@ def sim_config_from_dict(data: dict[str, Any]) -> SimConfig:
     cfg = from_dict(SimConfig, data)
     for name, value in zip("uvw", cfg.disturbances.wind_gust_scale_m):
         if not value > 0.0:
-            raise ConfigError(f"disturbances.wind_gust_scale_m: L_{name} must be positive, got {value}")
+            raise ConfigError(f"disturbances.wind_gust_scale_m: L_{name} must be positive, "
+                              f"got {value}")
     for name, value in zip("ned", cfg.disturbances.wind_mean_ned):
         if not abs(value) <= 100.0:
             raise ConfigError(f"disturbances.wind_mean_ned: {name} must be within +-100 m/s, "

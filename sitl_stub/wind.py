@@ -54,5 +54,6 @@ class WindModel:
             air = np.asarray(vehicle_velocity_ned, dtype=float) - self.mean
             speed = max(self.airspeed_min, float(np.linalg.norm(air)))
             a = np.exp(-speed * dt / self.lengths)
-            self.gust = a * self.gust + self.sigma * np.sqrt(1.0 - a * a) * self.rng.normal(0.0, 1.0, 3)
+            noise = self.rng.normal(0.0, 1.0, 3)
+            self.gust = a * self.gust + self.sigma * np.sqrt(1.0 - a * a) * noise
         return self.wind_ned
