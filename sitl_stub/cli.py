@@ -118,6 +118,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _wind_text(d) -> str:
+    if not any(d.wind_mean_ned) and d.wind_gust_std <= 0.0:
+        return ""
+    n, e, down = d.wind_mean_ned
+    return f", wind {n:g},{e:g},{down:g} m/s NED, gusts sigma {d.wind_gust_std:g} m/s"
+
+
 async def _serve(args, cfg, key) -> int:
     from sitl_stub.server import StubServer
     stub = StubServer(cfg, url=args.url, instance=args.instance, speed=args.speed,
@@ -134,7 +141,7 @@ async def _serve(args, cfg, key) -> int:
           f"{stub.sim.hover:.3f}), system {stub.sysid}, listening udp {host}:{stub.port}, "
           f"sending to {remote}, "
           f"speed {args.speed:g}x{', lockstep' if args.lockstep else ''}"
-          f"{', signed' if key else ''}", flush=True)
+          f"{', signed' if key else ''}{_wind_text(cfg.disturbances)}", flush=True)
     try:
         while not stop.is_set():
             if stub.error is not None:

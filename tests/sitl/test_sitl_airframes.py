@@ -167,3 +167,12 @@ def test_cli_lists_airframes_and_refuses_bad_ones(tmp_path):
         r = _cli(*bad, "--duration", "0.1")
         assert r.returncode == 2, (bad, r.stdout, r.stderr)
         assert len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
+
+
+def test_cli_flies_the_chosen_frame_in_wind():
+    r = _cli("--airframe", "racer_5in", "--wind", "3,-1", "--gusts", "0.5", "--speed", "inf",
+             "--duration", "0.5", "--url", "udpin://127.0.0.1:0")
+    assert r.returncode == 0, r.stderr
+    first = r.stdout.splitlines()[0]
+    assert "racer_5in (hover thrust 0.100)" in first
+    assert "wind 3,-1,0 m/s NED, gusts sigma 0.5 m/s" in first
