@@ -42,7 +42,9 @@ def check_crs(crs_input, what: str) -> pyproj.CRS:
     except pyproj.exceptions.CRSError as exc:
         raise MapError(f"{what}: unknown CRS {str(crs_input)[:80]!r} ({exc})") from exc
     if not (crs.is_geographic or crs.is_projected):
-        raise MapError(f"{what}: CRS {crs.name!r} is neither geographic nor projected (need lat/lon, UTM, Web Mercator, ...)")
+        raise MapError(
+            f"{what}: CRS {crs.name!r} ({crs.type_name}) is neither geographic nor projected (need lat/lon, UTM, Web Mercator, ...)"
+        )
     ellipsoid = crs.ellipsoid
     if ellipsoid is None or not _EARTH_RADIUS_RANGE_M[0] <= ellipsoid.semi_major_metre <= _EARTH_RADIUS_RANGE_M[1]:
         raise MapError(f"{what}: CRS {crs.name!r} is not on the Earth (ellipsoid {getattr(ellipsoid, 'name', None)!r})")
@@ -76,9 +78,13 @@ def _georeference(src, what: str) -> tuple[pyproj.CRS, Affine]:
     return check_crs(src.crs.to_wkt(), what), transform
 
 
-def _read_band(src, band: int, max_cells: int, what: str) -> tuple[np.ndarray, int]:
+def _read_band(src, band: int | None, max_cells: int, what: str) -> tuple[np.ndarray, int]:
     if src.width * src.height > max_cells:
         raise MapError(f"{what}: {src.width}x{src.height} pixels is more than the {max_cells} allowed (max_cells)")
+    if band is None:
+        if src.count != 1:
+            raise MapError(f"{what}: {src.count} bands; say which one is the risk (band=1..{src.count})")
+        band = 1
     if not 1 <= band <= src.count:
         raise MapError(f"{what}: band {band} does not exist (the raster has {src.count} band(s))")
     if np.dtype(src.dtypes[band - 1]).kind == "c":
@@ -138,13 +144,15 @@ def load_geotiff(
     home: Home,
     *,
     require_home_inside: bool = True,
-    band: int = 1,
+    band: int | None = None,
     resolution_m: float | None = None,
     max_cells: int = DEFAULT_MAX_CELLS,
     max_projection_error_m: float | None = None,
     earth: EarthModel = "wgs84",
 ) -> tuple[GridMap, Placement]:
     """Read a GeoTIFF (any Earth CRS) as a ``GridMap`` in ``home``'s local NED frame.
+
+    ``band`` (1-based) may be left out for a single-band raster.
 
     ``max_projection_error_m`` defaults to half a cell; a map whose distortion exceeds it (far
     from home) is refused.

@@ -25,11 +25,13 @@ def load_georeferenced(
     require_home_inside: bool = True,
     max_cells: int = DEFAULT_MAX_CELLS,
     resolution_m: float | None = None,
+    max_projection_error_m: float | None = None,
     earth: EarthModel = "wgs84",
 ) -> tuple[UncertaintyMap, Placement]:
     """A map file placed in ``home``'s local NED frame, with how it was placed.
 
-    ``.tif``/``.tiff``: a ``GridMap`` (``max_cells``, ``resolution_m`` apply);
+    ``.tif``/``.tiff``: a single-band raster as a ``GridMap`` (``max_cells``, ``resolution_m``,
+    ``max_projection_error_m`` apply, see ``load_geotiff``);
     ``.geojson``/``.json``: a ``GaussianMixture``. Refused maps raise ``MapError``.
     """
     path = Path(path)
@@ -37,7 +39,7 @@ def load_georeferenced(
     if suffix in GEOTIFF_SUFFIXES:
         return load_geotiff(
             path, home, require_home_inside=require_home_inside, max_cells=max_cells,
-            resolution_m=resolution_m, earth=earth,
+            resolution_m=resolution_m, max_projection_error_m=max_projection_error_m, earth=earth,
         )
     if suffix in GEOJSON_SUFFIXES:
         return load_geojson(path, home, require_home_inside=require_home_inside, earth=earth)

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import rasterio
 import rasterio.errors
 from affine import Affine
+from rasterio.control import GroundControlPoint
 
 from companion.errors import InputError, MapError
 from companion.geo import Home, load_georeferenced, load_geotiff
@@ -47,11 +49,13 @@ def test_web_mercator_landmark(tmp_path):
     assert placement.resolution_m == pytest.approx(3.0 * np.cos(np.radians(HOME.lat_deg)), rel=0.01)
 
 
-def test_rotated_geotransform_is_handled(tmp_path):
-    path = landmark_raster(tmp_path / "rot.tif", UTM31N, pixel=(2.0, 2.0), angle_deg=25.0, shape=(400, 400), cell=(200, 300))
+@pytest.mark.parametrize("angle_deg, pixel", [(25.0, (2.0, 2.0)), (-70.0, (1.5, 2.5)), (0.0, (2.0, -2.0))])
+def test_rotated_or_south_up_geotransform_is_handled(tmp_path, angle_deg, pixel):
+    path = landmark_raster(tmp_path / "rot.tif", UTM31N, pixel=pixel, angle_deg=angle_deg, shape=(400, 400), cell=(200, 300))
     grid, placement = load_geotiff(path, HOME, require_home_inside=False)
     assert np.hypot(*(centroid(grid) - expected_ne(HOME, *LANDMARK))) < 0.5
-    assert placement.filled_cells > 0  # the rotated footprint leaves corners of the north/east box empty
+    if angle_deg:
+        assert placement.filled_cells > 0  # a rotated footprint leaves corners of the north/east box empty
 
 
 def test_map_without_home_refused_with_distance_then_accepted_with_flag(tmp_path):
@@ -77,14 +81,27 @@ def test_nodata_reads_as_zero_and_is_counted(tmp_path):
     data = np.full((50, 60), 2.0, np.float32)
     data[10:20, 5:9] = -9999.0
     lm = landmark_raster(tmp_path / "ref.tif", UTM31N, pixel=(2.0, 2.0))
-    import rasterio
-
     with rasterio.open(lm) as ref:
         transform = ref.transform
     path = write_raster(tmp_path / "nodata.tif", data, UTM31N, transform @ Affine.translation(100, 0), nodata=-9999.0)
     grid, placement = load_geotiff(path, HOME, require_home_inside=False)
     assert placement.nodata_cells == 40
     assert grid.values.min() == 0.0 and grid.values.max() == pytest.approx(2.0)
+
+
+def _gcp_only_raster(path):
+    gcps = [GroundControlPoint(0, 0, 2.98, 41.82), GroundControlPoint(0, 20, 2.99, 41.82), GroundControlPoint(20, 0, 2.98, 41.81)]
+    with rasterio.open(path, "w", driver="GTiff", width=20, height=20, count=1, dtype="float32", gcps=gcps, crs="EPSG:4326") as dst:
+        dst.write(np.ones((20, 20), np.float32), 1)
+    return path
+
+
+def _two_band_raster(path):
+    with rasterio.open(
+        path, "w", driver="GTiff", width=20, height=20, count=2, dtype="float32", crs=UTM31N, transform=Affine(2, 0, 5e5, 0, -2, 4.6e6)
+    ) as dst:
+        dst.write(np.ones((2, 20, 20), np.float32))
+    return path
 
 
 @pytest.mark.parametrize(
@@ -97,6 +114,10 @@ def test_nodata_reads_as_zero_and_is_counted(tmp_path):
         (lambda p: write_raster(p, np.ones((20, 20)), "+proj=longlat +R=3396190 +no_defs", Affine(1e-5, 0, 2.98, 0, -1e-5, 41.82)), "not on the Earth"),
         (lambda p: write_raster(p, np.ones((20, 20)), UTM31N, Affine(2, 0, 5e5, 0, 0, 4.6e6)), "degenerate"),
         (lambda p: p.write_bytes(b"this is not a tiff") and p, "not a readable GeoTIFF"),
+        (lambda p: write_raster(p, np.ones((20, 20)), "EPSG:4978", Affine(2, 0, 5e5, 0, -2, 4.6e6)), "Geocentric"),
+        (lambda p: write_raster(p, np.ones((20, 20)), 'LOCAL_CS["site",UNIT["metre",1]]', Affine(2, 0, 5e5, 0, -2, 4.6e6)), "neither geographic nor projected"),
+        (_gcp_only_raster, "ground control points only"),
+        (_two_band_raster, "2 bands"),
     ],
 )
 @pytest.mark.filterwarnings("ignore::rasterio.errors.NotGeoreferencedWarning")
