@@ -139,6 +139,22 @@ def _node_axis(lo: float, hi: float, res: float) -> np.ndarray:
     return res * np.arange(first, last + 1, dtype=float)
 
 
+def _sample_nodes(values, inverse: Affine, to_source, north, east) -> tuple[np.ndarray, int]:
+    """Values at the local nodes (north x east), and how many nodes fell outside the raster."""
+    grid = np.empty((north.size, east.size))
+    outside = 0
+    rows_per_chunk = max(1, _CHUNK // east.size)
+    for i0 in range(0, north.size, rows_per_chunk):
+        nn, ee = np.meshgrid(north[i0 : i0 + rows_per_chunk], east, indexing="ij")
+        x, y = to_source.transform(ee, nn)
+        col, row = inverse @ (np.asarray(x, float), np.asarray(y, float))
+        ok = np.isfinite(col) & np.isfinite(row)
+        sample, inside = bilinear_at_pixels(values, np.where(ok, col, -1.0), np.where(ok, row, -1.0))
+        grid[i0 : i0 + nn.shape[0]] = sample
+        outside += int((~inside).sum())
+    return grid, outside
+
+
 def load_geotiff(
     path,
     home: Home,
@@ -161,10 +177,16 @@ def load_geotiff(
     what = str(path)
     if resolution_m is not None and not (isinstance(resolution_m, (int, float)) and math.isfinite(resolution_m) and resolution_m > 0):
         raise MapError(f"{what}: resolution_m must be a positive number, got {resolution_m!r}")
+    for name, value in (("max_cells", max_cells), ("max_projection_error_m", max_projection_error_m)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0):
+            raise MapError(f"{what}: {name} must be a positive number, got {value!r}")
     frame = LocalFrame(home, earth)
     with _open(path) as src:
-        crs, transform = _georeference(src, what)
-        values, nodata_cells = _read_band(src, band, max_cells, what)
+        try:
+            crs, transform = _georeference(src, what)
+            values, nodata_cells = _read_band(src, band, max_cells, what)
+        except rasterio.errors.RasterioError as exc:
+            raise MapError(f"{what}: unreadable raster data ({str(exc).splitlines()[0][:120]})") from exc
         crs_name = src.crs.to_string()
         source_bounds = _source_bounds(transform, src.width, src.height)
     height, width = values.shape
@@ -182,40 +204,31 @@ def load_geotiff(
             f"{what}: {north.size}x{east.size} local cells of {res:.3g} m is more than the {max_cells} allowed"
             f" (max_cells); pass a larger resolution_m"
         )
-    k = int(math.floor(res / gsd + 1e-9))
-    if k >= 2:
-        values = block_average(values, k)
-        transform = transform @ Affine.scale(k)
-    inverse = ~transform
-    grid = np.empty((north.size, east.size))
-    outside = 0
-    rows_per_chunk = max(1, _CHUNK // east.size)
-    for i0 in range(0, north.size, rows_per_chunk):
-        nn, ee = np.meshgrid(north[i0 : i0 + rows_per_chunk], east, indexing="ij")
-        x, y = to_source.transform(ee, nn)
-        col, row = inverse @ (np.asarray(x, float), np.asarray(y, float))
-        ok = np.isfinite(col) & np.isfinite(row)
-        sample, inside = bilinear_at_pixels(values, np.where(ok, col, -1.0), np.where(ok, row, -1.0))
-        grid[i0 : i0 + nn.shape[0]] = sample
-        outside += int((~inside).sum())
-    try:
-        grid_map = GridMap(grid, (north[0], east[0]), res)
-    except MapError as exc:
-        raise MapError(f"{what}: {str(exc).removeprefix('grid map: ')}") from exc
-    distortion = frame.distortion(grid_map.bounds)
+    bounds = (float(north[0]), float(north[-1]), float(east[0]), float(east[-1]))
+    # Cheap refusals first: too far for the frame, or home outside the map.
+    distortion = frame.distortion(bounds)
     limit = 0.5 * res if max_projection_error_m is None else float(max_projection_error_m)
     if distortion.max_distance_error_m > limit:
         raise MapError(
             f"{what}: projection error {distortion.max_distance_error_m:.3g} m over the map exceeds"
             f" {limit:.3g} m (max_projection_error_m); the map is too far from home for a local frame"
         )
-    inside, distance = check_home_inside(what, grid_map.bounds, home, require_home_inside)
+    inside, distance = check_home_inside(what, bounds, home, require_home_inside)
+    k = int(math.floor(res / gsd + 1e-9))
+    if k >= 2:
+        values = block_average(values, k)
+        transform = transform @ Affine.scale(k)
+    grid, outside = _sample_nodes(values, ~transform, to_source, north, east)
+    try:
+        grid_map = GridMap(grid, (north[0], east[0]), res)
+    except MapError as exc:
+        raise MapError(f"{what}: {str(exc).removeprefix('grid map: ')}") from exc
     placement = Placement(
         path=what,
         home=home,
         crs=crs_name,
         source_bounds=source_bounds,  # type: ignore[arg-type]
-        local_bounds=tuple(float(b) for b in grid_map.bounds),  # type: ignore[arg-type]
+        local_bounds=bounds,
         resolution_m=res,
         max_projection_error_m=distortion.max_distance_error_m,
         max_area_scale_error=distortion.max_area_scale_error,

@@ -157,3 +157,19 @@ def test_far_map_refused_when_projection_error_exceeds_the_limit(tmp_path):
 def test_unknown_suffix_refused(tmp_path):
     with pytest.raises(MapError, match="unknown georeferenced map format"):
         load_georeferenced(tmp_path / "map.png", HOME)
+
+
+@pytest.mark.parametrize("kwargs, words", [({"resolution_m": -1.0}, "resolution_m"), ({"max_cells": 0}, "max_cells"), ({"max_projection_error_m": float("nan")}, "max_projection_error_m")])
+def test_bad_options_refused(tmp_path, kwargs, words):
+    path = landmark_raster(tmp_path / "utm.tif", UTM31N, pixel=(2.0, 2.0))
+    with pytest.raises(MapError, match=words):
+        load_geotiff(path, HOME, **kwargs)
+
+
+def test_all_nodata_raster_refused_naming_the_file(tmp_path):
+    lm = landmark_raster(tmp_path / "ref.tif", UTM31N, pixel=(2.0, 2.0))
+    with rasterio.open(lm) as ref:
+        transform = ref.transform
+    path = write_raster(tmp_path / "empty.tif", np.full((300, 320), -1.0), UTM31N, transform, nodata=-1.0)
+    with pytest.raises(MapError, match=r"empty.tif: total mass is zero"):
+        load_geotiff(path, HOME)
