@@ -16,7 +16,9 @@ centred on home, on the WGS84 ellipsoid, through pyproj. Why this one:
 The error actually incurred over a map's extent is measured, not assumed:
 ``LocalFrame.distortion`` compares planar distances in the frame with geodesic distances
 (``pyproj.Geod.inv`` on the frame's Earth model) between sample points spread over the map, and
-areas with the projection's areal scale factor. Down is ``alt0 - alt`` (altitudes above the same datum as home's).
+areas with the projection's areal scale factor. Down is ``alt0 - alt`` (altitudes above the same
+datum as home's; the Earth's curvature below the tangent plane, about rho^2 / 2R = 8 cm at 1 km,
+is not applied: PX4 does not apply it either).
 """
 
 from __future__ import annotations

@@ -25,7 +25,9 @@ def test_points_land_at_geodesic_distance_and_azimuth(dlat, dlon):
 
 def test_north_is_north_and_down_is_below_home():
     frame = LocalFrame(HOME)
-    ned = frame.geodetic_to_ned([HOME.lat_deg + 0.001, HOME.lat_deg], [HOME.lon_deg, HOME.lon_deg + 0.001], [HOME.alt_m - 5.0, HOME.alt_m + 30.0])
+    lat = [HOME.lat_deg + 0.001, HOME.lat_deg]
+    lon = [HOME.lon_deg, HOME.lon_deg + 0.001]
+    ned = frame.geodetic_to_ned(lat, lon, [HOME.alt_m - 5.0, HOME.alt_m + 30.0])
     assert ned.shape == (2, 3)
     assert ned[0, 0] > 100 and abs(ned[0, 1]) < 1e-6 and ned[0, 2] == pytest.approx(5.0)
     assert ned[1, 1] > 80 and abs(ned[1, 0]) < 0.01 and ned[1, 2] == pytest.approx(-30.0)
@@ -67,7 +69,9 @@ def test_distortion_is_negligible_at_field_scale_and_grows_far_from_home():
     assert far.max_distance_error_m > 100 * near.max_distance_error_m
 
 
-@pytest.mark.parametrize("args, words", [((float("nan"), 2.0), "lat_deg"), ((91.0, 2.0), "outside"), ((41.0, 200.0), "lon_deg"), ((41.0, 2.0, "x"), "alt_m")])
+@pytest.mark.parametrize(
+    "args, words", [((float("nan"), 2.0), "lat_deg"), ((91.0, 2.0), "outside"), ((41.0, 200.0), "lon_deg"), ((41.0, 2.0, "x"), "alt_m")]
+)
 def test_bad_home_refused(args, words):
     with pytest.raises(MapError, match=words):
         Home(*args)

@@ -15,6 +15,8 @@ from companion.geo import Home, load_georeferenced, load_geotiff
 from .conftest import HOME, LANDMARK, centroid, expected_ne, landmark_raster, write_raster
 
 UTM31N = "EPSG:32631"
+T = Affine(2, 0, 5e5, 0, -2, 4.6e6)
+MARS_T = Affine(1e-5, 0, 2.98, 0, -1e-5, 41.82)
 
 
 def test_utm_landmark_lands_within_half_a_metre(tmp_path):
@@ -91,14 +93,15 @@ def test_nodata_reads_as_zero_and_is_counted(tmp_path):
 
 def _gcp_only_raster(path):
     gcps = [GroundControlPoint(0, 0, 2.98, 41.82), GroundControlPoint(0, 20, 2.99, 41.82), GroundControlPoint(20, 0, 2.98, 41.81)]
-    with rasterio.open(path, "w", driver="GTiff", width=20, height=20, count=1, dtype="float32", gcps=gcps, crs="EPSG:4326") as dst:
+    profile = dict(driver="GTiff", width=20, height=20, count=1, dtype="float32", gcps=gcps, crs="EPSG:4326")
+    with rasterio.open(path, "w", **profile) as dst:
         dst.write(np.ones((20, 20), np.float32), 1)
     return path
 
 
 def _two_band_raster(path):
     with rasterio.open(
-        path, "w", driver="GTiff", width=20, height=20, count=2, dtype="float32", crs=UTM31N, transform=Affine(2, 0, 5e5, 0, -2, 4.6e6)
+        path, "w", driver="GTiff", width=20, height=20, count=2, dtype="float32", crs=UTM31N, transform=T
     ) as dst:
         dst.write(np.ones((2, 20, 20), np.float32))
     return path
@@ -109,13 +112,13 @@ def _two_band_raster(path):
     [
         (lambda p: write_raster(p, np.ones((20, 20)), None, Affine(2.0, 0, 500000, 0, -2.0, 4600000)), "no CRS"),
         (lambda p: write_raster(p, np.ones((20, 20)), UTM31N, Affine.identity()), "no geotransform"),
-        (lambda p: write_raster(p, np.where(np.eye(20) > 0, np.nan, 1.0), UTM31N, Affine(2, 0, 5e5, 0, -2, 4.6e6)), "no nodata value"),
-        (lambda p: write_raster(p, -np.ones((20, 20)), UTM31N, Affine(2, 0, 5e5, 0, -2, 4.6e6)), "negative value"),
-        (lambda p: write_raster(p, np.ones((20, 20)), "+proj=longlat +R=3396190 +no_defs", Affine(1e-5, 0, 2.98, 0, -1e-5, 41.82)), "not on the Earth"),
+        (lambda p: write_raster(p, np.where(np.eye(20) > 0, np.nan, 1.0), UTM31N, T), "no nodata value"),
+        (lambda p: write_raster(p, -np.ones((20, 20)), UTM31N, T), "negative value"),
+        (lambda p: write_raster(p, np.ones((20, 20)), "+proj=longlat +R=3396190 +no_defs", MARS_T), "not on the Earth"),
         (lambda p: write_raster(p, np.ones((20, 20)), UTM31N, Affine(2, 0, 5e5, 0, 0, 4.6e6)), "degenerate"),
         (lambda p: p.write_bytes(b"this is not a tiff") and p, "not a readable GeoTIFF"),
-        (lambda p: write_raster(p, np.ones((20, 20)), "EPSG:4978", Affine(2, 0, 5e5, 0, -2, 4.6e6)), "Geocentric"),
-        (lambda p: write_raster(p, np.ones((20, 20)), 'LOCAL_CS["site",UNIT["metre",1]]', Affine(2, 0, 5e5, 0, -2, 4.6e6)), "neither geographic nor projected"),
+        (lambda p: write_raster(p, np.ones((20, 20)), "EPSG:4978", T), "Geocentric"),
+        (lambda p: write_raster(p, np.ones((20, 20)), 'LOCAL_CS["site",UNIT["metre",1]]', T), "neither geographic nor projected"),
         (_gcp_only_raster, "ground control points only"),
         (_two_band_raster, "2 bands"),
     ],
@@ -159,7 +162,14 @@ def test_unknown_suffix_refused(tmp_path):
         load_georeferenced(tmp_path / "map.png", HOME)
 
 
-@pytest.mark.parametrize("kwargs, words", [({"resolution_m": -1.0}, "resolution_m"), ({"max_cells": 0}, "max_cells"), ({"max_projection_error_m": float("nan")}, "max_projection_error_m")])
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"resolution_m": -1.0}, "resolution_m"),
+        ({"max_cells": 0}, "max_cells"),
+        ({"max_projection_error_m": float("nan")}, "max_projection_error_m"),
+    ],
+)
 def test_bad_options_refused(tmp_path, kwargs, words):
     path = landmark_raster(tmp_path / "utm.tif", UTM31N, pixel=(2.0, 2.0))
     with pytest.raises(MapError, match=words):
