@@ -183,3 +183,11 @@ def test_all_nodata_raster_refused_naming_the_file(tmp_path):
     path = write_raster(tmp_path / "empty.tif", np.full((300, 320), -1.0), UTM31N, transform, nodata=-1.0)
     with pytest.raises(MapError, match=r"empty.tif: total mass is zero"):
         load_geotiff(path, HOME)
+
+
+def test_placement_summary_is_one_line_with_the_figures(tmp_path):
+    path = landmark_raster(tmp_path / "utm.tif", UTM31N, pixel=(2.0, 2.0))
+    _, placement = load_geotiff(path, HOME)
+    line = placement.summary()
+    assert "\n" not in line and line.startswith(str(path))
+    assert "EPSG:32631" in line and "2 m cells" in line and "contains home" in line and "projection error" in line
