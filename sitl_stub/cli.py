@@ -16,7 +16,7 @@ import math
 import signal
 import sys
 
-from companion.errors import InputError
+from mavwire.errors import InputError
 
 __all__ = ["main", "build_parser"]
 
@@ -104,7 +104,8 @@ async def _serve(args, cfg, key) -> int:
         await stub.stop()
     c = stub.counters
     drops = {k: v for k, v in c.items() if k in (
-        "malformed", "unknown_message", "foreign_target", "unsigned", "bad_signature", "replay",
+        "malformed", "unknown_message", "foreign_target", "unsigned", "bad_signature", "replayed",
+        "stale_stream",
         "nan_setpoint", "nonunit_quaternion", "bad_setpoint") and v}
     print(f"sitl-stub: stopped at t={stub.time_s:.2f} s, setpoints {c['setpoints']}, "
           f"commands {c['commands']}, dropped {drops or 'none'}"
@@ -117,7 +118,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         from sitl_stub.config import load_sim_config
-        from sitl_stub.signing import load_signing_key
+        from mavwire.keys import load_key_file as load_signing_key
         from sitl_stub.urls import resolve_endpoint
         cfg = load_sim_config(args.config)
         key = load_signing_key(args.signing_key) if args.signing_key else None

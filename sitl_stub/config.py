@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-from companion.config import ConfigError, from_dict
+from mavwire.typed_config import ConfigError, from_dict
 
 __all__ = [
     "ConfigError",

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from companion.errors import InputError
+from mavwire.errors import InputError
 from sitl_stub.autopilot import Mode
 
 __all__ = ["GroundTruthLog", "COLUMNS", "LOG_RATE_HZ"]

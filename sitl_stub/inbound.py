@@ -1,14 +1,16 @@
 """Edge validation of incoming MAVLink: framing, decoding, signing, target, setpoint values.
 
-``Inbound.frames(datagram)`` yields decoded pymavlink messages that passed every check and
+Framing, CRC, decoding and signing are the shared ``mavwire.codec`` parser's;
+``Inbound.frames(datagram)`` yields the decoded pymavlink messages that passed every check and
 counts everything refused in ``counters`` by reason (never raises):
 
 - ``malformed``: bytes that are not a frame, truncated frames, bad CRC, undecodable payload;
 - ``unknown_message``: a well-formed frame of a message id this dialect does not know;
 - ``foreign_target``: addressed to another system/component (setpoints need our exact system
   id, commands accept broadcast 0, like PX4's ``mavlink_receiver``);
-- ``unsigned`` / ``bad_signature`` / ``replay``: with a signing key, for setpoints and commands
-  (``PROTECTED``); a signed frame of any type with a bad signature is refused as well;
+- ``unsigned`` / ``bad_signature`` / ``replayed`` / ``stale_stream`` (``mavwire.signing.Refusal``):
+  with a signing key, setpoints and commands (``PROTECTED``) must be signed; a signed frame of
+  any type with a bad signature, an old stamp or from a stale stream is refused as well;
 - setpoint values (``setpoint_from``): ``nan_setpoint``, ``nonunit_quaternion``,
   ``bad_setpoint`` (thrust outside 0..1, unsupported frame, nothing usable, absurd values).
 """
@@ -16,111 +18,93 @@ counts everything refused in ``counters`` by reason (never raises):
 from __future__ import annotations
 
 import math
+import time
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from mavwire.codec import MavlinkCodec
+from mavwire.frames import unit_quaternion
+from mavwire.messages import PROTECTED, SETPOINTS
+from mavwire.signing import Refusal, SigningConfig
 from sitl_stub.autopilot import AttitudeSetpoint, PositionSetpoint
-from sitl_stub.signing import SignatureVerifier
 
 __all__ = ["Inbound", "DROP_REASONS", "PROTECTED"]
 
 M = mavlink2
-DROP_REASONS = ("malformed", "unknown_message", "foreign_target", "unsigned", "bad_signature",
-                "replay", "nan_setpoint", "nonunit_quaternion", "bad_setpoint")
-PROTECTED = {M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET, M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED,
-             M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT, M.MAVLINK_MSG_ID_COMMAND_LONG,
-             M.MAVLINK_MSG_ID_COMMAND_INT}
-SETPOINTS = {M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET, M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED,
-             M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT}
+DROP_REASONS = ("malformed", "unknown_message", "foreign_target",
+                *(r.value for r in Refusal), "nan_setpoint", "nonunit_quaternion",
+                "bad_setpoint")
+#: codec drop reasons that the stub counts under another name
+_AS = {"garbage": "malformed", "bad_header": "malformed", "truncated": "malformed",
+       "oversized": "malformed", "bad_crc": "malformed", "decode_error": "malformed"}
+_NOT_A_FRAME = ("garbage", "truncated", "bad_header")
 _POS_LIMIT_M = 1e5
 _VEL_LIMIT = 100.0
 _ACC_LIMIT = 100.0
 
 
 class Inbound:
-    """Parser + validator for one endpoint (our system id, optional signing key)."""
+    """Parser + validator for one endpoint (our system id, optional signing).
 
-    def __init__(self, system_id: int, component_id: int = 1, signing_key: bytes | None = None):
+    ``signing``: a ``SigningConfig`` or just the 32 key bytes (then setpoints and commands must
+    be signed, other ids may come unsigned). ``clock``: Unix seconds for signing stamps.
+    The codec (``self.codec``) also packs what the endpoint sends, so one signing state holds
+    both directions.
+    """
+
+    def __init__(self, system_id: int, component_id: int = 1,
+                 signing: SigningConfig | bytes | None = None, clock=time.time):
         self.sysid = system_id
         self.compid = component_id
-        self.mav = M.MAVLink(None, 0, 0)
-        self.verifier = SignatureVerifier(signing_key) if signing_key is not None else None
+        if isinstance(signing, (bytes, bytearray)):
+            signing = SigningConfig(signing, require_signed=PROTECTED)
+        self.codec = MavlinkCodec(system_id, component_id, signing, signing_clock=clock)
         self.counters = {k: 0 for k in DROP_REASONS}
         self.counters.update(frames=0, accepted=0)
+
+    @property
+    def verifier(self):
+        """The signature verifier, or None without signing."""
+        return self.codec.verifier
 
     def drop(self, reason: str) -> None:
         self.counters[reason] += 1
 
     def frames(self, data: bytes):
         """Decoded, checked messages of one datagram."""
-        n = len(data)
-        i = 0
-        while i < n:
-            b = data[i]
-            if b == 0xFD or b == 0xFE:
-                if n - i < (12 if b == 0xFD else 8):
-                    self.drop("malformed")
-                    return
-                plen = data[i + 1]
-                if b == 0xFD:
-                    flags = data[i + 2]
-                    length = 12 + plen + (13 if flags & 0x01 else 0)
-                    if flags & ~0x01:
-                        self.drop("malformed")
-                        i += 1
-                        continue
-                else:
-                    length = 8 + plen
-                if i + length > n:
-                    self.drop("malformed")
-                    return
-                frame = data[i:i + length]
-                i += length
-                self.counters["frames"] += 1
-                msg = self._decode(frame)
-                if msg is not None:
-                    self.counters["accepted"] += 1
-                    yield msg
-            else:
-                j = i + 1
-                while j < n and data[j] != 0xFD and data[j] != 0xFE:
-                    j += 1
-                self.drop("malformed")
-                i = j
+        items = self.codec.feed(data, datagram=True)
+        counters = self.counters
+        dropped = self.codec.dropped
+        if dropped:
+            for reason, n in dropped.items():
+                counters[_AS.get(reason, reason)] += n
+                if reason not in _NOT_A_FRAME:
+                    counters["frames"] += n
+            dropped.clear()
+        counters["frames"] += len(items)
+        signing = self.codec.session is not None
+        for msg, frame in items:
+            if signing:
+                # Only a frame whose signature checked out may steer the endpoint (reply address).
+                msg._authenticated = bool(frame[0] == 0xFD and frame[2] & 0x01)
+            if self._for_us(msg):
+                counters["accepted"] += 1
+                yield msg
 
-    def _decode(self, frame: bytes):
-        if frame[0] == 0xFD:
-            msgid = frame[7] | (frame[8] << 8) | (frame[9] << 16)
-        else:
-            msgid = frame[5]
-        if msgid not in M.mavlink_map:
-            self.drop("unknown_message")
-            return None
-        try:
-            msg = self.mav.decode(bytearray(frame))
-        except Exception:  # pymavlink raises MAVError, struct.error, ... on bad bytes
-            self.drop("malformed")
-            return None
-        if self.verifier is not None:
-            signed = frame[0] == 0xFD and frame[2] & 0x01
-            if msgid in PROTECTED or signed:
-                reason = self.verifier.check(frame)
-                if reason is not None:
-                    self.drop(reason)
-                    return None
-            # Only a frame whose signature checked out may steer the endpoint (reply address).
-            msg._authenticated = bool(signed)
+    def _for_us(self, msg) -> bool:
         ts = getattr(msg, "target_system", None)
-        if ts is not None:
-            tc = getattr(msg, "target_component", 0)
-            if msgid in SETPOINTS:
-                ok = ts == self.sysid and tc in (0, self.compid)
-            else:
-                ok = ts in (0, self.sysid) and tc in (0, self.compid)
-            if not ok and msgid != M.MAVLINK_MSG_ID_TIMESYNC:
-                self.drop("foreign_target")
-                return None
-        return msg
+        if ts is None:
+            return True
+        msgid = msg.get_msgId()
+        tc = getattr(msg, "target_component", 0)
+        if msgid in SETPOINTS:
+            ok = ts == self.sysid and tc in (0, self.compid)
+        else:
+            ok = ts in (0, self.sysid) and tc in (0, self.compid)
+        if not ok and msgid != M.MAVLINK_MSG_ID_TIMESYNC:
+            self.drop("foreign_target")
+            return False
+        return True
 
     # -- setpoints ----------------------------------------------------------------------------
     def setpoint_from(self, msg, last_thrust: float, local_from_global, home_alt_m: float):
@@ -157,10 +141,9 @@ def _setpoint(msg, last_thrust, local_from_global, home_alt_m):
             q = tuple(msg.q)
             if not _finite(*q):
                 raise _Refused("nan_setpoint")
-            norm = math.sqrt(sum(c * c for c in q))
-            if abs(norm - 1.0) > 1e-3:
+            q = unit_quaternion(q)
+            if q is None:
                 raise _Refused("nonunit_quaternion")
-            q = tuple(c / norm for c in q)
         elif not all(mask & b for b in rate_bits):
             rates = []
             for bit, r in zip(rate_bits, rates_raw):

@@ -9,15 +9,15 @@ Usage in-process (tests, the companion's end-to-end tests)::
         stub.ground_truth()  # true NED state, mode, armed, landed
         await stub.wait_until(lambda s: s.armed, timeout=5.0)
 
-Defaults follow PX4 SITL instance ``I``: bind UDP ``14580 + I``, send to
-``127.0.0.1:14540 + I``, system id ``1 + I``, component 1; like PX4, replies go to the address
-the last valid frame came from.  One task runs the simulation: it steps the physics up to the
-next event (a telemetry message due, a 100 Hz log row), publishes, and sleeps as the clock says;
-datagrams are handled between events.  In lockstep, each published pose (LOCAL_POSITION_NED or
-ODOMETRY: the messages a companion ticks on) waits (bounded by
-``lockstep_timeout_s`` of wall time) for the next setpoint while a setpoint stream is alive; a
-timeout releases lockstep until the next setpoint arrives.  Outgoing frames are bundled into
-datagrams of up to ~1.4 kB (as PX4's UDP link does), flushed at the end of every event.
+Defaults follow PX4 SITL instance ``I``: bind UDP ``14580 + I``, send to ``127.0.0.1:14540 +
+I``, system id ``1 + I``, component 1; like PX4, replies go to the address the last valid frame
+came from.  One task runs the simulation: it steps the physics up to the next event (a telemetry
+message due, a 100 Hz log row), publishes, and sleeps as the clock says; datagrams are handled
+between events.  In lockstep, each published pose (LOCAL_POSITION_NED or ODOMETRY: what a
+companion ticks on) waits (at most ``lockstep_timeout_s`` of wall time) for the next setpoint
+while a setpoint stream is alive; a timeout releases lockstep until the next setpoint.  Outgoing
+frames are bundled into datagrams of up to ~1.4 kB (as PX4's UDP link does), flushed at the end
+of every event.  The shared ``mavwire`` codec frames, checks, signs and packs.
 """
 
 from __future__ import annotations
@@ -30,14 +30,15 @@ import time
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from companion.errors import InputError
+from mavwire.errors import InputError
+from mavwire.keys import load_key_file
+from mavwire.packing import FrameWriter
+from mavwire.signing import SigningConfig
 from sitl_stub.clock import Lockstep, SimClock
 from sitl_stub.commands import CommandHandler
 from sitl_stub.config import SimConfig, load_sim_config
-from sitl_stub.frames import FrameWriter
 from sitl_stub.groundtruth import LOG_RATE_HZ, GroundTruthLog
 from sitl_stub.inbound import Inbound
-from sitl_stub.signing import enable_outgoing_signing, load_signing_key
 from sitl_stub.sim import Simulation
 from sitl_stub.streams import StreamSchedule
 from sitl_stub.telemetry import LOCKSTEP_STREAMS, NAMED_COUNTERS, POSE_STREAMS, STREAMS, Telemetry
@@ -70,10 +71,12 @@ class StubServer:
 
     def __init__(self, config: SimConfig | str | None = None, url: str | None = None,
                  instance: int = 0, speed: float = 1.0, lockstep: bool = False,
-                 signing_key: bytes | str | None = None, *, log_path=None,
-                 bind_port: int | None = None,
-                 remote: tuple | None = None, bind_host: str | None = None,
-                 duration_s: float | None = None):
+                 signing_key: bytes | str | SigningConfig | None = None, *, log_path=None,
+                 bind_port: int | None = None, remote: tuple | None = None,
+                 bind_host: str | None = None, duration_s: float | None = None,
+                 signing_clock=time.time):
+        """``signing_key``: key bytes, a key file (state kept in ``<file>.state``) or a
+        ``SigningConfig``; ``signing_clock``: Unix seconds for signing stamps (tests)."""
         if not 0 <= instance <= 200:
             raise InputError(f"instance must be within 0..200, got {instance}")
         if not (speed > 0.0):
@@ -81,7 +84,7 @@ class StubServer:
         if isinstance(config, (str, os.PathLike)):
             config = load_sim_config(config)
         if isinstance(signing_key, (str, os.PathLike)):
-            signing_key = load_signing_key(signing_key)
+            signing_key = load_key_file(signing_key)
         self.cfg = config or SimConfig()
         self.instance = instance
         self.sysid = 1 + instance
@@ -90,13 +93,12 @@ class StubServer:
         self.remote = tuple(remote) if remote is not None else rem
         self.sim = Simulation(self.cfg)
         self.telemetry = Telemetry(self.sim, self.sysid)
-        self.inbound = Inbound(self.sysid, 1, signing_key)
-        self.mav = M.MAVLink(None, self.sysid, 1)
-        if signing_key is not None:
-            enable_outgoing_signing(self.mav, signing_key)
-            self._fast = {}
-        else:
-            self._fast = self.telemetry.fast_frames(FrameWriter(self.mav))
+        # One codec receives and sends: one signing state (``<key>.state``) for both ways.
+        self.inbound = Inbound(self.sysid, 1, signing_key, clock=signing_clock)
+        self.codec = self.inbound.codec
+        self.mav = self.codec.mav       # sequence number and ids shared with the fast packer
+        self._fast = {} if signing_key is not None else self.telemetry.fast_frames(
+            FrameWriter(self.mav))
         self.speed = speed
         self.duration_s = duration_s      # stop simulating at this sim time (None: never)
         self.clock = SimClock(speed)
@@ -106,14 +108,10 @@ class StubServer:
         self.log = GroundTruthLog(log_path) if log_path is not None else None
         rates = self.cfg.telemetry
         self.streams = StreamSchedule({n: getattr(rates, n) for n in STREAMS})
-        self.setpoints_received = 0
-        self.tx_errors = 0
-        self.pose_ticks = 0
-        self._sock = None
+        self.setpoints_received = self.tx_errors = self.pose_ticks = 0
+        self._sock = self._transport = self._task = None
         self._tx: list = []
         self._tx_len = 0
-        self._transport = None
-        self._task = None
         self._stopping = False
         self._last_hb_wall = 0.0
         self.error: BaseException | None = None
@@ -154,6 +152,7 @@ class StubServer:
         if self._transport is not None:
             self._transport.close()
             self._transport = None
+        self.codec.close()
         if self.log is not None:
             self.log.save(self.counters)
 
@@ -204,9 +203,8 @@ class StubServer:
         c["tx_errors"] = self.tx_errors
         c["pose_ticks"] = self.pose_ticks
         if self.lockstep is not None:
-            c["lockstep_waits"] = self.lockstep.waits
-            c["lockstep_timeouts"] = self.lockstep.timeouts
-            c["lockstep_stale"] = self.lockstep.stale
+            ls = self.lockstep
+            c.update(lockstep_waits=ls.waits, lockstep_timeouts=ls.timeouts, lockstep_stale=ls.stale)
         c.update({f"sent_{k}": v for k, v in self.streams.sent.items()})
         return c
 
@@ -228,10 +226,7 @@ class StubServer:
     # -- output ---------------------------------------------------------------------------------
     def send(self, msg) -> None:
         """Pack (and sign) ``msg`` and queue it for the current remote (see ``flush``)."""
-        mav = self.mav
-        buf = msg.pack(mav)
-        mav.seq = (mav.seq + 1) & 0xFF
-        self._queue(buf)
+        self._queue(self.codec.encode(msg))
 
     def _queue(self, frame: bytes) -> None:
         """Frames are bundled into datagrams of up to ~1.4 kB, as PX4's UDP link does."""

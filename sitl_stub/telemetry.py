@@ -41,7 +41,8 @@ POSE_STREAMS = ("attitude_quaternion", "local_position_ned", "odometry")
 LOCKSTEP_STREAMS = ("local_position_ned", "odometry")   # a companion ticks on these
 # drop counter -> NAMED_VALUE_INT name (10 chars max) of the "counters" stream
 NAMED_COUNTERS = {"malformed": "D_MALF", "foreign_target": "D_FOREIGN", "unsigned": "D_UNSIGN",
-                  "bad_signature": "D_BADSIG", "replay": "D_REPLAY", "nan_setpoint": "D_NAN",
+                  "bad_signature": "D_BADSIG", "replayed": "D_REPLAY", "stale_stream": "D_STALE",
+                  "nan_setpoint": "D_NAN",
                   "nonunit_quaternion": "D_NONUNIT", "bad_setpoint": "D_BADSP",
                   "unknown_message": "D_UNKNOWN"}
 

@@ -48,10 +48,10 @@ __all__ = ["add_arguments", "main", "fly", "Flight", "FaultRun", "VehicleWatch",
 
 #: stub counters that are refused frames (sitl_stub.inbound.DROP_REASONS)
 STUB_DROPS = ("malformed", "unknown_message", "foreign_target", "unsigned", "bad_signature",
-              "replay", "nan_setpoint", "nonunit_quaternion", "bad_setpoint")
+              "replayed", "stale_stream", "nan_setpoint", "nonunit_quaternion", "bad_setpoint")
 #: companion drop reasons that are refused input (not bookkeeping such as pose_overrun)
 COMPANION_DROPS = ("garbage", "bad_header", "truncated", "oversized", "unknown_message", "bad_crc",
-                   "decode_error", "unsigned", "bad_signature", "replayed", "other_system",
+                   "decode_error", "unsigned", "bad_signature", "replayed", "stale_stream", "other_system",
                    "invalid_position", "invalid_attitude", "out_of_order", "attitude_out_of_order",
                    "odometry_frame", "ack_not_for_us", "time_reset")
 _ARMED = 128

@@ -1,15 +1,15 @@
 """Errors of the MAVLink I/O package.
 
-``UrlError`` is bad outside input (a MAVLink URL typed by a user) and so an ``InputError``: the
-command line turns it into exit status 2 with one line. ``LinkError`` is a link that cannot be
-opened or was lost. ``CommandError`` is a command the autopilot refused or never acknowledged;
+``UrlError`` and ``SigningKeyError`` (from ``mavwire.errors``) are bad outside input and so
+``InputError``s: the command line turns them into exit status 2 with one line. ``LinkError``
+is a link that cannot be opened or was lost. ``CommandError`` is a command the autopilot refused or never acknowledged;
 it carries the MAVLink command id, the autopilot's ``MAV_RESULT`` (``None`` when no ack came)
 and the last STATUSTEXT the autopilot sent, if any.
 """
 
 from __future__ import annotations
 
-from companion.errors import InputError
+from mavwire.errors import SigningKeyError, UrlError
 
 __all__ = ["UrlError", "SigningKeyError", "LinkError", "CommandError", "MAV_RESULT_NAMES"]
 
@@ -26,14 +26,6 @@ MAV_RESULT_NAMES = {
     8: "COMMAND_INT_ONLY",
     9: "COMMAND_UNSUPPORTED_MAV_FRAME",
 }
-
-
-class UrlError(InputError):
-    """A MAVLink URL that cannot be used; the message names the URL and the problem."""
-
-
-class SigningKeyError(InputError):
-    """A MAVLink 2 signing key that is missing, unreadable or not 32 bytes."""
 
 
 class LinkError(RuntimeError):

@@ -29,10 +29,10 @@ import socket
 import time
 from typing import Any, Callable
 
-from companion.mavlink_io.codec import MavlinkCodec
 from companion.mavlink_io.errors import LinkError
-from companion.mavlink_io.signing import SigningConfig
-from companion.mavlink_io.urls import MavlinkUrl, parse_url
+from mavwire.codec import MavlinkCodec
+from mavwire.signing import SigningConfig
+from mavwire.urls import MavlinkUrl, parse_url
 
 __all__ = ["MavlinkTransport", "FrameObserver"]
 
@@ -303,6 +303,7 @@ class MavlinkTransport:
         if self.closed:
             return
         self.closed = True
+        self.codec.close()
         if self._udp is not None:
             self._udp.close()
         if self._stream is not None and self._stream.transport is not None:

@@ -66,8 +66,8 @@ def test_spoofed_frames_are_all_dropped_and_the_flight_is_unaffected(tmp_path, c
     stub = run.stub_counters
     assert stub["unsigned"] == forms["unsigned"]
     assert stub["bad_signature"] == forms["bad_signature"]
-    assert stub["replay"] == forms["replayed"]
-    assert stub["unsigned"] + stub["bad_signature"] + stub["replay"] == sent_to_vehicle
+    assert stub["replayed"] == forms["replayed"]
+    assert stub["unsigned"] + stub["bad_signature"] + stub["replayed"] == sent_to_vehicle
     # ... and none of them was obeyed: every setpoint and command the stub took was the companion's
     assert stub["setpoints"] == _companion_setpoints(run)
     assert stub["commands"] == run.report["link"]["commands_sent"]

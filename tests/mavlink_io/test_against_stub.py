@@ -90,7 +90,7 @@ async def test_signed_offboard_hop(backend):
     r = await _hop(backend, signing=True)
     assert 0.8 < r["altitude"] < 1.2
     assert r["stub"]["unsigned"] == 0 and r["stub"]["bad_signature"] == 0
-    assert r["stub"]["replay"] == 0
+    assert r["stub"]["replayed"] == 0
     assert r["drops"].get("unsigned", 0) == 0 and r["drops"].get("bad_signature", 0) == 0
 
 

@@ -47,10 +47,10 @@ def test_signed_accepted_unsigned_wrong_key_replayed_dropped():
     assert codec.dropped["unsigned"] == 1
     assert codec.feed(pack(signed_sender(OTHER), 4)) == []
     assert codec.dropped["bad_signature"] == 1
-    # A new stream stamped more than a minute in the past is a replay too.
+    # A new stream stamped more than a minute in the past is refused as stale.
     old = signed_sender(KEY, system=9, stamp=int((time.time() - 1420070400 - 120) * 100_000))
     assert codec.feed(pack(old, 5)) == []
-    assert codec.dropped["replayed"] == 2
+    assert codec.dropped["stale_stream"] == 1 and codec.dropped["replayed"] == 1
 
 
 def test_forged_future_timestamp_does_not_block_the_genuine_stream():

@@ -8,7 +8,7 @@ import time
 
 from pymavlink.dialects.v20 import common as M
 
-from sitl_stub.signing import enable_outgoing_signing
+from mavwire.signing import signing_timestamp_now
 
 
 def free_udp_port() -> int:
@@ -30,7 +30,9 @@ class RawClient:
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
         self.mav = M.MAVLink(None, sysid, compid)
         if key is not None:
-            enable_outgoing_signing(self.mav, key)
+            self.mav.signing.secret_key = bytes(key)
+            self.mav.signing.sign_outgoing = True
+            self.mav.signing.timestamp = signing_timestamp_now()
         self.parser = M.MAVLink(None)
         self.parser.robust_parsing = True
         self.target = None

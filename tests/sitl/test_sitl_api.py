@@ -27,7 +27,7 @@ async def test_positional_api_paths_and_ports(tmp_path, configs_dir):
         assert truth["position_ned"][2] == pytest.approx(-0.05, abs=0.01)
         assert truth["mode"] == "AUTO.LOITER" and not truth["armed"] and truth["landed"]
         assert set(stub.counters) >= {"malformed", "foreign_target", "unsigned", "bad_signature",
-                                      "replay", "nan_setpoint", "nonunit_quaternion", "setpoints",
+                                      "replayed", "stale_stream", "nan_setpoint", "nonunit_quaternion", "setpoints",
                                       "lockstep_waits"}
     client.close()
 

@@ -10,7 +10,8 @@ import time
 import numpy as np
 import pytest
 
-from sitl_stub.urls import UrlError, resolve_endpoint
+from mavwire.errors import UrlError
+from sitl_stub.urls import resolve_endpoint
 
 pytestmark = pytest.mark.timeout(60)
 

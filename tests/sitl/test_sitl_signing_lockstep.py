@@ -9,7 +9,8 @@ import pytest
 from pymavlink.dialects.v20 import common as M
 
 from sitl_stub.server import StubServer
-from sitl_stub.signing import SigningKeyError, load_signing_key
+from mavwire.errors import SigningKeyError
+from mavwire.keys import load_key_file as load_signing_key
 from sitl_helpers import RawClient
 
 pytestmark = pytest.mark.timeout(60)
@@ -56,7 +57,7 @@ async def test_signing_drops_unsigned_wrong_and_replayed_setpoints_and_commands(
         good.send_raw(frame)                                         # replay of the same bytes
         await asyncio.sleep(0.2)
         c = stub.counters
-        assert c["unsigned"] == 2 and c["bad_signature"] == 2 and c["replay"] == 1
+        assert c["unsigned"] == 2 and c["bad_signature"] == 2 and c["replayed"] == 1
         assert c["setpoints"] == 1 and not stub.armed
         # Unsigned non-critical traffic (heartbeat, timesync) is accepted, like PX4.
         unsigned.send(M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3))

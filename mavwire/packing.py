@@ -1,10 +1,10 @@
-"""Fast MAVLink 2 framing for the hot telemetry messages (pose at 50+ Hz, x100 real time).
+"""Fast MAVLink 2 packing of hot telemetry messages (pose at 50+ Hz, x100 real time).
 
 pymavlink builds a message object, sorts fields and runs its CRC per call (~15 us); here the
 payload is packed straight from wire-ordered values with the message class's own ``struct``
 (``unpacker``), trailing zeros are truncated as MAVLink 2 requires, and the CRC
 (CRC-16/MCRF4XX over header[1:] + payload + crc_extra) comes from ``fastcrc``.  Unsigned frames
-only: with a signing key the server uses pymavlink's signed packing instead.
+only: with a signing key, ``MavlinkCodec.encode`` (pymavlink's signed packing) is used instead.
 """
 
 from __future__ import annotations

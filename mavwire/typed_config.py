@@ -1,0 +1,141 @@
+"""Typed configuration helpers: frozen dataclasses built from (YAML) mappings.
+
+``from_dict(cls, data)`` builds the dataclass ``cls``: an unknown key, a value of the wrong type
+or outside the range declared in the field's metadata (``{"range": (lo, hi)}`` or
+``{"choices": ...}``) is a ``ConfigError`` naming the key (``planner.method``, ...). Nested
+dataclass fields take nested mappings. Used by the companion's and the stub's configs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from typing import Any, Callable, Literal
+
+from mavwire.errors import InputError
+
+__all__ = ["ConfigError", "from_dict", "Check"]
+
+
+class ConfigError(InputError):
+    """A configuration value is missing, unknown, of the wrong type or out of range."""
+
+
+#: A cross-field check: ``check(obj, prefix)`` raises ``ConfigError`` for a refused combination.
+Check = Callable[[Any, str], None]
+
+
+def _type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if origin is tuple:
+        args = typing.get_args(tp)
+        return f"a list of {len(args)} numbers"
+    return getattr(tp, "__name__", str(tp))
+
+
+def _convert(value: Any, tp: Any, key: str, check: Check | None) -> Any:
+    """Check ``value`` against the annotation ``tp``; return it in the field's type."""
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if value is None:
+            value = {}
+        if not isinstance(value, dict):
+            raise ConfigError(f"{key}: expected a mapping of settings, got {type(value).__name__}")
+        return from_dict(tp, value, prefix=key + ".", check=check)
+    if origin is Literal:
+        choices = typing.get_args(tp)
+        if value not in choices:
+            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _convert(value, arg, key, check)
+            except ConfigError as exc:
+                errors.append(str(exc))
+        raise ConfigError(errors[0] if errors else f"{key}: invalid value {value!r}")
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{key}[{i}]", check) for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {len(value)} values")
+        return tuple(_convert(v, a, f"{key}[{i}]", check) for i, (v, a) in enumerate(zip(value, args)))
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: expected a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f"{key}: expected a finite number, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: expected a string, got {value!r}")
+        return value
+    raise ConfigError(f"{key}: unsupported setting type {tp!r}")  # a bug in a dataclass, not input
+
+
+def _check_metadata(value: Any, meta: typing.Mapping, key: str) -> None:
+    if "choices" in meta and value not in meta["choices"]:
+        raise ConfigError(
+            f"{key}: expected one of {', '.join(map(str, meta['choices']))}, got {value!r}"
+        )
+    if "range" in meta:
+        lo, hi = meta["range"]
+        values = value if isinstance(value, tuple) else (value,)
+        for v in values:
+            if lo is not None and v < lo:
+                raise ConfigError(f"{key}: {v!r} is below the minimum {lo}")
+            if hi is not None and v > hi:
+                raise ConfigError(f"{key}: {v!r} is above the maximum {hi}")
+
+
+def from_dict(cls: type, data: typing.Mapping[str, Any], prefix: str = "",
+              check: Check | None = None) -> Any:
+    """Build the dataclass ``cls`` from a mapping, refusing unknown keys and wrong types.
+
+    ``check(obj, prefix)``, if given, is called on every dataclass built (nested ones too)
+    and raises ``ConfigError`` for a combination of values that is refused.
+    """
+    if not isinstance(data, typing.Mapping):
+        raise ConfigError(f"{prefix.rstrip('.') or 'config'}: expected a mapping")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(map(str, data)) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f"{prefix}{unknown[0]}: unknown setting (known: {', '.join(sorted(fields))})"
+        )
+    kwargs = {}
+    for name, value in data.items():
+        key = prefix + name
+        converted = _convert(value, hints[name], key, check)
+        _check_metadata(converted, fields[name].metadata, key)
+        kwargs[name] = converted
+    try:
+        obj = cls(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{prefix.rstrip('.') or 'config'}: {exc}") from exc
+    if check is not None:
+        check(obj, prefix)
+    return obj
