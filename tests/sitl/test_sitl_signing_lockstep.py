@@ -1,16 +1,20 @@
-"""MAVLink 2 signing at the stub's edge, and the lockstep clock with a client in the loop."""
+"""MAVLink 2 signing at the stub's edge (also across restarts), and the lockstep clock with a
+client in the loop."""
 
 from __future__ import annotations
 
 import asyncio
 import os
+import time
 
 import pytest
 from pymavlink.dialects.v20 import common as M
 
-from sitl_stub.server import StubServer
+from mavwire.codec import MavlinkCodec
 from mavwire.errors import SigningKeyError
-from mavwire.keys import load_key_file as load_signing_key
+from mavwire.keys import load_key_file
+from mavwire.signing import SigningConfig, signing_timestamp_now
+from sitl_stub.server import StubServer
 from sitl_helpers import RawClient
 
 pytestmark = pytest.mark.timeout(60)
@@ -25,12 +29,12 @@ def test_key_files_hex_or_raw(tmp_path):
     (tmp_path / "raw").write_bytes(key)
     (tmp_path / "hex").write_text(key.hex() + "\n")
     (tmp_path / "short").write_text("abcd")
-    assert load_signing_key(tmp_path / "raw") == key
-    assert load_signing_key(tmp_path / "hex") == key
+    assert load_key_file(tmp_path / "raw") == key
+    assert load_key_file(tmp_path / "hex") == key
     with pytest.raises(SigningKeyError, match="32 raw bytes or 64 hex"):
-        load_signing_key(tmp_path / "short")
+        load_key_file(tmp_path / "short")
     with pytest.raises(SigningKeyError, match="cannot read"):
-        load_signing_key(tmp_path / "missing")
+        load_key_file(tmp_path / "missing")
 
 
 async def test_signing_drops_unsigned_wrong_and_replayed_setpoints_and_commands():
@@ -122,6 +126,92 @@ async def test_lockstep_respects_the_speed_cap():
         advanced = stub.time_s - t_sim0
         assert 7.0 <= advanced <= 10.5            # answered every pose, paced at 10x
         assert stub.counters["lockstep_waits"] > 300
+    finally:
+        await stub.stop()
+        client.close()
+
+
+# ------------------------------------------------------------------ signing across restarts
+@pytest.fixture
+def key_file(tmp_path):
+    path = tmp_path / "stub.key"
+    path.write_text(os.urandom(32).hex() + "\n")
+    os.chmod(path, 0o600)
+    return path
+
+
+async def _recv_datagram(client: RawClient, timeout: float = 2.0) -> bytes:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            data, _ = client.sock.recvfrom(65536)
+            return data
+        except BlockingIOError:
+            await asyncio.sleep(0.005)
+    raise AssertionError("no datagram from the stub")
+
+
+async def test_signed_commands_captured_before_a_stub_restart_are_refused_after(key_file):
+    key = load_key_file(key_file)
+    client = RawClient(key=key)
+    stub = await StubServer(bind_port=0, remote=client.addr, speed=20.0,
+                            signing_key=str(key_file)).start()
+    captured = []
+    try:
+        client.target = ("127.0.0.1", stub.port)
+        for _ in range(10):
+            captured.append(client.send(_att()))
+        captured.append(client.send(M.MAVLink_command_long_message(
+            1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)))
+        assert await stub.wait_until(lambda s: s.counters["commands"] >= 1, 5.0)
+        assert stub.counters["setpoints"] == 10
+    finally:
+        await stub.stop()
+    assert key_file.with_name("stub.key.state").exists()
+    restarted = await StubServer(bind_port=0, remote=client.addr, speed=20.0,
+                                 signing_key=str(key_file)).start()
+    try:
+        client.target = ("127.0.0.1", restarted.port)
+        for frame in captured:
+            client.send_raw(frame)
+        assert await restarted.wait_until(lambda s: s.counters["replayed"] == len(captured), 5.0)
+        c = restarted.counters
+        assert c["setpoints"] == 0 and c["commands"] == 0 and not restarted.armed
+        # the genuine client goes on (its stamps are newer): accepted at once
+        client.send(_att())
+        assert await restarted.wait_until(lambda s: s.counters["setpoints"] == 1, 5.0)
+    finally:
+        await restarted.stop()
+        client.close()
+
+
+async def test_a_stub_that_ran_for_minutes_stamps_at_the_clock(key_file):
+    """Its clock jumps 3 minutes (a long run, faked): its stamps follow, so a companion started
+    now takes its frames at once (the old '+1 per frame' counter fell behind the clock)."""
+    offset = [0.0]
+
+    def clock() -> float:
+        return time.time() + offset[0]
+
+    client = RawClient()
+    stub = await StubServer(bind_port=0, remote=client.addr, speed=5.0,
+                            signing_key=str(key_file), signing_clock=clock).start()
+    try:
+        await _recv_datagram(client)
+        offset[0] = 180.0
+        floor = signing_timestamp_now(clock())
+        await asyncio.sleep(0.05)
+        while True:   # skip what was queued before the jump
+            data = await _recv_datagram(client)
+            if int.from_bytes(data[-12:-6], "little") >= floor:
+                break
+        companion = MavlinkCodec(245, 191, SigningConfig(load_key_file(key_file), persist=False),
+                                 signing_clock=clock)
+        later = await _recv_datagram(client)
+        got = companion.feed(later)
+        assert got and not companion.dropped, companion.dropped
+        for _msg, frame in got:
+            assert int.from_bytes(frame[-12:-6], "little") >= floor
     finally:
         await stub.stop()
         client.close()
