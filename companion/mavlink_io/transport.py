@@ -1,9 +1,16 @@
 """Asyncio MAVLink transport: UDP (datagram endpoint), TCP (stream), serial (non-blocking fd).
 
 ``await MavlinkTransport.open(url, ...)`` opens the link described by a ``MavlinkUrl`` (or a
-URL string). Received bytes go through ``MavlinkCodec`` (framing, CRC, signing checks, counted
-drops — nothing raises into the event loop) and each accepted message is handed to the
-message handler set with ``set_message_handler``. ``send(msg)`` packs and writes one message
+URL string). Received bytes go through ``mavwire``'s ``MavlinkCodec`` (framing, CRC, signing
+checks, counted drops — nothing raises into the event loop) and each accepted message is handed
+to the message handler set with ``set_message_handler`` (``handler(msg)``) and to the one set
+with ``set_timed_message_handler`` (``handler(msg, recv_kernel_ns, recv_monotonic_s)``).
+
+Receive time: UDP datagrams are read with ``recvmsg`` and the kernel's ``SO_TIMESTAMPNS``
+stamp (``mavwire.rxtime``): ``recv_kernel_ns`` is the Unix time in ns at which the datagram
+reached the socket, ``recv_monotonic_s`` the same instant on ``time.monotonic``'s scale. TCP,
+serial and systems without the option use the time of the read. The stamps of the datagram
+being delivered are also in ``rx_kernel_ns`` / ``rx_monotonic_s`` while its handlers run. ``send(msg)`` packs and writes one message
 without blocking; it returns ``False`` (and counts ``tx_no_peer``) when a listening link has
 not heard from its peer yet.
 
@@ -12,8 +19,9 @@ first datagram that carried a valid frame, and stays with it (``follow_peer=True
 the latest valid sender instead). Frames from other addresses are still parsed.
 
 Frame observers (``add_frame_observer(cb)``) are called as ``cb(direction, wall_time_s,
-frame)`` with ``direction`` ``"rx"`` or ``"tx"``, the Unix time in seconds and the raw frame,
-for every accepted incoming frame and every sent frame (what a ``.tlog`` records).
+frame)`` with ``direction`` ``"rx"`` or ``"tx"``, the Unix time in seconds (for ``rx`` the
+datagram's arrival at the socket) and the raw frame, for every accepted incoming frame (also
+those the codec's ``wanted`` fast path did not decode) and every sent frame (a ``.tlog``).
 
 Serial uses the POSIX tty directly (``termios`` raw mode, ``loop.add_reader``), so it needs
 no pyserial; it is not available on Windows.
@@ -31,6 +39,7 @@ from typing import Any, Callable
 
 from companion.mavlink_io.errors import LinkError
 from mavwire.codec import MavlinkCodec
+from mavwire.rxtime import DatagramReader
 from mavwire.signing import SigningConfig
 from mavwire.urls import MavlinkUrl, parse_url
 
@@ -40,18 +49,9 @@ log = logging.getLogger(__name__)
 
 FrameObserver = Callable[[str, float, bytes], None]
 MessageHandler = Callable[[Any], None]
-
-
-class _Udp(asyncio.DatagramProtocol):
-    def __init__(self, owner: "MavlinkTransport") -> None:
-        self.owner = owner
-
-    def datagram_received(self, data: bytes, addr: Any) -> None:
-        self.owner._on_datagram(data, addr)
-
-    def error_received(self, exc: Exception) -> None:
-        # ICMP port unreachable etc.: the peer is not there (yet); not fatal.
-        self.owner.counters["socket_errors"] += 1
+#: ``handler(msg, recv_kernel_ns, recv_monotonic_s)``
+TimedMessageHandler = Callable[[Any, int, float], None]
+_READS_PER_WAKEUP = 64
 
 
 class _Stream(asyncio.Protocol):
@@ -81,8 +81,13 @@ class MavlinkTransport:
         self.local_address: Any = None
         self.counters: collections.Counter[str] = collections.Counter()
         self._handler: MessageHandler | None = None
+        self._timed_handler: TimedMessageHandler | None = None
         self._observers: list[FrameObserver] = []
-        self._udp: asyncio.DatagramTransport | None = None
+        self._udp: socket.socket | None = None
+        self._reader: DatagramReader | None = None
+        self._udp_pending: collections.deque = collections.deque()
+        self.rx_kernel_ns = 0
+        self.rx_monotonic_s = 0.0
         self._stream: _Stream | None = None
         self._server: asyncio.AbstractServer | None = None
         self._fd: int | None = None
@@ -106,12 +111,9 @@ class MavlinkTransport:
         self._loop = asyncio.get_running_loop()
         try:
             if url.kind == "udpin":
-                self._udp, _ = await self._loop.create_datagram_endpoint(
-                    lambda: _Udp(self), local_addr=(url.host, url.port))
+                await self._open_udp(url.host, url.port)
             elif url.kind == "udpout":
-                self._udp, _ = await self._loop.create_datagram_endpoint(
-                    lambda: _Udp(self), remote_addr=None, local_addr=("0.0.0.0", 0)
-                    if ":" not in url.host else ("::", 0))
+                await self._open_udp("0.0.0.0" if ":" not in url.host else "::", 0)
                 self.peer = (url.host, url.port)
                 infos = await self._loop.getaddrinfo(
                     url.host, url.port, type=socket.SOCK_DGRAM,
@@ -128,10 +130,26 @@ class MavlinkTransport:
         except OSError as exc:
             raise LinkError(f"cannot open MAVLink link {url.text}: {exc.strerror or exc}") from exc
         if self._udp is not None:
-            self.local_address = self._udp.get_extra_info("sockname")
+            self.local_address = self._udp.getsockname()
         elif self._server is not None:
             self.local_address = self._server.sockets[0].getsockname()
         return self
+
+    async def _open_udp(self, host: str, port: int) -> None:
+        assert self._loop is not None
+        infos = await self._loop.getaddrinfo(host, port, type=socket.SOCK_DGRAM,
+                                             flags=socket.AI_PASSIVE)
+        family, _, _, _, addr = infos[0]
+        sock = socket.socket(family, socket.SOCK_DGRAM)
+        try:
+            sock.setblocking(False)
+            sock.bind(addr)
+        except OSError:
+            sock.close()
+            raise
+        self._udp = sock
+        self._reader = DatagramReader(sock)
+        self._loop.add_reader(sock.fileno(), self._on_udp_readable)
 
     def _open_serial(self, url: MavlinkUrl) -> None:
         import termios
@@ -160,6 +178,11 @@ class MavlinkTransport:
         """Call ``handler(msg)`` for every accepted incoming message (pymavlink object)."""
         self._handler = handler
 
+    def set_timed_message_handler(self, handler: TimedMessageHandler | None) -> None:
+        """Call ``handler(msg, recv_kernel_ns, recv_monotonic_s)`` for every accepted message:
+        when its datagram reached the socket (module docstring)."""
+        self._timed_handler = handler
+
     def add_frame_observer(self, observer: FrameObserver) -> None:
         """Call ``observer(direction, wall_time_s, frame)`` for each frame in and out."""
         self._observers.append(observer)
@@ -174,33 +197,63 @@ class MavlinkTransport:
         return self.codec.dropped
 
     # ------------------------------------------------------------------ receiving
-    def _on_datagram(self, data: bytes, addr: Any) -> None:
+    def _on_udp_readable(self) -> None:
+        reader = self._reader
+        assert reader is not None
+        for _ in range(_READS_PER_WAKEUP):
+            try:
+                data, addr, kernel_ns, mono = reader.read()
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                # ICMP port unreachable etc.: the peer is not there (yet); not fatal.
+                self.counters["socket_errors"] += 1
+                continue
+            self._on_datagram(data, addr, kernel_ns, mono)
+
+    def _on_datagram(self, data: bytes, addr: Any, kernel_ns: int | None = None,
+                     mono: float | None = None) -> None:
         self.counters["rx_datagrams"] += 1
         items = self.codec.feed(data, datagram=True)
         if items and self.url.kind == "udpin" and (
                 self.peer is None or (self.follow_peer and addr != self.peer)):
             self.peer = addr
-        self._deliver(items)
+        if kernel_ns is None or mono is None:
+            kernel_ns, mono = time.time_ns(), time.monotonic()
+        self._deliver(items, kernel_ns, mono)
 
     def _on_bytes(self, data: bytes) -> None:
-        self._deliver(self.codec.feed(data, datagram=False))
+        self._deliver(self.codec.feed(data, datagram=False), time.time_ns(), time.monotonic())
 
-    def _deliver(self, items: list) -> int:
-        if not items:
+    def _observe_rx(self, frame: bytes, wall_s: float) -> None:
+        for obs in self._observers:
+            try:
+                obs("rx", wall_s, frame)
+            except Exception:  # noqa: BLE001 - a logging failure must not stop the link
+                self.counters["observer_errors"] += 1
+                log.exception("frame observer failed")
+
+    def _deliver(self, items: list, kernel_ns: int, mono: float) -> int:
+        unread = self.codec.unread
+        if not items and not unread:
             return 0
-        observers = self._observers
-        now = time.time() if observers else 0.0
+        self.rx_kernel_ns, self.rx_monotonic_s = kernel_ns, mono
+        observing = bool(self._observers)
+        wall_s = kernel_ns * 1e-9
+        if observing:
+            for frame in unread:
+                self._observe_rx(frame, wall_s)
         for msg, frame in items:
-            for obs in observers:
+            if observing:
+                self._observe_rx(frame, wall_s)
+            for handler, timed in ((self._handler, False), (self._timed_handler, True)):
+                if handler is None:
+                    continue
                 try:
-                    obs("rx", now, frame)
-                except Exception:  # noqa: BLE001 - a logging failure must not stop the link
-                    self.counters["observer_errors"] += 1
-                    log.exception("frame observer failed")
-            handler = self._handler
-            if handler is not None:
-                try:
-                    handler(msg)
+                    if timed:
+                        handler(msg, kernel_ns, mono)
+                    else:
+                        handler(msg)
                 except Exception:  # noqa: BLE001 - keep the link alive; the bug is logged
                     self.counters["handler_errors"] += 1
                     log.exception("MAVLink message handler failed on %s", msg.get_type())
@@ -248,7 +301,7 @@ class MavlinkTransport:
             return False
         try:
             if self._udp is not None:
-                self._udp.sendto(frame, self.peer)
+                self._send_udp(frame)
             elif self._stream is not None and self._stream.transport is not None:
                 self._stream.transport.write(frame)
             elif self._fd is not None:
@@ -270,6 +323,30 @@ class MavlinkTransport:
                     self.counters["observer_errors"] += 1
                     log.exception("frame observer failed")
         return True
+
+    def _send_udp(self, frame: bytes) -> None:
+        assert self._udp is not None and self._loop is not None
+        if self._udp_pending:
+            self._udp_pending.append((frame, self.peer))
+            return
+        try:
+            self._udp.sendto(frame, self.peer)
+        except BlockingIOError:   # send buffer full: keep the order, send when writable
+            self._udp_pending.append((frame, self.peer))
+            self._loop.add_writer(self._udp.fileno(), self._flush_udp)
+
+    def _flush_udp(self) -> None:
+        assert self._udp is not None and self._loop is not None
+        while self._udp_pending:
+            frame, peer = self._udp_pending[0]
+            try:
+                self._udp.sendto(frame, peer)
+            except BlockingIOError:
+                return
+            except OSError:
+                self.counters["socket_errors"] += 1
+            self._udp_pending.popleft()
+        self._loop.remove_writer(self._udp.fileno())
 
     def _write_serial(self, frame: bytes) -> None:
         assert self._fd is not None and self._loop is not None
@@ -304,7 +381,10 @@ class MavlinkTransport:
             return
         self.closed = True
         self.codec.close()
-        if self._udp is not None:
+        if self._udp is not None and self._loop is not None:
+            self._loop.remove_reader(self._udp.fileno())
+            if self._udp_pending:
+                self._loop.remove_writer(self._udp.fileno())
             self._udp.close()
         if self._stream is not None and self._stream.transport is not None:
             self._stream.transport.close()

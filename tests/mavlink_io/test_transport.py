@@ -122,3 +122,64 @@ async def test_handler_exception_does_not_escape():
     finally:
         listen.close()
         out.close()
+
+
+async def test_udp_messages_carry_the_kernel_receive_time():
+    """Each message comes with the time its datagram reached the socket (SO_TIMESTAMPNS):
+    never later than its decode, and before it when the loop was busy meanwhile."""
+    import time
+
+    listen = await MavlinkTransport.open("udpin://127.0.0.1:0", 1, 191)
+    got, plain, tlog = [], [], []
+
+    def timed(msg, kernel_ns, mono_s):
+        got.append((msg.get_type(), kernel_ns, mono_s, time.time_ns(), time.monotonic()))
+
+    listen.set_timed_message_handler(timed)
+    listen.set_message_handler(plain.append)          # the existing callback still works
+    listen.add_frame_observer(lambda d, t, f: tlog.append((d, t)))
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sender = mav.MAVLink(None, 1, 1)
+    try:
+        assert listen._reader is not None and listen._reader.kernel   # Linux: kernel stamps on
+        sent_ns = time.time_ns()
+        tx.sendto(hb().pack(sender), listen.local_address)
+        time.sleep(0.05)          # the event loop is busy: the datagram waits in the socket
+        await until(lambda: got)
+        name, kernel_ns, mono_s, decoded_ns, decoded_mono = got[0]
+        assert name == "HEARTBEAT" and len(plain) == 1
+        assert sent_ns <= kernel_ns <= decoded_ns and mono_s <= decoded_mono
+        assert decoded_ns - kernel_ns >= 40_000_000          # the 50 ms it waited, not 0
+        assert decoded_mono - mono_s == pytest.approx((decoded_ns - kernel_ns) * 1e-9, abs=0.01)
+        assert tlog == [("rx", pytest.approx(kernel_ns * 1e-9, abs=1e-6))]   # .tlog: arrival
+        for i in range(200):
+            tx.sendto(hb().pack(sender), listen.local_address)
+        await until(lambda: len(got) == 201)
+        assert all(k <= d and m <= dm for _, k, m, d, dm in got)
+    finally:
+        tx.close()
+        listen.close()
+
+
+async def test_wanted_ids_skip_decoding_but_are_still_checked_and_logged():
+    listen = await MavlinkTransport.open("udpin://127.0.0.1:0", 1, 191)
+    listen.codec.wanted = frozenset({mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED})
+    got, tlog = [], []
+    listen.set_message_handler(got.append)
+    listen.add_frame_observer(lambda d, t, f: tlog.append(f))
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sender = mav.MAVLink(None, 1, 1)
+    try:
+        pose = mav.MAVLink_local_position_ned_message(5, 1, 2, 3, 0, 0, 0).pack(sender)
+        beat = hb().pack(sender)
+        bad = bytearray(hb().pack(sender))
+        bad[-1] ^= 0xFF                                   # CRC broken
+        tx.sendto(beat + pose + bytes(bad), listen.local_address)
+        await until(lambda: got)
+        await asyncio.sleep(0.02)
+        assert [m.get_type() for m in got] == ["LOCAL_POSITION_NED"]
+        assert tlog == [beat, pose]                      # both valid frames logged, in order
+        assert listen.codec.rx_unread == 1 and listen.dropped["bad_crc"] == 1
+    finally:
+        tx.close()
+        listen.close()
