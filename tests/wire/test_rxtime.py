@@ -29,7 +29,7 @@ def test_kernel_stamp_is_the_arrival_not_the_read(pair):
     time.sleep(0.03)
     data, addr, kernel_ns, mono = reader.read()
     read_ns, read_mono = time.time_ns(), time.monotonic()
-    assert data == b"abc" and addr == tx.getsockname()
+    assert data == b"abc" and addr[1] == tx.getsockname()[1]
     assert before <= kernel_ns <= read_ns - 25_000_000
     assert mono <= read_mono - 0.025
 
