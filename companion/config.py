@@ -15,10 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-
-from mavwire.typed_config import ConfigError
+from mavwire.typed_config import ConfigError, load_config_file
 from mavwire.typed_config import from_dict as _from_dict
+from mavwire.typed_config import value_range as _rng
 
 __all__ = [
     "ConfigError",
@@ -33,10 +32,6 @@ __all__ = [
 ]
 
 PLANNER_METHODS = ("Adaptive", "A+GD", "A+HB", "A+NE", "A+TM", "A+TRN")  # companion.planner.hybrid.METHODS
-
-
-def _rng(lo: float | None, hi: float | None) -> dict:
-    return {"range": (lo, hi)}
 
 
 @dataclass(frozen=True)
@@ -251,22 +246,4 @@ def load_config(path: str | Path | None = None) -> CompanionConfig:
     """Read a companion YAML config; ``None`` gives the defaults (thesis values)."""
     if path is None:
         return CompanionConfig()
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read config ({exc.strerror or exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not a text file ({exc.reason})") from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
-    try:
-        return from_dict(CompanionConfig, data)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
+    return load_config_file(path, lambda data: from_dict(CompanionConfig, data))

@@ -189,40 +189,36 @@ class MavlinkCodec:
                 continue
             frame = bytes(buf[pos:pos + flen])
             if wanted is not None and msg_id not in wanted and _mcrf4xx is not None:
+                msg = None          # nobody reads it: check the CRC, build no object
                 end = hlen + plen
-                crc = _mcrf4xx(frame[1:end] + bytes((msgtype.crc_extra,)))
-                if crc != frame[end] | (frame[end + 1] << 8):
+                if _mcrf4xx(frame[1:end] + bytes((msgtype.crc_extra,))) != \
+                        frame[end] | (frame[end + 1] << 8):
                     self.dropped["bad_crc"] += 1
                     pos += 1
                     continue
-                pos += flen
-                if session is not None:
-                    refused = session.check(frame, msg_id)
-                    if refused is not None:
-                        self.dropped[refused.value] += 1
-                        continue
-                self.rx_unread += 1
-                self.unread.append(frame)
-                continue
-            try:
-                msg = self._rx.decode(bytearray(frame))
-            except self._MAVError as exc:
-                reason = "bad_crc" if "CRC" in str(exc) else "decode_error"
-                self.dropped[reason] += 1
-                pos += 1
-                continue
-            except Exception:  # noqa: BLE001 - hostile input must never escape the parser
-                self.dropped["decode_error"] += 1
-                pos += 1
-                continue
+            else:
+                try:
+                    msg = self._rx.decode(bytearray(frame))
+                except self._MAVError as exc:
+                    self.dropped["bad_crc" if "CRC" in str(exc) else "decode_error"] += 1
+                    pos += 1
+                    continue
+                except Exception:  # noqa: BLE001 - hostile input must never escape the parser
+                    self.dropped["decode_error"] += 1
+                    pos += 1
+                    continue
             pos += flen
             if session is not None:
                 refused = session.check(frame, msg_id)
                 if refused is not None:
                     self.dropped[refused.value] += 1
                     continue
-            self.rx_frames += 1
-            out.append((msg, frame))
+            if msg is None:
+                self.rx_unread += 1
+                self.unread.append(frame)
+            else:
+                self.rx_frames += 1
+                out.append((msg, frame))
         if not datagram:
             del self._stream[:pos]
         return out

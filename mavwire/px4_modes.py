@@ -9,7 +9,7 @@ Names follow PX4/QGC: ``"POSCTL"``, ``"AUTO.LOITER"``, ``"OFFBOARD"``...; ``HOLD
 
 from __future__ import annotations
 
-__all__ = ["encode_px4_mode", "decode_px4_mode", "PX4_MODES"]
+__all__ = ["encode_px4_mode", "decode_px4_mode", "px4_custom_mode", "PX4_MODES"]
 
 _MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6,
          "STABILIZED": 7, "RATTITUDE": 8}
@@ -46,3 +46,9 @@ def decode_px4_mode(custom_mode: int) -> str:
     if name is None and main != 4 and main != 3:
         name = _NAMES.get((main, 0))
     return name if name is not None else f"UNKNOWN({main}.{sub})"
+
+
+def px4_custom_mode(name: str) -> int:
+    """SPEC §9: HEARTBEAT ``custom_mode`` word ``(main << 16) | (sub << 24)`` of a mode name."""
+    main, sub = encode_px4_mode(name)
+    return (main << 16) | (sub << 24)

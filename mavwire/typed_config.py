@@ -3,7 +3,9 @@
 ``from_dict(cls, data)`` builds the dataclass ``cls``: an unknown key, a value of the wrong type
 or outside the range declared in the field's metadata (``{"range": (lo, hi)}`` or
 ``{"choices": ...}``) is a ``ConfigError`` naming the key (``planner.method``, ...). Nested
-dataclass fields take nested mappings. Used by the companion's and the stub's configs.
+dataclass fields take nested mappings. ``load_config_file(path, build)`` reads a YAML file of
+sections and builds it, naming the file in every error. ``value_range(lo, hi)`` is the field
+metadata of a range. Used by the companion's and the stub's configs.
 """
 
 from __future__ import annotations
@@ -12,11 +14,16 @@ import dataclasses
 import math
 import types
 import typing
-from typing import Any, Callable, Literal
+from pathlib import Path
+from typing import Any, Callable, Literal, TypeVar
+
+import yaml
 
 from mavwire.errors import InputError
 
-__all__ = ["ConfigError", "from_dict", "Check"]
+__all__ = ["ConfigError", "from_dict", "Check", "value_range", "load_config_file"]
+
+T = TypeVar("T")
 
 
 class ConfigError(InputError):
@@ -25,6 +32,35 @@ class ConfigError(InputError):
 
 #: A cross-field check: ``check(obj, prefix)`` raises ``ConfigError`` for a refused combination.
 Check = Callable[[Any, str], None]
+
+
+def value_range(lo: float | None, hi: float | None) -> dict:
+    """Field metadata: the value (each value of a tuple) must be within [lo, hi] (None: open)."""
+    return {"range": (lo, hi)}
+
+
+def load_config_file(path: str | Path, build: Callable[[dict], T]) -> T:
+    """``build(mapping)`` of the YAML file ``path`` (empty file: ``{}``); ``ConfigError`` naming
+    the file if it cannot be read, is not YAML, not a mapping, or ``build`` refuses it."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read config ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text file ({exc.reason})") from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
+    try:
+        return build(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
 
 
 def _type_name(tp: Any) -> str:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from mavwire.px4_modes import encode_px4_mode, px4_custom_mode
 from sitl_stub.config import AutopilotParams
 
 __all__ = ["Mode", "MODES_BY_CUSTOM", "Autopilot", "AttitudeSetpoint", "PositionSetpoint",
@@ -38,14 +39,10 @@ class Mode:
     TAKEOFF = "AUTO.TAKEOFF"
     LOITER = "AUTO.LOITER"
     LAND = "AUTO.LAND"
-    CUSTOM = {ALTCTL: (2, 0), POSCTL: (3, 0), OFFBOARD: (6, 0), TAKEOFF: (4, 2), LOITER: (4, 3),
-              LAND: (4, 6)}
-
-    @staticmethod
-    def custom_mode(name: str) -> int:
-        """HEARTBEAT custom_mode word: (main << 16) | (sub << 24)."""
-        main, sub = Mode.CUSTOM[name]
-        return (main << 16) | (sub << 24)
+    #: the modes the stub flies, (main, sub) from the shared PX4 tables
+    CUSTOM = {name: encode_px4_mode(name) for name in (ALTCTL, POSCTL, OFFBOARD, TAKEOFF, LOITER,
+                                                       LAND)}
+    custom_mode = staticmethod(px4_custom_mode)    # HEARTBEAT word: (main << 16) | (sub << 24)
 
 
 MODES_BY_CUSTOM = {v: k for k, v in Mode.CUSTOM.items()}

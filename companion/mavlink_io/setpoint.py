@@ -14,6 +14,8 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+from mavwire.frames import euler_from_quat as quaternion_to_euler
+
 __all__ = ["SetpointLimits", "SetpointError", "check_attitude_setpoint", "quaternion_to_euler"]
 
 
@@ -71,12 +73,3 @@ def check_attitude_setpoint(q_wxyz: Sequence[float], thrust: float,
         raise SetpointError(f"thrust {thrust!r} is outside "
                             f"[{limits.thrust_min}, {limits.thrust_max}]")
     return (w, x, y, z), thrust
-
-
-def quaternion_to_euler(q: Sequence[float]) -> tuple[float, float, float]:
-    """(roll, pitch, yaw) in radians, ZYX (yaw-pitch-roll) convention, of a unit quaternion."""
-    w, x, y, z = q
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw

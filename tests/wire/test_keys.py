@@ -41,7 +41,7 @@ def test_raw_32_bytes(tmp_path):
 
 @pytest.mark.parametrize("size", [0, 31, 33, 63, 65, 5000])
 def test_wrong_sizes_are_refused_naming_the_file(tmp_path, size):
-    path = _write(tmp_path / f"key{size}", os.urandom(size))
+    path = _write(tmp_path / f"key{size}", b"k" * size)
     with pytest.raises(SigningKeyError, match=f"key{size}.*32 raw bytes or 64 hex digits"):
         load_key_file(path)
 
