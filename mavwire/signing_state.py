@@ -18,11 +18,15 @@ known to be old.
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import stat
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: two ends saving at once may lose a section
+    fcntl = None
 
 from mavwire.errors import SigningKeyError
 from mavwire.signing import Stream
@@ -111,7 +115,8 @@ class SigningState:
                    "incoming": {f"{a}:{b}:{c}": int(v) for (a, b, c), v in incoming.items()}}
         lock = os.open(f"{self.path}.lock", os.O_RDWR | os.O_CREAT, 0o600)
         try:
-            fcntl.flock(lock, fcntl.LOCK_EX)
+            if fcntl is not None:
+                fcntl.flock(lock, fcntl.LOCK_EX)
             try:
                 data = self._read_all()
             except SigningKeyError:
