@@ -92,6 +92,7 @@ def test_key_loading(tmp_path):
         load_key_env("K", {})
     cfg = signing_from_config(LinkConfig(signing_key_file=str(raw), signing_link_id=7))
     assert cfg is not None and cfg.link_id == 7 and KEY.hex() not in repr(cfg)
+    assert cfg.persisted_at == tmp_path / "raw.key.state"     # newest stamps kept beside the key
     assert signing_from_config(LinkConfig()) is None
 
 
