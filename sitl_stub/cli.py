@@ -18,7 +18,7 @@ import math
 import signal
 import sys
 
-from companion.errors import InputError
+from mavwire.errors import InputError
 
 __all__ = ["main", "build_parser"]
 
@@ -156,7 +156,8 @@ async def _serve(args, cfg, key) -> int:
         await stub.stop()
     c = stub.counters
     drops = {k: v for k, v in c.items() if k in (
-        "malformed", "unknown_message", "foreign_target", "unsigned", "bad_signature", "replay",
+        "malformed", "unknown_message", "foreign_target", "unsigned", "bad_signature", "replayed",
+        "stale_stream",
         "nan_setpoint", "nonunit_quaternion", "bad_setpoint") and v}
     print(f"sitl-stub: stopped at t={stub.time_s:.2f} s, setpoints {c['setpoints']}, "
           f"commands {c['commands']}, dropped {drops or 'none'}"
@@ -169,7 +170,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         from sitl_stub.config import load_sim_config
-        from sitl_stub.signing import load_signing_key
+        from mavwire.keys import load_key_file as load_signing_key
         from sitl_stub.urls import resolve_endpoint
         if args.list_airframes:
             from sitl_stub.bench import airframe_table, format_airframe_table
