@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from companion.config import ConfigError
+from mavwire.typed_config import ConfigError
 
 __all__ = ["DEFAULT_AIRFRAME", "Airframe", "airframe_names", "load_airframe", "read_vehicle_file"]
 
