@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from companion.config import PlannerConfig
-from companion.map_io import load_map
+from companion.maps import load_map
 from companion.maps import GaussianMixture
 from companion.planner.waypoints import WaypointGenerator
 

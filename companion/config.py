@@ -18,9 +18,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-
 from companion.errors import InputError
+from companion.maps.limits import MapLimits
+from companion.safefile import short
+from companion.yamlsafe import YamlLimits, load_yaml_file
 
 __all__ = [
     "ConfigError",
@@ -31,6 +32,7 @@ __all__ = [
     "LinkConfig",
     "CompanionConfig",
     "load_config",
+    "load_config_dict",
     "from_dict",
 ]
 
@@ -45,6 +47,11 @@ def _rng(lo: float | None, hi: float | None) -> dict:
     return {"range": (lo, hi)}
 
 
+def _pos(hi: float | None) -> dict:
+    """A value that must be above 0 (0 would fail in the air) and at most ``hi``."""
+    return {"range": (0.0, hi), "above_min": True}
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """Chapter 2 and §3.3.1 settings (SPEC §3–5)."""
@@ -53,28 +60,28 @@ class PlannerConfig:
     method: str = field(default="A+HB", metadata={"choices": PLANNER_METHODS})
     adaptive_local: bool = True
     tol: float = field(default=1e-4, metadata=_rng(0.0, None))
-    max_iter: int = field(default=2000, metadata=_rng(1, None))
+    max_iter: int = field(default=2000, metadata=_rng(1, 1_000_000))
     # Adaptive step (Almeida & Silva, eq. 2.13).
     adaptive_a0: float = field(default=0.5, metadata=_rng(0.0, None))
     adaptive_up: float = field(default=1.05, metadata=_rng(1.0, None))
     adaptive_down: float = field(default=0.8, metadata=_rng(0.0, 1.0))
     # Supervisor second-difference step on a continuous map (SPEC §4); grids use their cell.
-    second_difference_step: float = field(default=0.1, metadata=_rng(0.0, None))
+    second_difference_step: float = field(default=0.1, metadata=_pos(100.0))
     # Waypoint state machine (SPEC §5).
     stall_distance_m: float = field(default=0.05, metadata=_rng(0.0, None))
-    fit_half_width_cells: int = field(default=5, metadata=_rng(1, None))
-    fit_cell_m: float = field(default=0.1, metadata=_rng(0.0, None))
-    spiral_speed: float = field(default=1.0, metadata=_rng(0.0, None))  # V_CLV
-    spiral_radius_step_m: float = field(default=2.0, metadata=_rng(0.0, None))  # Dr
+    fit_half_width_cells: int = field(default=5, metadata=_rng(1, 1000))
+    fit_cell_m: float = field(default=0.1, metadata=_pos(100.0))
+    spiral_speed: float = field(default=1.0, metadata=_pos(100.0))  # V_CLV
+    spiral_radius_step_m: float = field(default=2.0, metadata=_pos(1000.0))  # Dr
     exit_angle_deg: float = field(default=90.0, metadata=_rng(0.0, 180.0))
     exit_ratio: float = field(default=0.1, metadata=_rng(0.0, 1.0))
-    sensor_radius_m: float = field(default=1.0, metadata=_rng(0.0, None))
+    sensor_radius_m: float = field(default=1.0, metadata=_pos(100.0))
     # Waypoint spacing for flight (our choice, not the thesis's): an optimizer jump longer
     # than this is split into evenly spaced waypoints (0 = emit the raw iterates); iterates
     # closer than stall_distance_m to the last waypoint are not emitted.
     waypoint_spacing_m: float = field(default=1.0, metadata=_rng(0.0, None))
     # Optimizer iterations tried per next_waypoint() call before emitting the iterate anyway.
-    max_steps_per_waypoint: int = field(default=50, metadata=_rng(1, None))
+    max_steps_per_waypoint: int = field(default=50, metadata=_rng(1, 100_000))
     # Coverage mode only: an optimizer step longer than this is cut to it (halved further until
     # the residual increases) and the optimizer restarts there (0 = off). The residual map's
     # covered edges are steeper than the map's own peaks, so Table 2.1 steps (tuned to the
@@ -114,13 +121,13 @@ class FollowerConfig:
     them off and gives the plain law of eq. 3.36 with the speed profile of eq. 3.31.
     """
 
-    v_des: float = field(default=0.7, metadata=_rng(0.0, None))
+    v_des: float = field(default=0.7, metadata=_pos(50.0))
     sigmoid_c: float = 2.0
     curvature_gain: float = field(default=0.0, metadata=_rng(0.0, None))
     kp: tuple[float, float, float] = (5.5, 5.5, 4.5)
     ki: tuple[float, float, float] = (0.5, 0.5, 0.75)
     kv: tuple[float, float, float] = (2.0, 2.0, 1.0)
-    max_acceleration: float = field(default=3.0, metadata=_rng(0.0, None))
+    max_acceleration: float = field(default=3.0, metadata=_pos(100.0))
     max_tilt_deg: float = field(default=35.0, metadata=_rng(0.0, 89.0))
     thrust_min: float = field(default=0.05, metadata=_rng(0.0, 1.0))
     thrust_max: float = field(default=0.95, metadata=_rng(0.0, 1.0))
@@ -176,30 +183,30 @@ class MissionConfig:
     """What the flight does and when it ends."""
 
     altitude_m: float = field(default=1.0, metadata=_rng(0.05, 500.0))
-    duration_s: float = field(default=120.0, metadata=_rng(0.0, None))
+    duration_s: float = field(default=120.0, metadata=_pos(86_400.0))
     start_mode: Literal["takeoff", "airborne"] = "takeoff"
     # End the survey early once the trajectory score (fraction of the map's mass) reaches it; 0: off.
     target_score: float = field(default=0.0, metadata=_rng(0.0, 1.0))
     # How often the flown position is handed to the planner (coverage) and the estimator.
-    observe_period_s: float = field(default=0.1, metadata=_rng(0.0, None))
-    map_poll_period_s: float = field(default=0.5, metadata=_rng(0.01, None))
+    observe_period_s: float = field(default=0.1, metadata=_rng(0.0, 60.0))
+    map_poll_period_s: float = field(default=0.5, metadata=_rng(0.01, 3600.0))
     # The survey starts once the vehicle hovers within this distance of the start point.
     start_tolerance_m: float = field(default=0.1, metadata=_rng(0.0, None))
-    transit_timeout_s: float = field(default=120.0, metadata=_rng(0.0, None))  # vehicle seconds
+    transit_timeout_s: float = field(default=120.0, metadata=_pos(86_400.0))  # vehicle seconds
     # Phase timeouts, wall seconds.
-    takeoff_timeout_s: float = field(default=30.0, metadata=_rng(0.0, None))
-    land_timeout_s: float = field(default=60.0, metadata=_rng(0.0, None))
-    disarm_timeout_s: float = field(default=5.0, metadata=_rng(0.0, None))
+    takeoff_timeout_s: float = field(default=30.0, metadata=_pos(3600.0))
+    land_timeout_s: float = field(default=60.0, metadata=_pos(3600.0))
+    disarm_timeout_s: float = field(default=5.0, metadata=_pos(3600.0))
     # After a failsafe hold, how long to wait for the link before giving up on landing.
-    recovery_timeout_s: float = field(default=5.0, metadata=_rng(0.0, None))
+    recovery_timeout_s: float = field(default=5.0, metadata=_pos(3600.0))
 
 
 @dataclass(frozen=True)
 class VehicleConfig:
     """What the companion assumes about the airframe (PX4 SIH quadx by default, SPEC §9)."""
 
-    mass_kg: float = field(default=1.0, metadata=_rng(0.0, None))
-    hover_thrust: float = field(default=0.49, metadata=_rng(0.0, 1.0))
+    mass_kg: float = field(default=1.0, metadata=_pos(1000.0))
+    hover_thrust: float = field(default=0.49, metadata=_pos(1.0))
 
 
 @dataclass(frozen=True)
@@ -207,14 +214,14 @@ class LinkConfig:
     """MAVLink link settings."""
 
     backend: Literal["pymavlink", "mavsdk"] = "pymavlink"
-    heartbeat_timeout_s: float = field(default=3.0, metadata=_rng(0.0, None))
+    heartbeat_timeout_s: float = field(default=3.0, metadata=_pos(600.0))
     # 0.25 s: with the watchdog polling every 10 ms a blackout is caught within 0.3 s of wall time.
-    pose_timeout_s: float = field(default=0.25, metadata=_rng(0.0, None))
-    command_timeout_s: float = field(default=1.0, metadata=_rng(0.0, None))
-    command_retries: int = field(default=3, metadata=_rng(0, None))
+    pose_timeout_s: float = field(default=0.25, metadata=_rng(0.01, 60.0))
+    command_timeout_s: float = field(default=1.0, metadata=_pos(600.0))
+    command_retries: int = field(default=3, metadata=_rng(0, 100))
     # A command acked MAV_RESULT_IN_PROGRESS gets this long for its final ack.
-    command_in_progress_timeout_s: float = field(default=10.0, metadata=_rng(0.0, None))
-    connect_timeout_s: float = field(default=10.0, metadata=_rng(0.0, None))
+    command_in_progress_timeout_s: float = field(default=10.0, metadata=_pos(3600.0))
+    connect_timeout_s: float = field(default=10.0, metadata=_pos(3600.0))
     # Our MAVLink identity: an onboard computer (MAV_COMP_ID_ONBOARD_COMPUTER = 191).
     system_id: int = field(default=1, metadata=_rng(1, 255))
     component_id: int = field(default=191, metadata=_rng(1, 255))
@@ -241,6 +248,7 @@ class CompanionConfig:
     follower: FollowerConfig = field(default_factory=FollowerConfig)
     vehicle: VehicleConfig = field(default_factory=VehicleConfig)
     link: LinkConfig = field(default_factory=LinkConfig)
+    maps: MapLimits = field(default_factory=MapLimits)  # limits on every map read (companion.maps.limits)
 
 
 def _type_name(tp: Any) -> str:
@@ -265,7 +273,7 @@ def _convert(value: Any, tp: Any, key: str) -> Any:
     if origin is Literal:
         choices = typing.get_args(tp)
         if value not in choices:
-            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
+            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {short(value)}")
         return value
     if origin in (typing.Union, types.UnionType):
         args = typing.get_args(tp)
@@ -279,11 +287,11 @@ def _convert(value: Any, tp: Any, key: str) -> Any:
                 return _convert(value, arg, key)
             except ConfigError as exc:
                 errors.append(str(exc))
-        raise ConfigError(errors[0] if errors else f"{key}: invalid value {value!r}")
+        raise ConfigError(errors[0] if errors else f"{key}: invalid value {short(value)}")
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
+            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {short(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(v, args[0], f"{key}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
@@ -291,22 +299,22 @@ def _convert(value: Any, tp: Any, key: str) -> Any:
         return tuple(_convert(v, a, f"{key}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
     if tp is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+            raise ConfigError(f"{key}: expected true or false, got {short(value)}")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+            raise ConfigError(f"{key}: expected an integer, got {short(value)}")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{key}: expected a number, got {value!r}")
+            raise ConfigError(f"{key}: expected a number, got {short(value)}")
         value = float(value)
         if not math.isfinite(value):
-            raise ConfigError(f"{key}: expected a finite number, got {value!r}")
+            raise ConfigError(f"{key}: expected a finite number, got {short(value)}")
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{key}: expected a string, got {value!r}")
+            raise ConfigError(f"{key}: expected a string, got {short(value)}")
         return value
     raise ConfigError(f"{key}: unsupported setting type {tp!r}")  # a bug in a dataclass, not input
 
@@ -314,16 +322,18 @@ def _convert(value: Any, tp: Any, key: str) -> Any:
 def _check_metadata(value: Any, meta: typing.Mapping, key: str) -> None:
     if "choices" in meta and value not in meta["choices"]:
         raise ConfigError(
-            f"{key}: expected one of {', '.join(map(str, meta['choices']))}, got {value!r}"
+            f"{key}: expected one of {', '.join(map(str, meta['choices']))}, got {short(value)}"
         )
     if "range" in meta:
         lo, hi = meta["range"]
         values = value if isinstance(value, tuple) else (value,)
         for v in values:
+            if lo is not None and meta.get("above_min") and not v > lo:
+                raise ConfigError(f"{key}: {short(v)} must be above {lo}")
             if lo is not None and v < lo:
-                raise ConfigError(f"{key}: {v!r} is below the minimum {lo}")
+                raise ConfigError(f"{key}: {short(v)} is below the minimum {lo}")
             if hi is not None and v > hi:
-                raise ConfigError(f"{key}: {v!r} is above the maximum {hi}")
+                raise ConfigError(f"{key}: {short(v)} is above the maximum {hi}")
 
 
 def from_dict(cls: type, data: typing.Mapping[str, Any], prefix: str = "") -> Any:
@@ -335,7 +345,7 @@ def from_dict(cls: type, data: typing.Mapping[str, Any], prefix: str = "") -> An
     unknown = sorted(set(map(str, data)) - set(fields))
     if unknown:
         raise ConfigError(
-            f"{prefix}{unknown[0]}: unknown setting (known: {', '.join(sorted(fields))})"
+            f"{prefix}{unknown[0][:60]}: unknown setting (known: {', '.join(sorted(fields))})"
         )
     kwargs = {}
     for name, value in data.items():
@@ -356,26 +366,27 @@ def _check_consistency(obj: Any, prefix: str) -> None:
         raise ConfigError(f"{prefix}thrust_min: must be below thrust_max")
 
 
+CONFIG_YAML_LIMITS = YamlLimits(max_bytes=1024 * 1024)
+
+
+def load_config_dict(path: str | Path) -> dict:
+    """The sections of a companion YAML config, read with the bounded loader and validated
+    (``ConfigError`` naming the file and the key); an empty file is ``{}``."""
+    path = Path(path)
+    data, _ = load_yaml_file(path, str(path), CONFIG_YAML_LIMITS, ConfigError, kind="config")
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
+    try:
+        from_dict(CompanionConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    return data
+
+
 def load_config(path: str | Path | None = None) -> CompanionConfig:
     """Read a companion YAML config; ``None`` gives the defaults (thesis values)."""
     if path is None:
         return CompanionConfig()
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read config ({exc.strerror or exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not a text file ({exc.reason})") from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
-    try:
-        return from_dict(CompanionConfig, data)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
+    return from_dict(CompanionConfig, load_config_dict(path))

@@ -22,15 +22,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
-
 from companion.config import CompanionConfig, ConfigError, from_dict
 from companion.errors import InputError
-from companion.maps import GaussianMixture, random_mixture
-from companion.map_io import load_map
+from companion.maps import GaussianMixture, check_map, load_map, random_mixture
+from companion.safefile import short
+from companion.yamlsafe import YamlLimits, load_yaml_file
 
 __all__ = ["Scenario", "load_scenario", "builtin_path", "merge"]
 
+MAX_WAYPOINTS = 100_000
+SCENARIO_YAML_LIMITS = YamlLimits(max_bytes=4 * 1024 * 1024)
 _KEYS = {"name", "description", "start", "map", "random_map", "waypoints", "companion"}
 
 
@@ -62,60 +63,65 @@ def merge(base: dict, override: dict) -> dict:
 
 def _pair(value, what: str) -> np.ndarray:
     if not (isinstance(value, (list, tuple)) and len(value) == 2):
-        raise InputError(f"{what}: expected [north, east], got {value!r}")
+        raise InputError(f"{what}: expected [north, east], got {short(value)}")
     try:
         arr = np.array([float(v) for v in value])
     except (TypeError, ValueError):
-        raise InputError(f"{what}: expected two numbers, got {value!r}") from None
+        raise InputError(f"{what}: expected two numbers, got {short(value)}") from None
     if not np.all(np.isfinite(arr)):
-        raise InputError(f"{what}: not finite: {value!r}")
+        raise InputError(f"{what}: not finite: {short(value)}")
     return arr
 
 
 def _random_map(spec, what: str) -> GaussianMixture:
     if not isinstance(spec, dict):
         raise InputError(f"{what}: expected a mapping with seed, components, bounds")
-    unknown = set(spec) - {"seed", "components", "bounds"}
+    unknown = set(map(str, spec)) - {"seed", "components", "bounds"}
     if unknown:
-        raise InputError(f"{what}: unknown key {sorted(unknown)[0]!r}")
+        raise InputError(f"{what}: unknown key {short(sorted(unknown)[0])}")
     seed, n = spec.get("seed", 0), spec.get("components", 15)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InputError(f"{what}.seed: expected a non-negative integer, got {seed!r}")
+        raise InputError(f"{what}.seed: expected a non-negative integer, got {short(seed)}")
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 1000:
-        raise InputError(f"{what}.components: expected an integer in 1..1000, got {n!r}")
+        raise InputError(f"{what}.components: expected an integer in 1..1000, got {short(n)}")
     bounds = spec.get("bounds", [-15, 15, -15, 15])
+    if not (isinstance(bounds, list) and len(bounds) == 4
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in bounds)):
+        raise InputError(f"{what}.bounds: expected 4 numbers [north_min, north_max, east_min, east_max], got {short(bounds)}")
     gm = random_mixture(n, np.random.default_rng(seed))
     try:
-        return GaussianMixture(gm.weights, gm.means, gm.covariances, tuple(bounds))
-    except (InputError, TypeError, ValueError) as exc:
-        raise InputError(f"{what}.bounds: {exc}") from exc
+        return check_map(GaussianMixture(gm.weights, gm.means, gm.covariances, tuple(bounds)), f"{what}.bounds")
+    except InputError as exc:
+        raise InputError(f"{what}.bounds: {exc}") from None
 
 
 def load_scenario(path, base_config: dict | None = None) -> Scenario:
     """Read and validate a scenario file; ``base_config`` is the companion YAML as a dict."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such scenario file")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+    data, _ = load_yaml_file(path, str(path), SCENARIO_YAML_LIMITS, InputError, empty_ok=False, kind="scenario")
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a mapping (name, start, map | random_map | waypoints, companion)")
-    unknown = set(data) - _KEYS
+    unknown = set(map(str, data)) - _KEYS
     if unknown:
-        raise InputError(f"{path}: unknown key {sorted(unknown)[0]!r} (known: {', '.join(sorted(_KEYS))})")
+        raise InputError(f"{path}: unknown key {short(sorted(unknown)[0])} (known: {', '.join(sorted(_KEYS))})")
     sources = [k for k in ("map", "random_map", "waypoints") if k in data]
     if len(sources) != 1:
         raise InputError(f"{path}: give exactly one of map, random_map or waypoints (got {sources or 'none'})")
     where = str(path)
+    overrides = data.get("companion") or {}
+    if not isinstance(overrides, dict):
+        raise InputError(f"{where}: companion: expected a mapping of configuration sections")
+    try:
+        config = from_dict(CompanionConfig, merge(base_config or {}, overrides))
+    except ConfigError as exc:
+        raise InputError(f"{where}: companion.{exc}") from exc
     start = _pair(data["start"], f"{where}: start") if "start" in data else None
     umap = waypoints = None
     if "map" in data:
         if not isinstance(data["map"], str):
             raise InputError(f"{where}: map: expected a file name")
         try:
-            umap = load_map(path.parent / data["map"])
+            umap = load_map(path.parent / data["map"], config.maps)
         except InputError as exc:
             raise InputError(f"{where}: map: {exc}") from exc
     elif "random_map" in data:
@@ -124,14 +130,9 @@ def load_scenario(path, base_config: dict | None = None) -> Scenario:
         pts = data["waypoints"]
         if not isinstance(pts, list) or not pts:
             raise InputError(f"{where}: waypoints: expected a non-empty list of [north, east]")
+        if len(pts) > MAX_WAYPOINTS:
+            raise InputError(f"{where}: waypoints: {len(pts)} points is more than the {MAX_WAYPOINTS} allowed")
         waypoints = np.array([_pair(p, f"{where}: waypoints[{i}]") for i, p in enumerate(pts)])
-    overrides = data.get("companion") or {}
-    if not isinstance(overrides, dict):
-        raise InputError(f"{where}: companion: expected a mapping of configuration sections")
-    try:
-        config = from_dict(CompanionConfig, merge(base_config or {}, overrides))
-    except ConfigError as exc:
-        raise InputError(f"{where}: companion.{exc}") from exc
     name = data.get("name", path.stem)
     if not isinstance(name, str):
         raise InputError(f"{where}: name: expected a string")

@@ -8,7 +8,7 @@ import pytest
 
 from companion.errors import InputError, MapError
 from companion.maps import GaussianMixture, GridMap
-from companion.map_sources import EstimatorConfig, FileMapSource, SimulatedEstimator, check_map
+from companion.maps.sources import EstimatorConfig, FileMapSource, SimulatedEstimator, check_map
 
 MAP_A = """type: gaussian_mixture
 bounds: [-10, 10, -10, 10]

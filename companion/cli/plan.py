@@ -20,7 +20,7 @@ import numpy as np
 
 from companion.config import PlannerConfig, load_config
 from companion.errors import InputError
-from companion.map_io import load_map
+from companion.maps import load_map
 
 PROGRESS_EVERY = 200  # waypoints between progress lines on stderr
 MAX_WAYPOINTS = 200_000

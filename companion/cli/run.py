@@ -23,12 +23,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
-
-from companion.config import CompanionConfig, ConfigError, from_dict
+from companion.config import CompanionConfig, from_dict, load_config_dict
 from companion.errors import InputError
 from companion.logs.flightlog import FlightLog
-from companion.map_io import load_map
+from companion.maps import load_map
 from companion.scenario import builtin_path, load_scenario
 
 __all__ = ["add_arguments", "main", "prepare", "fly", "Prepared"]
@@ -75,24 +73,7 @@ def _parse_start(text: str) -> np.ndarray:
 
 
 def _config_dict(path: str | None) -> dict:
-    if path is None:
-        return {}
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: no such config file")
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from exc
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise InputError(f"{p}: expected a mapping of sections, got {type(data).__name__}")
-    try:
-        from_dict(CompanionConfig, data)
-    except ConfigError as exc:
-        raise InputError(f"{p}: {exc}") from exc
-    return data
+    return {} if path is None else load_config_dict(path)  # bounded YAML, values checked (ConfigError)
 
 
 def prepare(args: argparse.Namespace) -> Prepared:
@@ -110,7 +91,7 @@ def prepare(args: argparse.Namespace) -> Prepared:
         else:
             config = from_dict(CompanionConfig, base)
             map_path = Path(args.map) if args.map else builtin_path("maps", "default.yaml")
-            umap = load_map(map_path)
+            umap = load_map(map_path, config.maps)
             name = map_path.stem
     except MemoryError:  # e.g. a .npy header claiming a huge array: refuse, never a traceback
         raise InputError(f"{args.scenario or args.map}: map too large to load into memory") from None
@@ -154,13 +135,13 @@ def _map_source(prep: Prepared):
     if prep.umap is None:
         return None
     if prep.estimator:
-        from companion.map_sources import EstimatorConfig, SimulatedEstimator
+        from companion.maps.sources import EstimatorConfig, SimulatedEstimator
 
         return SimulatedEstimator(prep.umap, EstimatorConfig(sensor_radius_m=prep.config.planner.sensor_radius_m))
     if prep.map_path is not None:
-        from companion.map_sources import FileMapSource
+        from companion.maps.sources import FileMapSource
 
-        return FileMapSource(prep.map_path, initial=prep.umap)
+        return FileMapSource(prep.map_path, initial=prep.umap, limits=prep.config.maps)
     return None
 
 

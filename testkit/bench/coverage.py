@@ -30,7 +30,7 @@ import numpy as np
 
 from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower_length
 from companion.config import PlannerConfig
-from companion.map_io import load_map
+from companion.maps import load_map
 from companion.maps import GaussianMixture
 from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
 

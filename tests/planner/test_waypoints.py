@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from companion.config import PlannerConfig
-from companion.map_io import load_map
+from companion.maps import load_map
 from companion.maps import GaussianMixture, random_mixture
 from companion.planner import WaypointGenerator
 from companion.planner.waypoints import GLOBAL, LOCAL, SPIRAL, SPIRAL_FIT, Waypoint

@@ -1,142 +1,136 @@
 """Where new uncertainty maps come from in flight (the map source of DESIGN's diagram).
 
 Two sources with one interface: ``poll() -> new map or None``, ``current`` (the last map
-accepted), ``last_error`` (why the last candidate was refused, or None).
+accepted), ``last_error`` (why the last candidate was refused, or None). Each reports a map
+once per real change of content, never twice, never for a touch.
 
-* ``FileMapSource``: watches a map file (any format of ``companion.map_io``) and reloads it
-  when it changes. Producers should write atomically (write a temporary file, then rename);
-  a partially written or invalid file is refused with the reason kept in ``last_error``, and
-  the previous map stays current. This is the only class here that touches the file system.
+* ``FileMapSource``: watches a map file (any format of ``companion.maps.io``). The identity
+  (device, inode, size, mtime_ns) and SHA-256 of the file are recorded at load, so an unchanged
+  file, a touched file and a file refused before (remembered by digest, whatever the error)
+  cost one ``stat`` (and one bounded read on a touch) and are never parsed again. Reads are
+  bounded by ``MapLimits`` (regular files only, size, parse time, ...): ``poll()`` may take up
+  to ``parse_timeout_s`` plus a read, so call it from a worker thread, never the control tick.
+  Producers should write atomically (``companion map-publish``).
 * ``SimulatedEstimator``: closes the loop of the thesis's Fig. 1.3 without a real estimator.
   Fed the flown positions, after each period it publishes a ``GridMap`` in which uncertainty
   under the flown sensor footprint has dropped (detection with probability ``p_detect``) and
-  elsewhere relaxes back toward the prior. Pure numerics; time enters as an argument.
+  elsewhere relaxes back toward the prior; a period that changes nothing publishes nothing.
+  Pure numerics; time enters as an argument.
 
 Positions are (north, east) metres in the local NED frame; times are seconds of vehicle time.
-A map from either source is accepted only if it passes ``check_map`` (a bad map is refused and
-the previous one kept).
+A map from either source is accepted only if it passes ``check_map``.
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
-import os
-import zipfile
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from companion.errors import InputError, MapError
-from companion.maps import GaussianMixture, GridMap
+from companion.maps.checks import check_map
+from companion.maps.grid import GridMap
+from companion.maps.limits import MapLimits
+from companion.maps.mixture import GaussianMixture
+from companion.safefile import file_identity, read_regular_file
 
 __all__ = ["check_map", "FileMapSource", "EstimatorConfig", "SimulatedEstimator"]
 
-# What loading a bad file may raise besides MapError (which map_io raises for every case it knows).
-_LOAD_ERRORS = (InputError, OSError, ValueError, TypeError, KeyError, IndexError, EOFError, zipfile.BadZipFile)
-
-
-def check_map(candidate, what: str = "map"):
-    """Return ``candidate`` if it is a usable map, else raise ``MapError`` naming the problem.
-
-    A ``GridMap`` or ``GaussianMixture`` validated its values on construction; any other
-    object must offer ``value``, ``gradient`` and finite ``bounds``, and its value at the
-    centre of its bounds must be finite and >= 0."""
-    if isinstance(candidate, (GridMap, GaussianMixture)):
-        return candidate
-    for attr in ("value", "gradient", "bounds"):
-        if not hasattr(candidate, attr):
-            raise MapError(f"{what}: not a map (no {attr!r})")
-    b = np.asarray(candidate.bounds, dtype=float).reshape(-1)
-    if b.shape != (4,) or not np.all(np.isfinite(b)) or not (b[0] < b[1] and b[2] < b[3]):
-        raise MapError(f"{what}: bad bounds {candidate.bounds!r}")
-    v = float(np.asarray(candidate.value(np.array([(b[0] + b[1]) / 2, (b[2] + b[3]) / 2]))))
-    if not (math.isfinite(v) and v >= 0):
-        raise MapError(f"{what}: value {v} at the centre of its bounds")
-    return candidate
+_REMEMBERED_REFUSALS = 64  # digests of refused contents kept (oldest forgotten first)
 
 
 class FileMapSource:
-    """Reload a map file when it changes.
+    """Report a map file's content once per real change.
 
-    ``poll()`` compares the file's identity (inode, mtime, size) with the last one seen and,
-    if it changed, its SHA-256 with the last content seen: an unchanged file costs one
-    ``stat`` and is never parsed again. Changed content is parsed with ``loader`` (default
-    ``companion.map_io.load_map``) and read again afterwards; a file that changed while it
-    was being read is left for the next poll. A refused file (partial, invalid, missing)
-    sets ``last_error`` and keeps ``current``; the same bad content is not parsed again.
+    ``initial`` is the map flown at start: its ``file_stamp`` (set by ``load_map``) is taken
+    as seen, so the file it was read from is not an update; an ``initial`` map without a stamp
+    takes the file's current content as seen. ``loader(data, path, limits)`` parses the bytes
+    read (default ``companion.maps.io.parse_map``, which also runs ``check_map``).
 
-    Note: a ``.npy`` grid's bounds live in a YAML beside it, which is not watched; give
-    ``.npz`` or ``.csv`` grids (bounds inside) or YAML maps to a file source.
+    Note: a ``.npy`` grid's bounds live in a YAML beside it, and a ``type: grid`` YAML's data in
+    another file; only the named file is watched.
     """
 
-    def __init__(self, path, loader=None, initial=None):
+    def __init__(self, path, loader=None, initial=None, limits: MapLimits | None = None):
         self.path = Path(path)
+        self.limits = limits or MapLimits()
         if loader is None:
-            from companion.map_io import load_map as loader
-        self._load = loader
-        self.current = None if initial is None else check_map(initial, "initial map")
+            from companion.maps.io import parse_map as loader
+        self._parse = loader
+        self.current = None if initial is None else check_map(initial, "initial map", self.limits)
         self.last_error: str | None = None
         self.reloads = 0  # maps accepted from the file
-        self.refusals = 0  # candidates refused
-        self._stat_seen: tuple | None = None
-        self._hash_seen: str | None = None
+        self.refusals = 0  # candidates refused (each content once)
+        self._identity_seen: tuple | str | None = None  # identity of the last file looked at
+        self._digest_seen: str | None = None  # digest of the content of ``current``
+        self._refused: OrderedDict[str, str] = OrderedDict()  # digest -> why
+        if initial is not None:
+            self._adopt_initial(initial)
 
-    def _digest(self) -> str:
-        return hashlib.sha256(self.path.read_bytes()).hexdigest()
-
-    def _read_same(self, digest: str) -> bool:
-        try:
-            return self._digest() == digest
-        except OSError:
-            return False
+    def _adopt_initial(self, initial) -> None:
+        stamp = initial.file_stamp if isinstance(initial, (GridMap, GaussianMixture)) else None
+        if stamp is None:
+            try:
+                _, stamp = read_regular_file(self.path, self.limits.max_file_bytes, str(self.path), MapError)
+            except InputError:
+                return  # nothing readable there yet: the first readable content is an update
+        self._identity_seen, self._digest_seen = stamp.identity, stamp.sha256
 
     def _refuse(self, message: str) -> None:
         self.last_error = message
         self.refusals += 1
 
+    def _remember_refused(self, digest: str, message: str) -> None:
+        self._refused[digest] = message
+        while len(self._refused) > _REMEMBERED_REFUSALS:
+            self._refused.popitem(last=False)
+
     def poll(self):
         """A newly accepted map, or None (unchanged, or refused: see ``last_error``)."""
         try:
-            st = os.stat(self.path)
+            ident = file_identity(self.path)
         except OSError as exc:
-            if self._stat_seen != "missing":
-                self._stat_seen = "missing"
+            if self._identity_seen != "missing":
+                self._identity_seen = "missing"
                 self._refuse(f"{self.path}: cannot read ({exc.strerror or exc}); keeping the previous map")
             return None
-        ident = (st.st_ino, st.st_mtime_ns, st.st_size)
-        if ident == self._stat_seen:
+        if ident == self._identity_seen:
             return None
+        self._identity_seen = ident  # this identity is dealt with below, whatever happens
         try:
-            before = self._digest()
-        except OSError as exc:
-            self._refuse(f"{self.path}: cannot read ({exc.strerror or exc}); keeping the previous map")
+            data, stamp = read_regular_file(self.path, self.limits.max_file_bytes, str(self.path), MapError)
+        except InputError as exc:
+            self._refuse(f"{exc}; keeping the previous map")
             return None
-        if before == self._hash_seen:
-            self._stat_seen = ident
-            return None
+        self._identity_seen = stamp.identity
+        digest = stamp.sha256
+        if digest == self._digest_seen or digest in self._refused:
+            return None  # a touch, a rewrite of the same bytes, or a content refused before
         try:
-            candidate = check_map(self._load(self.path), str(self.path))
-        except _LOAD_ERRORS as exc:
-            # the file may still be changing: remember it as bad only if it reads the same twice
-            if self._read_same(before):
-                self._stat_seen, self._hash_seen = ident, before
-            self._refuse(f"{_one_line(exc)}; keeping the previous map")
+            candidate = check_map(self._parse(data, self.path, self.limits), str(self.path), self.limits)
+        except Exception as exc:  # whatever the error (RecursionError, MemoryError, timeout, ...)
+            message = f"{_one_line(exc, self.path)}; keeping the previous map"
+            self._remember_refused(digest, message)
+            self._refuse(message)
             return None
-        if not self._read_same(before):
-            self._refuse(f"{self.path}: changed while being read; will read it again")
-            return None
-        self._stat_seen, self._hash_seen = ident, before
+        if isinstance(candidate, (GridMap, GaussianMixture)):
+            candidate.file_stamp = stamp
+        self._digest_seen = digest
         self.current = candidate
         self.last_error = None
         self.reloads += 1
         return candidate
 
 
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
+def _one_line(exc: BaseException, path=None) -> str:
+    text = " ".join(str(exc).split())[:200]
+    if not isinstance(exc, InputError):
+        text = f"{path}: refused ({type(exc).__name__}{': ' + text if text else ''})"
+    return text or type(exc).__name__
 
 
 @dataclass(frozen=True)
@@ -193,7 +187,8 @@ class SimulatedEstimator:
     over the elapsed time, then every cell under the footprint swept since the last
     publication (the union of the discs at the observed positions and along the segments
     between them, smooth at the rim) is multiplied by ``1 - p_detect * footprint``. The new
-    map is returned by that ``observe`` call and by the next ``poll()``.
+    map is returned by that ``observe`` call and by the next ``poll()``. A period whose map is
+    identical to the current one publishes nothing (once per change, as the file source).
     """
 
     def __init__(
@@ -286,6 +281,8 @@ class SimulatedEstimator:
         if self._last_xy is not None:  # the current position starts the next period's sweep
             last, self._last_xy = self._last_xy, None
             self._sweep(last)
+        if np.array_equal(values, self._values):
+            return None  # nothing changed (nothing swept, no regrowth left): not an update
         try:
             new = check_map(GridMap(values, self.prior.origin, self.prior.resolution), "estimated map")
         except MapError as exc:
