@@ -40,7 +40,8 @@ from companion.safefile import file_identity, read_regular_file
 
 __all__ = ["check_map", "FileMapSource", "EstimatorConfig", "SimulatedEstimator"]
 
-_REMEMBERED_REFUSALS = 64  # digests of refused contents kept (oldest forgotten first)
+_REMEMBERED_REFUSALS = 64
+_SAME_MAP_RTOL = 1e-9  # an estimated map within this fraction of the peak everywhere is unchanged  # digests of refused contents kept (oldest forgotten first)
 
 
 class FileMapSource:
@@ -188,7 +189,7 @@ class SimulatedEstimator:
     publication (the union of the discs at the observed positions and along the segments
     between them, smooth at the rim) is multiplied by ``1 - p_detect * footprint``. The new
     map is returned by that ``observe`` call and by the next ``poll()``. A period whose map is
-    identical to the current one publishes nothing (once per change, as the file source).
+    the current one (to 1e-9 of its peak) publishes nothing (once per change, as the file source).
     """
 
     def __init__(
@@ -272,7 +273,7 @@ class SimulatedEstimator:
         cfg = self.config
         dt = t - self._t_last
         keep = math.exp(-dt / cfg.regrow_time_s) if math.isfinite(cfg.regrow_time_s) else 1.0
-        values = self._prior_values + (self._values - self._prior_values) * keep
+        values = self._values.copy() if keep == 1.0 else self._prior_values + (self._values - self._prior_values) * keep
         values *= 1.0 - cfg.p_detect * self._swept
         if cfg.noise_std > 0:
             values = values * np.clip(1.0 + cfg.noise_std * self.rng.standard_normal(values.shape), 0.0, None)
@@ -281,8 +282,8 @@ class SimulatedEstimator:
         if self._last_xy is not None:  # the current position starts the next period's sweep
             last, self._last_xy = self._last_xy, None
             self._sweep(last)
-        if np.array_equal(values, self._values):
-            return None  # nothing changed (nothing swept, no regrowth left): not an update
+        if not np.any(np.abs(values - self._values) > _SAME_MAP_RTOL * float(self._values.max())):
+            return None  # nothing changed (nothing swept, regrowth below rounding): not an update
         try:
             new = check_map(GridMap(values, self.prior.origin, self.prior.resolution), "estimated map")
         except MapError as exc:
