@@ -9,10 +9,13 @@
   expand (aliases followed) to more than ``max_nodes`` nodes, a recursive alias;
 * parsing that takes longer than ``timeout_s`` (checked at every node);
 * anything the YAML parser or safe constructor refuses, whatever the exception.
+
+Numbers in exponent form without a dot (``1e-3``) are numbers, as in YAML 1.2.
 """
 
 from __future__ import annotations
 
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -68,6 +71,12 @@ class _BoundedLoader(yaml.SafeLoader):
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1
+
+
+# YAML 1.1 reads 1e-3 (no dot) as a string; users mean a number (as YAML 1.2 reads it).
+_BoundedLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789")
+)
 
 
 def _expanded_size(root, limit: int) -> int:

@@ -85,8 +85,13 @@ def check_map(candidate, what: str = "map", limits: MapLimits | None = None):
     """Return ``candidate`` if it is a usable map, else raise ``MapError`` naming the problem.
 
     Any map must offer ``value``, ``gradient`` and finite non-empty ``bounds``; its value must
-    be finite and >= 0 and its gradient finite on a lattice over the bounds."""
-    limits = limits or MapLimits()
+    be finite and >= 0 and its gradient finite on a lattice over the bounds. Overflows are
+    findings, never warnings on stderr."""
+    with np.errstate(all="ignore"):
+        return _check(candidate, what, limits or MapLimits())
+
+
+def _check(candidate, what: str, limits: MapLimits):
     for attr in ("value", "gradient", "bounds"):
         if not hasattr(candidate, attr):
             raise MapError(f"{what}: not a map (no {attr!r})")
@@ -101,10 +106,9 @@ def check_map(candidate, what: str = "map", limits: MapLimits | None = None):
         pts = np.concatenate([pts, _mixture_numerics(candidate, what, limits)])
     elif isinstance(candidate, GridMap):
         _grid_numerics(candidate, what)
-    with np.errstate(all="ignore"):
-        v = np.asarray(candidate.value(pts), dtype=float)
-        g = np.asarray(candidate.gradient(pts), dtype=float)
-        h = np.asarray(candidate.hessian(pts), dtype=float) if isinstance(candidate, (GaussianMixture, GridMap)) else g
+    v = np.asarray(candidate.value(pts), dtype=float)
+    g = np.asarray(candidate.gradient(pts), dtype=float)
+    h = np.asarray(candidate.hessian(pts), dtype=float) if isinstance(candidate, (GaussianMixture, GridMap)) else g
     for name, arr in (("value", v), ("gradient", g), ("curvature", h)):
         if not np.all(np.isfinite(arr)):
             raise MapError(f"{what}: {name} is NaN or infinite at {_where(~np.isfinite(arr), pts)}")

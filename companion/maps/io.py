@@ -203,33 +203,8 @@ def parse_map(data: bytes, path, limits: MapLimits | None = None) -> Uncertainty
     deadline = _Deadline(limits, what)
     suffix = path.suffix.lower()
     try:
-        if suffix in (".yaml", ".yml"):
-            umap = map_from_dict(_yaml(data, what, limits), what, path.parent, limits)
-        elif suffix == ".npy":
-            values = parse_npy(data, what, limits)
-            side = next((p for p in (path.with_suffix(".yaml"), path.with_suffix(".yml")) if p.exists()), None)
-            if side is None:
-                raise MapError(f"{path}: a .npy grid needs {path.with_suffix('.yaml').name} beside it with its bounds")
-            meta = _yaml(_read(side, limits, True)[0], str(side), limits)
-            if not isinstance(meta, dict) or "bounds" not in meta:
-                raise MapError(f"{side}: needs 'bounds: [north_min, north_max, east_min, east_max]'")
-            umap = grid_from_bounds(values, _number_list(meta["bounds"], 4, f"{side}: bounds"), what, limits)
-        elif suffix == ".npz":
-            values, bounds = parse_npz(data, what, limits)
-            if bounds is None:
-                raise MapError(f"{path}: .npz map needs an array named 'bounds'")
-            umap = grid_from_bounds(values, _bounds_array(bounds, what), what, limits)
-        elif suffix == ".csv":
-            values, bounds = parse_csv(data, what, limits)
-            if bounds is None:
-                raise MapError(f"{path}: a CSV grid needs a first line '# bounds: north_min, north_max, east_min, east_max'")
-            umap = grid_from_bounds(values, bounds, what, limits)
-        else:
-            raise MapError(f"{path}: unknown map format {suffix or '(no extension)'} (use .yaml, .npy, .npz or .csv)")
-        deadline.check("reading the map")
-        check_map(umap, what, limits)
-        deadline.check("checking the map")
-        return umap
+        with np.errstate(all="ignore"):  # overflows are refused by the checks, never printed
+            return _parse(data, path, what, suffix, limits, deadline)
     except MapError:
         raise
     except RecursionError:
@@ -238,6 +213,37 @@ def parse_map(data: bytes, path, limits: MapLimits | None = None) -> Uncertainty
         raise MapError(f"{what}: refused: too large to hold in memory") from None
     except Exception as exc:  # a parser's surprise is still a refused map, never a traceback
         raise MapError(f"{what}: not a readable map ({type(exc).__name__}: {' '.join(str(exc).split())[:120]})") from None
+
+
+def _parse(data: bytes, path: Path, what: str, suffix: str, limits: MapLimits, deadline: _Deadline) -> UncertaintyMap:
+    """Parse by format, then run the numerical checks, within the deadline."""
+    if suffix in (".yaml", ".yml"):
+        umap = map_from_dict(_yaml(data, what, limits), what, path.parent, limits)
+    elif suffix == ".npy":
+        values = parse_npy(data, what, limits)
+        side = next((p for p in (path.with_suffix(".yaml"), path.with_suffix(".yml")) if p.exists()), None)
+        if side is None:
+            raise MapError(f"{path}: a .npy grid needs {path.with_suffix('.yaml').name} beside it with its bounds")
+        meta = _yaml(_read(side, limits, True)[0], str(side), limits)
+        if not isinstance(meta, dict) or "bounds" not in meta:
+            raise MapError(f"{side}: needs 'bounds: [north_min, north_max, east_min, east_max]'")
+        umap = grid_from_bounds(values, _number_list(meta["bounds"], 4, f"{side}: bounds"), what, limits)
+    elif suffix == ".npz":
+        values, bounds = parse_npz(data, what, limits)
+        if bounds is None:
+            raise MapError(f"{path}: .npz map needs an array named 'bounds'")
+        umap = grid_from_bounds(values, _bounds_array(bounds, what), what, limits)
+    elif suffix == ".csv":
+        values, bounds = parse_csv(data, what, limits)
+        if bounds is None:
+            raise MapError(f"{path}: a CSV grid needs a first line '# bounds: north_min, north_max, east_min, east_max'")
+        umap = grid_from_bounds(values, bounds, what, limits)
+    else:
+        raise MapError(f"{path}: unknown map format {suffix or '(no extension)'} (use .yaml, .npy, .npz or .csv)")
+    deadline.check("reading the map")
+    check_map(umap, what, limits)
+    deadline.check("checking the map")
+    return umap
 
 
 def load_map_stamped(path, limits: MapLimits | None = None) -> tuple[UncertaintyMap, FileStamp]:
