@@ -11,6 +11,7 @@ declared next to the field with ``field(metadata={"range": (lo, hi)})`` or ``{"c
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import types
 import typing
@@ -344,9 +345,10 @@ def from_dict(cls: type, data: typing.Mapping[str, Any], prefix: str = "") -> An
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(map(str, data)) - set(fields))
     if unknown:
-        raise ConfigError(
-            f"{prefix}{unknown[0][:60]}: unknown setting (known: {', '.join(sorted(fields))})"
-        )
+        close = difflib.get_close_matches(unknown[0], list(fields), n=1)
+        known = ", ".join(sorted(fields))
+        hint = f"did you mean {close[0]}?" if close else "known: " + (known if len(known) < 200 else known[:197] + "...")
+        raise ConfigError(f"{prefix}{unknown[0][:60]}: unknown setting ({hint})")
     kwargs = {}
     for name, value in data.items():
         key = prefix + name

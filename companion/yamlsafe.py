@@ -5,9 +5,11 @@
 ``load_yaml_file`` / ``load_yaml_text`` refuse, with one line naming the file:
 
 * files that are not regular files or larger than ``max_bytes`` (``companion.safefile``);
-* nesting deeper than ``max_depth``, more than ``max_aliases`` aliases, a document that would
-  expand (aliases followed) to more than ``max_nodes`` nodes, a recursive alias;
-* parsing that takes longer than ``timeout_s`` (checked at every node);
+* nesting deeper than ``max_depth``, more than ``max_aliases`` aliases, a list or mapping of
+  more than ``max_items`` items, a document that would expand (aliases followed) to more than
+  ``max_nodes`` nodes, a recursive alias: all found in one pass over the parser's events
+  (libyaml's when installed) before any value is built;
+* parsing that takes longer than ``timeout_s`` (checked every 1024 events);
 * anything the YAML parser or safe constructor refuses, whatever the exception.
 
 Numbers in exponent form without a dot (``1e-3``) are numbers, as in YAML 1.2.
@@ -37,6 +39,7 @@ class YamlLimits:
     max_depth: int = field(default=64, metadata={"range": (1, 10_000)})
     max_aliases: int = field(default=100, metadata={"range": (0, None)})
     max_nodes: int = field(default=2_000_000, metadata={"range": (1, None)})
+    max_items: int = field(default=100_000, metadata={"range": (1, None)})  # per list or mapping
     timeout_s: float = field(default=2.0, metadata={"range": (0.001, None)})
 
 
@@ -44,67 +47,117 @@ class _Refused(Exception):
     """A limit of ``YamlLimits`` was hit (the message says which)."""
 
 
-class _BoundedLoader(yaml.SafeLoader):
-    """SafeLoader whose composer counts depth, aliases and time at every node."""
+_Fast = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser when it is there
 
-    def __init__(self, stream, limits: YamlLimits, deadline: float):
-        super().__init__(stream)
-        self._limits = limits
-        self._deadline = deadline
-        self._depth = 0
-        self._aliases = 0
-        self._nodes = 0
 
-    def compose_node(self, parent, index):
-        lim = self._limits
-        self._nodes += 1
-        if self._nodes & 0xFF == 0 and time.monotonic() > self._deadline:
-            raise _Refused(f"parsing took longer than {lim.timeout_s:g} s")
-        if self.check_event(yaml.AliasEvent):
-            self._aliases += 1
-            if self._aliases > lim.max_aliases:
-                raise _Refused(f"more than {lim.max_aliases} aliases (*name)")
-        self._depth += 1
-        if self._depth > lim.max_depth:
-            raise _Refused(f"nested deeper than {lim.max_depth} levels")
-        try:
-            return super().compose_node(parent, index)
-        finally:
-            self._depth -= 1
+class _Loader(_Fast):  # type: ignore[misc, valid-type]
+    """The safe loader (libyaml's parser when available) used once the limits were checked."""
 
 
 # YAML 1.1 reads 1e-3 (no dot) as a string; users mean a number (as YAML 1.2 reads it).
-_BoundedLoader.add_implicit_resolver(
+_Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789")
 )
 
+_STD = "tag:yaml.org,2002:"
+_MERGE = _STD + "merge"
+_COLLECTION_TAGS = (None, "!", _STD + "seq", _STD + "map")
+_MERGE_KEY = object()  # the key "<<" of a merge
 
-def _expanded_size(root, limit: int) -> int:
-    """Nodes of the document with every alias followed; refuses cycles and sizes over ``limit``."""
-    sizes: dict[int, int] = {}
-    active: set[int] = set()
 
-    def size(node) -> int:
-        key = id(node)
-        if key in sizes:
-            return sizes[key]
-        if key in active:
-            raise _Refused("a recursive alias (a value that contains itself)")
-        active.add(key)
-        n = 1
-        if isinstance(node, yaml.SequenceNode):
-            for child in node.value:
-                n += size(child)
-        elif isinstance(node, yaml.MappingNode):
-            for k, v in node.value:
-                n += size(k) + size(v)
-        active.discard(key)
-        if n > limit:
-            raise _Refused(f"expands to more than {limit} values (aliases followed)")
-        sizes[key] = n
-        return n
+class _Frame:
+    """An open list or mapping while the events are read."""
 
-    return size(root)
+    __slots__ = ("value", "anchor", "size", "items", "per_item", "key", "has_key", "merges")
+
+    def __init__(self, value, anchor, per_item):
+        self.value, self.anchor, self.per_item = value, anchor, per_item
+        self.size, self.items, self.key, self.has_key, self.merges = 1, 0, None, False, []
+
+
+def _build(text: str, limits: YamlLimits, deadline: float) -> Any:
+    """The document, built in one pass over the parser's events (libyaml's when installed)
+    with every limit checked before anything grows: depth, aliases, items per collection,
+    and the size with every alias followed (a billion-laughs document is never expanded)."""
+    loader = _Loader("")
+    constructor = yaml.constructor.SafeConstructor()
+    stack: list[_Frame] = []
+    anchors: dict[str, tuple[Any, int]] = {}
+    aliases = 0
+    root: list = []
+
+    def add(value, size: int, tag: str | None = None) -> None:
+        if not stack:
+            if size > limits.max_nodes:
+                raise _Refused(f"expands to more than {limits.max_nodes} values (aliases followed)")
+            root.append(value)
+            return
+        top = stack[-1]
+        top.size += size
+        top.items += 1
+        if top.size > limits.max_nodes:
+            raise _Refused(f"expands to more than {limits.max_nodes} values (aliases followed)")
+        if top.items > limits.max_items * top.per_item:
+            raise _Refused(f"a list or mapping of more than {limits.max_items} items")
+        if top.per_item == 1:
+            top.value.append(value)
+        elif not top.has_key:
+            top.key, top.has_key = (_MERGE_KEY if tag == _MERGE else value), True
+        else:
+            top.has_key = False
+            if top.key is _MERGE_KEY:
+                top.merges.append(value)
+                return
+            try:
+                top.value[top.key] = value
+            except TypeError:
+                raise _Refused("a mapping key that is a list or mapping") from None
+
+    for n, ev in enumerate(yaml.parse(text, Loader=_Loader)):
+        if n & 0x3FF == 0 and time.monotonic() > deadline:
+            raise _Refused(f"parsing took longer than {limits.timeout_s:g} s")
+        if isinstance(ev, yaml.ScalarEvent):
+            tag = ev.tag if ev.tag not in (None, "!") else loader.resolve(yaml.ScalarNode, ev.value, ev.implicit)
+            if tag == _STD + "str":
+                value = ev.value
+            elif tag == _MERGE:
+                value = None
+            else:
+                value = constructor.construct_object(yaml.ScalarNode(tag, ev.value, ev.start_mark, ev.end_mark, ev.style))
+            if ev.anchor:
+                anchors[ev.anchor] = (value, 1)
+            add(value, 1, tag)
+        elif isinstance(ev, yaml.AliasEvent):
+            aliases += 1
+            if aliases > limits.max_aliases:
+                raise _Refused(f"more than {limits.max_aliases} aliases (*name)")
+            if ev.anchor not in anchors:
+                raise _Refused(f"alias *{str(ev.anchor)[:40]} refers to an unknown or enclosing anchor (a recursive alias)")
+            add(*anchors[ev.anchor])
+        elif isinstance(ev, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            if ev.tag not in _COLLECTION_TAGS:
+                raise _Refused(f"tag {str(ev.tag)[:40]} is not allowed")
+            if len(stack) >= limits.max_depth:
+                raise _Refused(f"nested deeper than {limits.max_depth} levels")
+            if ev.anchor:
+                anchors.pop(ev.anchor, None)  # an alias to it from inside would be recursive
+            seq = isinstance(ev, yaml.SequenceStartEvent)
+            stack.append(_Frame([] if seq else {}, ev.anchor, 1 if seq else 2))
+        elif isinstance(ev, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+            frame = stack.pop()
+            value = frame.value
+            for merged in frame.merges:  # "<<: *base" or "<<: [*a, *b]": explicit keys win
+                for part in (merged if isinstance(merged, list) else [merged]):
+                    if not isinstance(part, dict):
+                        raise _Refused("a merge key (<<) whose value is not a mapping")
+                    for k, v in part.items():
+                        value.setdefault(k, v)
+            if frame.anchor:
+                anchors[frame.anchor] = (value, frame.size)
+            add(value, frame.size)
+    if len(root) > 1:
+        raise _Refused(f"{len(root)} documents in one file (expected one)")
+    return root[0] if root else None
 
 
 def _one_line(text: str, limit: int = 160) -> str:
@@ -116,18 +169,16 @@ def load_yaml_text(text: str, what: str, limits: YamlLimits | None = None, error
     """Parse one YAML document from ``text`` within ``limits``; raises ``error`` naming ``what``."""
     limits = limits or YamlLimits()
     deadline = time.monotonic() + limits.timeout_s
-    loader = _BoundedLoader(text, limits, deadline)
     try:
-        node = loader.get_single_node()
-        if node is None:
-            return None
-        _expanded_size(node, limits.max_nodes)
+        doc = _build(text, limits, deadline)
         if time.monotonic() > deadline:
             raise _Refused(f"parsing took longer than {limits.timeout_s:g} s")
-        return loader.construct_document(node)
+        return doc
     except _Refused as exc:
         raise error(f"{what}: refused YAML: {exc}") from None
     except yaml.YAMLError as exc:
+        if "flow level" in str(exc) or "nesting" in str(exc):  # libyaml's own depth limit (1000)
+            raise error(f"{what}: refused YAML: nested deeper than {limits.max_depth} levels") from None
         raise error(f"{what}: not valid YAML ({_one_line(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)})") from None
     except RecursionError:
         raise error(f"{what}: refused YAML: nested too deeply") from None
@@ -135,8 +186,6 @@ def load_yaml_text(text: str, what: str, limits: YamlLimits | None = None, error
         raise error(f"{what}: refused YAML: too large to hold in memory") from None
     except Exception as exc:  # e.g. an integer of 100,000 digits (ValueError): refused, never a traceback
         raise error(f"{what}: not valid YAML ({type(exc).__name__}: {_one_line(exc)})") from None
-    finally:
-        loader.dispose()
 
 
 def load_yaml_file(path, what: str | None = None, limits: YamlLimits | None = None,

@@ -29,6 +29,7 @@ BENCHMARKS = (
     ("coverage", "testkit.bench.coverage", "surveillance score against baselines"),
     ("e2e", "testkit.bench.e2e", "the thesis's flight tests through the SITL stub"),
     ("faults", "testkit.bench.faults", "link faults, spoofing and failsafes"),
+    ("hostile", "testkit.bench.hostile", "hostile-input corpus: tried, refused cleanly, worst time to refuse"),
 )
 
 

@@ -22,8 +22,8 @@ from companion.maps.mixture import GaussianMixture
 
 __all__ = ["check_map"]
 
-_LATTICE = 33  # points per axis of the lattice over the bounds
-_MAX_MEANS = 2000  # means evaluated (a sample of them for larger mixtures)
+_LATTICE = 17  # points per axis of the lattice over the bounds
+_MAX_MEANS = 256  # means evaluated (a sample of them for larger mixtures)
 _MAX_CONDITION = 1e12
 _MIN_STD_OF_EXTENT = 1e-6
 

@@ -159,8 +159,11 @@ def map_from_dict(data, what: str = "map", base_dir: Path | None = None, limits:
         if "bounds" not in data:
             raise MapError(f"{what}: a grid map needs 'bounds: [north_min, north_max, east_min, east_max]'")
         target = (base_dir or Path(".")) / data["file"]
-        values = _grid_values(target, limits)
-        return grid_from_bounds(values, _number_list(data["bounds"], 4, f"{what}: bounds"), str(target), limits)
+        try:
+            values = _grid_values(target, limits)
+            return grid_from_bounds(values, _number_list(data["bounds"], 4, f"{what}: bounds"), str(target), limits)
+        except MapError as exc:
+            raise MapError(f"{what}: file: {exc}") from None
     raise MapError(f"{what}: 'type' must be gaussian_mixture or grid, got {short(kind)}")
 
 

@@ -28,7 +28,7 @@ class MapLimits:
     max_grid_cells: int = field(default=25_000_000, metadata={"range": (16, None)})
     max_yaml_depth: int = field(default=64, metadata={"range": (4, 10_000)})
     max_yaml_aliases: int = field(default=100, metadata={"range": (0, None)})
-    parse_timeout_s: float = field(default=2.0, metadata={"range": (0.01, 3600.0)})
+    parse_timeout_s: float = field(default=10.0, metadata={"range": (0.01, 3600.0)})
     # A map whose mass inside its bounds is below this fraction of its total is refused.
     min_mass_in_bounds: float = field(default=1e-3, metadata={"range": (0.0, 1.0)})
 
@@ -46,5 +46,6 @@ class MapLimits:
             max_depth=self.max_yaml_depth,
             max_aliases=self.max_yaml_aliases,
             max_nodes=max(1000, 20 * self.max_components + 1000),
+            max_items=max(1000, self.max_components),  # a components list longer than this is refused before it is built
             timeout_s=self.parse_timeout_s,
         )
