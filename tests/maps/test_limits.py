@@ -31,7 +31,9 @@ def _mixture(components: str, bounds="[-10, 10, -10, 10]") -> str:
     ("a: &a [1]\nb: [" + ", ".join(["*a"] * 101) + "]\n", "more than 100 aliases"),
     ("a: &a [*a]\n", "recursive alias"),
     ("x: " + "9" * 100_000 + "\n", "not valid YAML"),
-    ("!!python/object:os.system {}", "not valid YAML"),
+    ("!!python/object:os.system {}", "is not allowed"),
+    ("a: !!python/name:os.system", "not valid YAML"),
+    ("a: 1\n---\nb: 2\n", "2 documents"),
     ("{{{ not yaml", "not valid YAML"),
 ])
 def test_bounded_yaml_refuses_hostile_documents(text, message):
