@@ -22,6 +22,7 @@ COMMANDS = (
     ("plan", "companion.cli.plan", "plan waypoints over a map without a vehicle"),
     ("demo", "companion.cli.demo", "start the SITL stub and fly the default scenario"),
     ("report", "companion.cli.report", "write report.json and figures from a flight log"),
+    ("map-publish", "companion.cli.map_publish", "publish a map atomically where `companion run --map` watches it"),
 )
 BENCHMARKS = (
     ("planner", "testkit.bench.planner", "Chapter 2 protocol: iterations, convergence, cost"),
