@@ -16,7 +16,7 @@ from companion.maps.grid import GridMap
 from companion.maps.io import load_map, load_map_stamped, map_from_dict, parse_map
 from companion.maps.limits import MapLimits
 from companion.maps.mixture import GaussianMixture, random_mixture
-from companion.maps.sources import EstimatorConfig, FileMapSource, SimulatedEstimator
+from companion.maps.sources import EstimatorConfig, FileMapSource, MapSource, SimulatedEstimator
 
 __all__ = [
     "Bounds",
@@ -30,6 +30,7 @@ __all__ = [
     "map_from_dict",
     "check_map",
     "MapLimits",
+    "MapSource",
     "FileMapSource",
     "EstimatorConfig",
     "SimulatedEstimator",

@@ -28,6 +28,7 @@ import math
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -38,10 +39,25 @@ from companion.maps.limits import MapLimits
 from companion.maps.mixture import GaussianMixture
 from companion.safefile import file_identity, read_regular_file
 
-__all__ = ["check_map", "FileMapSource", "EstimatorConfig", "SimulatedEstimator"]
+__all__ = ["check_map", "MapSource", "FileMapSource", "EstimatorConfig", "SimulatedEstimator"]
 
 _REMEMBERED_REFUSALS = 64
 _SAME_MAP_RTOL = 1e-9  # an estimated map within this fraction of the peak everywhere is unchanged  # digests of refused contents kept (oldest forgotten first)
+
+
+@runtime_checkable
+class MapSource(Protocol):
+    """What the mission needs of a map source (``FileMapSource``, ``SimulatedEstimator``).
+
+    ``poll()`` returns a newly accepted map once per real change, else None; ``current`` is
+    the last map accepted (None before the first); ``last_error`` why the last candidate was
+    refused (None when the last one was accepted). A file source's ``poll`` reads files: call
+    it from a worker thread, never on the control tick."""
+
+    current: object
+    last_error: str | None
+
+    def poll(self): ...
 
 
 class FileMapSource:

@@ -1,0 +1,1 @@
+mission: {duration_s: 1.0e12}

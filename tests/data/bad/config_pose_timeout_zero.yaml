@@ -1,0 +1,1 @@
+link: {pose_timeout_s: 0}

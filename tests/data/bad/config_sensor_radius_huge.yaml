@@ -1,0 +1,1 @@
+planner: {sensor_radius_m: 1.0e9}
