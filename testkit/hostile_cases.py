@@ -7,9 +7,8 @@ folder, ``{url}`` a UDP URL nobody answers), and the texts the one stderr line m
 and ``judge`` says whether it was refused cleanly: exit 2, one line starting with
 ``companion: error:``, naming the file (and key), no traceback, nothing printed on stdout,
 no flight log started. ``run`` must refuse before the link opens, so nothing can fly.
-Generated cases (``generated_cases``) come from a seeded generator of YAML trees, mutated
-maps and mutated ``.npy`` bytes; some of them may be valid maps, and ``plan`` may then accept
-them (exit 0), which is also a clean outcome.
+Generated cases (``testkit.hostile_generated``) may be valid maps, and ``plan`` may then
+accept them (exit 0), which is also a clean outcome (``Case.may_accept``).
 """
 
 from __future__ import annotations
@@ -23,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Case", "Outcome", "FIFO", "FOLDER", "LOOP", "Sparse", "corpus", "generated_cases",
-           "materialize", "run_case", "judge"]
+__all__ = ["Case", "Outcome", "FIFO", "FOLDER", "LOOP", "Sparse", "corpus",
+           "materialize", "run_case", "judge", "entry", "npy_bytes"]
 
 FIFO, FOLDER, LOOP = "<fifo>", "<folder>", "<symlink loop>"
 
@@ -115,7 +114,7 @@ BAD_MIXTURES = {
 }
 
 
-def _npy(arr) -> bytes:
+def npy_bytes(arr) -> bytes:
     buf = io.BytesIO()
     np.save(buf, arr, allow_pickle=False)
     return buf.getvalue()
@@ -163,15 +162,15 @@ def bad_grids() -> dict[str, tuple[str, bytes | str]]:
         "tiny_npz": ("g.npz", _npz(values=np.ones((2, 2)), bounds=B8)),
         "nonsquare_npz": ("g.npz", _npz(values=ones, bounds=np.array([0.0, 7.0, 0.0, 70.0]))),
         "zip_bomb_npz": ("g.npz", _zip_bomb()),
-        "garbage_npz": ("g.npz", b"PK\x03\x04" + os.urandom(64)),
+        "garbage_npz": ("g.npz", b"PK\x03\x04" + np.random.default_rng(3).bytes(64)),
         "many_members_npz": ("g.npz", _npz(values=ones, bounds=B8, **{f"x{i}": ones for i in range(10)})),
         "huge_header_npy": ("g.npy", _npy_header((100_000, 100_000))),
-        "truncated_npy": ("g.npy", _npy(ones)[:-40]),
-        "complex_npy": ("g.npy", _npy(ones.astype(complex))),
-        "strings_npy": ("g.npy", _npy(np.array([["ab"] * 8] * 8))),
+        "truncated_npy": ("g.npy", npy_bytes(ones)[:-40]),
+        "complex_npy": ("g.npy", npy_bytes(ones.astype(complex))),
+        "strings_npy": ("g.npy", npy_bytes(np.array([["ab"] * 8] * 8))),
         "object_header_npy": ("g.npy", _npy_header((8, 8), "|O") + b"\0" * 512),
         "bad_descr_npy": ("g.npy", _npy_header((8, 8), "<z9") + b"\0" * 512),
-        "garbage_npy": ("g.npy", b"\x93NUMPY" + os.urandom(100)),
+        "garbage_npy": ("g.npy", b"\x93NUMPY" + np.random.default_rng(4).bytes(100)),
         "inf_csv": ("g.csv", "# bounds: 0, 3, 0, 3\n" + "1,2,inf,4\n" * 4),
         "text_csv": ("g.csv", "# bounds: 0, 3, 0, 3\n" + "a,b,c,d\n" * 4),
         "ragged_csv": ("g.csv", "# bounds: 0, 3, 0, 3\n1,2,3,4\n1,2\n1,2,3,4\n1,2,3,4\n"),
@@ -231,7 +230,7 @@ CLI = [  # (argv after the command, expected text) for run (r) or plan (p)
 ]
 
 
-def _entry(kind: str, path: str, cmd: str) -> tuple:
+def entry(kind: str, path: str, cmd: str) -> tuple:
     if cmd == "plan":
         opt = {"map": "--map", "config": "--config"}[kind]
         return ("plan", opt, path, "--out", "{dir}/out", "--budget", "5", "--quiet")
@@ -248,29 +247,29 @@ def corpus() -> list[Case]:
                 continue  # an empty config is valid: every key is optional
             for cmd in (("plan", "run") if kind != "scenario" else ("run",)):
                 cases.append(Case(f"yaml/{kind}", f"{name}-{kind}-{cmd}", ((fname, text),),
-                                  _entry(kind, "{dir}/" + fname, cmd), (fname,)))
+                                  entry(kind, "{dir}/" + fname, cmd), (fname,)))
     for name, special in FILE_KINDS.items():
         for kind, fname in (("map", "m.yaml"), ("config", "c.yaml"), ("scenario", "s.yaml")):
             for cmd in (("plan", "run") if kind != "scenario" else ("run",)):
                 cases.append(Case("file type", f"{name}-{kind}-{cmd}", ((fname, special),),
-                                  _entry(kind, "{dir}/" + fname, cmd), (fname,)))
+                                  entry(kind, "{dir}/" + fname, cmd), (fname,)))
     extra = (("g.npy", FIFO),)
     for name, text in BAD_MIXTURES.items():
         for cmd in ("plan", "run"):
             cases.append(Case("map numerics", f"{name}-{cmd}", (("m.yaml", text),) + extra,
-                              _entry("map", "{dir}/m.yaml", cmd), ("m.yaml", "g.npy") if "fifo" in name else ("m.yaml",)))
+                              entry("map", "{dir}/m.yaml", cmd), ("m.yaml", "g.npy") if "fifo" in name else ("m.yaml",)))
     for name, (fname, data) in bad_grids().items():
         side = (("g.yaml", "bounds: [0, 7, 0, 7]\n"),) if fname.endswith(".npy") else ()
         for cmd in ("plan", "run"):
             cases.append(Case("grid arrays", f"{name}-{cmd}", ((fname, data),) + side,
-                              _entry("map", "{dir}/" + fname, cmd), (fname,)))
+                              entry("map", "{dir}/" + fname, cmd), (fname,)))
     for i, (text, key) in enumerate(CONFIG_VALUES):
         for cmd in ("plan", "run"):
             cases.append(Case("config values", f"config{i:02d}-{key}-{cmd}", (("c.yaml", text + "\n"),),
-                              _entry("config", "{dir}/c.yaml", cmd), ("c.yaml", key)))
+                              entry("config", "{dir}/c.yaml", cmd), ("c.yaml", key)))
     for i, (text, expect) in enumerate(SCENARIOS):
         files = (("s.yaml", text), ("m.yaml", GOOD_MAP), ("bad.yaml", BAD_MIXTURES["singular_cov"]), ("sub", FOLDER))
-        cases.append(Case("scenarios", f"scenario{i:02d}", files, _entry("scenario", "{dir}/s.yaml", "run"),
+        cases.append(Case("scenarios", f"scenario{i:02d}", files, entry("scenario", "{dir}/s.yaml", "run"),
                           ("s.yaml", expect)))
     for i, (cmd, args, expect) in enumerate(CLI):
         files = (("m.yaml", GOOD_MAP), ("wp.yaml", "waypoints: [[0, 0], [1, 1]]\n"))
@@ -283,52 +282,6 @@ def corpus() -> list[Case]:
             if "--map" not in args:
                 argv += ("--map", "{dir}/m.yaml")
         cases.append(Case("cli arguments", f"cli{i:02d}-{'-'.join(args)[:30]}", files, argv, (expect,)))
-    return cases
-
-
-# ------------------------------------------------------------------------------------ generated
-def _random_tree(rng: np.random.Generator, depth: int = 0):
-    r = rng.integers(0, 10)
-    if depth > 4 or r < 4:
-        return rng.choice(np.array([1, -1.5, 0, 1e308, -1e-320, "x", True, None, ".nan", "[", "*a"], dtype=object))
-    if r < 7:
-        return [_random_tree(rng, depth + 1) for _ in range(rng.integers(0, 4))]
-    keys = ["type", "bounds", "components", "weight", "mean", "std", "cov", "file", "mission", "planner", "zz"]
-    return {str(rng.choice(keys)): _random_tree(rng, depth + 1) for _ in range(rng.integers(0, 4))}
-
-
-def _mutate(data: bytes, rng: np.random.Generator, n: int) -> bytes:
-    b = bytearray(data)
-    for _ in range(n):
-        op = rng.integers(0, 3)
-        i = int(rng.integers(0, max(1, len(b))))
-        if op == 0 and b:
-            del b[i : i + int(rng.integers(1, 8))]
-        elif op == 1:
-            b[i:i] = bytes(rng.integers(0, 256, int(rng.integers(1, 6)), dtype=np.uint8))
-        elif b:
-            b[i] = int(rng.integers(0, 256))
-    return bytes(b)
-
-
-def generated_cases(n: int = 60, seed: int = 0) -> list[Case]:
-    """``n`` generated cases per kind (YAML trees, mutated maps, mutated .npy), all via ``plan``."""
-    import yaml
-
-    rng = np.random.default_rng(seed)
-    cases = []
-    good_npy = _npy(np.random.default_rng(1).random((8, 8)))
-    for i in range(n):
-        tree = {"type": "gaussian_mixture", "components": _random_tree(rng)} if i % 2 else _random_tree(rng)
-        text = yaml.safe_dump(tree, default_flow_style=bool(i % 3))
-        cases.append(Case("generated", f"tree{i:03d}", (("m.yaml", text),), _entry("map", "{dir}/m.yaml", "plan"),
-                          ("m.yaml",), may_accept=True))
-        mutated = _mutate(GOOD_MAP.encode(), rng, int(rng.integers(1, 6)))
-        cases.append(Case("generated", f"mutated_map{i:03d}", (("m.yaml", mutated),),
-                          _entry("map", "{dir}/m.yaml", "plan"), ("m.yaml",), may_accept=True))
-        cases.append(Case("generated", f"mutated_npy{i:03d}", (("g.npy", _mutate(good_npy, rng, int(rng.integers(1, 4)))),
-                                                                ("g.yaml", "bounds: [0, 7, 0, 7]\n")),
-                          _entry("map", "{dir}/g.npy", "plan"), ("g.npy",), may_accept=True))
     return cases
 
 

@@ -18,7 +18,8 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from testkit.hostile_cases import corpus, generated_cases, judge, run_case
+from testkit.hostile_cases import corpus, judge, run_case
+from testkit.hostile_generated import generated_cases
 
 __all__ = ["add_arguments", "main", "run_corpus", "closed_udp_url"]
 

@@ -16,7 +16,8 @@ import subprocess
 import pytest
 
 from testkit.bench.hostile import closed_udp_url
-from testkit.hostile_cases import GOOD_MAP, LAUGHS, Case, corpus, generated_cases, judge, materialize, run_case
+from testkit.hostile_cases import GOOD_MAP, LAUGHS, Case, corpus, judge, materialize, run_case
+from testkit.hostile_generated import generated_cases
 from testkit.launch import script
 
 CASES = corpus()
