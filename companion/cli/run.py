@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from companion.config import CompanionConfig, from_dict, load_config_dict
 from companion.errors import InputError
 from companion.logs.flightlog import FlightLog
