@@ -122,7 +122,7 @@ def main(args: argparse.Namespace) -> int:
         with importlib.resources.as_file(_default_map_path()) as p:
             umap = load_map(p)
     else:
-        if not Path(args.map).is_file():
+        if not Path(args.map).exists() and not Path(args.map).is_symlink():  # a FIFO or folder: load_map says so
             raise InputError(f"--map: {args.map}: no such file")
         umap = load_map(args.map)
     start = _parse_start(args.start, umap.bounds)
