@@ -11,15 +11,20 @@ metadata of a range. Used by the companion's and the stub's configs.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import types
 import typing
 from pathlib import Path
 from typing import Any, Callable, Literal, TypeVar
 
-import yaml
 
 from mavwire.errors import InputError
+from mavwire.safefile import short
+from mavwire.yamlsafe import YamlLimits, load_yaml_file
+
+#: A config file is small: 1 MiB at most.
+CONFIG_YAML_LIMITS = YamlLimits(max_bytes=1024 * 1024)
 
 __all__ = ["ConfigError", "from_dict", "Check", "value_range", "load_config_file"]
 
@@ -39,20 +44,12 @@ def value_range(lo: float | None, hi: float | None) -> dict:
     return {"range": (lo, hi)}
 
 
-def load_config_file(path: str | Path, build: Callable[[dict], T]) -> T:
-    """``build(mapping)`` of the YAML file ``path`` (empty file: ``{}``); ``ConfigError`` naming
-    the file if it cannot be read, is not YAML, not a mapping, or ``build`` refuses it."""
+def load_config_file(path: str | Path, build: Callable[[dict], T], limits: YamlLimits | None = None) -> T:
+    """``build(mapping)`` of the YAML file ``path`` (empty file: ``{}``), read with the bounded
+    loader (``mavwire.yamlsafe``); ``ConfigError`` naming the file if it cannot be read, is not
+    YAML within the limits, not a mapping, or ``build`` refuses it."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read config ({exc.strerror or exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not a text file ({exc.reason})") from exc
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+    data, _ = load_yaml_file(path, str(path), limits or CONFIG_YAML_LIMITS, ConfigError, kind="config")
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -60,7 +57,7 @@ def load_config_file(path: str | Path, build: Callable[[dict], T]) -> T:
     try:
         return build(data)
     except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
+        raise ConfigError(f"{path}: {exc}") from None
 
 
 def _type_name(tp: Any) -> str:
@@ -85,7 +82,7 @@ def _convert(value: Any, tp: Any, key: str, check: Check | None) -> Any:
     if origin is Literal:
         choices = typing.get_args(tp)
         if value not in choices:
-            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
+            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {short(value)}")
         return value
     if origin in (typing.Union, types.UnionType):
         args = typing.get_args(tp)
@@ -99,11 +96,11 @@ def _convert(value: Any, tp: Any, key: str, check: Check | None) -> Any:
                 return _convert(value, arg, key, check)
             except ConfigError as exc:
                 errors.append(str(exc))
-        raise ConfigError(errors[0] if errors else f"{key}: invalid value {value!r}")
+        raise ConfigError(errors[0] if errors else f"{key}: invalid value {short(value)}")
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {value!r}")
+            raise ConfigError(f"{key}: expected {_type_name(tp)}, got {short(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(v, args[0], f"{key}[{i}]", check) for i, v in enumerate(value))
         if len(value) != len(args):
@@ -111,22 +108,22 @@ def _convert(value: Any, tp: Any, key: str, check: Check | None) -> Any:
         return tuple(_convert(v, a, f"{key}[{i}]", check) for i, (v, a) in enumerate(zip(value, args)))
     if tp is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+            raise ConfigError(f"{key}: expected true or false, got {short(value)}")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+            raise ConfigError(f"{key}: expected an integer, got {short(value)}")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{key}: expected a number, got {value!r}")
+            raise ConfigError(f"{key}: expected a number, got {short(value)}")
         value = float(value)
         if not math.isfinite(value):
-            raise ConfigError(f"{key}: expected a finite number, got {value!r}")
+            raise ConfigError(f"{key}: expected a finite number, got {short(value)}")
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{key}: expected a string, got {value!r}")
+            raise ConfigError(f"{key}: expected a string, got {short(value)}")
         return value
     raise ConfigError(f"{key}: unsupported setting type {tp!r}")  # a bug in a dataclass, not input
 
@@ -134,16 +131,18 @@ def _convert(value: Any, tp: Any, key: str, check: Check | None) -> Any:
 def _check_metadata(value: Any, meta: typing.Mapping, key: str) -> None:
     if "choices" in meta and value not in meta["choices"]:
         raise ConfigError(
-            f"{key}: expected one of {', '.join(map(str, meta['choices']))}, got {value!r}"
+            f"{key}: expected one of {', '.join(map(str, meta['choices']))}, got {short(value)}"
         )
     if "range" in meta:
         lo, hi = meta["range"]
         values = value if isinstance(value, tuple) else (value,)
         for v in values:
+            if lo is not None and meta.get("above_min") and not v > lo:
+                raise ConfigError(f"{key}: {short(v)} must be above {lo}")
             if lo is not None and v < lo:
-                raise ConfigError(f"{key}: {v!r} is below the minimum {lo}")
+                raise ConfigError(f"{key}: {short(v)} is below the minimum {lo}")
             if hi is not None and v > hi:
-                raise ConfigError(f"{key}: {v!r} is above the maximum {hi}")
+                raise ConfigError(f"{key}: {short(v)} is above the maximum {hi}")
 
 
 def from_dict(cls: type, data: typing.Mapping[str, Any], prefix: str = "",
@@ -159,9 +158,10 @@ def from_dict(cls: type, data: typing.Mapping[str, Any], prefix: str = "",
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(map(str, data)) - set(fields))
     if unknown:
-        raise ConfigError(
-            f"{prefix}{unknown[0]}: unknown setting (known: {', '.join(sorted(fields))})"
-        )
+        close = difflib.get_close_matches(unknown[0], list(fields), n=1)
+        known = ", ".join(sorted(fields))
+        hint = f"did you mean {close[0]}?" if close else "known: " + (known if len(known) < 200 else known[:197] + "...")
+        raise ConfigError(f"{prefix}{unknown[0][:60]}: unknown setting ({hint})")
     kwargs = {}
     for name, value in data.items():
         key = prefix + name

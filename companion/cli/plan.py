@@ -20,7 +20,7 @@ import numpy as np
 
 from companion.config import PlannerConfig, load_config
 from companion.errors import InputError
-from companion.map_io import load_map
+from companion.maps import load_map
 
 PROGRESS_EVERY = 200  # waypoints between progress lines on stderr
 MAX_WAYPOINTS = 200_000
@@ -122,7 +122,7 @@ def main(args: argparse.Namespace) -> int:
         with importlib.resources.as_file(_default_map_path()) as p:
             umap = load_map(p)
     else:
-        if not Path(args.map).is_file():
+        if not Path(args.map).exists() and not Path(args.map).is_symlink():  # a FIFO or folder: load_map says so
             raise InputError(f"--map: {args.map}: no such file")
         umap = load_map(args.map)
     start = _parse_start(args.start, umap.bounds)
