@@ -1,7 +1,8 @@
 """§2.4 the hybrid algorithm: a supervisor switching between a global and a local method.
 
-Global method: the adaptive step (eq. 2.13). Local method: GD, HB, NE or TM with Table 2.1
-parameters from the GM oracle (Algorithm 2.3). The supervisor (eq. 2.35–2.36, Fig. 2.10)
+Global method: the adaptive step (eq. 2.13). Local method: any registered in
+``companion.planner.methods`` (GD, HB, NE, TM with Table 2.1 parameters from the GM oracle,
+Algorithm 2.3; TRN, ours). The supervisor (eq. 2.35–2.36, Fig. 2.10)
 computes the second differences of ``h`` along each axis at every iterate, with step ``dx``
 (the cell size on a grid, 0.1 m by default on a continuous map), and makes the local method
 active iff ``min_i d2h_i(x) <= -m`` (SPEC §4). On every switch the entering method starts
@@ -18,22 +19,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from companion.maps import GridMap
-from companion.planner.newton import TrustRegionNewton
-from companion.planner.optimizers import AdaptiveStep, make_local
+from companion.planner.local_method import LocalContext
+from companion.planner.methods import hybrid_methods, local_spec
+from companion.planner.optimizers import AdaptiveStep
 from companion.planner.oracle import map_oracle
-from companion.planner.tuning import optimal_parameters
 
 __all__ = ["METHODS", "HybridOptimizer", "Result", "maximize"]
 
-# Method name -> local method (None: the adaptive step alone).
-METHODS = {
-    "Adaptive": None,
-    "A+GD": "GD",
-    "A+HB": "HB",
-    "A+NE": "NE",
-    "A+TM": "TM",
-    "A+TRN": "TRN",  # our own: adaptive step + trust-region Newton (SPEC-style note in newton.py)
-}
+# Method name -> short name of its local method (None: the adaptive step alone); from the registry.
+METHODS = {name: (None if local_spec(name) is None else local_spec(name).name) for name in hybrid_methods()}
 
 GLOBAL, LOCAL = "global", "local"
 
@@ -69,28 +63,20 @@ class HybridOptimizer:
         dx: float = 0.1,
         oracle: tuple[float, float] | None = None,
     ):
-        if method not in METHODS:
-            raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
+        spec = local_spec(method)  # ValueError naming the choices for an unknown method
         self.map = umap
         self.method = method
         self.dx = umap.resolution if isinstance(umap, GridMap) else float(dx)
         self.L, self.m = oracle if oracle is not None else map_oracle(umap)
         self.global_method = AdaptiveStep(a0, up, down)
-        local = METHODS[method]
-        if local is None:
+        if spec is None:
             self.local_method = None
-        elif local == "TRN":
-            self.local_method = TrustRegionNewton(umap, radius0=a0)
         else:
-            self.local_method = make_local(
-                local, optimal_parameters(local, self.L, self.m), adaptive=adaptive_local, up=up, down=down
-            )
+            ctx = LocalContext(umap, self.L, self.m, adaptive=adaptive_local, a0=a0, up=up, down=down)
+            self.local_method = spec.build(ctx)
         self.x = np.zeros(2)
         self.mode = GLOBAL
         self.iteration = 0
-
-    def _grad_f(self, p: np.ndarray) -> np.ndarray:
-        return -self.map.gradient(p)  # we maximize h: minimize f = -h
 
     def supervisor_wants_local(self, x: np.ndarray) -> bool:
         """Eq. 2.35–2.36: local iff the most negative second difference is at most ``-m``."""
@@ -123,7 +109,7 @@ class HybridOptimizer:
             self.mode = wants
             self._active().reset(self.x)
             switched = wants
-        new = np.array(self._active().step(self._grad_f), dtype=float)
+        new = np.array(self._active().step(self.map), dtype=float)
         if not np.all(np.isfinite(new)):
             raise FloatingPointError(f"{self.method} diverged at iteration {self.iteration + 1}")
         self.x = new

@@ -65,7 +65,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.config import PlannerConfig
+from companion.planner.settings import PlannerConfig
 from companion.maps import GridMap
 from companion.planner.hybrid import LOCAL as OPT_LOCAL
 from companion.planner.hybrid import HybridOptimizer

@@ -19,6 +19,7 @@ import numpy as np
 
 from companion.maps import GaussianMixture, GridMap, random_mixture
 from companion.planner.hybrid import HybridOptimizer, maximize
+from companion.planner.methods import hybrid_methods
 from companion.planner.verify import check_local_maximum
 
 # (label, method, adaptive_local, thesis figure, SPEC independent figure)
@@ -34,6 +35,8 @@ ROWS = (
     ("A+TM adaptive_local", "A+TM", True, 52.8, 59.0),
     ("A+TRN (ours)", "A+TRN", False, None, None),
 )
+# A method registered in companion.planner.methods after these gets its row too.
+ROWS += tuple((name, name, False, None, None) for name in hybrid_methods() if name not in {r[1] for r in ROWS})
 GRID_RESOLUTION = 0.1
 GRID_BOUNDS = (-20.0, 20.0, -20.0, 20.0)
 

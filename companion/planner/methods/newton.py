@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["TrustRegionNewton"]
+from companion.planner.local_method import LocalContext, LocalMethodSpec
+
+__all__ = ["TrustRegionNewton", "LOCAL_METHODS"]
 
 
 class TrustRegionNewton:
@@ -54,7 +56,12 @@ class TrustRegionNewton:
         n = float(np.hypot(p[0], p[1]))
         return p * (self.radius / n) if n > self.radius else p
 
-    def step(self, grad=None) -> np.ndarray:  # grad unused: the method reads the map itself
+    @classmethod
+    def from_context(cls, ctx: LocalContext) -> "TrustRegionNewton":
+        """Its trust radius starts at the adaptive step's ``a0``."""
+        return cls(ctx.surface, radius0=ctx.a0)
+
+    def step(self, surface=None) -> np.ndarray:  # the surface it was built on (the map's Hessian)
         x = self.x
         h0, g, H = self.map.value_gradient_hessian(x)
         if not (np.all(np.isfinite(g)) and np.all(np.isfinite(H))):
@@ -77,3 +84,8 @@ class TrustRegionNewton:
             self.radius = min(2.0 * self.radius, self.max_radius)
         self.x = x + p
         return self.x
+
+
+LOCAL_METHODS = (
+    LocalMethodSpec("TRN", "our own: trust-region Newton on the map's curvature", TrustRegionNewton.from_context),
+)
