@@ -3,15 +3,10 @@
 import numpy as np
 import pytest
 
-from companion.evaluation.baselines import ergodic_run
+from companion.evaluation.baselines import ergodic, ergodic_run, greedy, lawnmower, lawnmower_length, random_walk
 from companion.maps import GaussianMixture, GridMap, random_mixture
 from companion.evaluation.metrics import (
-    ergodic,
-    greedy,
-    lawnmower,
-    lawnmower_length,
     polyline_length,
-    random_walk,
     score_curve,
     trajectory_score,
     upper_bound,

@@ -2,14 +2,15 @@
 
 Each baseline returns the positions of a path of (north, east) metres sampled every
 ``spacing`` metres along it (the first is the start), and stops at the path-length
-``budget`` (m). Since all of them fly at one constant speed, arc length is time times speed,
-and a prefix of a path is that baseline flown with the smaller budget (they are causal).
+``budget`` (m). ``radius`` is the sensor: a ``companion.sensor.Footprint`` or a number r (the
+disc of radius r m); lanes are the footprint's ``swath`` apart (``2 r``). Since all of them
+fly at one constant speed, arc length is time times speed, and a prefix of a path is that baseline flown with the smaller budget (they are causal).
 
-* ``lawnmower``: boustrophedon over the bounds, lanes ``2 r`` apart, from the pattern corner
+* ``lawnmower``: boustrophedon over the bounds, lanes a swath (``2 r``) apart, from the pattern corner
   nearest the start (the transit from the start is part of the path and of its length).
 * ``greedy``: always head for the highest-valued uncovered cell within ``reach`` metres of
   the current position; when none is left there, for the highest uncovered cell anywhere.
-  A cell is covered once its centre is within r of the path flown so far.
+  A cell is covered once its centre is within half a swath (r) of the path flown so far.
 * ``ergodic``: Spectral Multiscale Coverage (Mathew & Mezić 2011), a first-order agent at
   constant speed steered by the gradient of the cosine-basis ergodic metric.
 * ``random_walk``: a constant-speed random walk (a floor for tests, not a real baseline).
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from companion.evaluation.metrics import CoverageRaster, densify_polyline, polyline_length, truncate_polyline
+from companion.sensor import Footprint, as_footprint
 
 __all__ = ["lawnmower", "lawnmower_length", "greedy", "ergodic", "ergodic_run", "ErgodicRun", "random_walk"]
 
@@ -38,34 +40,39 @@ def _start(start) -> np.ndarray:
     return p
 
 
-def _check(radius: float, spacing: float, budget: float | None) -> None:
-    if not radius > 0:
+def _check(radius, spacing: float, budget: float | None) -> Footprint:
+    """The footprint of ``radius`` (a number: a disc); refuses bad spacings and budgets."""
+    if isinstance(radius, (int, float)) and not radius > 0:
         raise ValueError(f"sensor radius must be positive, got {radius}")
+    fp = as_footprint(radius)
     if not spacing > 0:
         raise ValueError(f"sample spacing must be positive, got {spacing}")
     if budget is not None and not budget >= 0:
         raise ValueError(f"path-length budget must be >= 0 m, got {budget}")
+    return fp
 
 
-def _lanes(lo: float, hi: float, radius: float) -> np.ndarray:
-    """Lane offsets ``lo + r, lo + 3r, ...`` (2r apart); the last one no further than ``hi - r``."""
+def _lanes(lo: float, hi: float, swath: float) -> np.ndarray:
+    """Lane offsets ``lo + w/2, lo + 3w/2, ...`` (a swath ``w`` apart); the last one no further
+    than ``hi - w/2``."""
     width = hi - lo
-    if width <= 2 * radius:
+    half = 0.5 * swath
+    if width <= swath:
         return np.array([0.5 * (lo + hi)])
-    n = int(math.ceil(width / (2 * radius) - 1e-9))
-    lanes = lo + radius + 2 * radius * np.arange(n)
-    lanes[-1] = min(lanes[-1], hi - radius)
+    n = int(math.ceil(width / swath - 1e-9))
+    lanes = lo + half + swath * np.arange(n)
+    lanes[-1] = min(lanes[-1], hi - half)
     return lanes
 
 
-def _lawnmower_vertices(bounds, start, radius: float) -> np.ndarray:
+def _lawnmower_vertices(bounds, start, swath: float) -> np.ndarray:
     """Vertices of the full pattern, the start first. Lanes run along the longer side."""
     b = [float(v) for v in bounds]
     p = _start(start)
     along_north = (b[1] - b[0]) >= (b[3] - b[2])
     # axis 0 of the pattern = lane direction, axis 1 = across lanes
     a_lo, a_hi, c_lo, c_hi = (b[0], b[1], b[2], b[3]) if along_north else (b[2], b[3], b[0], b[1])
-    lanes = _lanes(c_lo, c_hi, radius)
+    lanes = _lanes(c_lo, c_hi, swath)
     # Lanes run edge to edge: were they to stop r short of it, the disc would leave a scallop
     # at the edge between two lanes that no turn joins (1-2 % of the area on a 20-30 m map).
     a0, a1 = a_lo, a_hi
@@ -87,22 +94,22 @@ def _lawnmower_vertices(bounds, start, radius: float) -> np.ndarray:
     return np.vstack([p[None, :], best[1]])
 
 
-def lawnmower_length(bounds, start, radius: float) -> float:
+def lawnmower_length(bounds, start, radius: float | Footprint) -> float:
     """Length (m) of the full-coverage lawnmower from ``start``, transit included."""
-    return polyline_length(_lawnmower_vertices(bounds, start, radius))
+    return polyline_length(_lawnmower_vertices(bounds, start, as_footprint(radius).swath))
 
 
 def lawnmower(
-    bounds, start, radius: float, budget: float | None = None, spacing: float = DEFAULT_SPACING
+    bounds, start, radius: float | Footprint, budget: float | None = None, spacing: float = DEFAULT_SPACING
 ) -> np.ndarray:
-    """Boustrophedon over ``bounds`` (north_min, north_max, east_min, east_max): lanes ``2 r``
-    apart along the longer side, the outer ones ``r`` in from the edges, each running edge to
+    """Boustrophedon over ``bounds`` (north_min, north_max, east_min, east_max): lanes a swath
+    (``2 r``) apart along the longer side, the outer ones half a swath in from the edges, each running edge to
     edge, entered at the pattern corner nearest ``start`` after a straight transit from it.
     ``budget`` (m) truncates the path; None flies all of it. Returns (M, 2) positions at
     most ``spacing`` m apart (exactly, along each straight piece), corners included, so the
     polyline's length is the distance flown."""
-    _check(radius, spacing, budget)
-    verts = _lawnmower_vertices(bounds, start, radius)
+    fp = _check(radius, spacing, budget)
+    verts = _lawnmower_vertices(bounds, start, fp.swath)
     if budget is not None:
         verts = truncate_polyline(verts, budget)
     return densify_polyline(verts, spacing)
@@ -111,14 +118,14 @@ def lawnmower(
 def greedy(
     umap,
     start,
-    radius: float,
+    radius: float | Footprint,
     budget: float,
     spacing: float = DEFAULT_SPACING,
     reach: float | None = None,
     cell: float | None = None,
 ) -> np.ndarray:
     """Head for the highest uncovered cell in the square window of half-width ``reach`` m
-    around the current position (default ``1.2 r``: just past the footprint's rim, the best of
+    around the current position (default 1.2 times the footprint's reach, ``1.2 r``: just past the footprint's rim, the best of
     the widths tried; the global best uncovered cell when that window has none), in a
     straight line, until that cell is covered; repeat until ``budget`` m are flown. Coverage is
     kept on a ``CoverageRaster`` (cell <= r/5); a cell is uncovered while less than half of it
@@ -126,9 +133,10 @@ def greedy(
     along each straight leg; the polyline's length is the distance flown), inside the bounds
     when the start is. A wider window (a few metres) makes it zigzag between the far sides
     of the patch it already covered and cover less."""
-    _check(radius, spacing, budget)
-    reach = 1.2 * radius if reach is None else float(reach)
-    raster = CoverageRaster(umap, radius, cell)
+    fp = _check(radius, spacing, budget)
+    reach = 1.2 * fp.reach if reach is None else float(reach)
+    seen = 0.5 * fp.swath  # a point this far abeam is seen (r for a disc)
+    raster = CoverageRaster(umap, fp, cell)
     pos = _start(start)
     out = [pos.copy()]
     flown = 0.0
@@ -156,7 +164,7 @@ def greedy(
         gap = target - pos
         dist = float(np.hypot(*gap))
         # fly until the target's centre is within r (minus a hair, so it counts as covered)
-        leg = max(dist - 0.95 * radius, spacing)
+        leg = max(dist - 0.95 * seen, spacing)
         leg = min(leg, budget - flown, dist if dist > 0 else spacing)
         n = max(1, int(math.ceil(leg / spacing - 1e-9)))
         steps = pos + gap / max(dist, 1e-12) * (leg * np.arange(1, n + 1) / n)[:, None]
@@ -199,7 +207,7 @@ def _smc_coefficients(raster: CoverageRaster, k: int):
 def ergodic(
     umap,
     start,
-    radius: float,
+    radius: float | Footprint,
     budget: float,
     spacing: float = DEFAULT_SPACING,
     n_coefficients: int = 30,
@@ -213,7 +221,7 @@ def ergodic(
 def ergodic_run(
     umap,
     start,
-    radius: float,
+    radius: float | Footprint,
     budget: float,
     spacing: float = DEFAULT_SPACING,
     n_coefficients: int = 30,
@@ -227,10 +235,10 @@ def ergodic_run(
     functions per axis on the map bounds. Positions stay in the bounds (clipped). The
     ergodic metric ``phi(t) = sum_k Lambda_k (S_k(t) / t)^2`` is returned per step.
     ``radius`` sets the raster the map's coefficients are taken on (cell <= r/5)."""
-    _check(radius, spacing, budget)
+    fp = _check(radius, spacing, budget)
     if n_coefficients < 2:
         raise ValueError(f"need at least 2 coefficients per axis, got {n_coefficients}")
-    raster = CoverageRaster(umap, radius, cell)
+    raster = CoverageRaster(umap, fp, cell)
     b = raster.bounds
     w1, w2, norm, mu = _smc_coefficients(raster, n_coefficients)
     ks = np.arange(n_coefficients)

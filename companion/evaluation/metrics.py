@@ -1,17 +1,18 @@
 """Measures of a flight: the surveillance score (SPEC §1, eq. 1.2), its upper bound, tracking error.
 
 Frames and units: positions are (north, east) in metres in the map plane of the local NED
-frame; a sensor footprint is a disc of radius ``r`` metres; map values are uncertainty per
-square metre, so a raster cell holds ``value * cell_area`` of mass.
+frame; the sensor is a ``companion.sensor.Footprint`` (a number ``r`` means the thesis's disc
+of radius ``r`` m); map values are uncertainty per square metre, so a raster cell holds
+``value * cell_area`` of mass.
 
 The surveillance score of one map (SPEC §1, choice): ``covered mass / total mass`` on a raster
-over the map bounds with cells of at most ``r / 5``. The union of footprints counts an area
-once; a new map starts a new union (``mission_scores``). Disc edges are anti-aliased (a cell
-on the rim counts the fraction of it inside the disc, to first order), so the area of one disc
-on the raster is within about 1 % of ``pi r^2``.
+over the map bounds with cells of at most a tenth of the footprint's swath (``r / 5`` for a
+disc). The union of footprints counts an area once; a new map starts a new union
+(``mission_scores``). The footprint's rim is anti-aliased (``Footprint.weights``), so the area
+of one disc on the raster is within about 1 % of ``pi r^2``.
 
-The baselines (lawnmower, greedy, ergodic) live in ``companion.evaluation.baselines`` and are re-exported
-here. Pure numpy, deterministic, no I/O.
+The baselines (lawnmower, greedy, ergodic) live in ``companion.evaluation.baselines`` (which
+imports this module, never the other way). Pure numpy, deterministic, no I/O.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ import math
 from typing import Iterable
 
 import numpy as np
+
+from companion.sensor import Footprint, as_footprint
 
 __all__ = [
     "CoverageRaster",
@@ -35,27 +38,10 @@ __all__ = [
     "tracking_rmse",
     "tracking_max",
     "tracking_summary",
-    # re-exported from companion.evaluation.baselines
-    "lawnmower",
-    "lawnmower_length",
-    "greedy",
-    "ergodic",
-    "random_walk",
 ]
-
-_BASELINES = ("lawnmower", "lawnmower_length", "greedy", "ergodic", "ergodic_run", "random_walk", "ErgodicRun")
 
 # Points x stencil cells stamped per chunk; bounds the temporaries of a long trajectory.
 _STAMP_ELEMENTS = 1 << 20
-
-
-def __getattr__(name: str):
-    """Re-export the baselines lazily (``companion.evaluation.baselines`` imports this module)."""
-    if name in _BASELINES:
-        from companion.evaluation import baselines
-
-        return getattr(baselines, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # -- polylines ---------------------------------------------------------------------------
@@ -137,24 +123,25 @@ def truncate_polyline(xy, length: float) -> np.ndarray:
 # -- the coverage raster -----------------------------------------------------------------
 class CoverageRaster:
     """A raster over ``bounds`` (default the map's) holding the map's mass per cell and the
-    covered share of each cell (the union of the sensor discs stamped so far, eq. 1.2).
+    covered share of each cell (the union of the sensor footprints stamped so far, eq. 1.2).
 
-    ``radius`` is the footprint radius r (m); ``cell`` the largest allowed cell size (m),
-    default and maximum ``r / 5`` (SPEC §1). The cells are chosen to tile the bounds exactly,
-    so they are at most ``cell`` on a side. Cell centres sample the map (midpoint rule).
+    ``radius`` is the sensor: a ``Footprint``, or a number r for the disc of radius r (m);
+    ``cell`` the largest allowed cell size (m), default and maximum a tenth of the footprint's
+    swath (``r / 5`` for a disc, SPEC §1). The cells are chosen to tile the bounds exactly, so
+    they are at most ``cell`` on a side. Cell centres sample the map (midpoint rule).
     """
 
-    def __init__(self, umap, radius: float, cell: float | None = None, bounds=None):
-        r = float(radius)
-        if not (np.isfinite(r) and r > 0):
-            raise ValueError(f"sensor radius must be a positive number of metres, got {radius!r}")
-        c = r / 5.0 if cell is None else float(cell)
-        if not (np.isfinite(c) and 0 < c <= r / 5.0 * (1 + 1e-9)):
-            raise ValueError(f"raster cell must be in (0, r/5 = {r / 5:g}] m, got {cell!r}")
+    def __init__(self, umap, radius: float | Footprint, cell: float | None = None, bounds=None):
+        fp = as_footprint(radius)
+        cmax = fp.swath / 10.0
+        c = cmax if cell is None else float(cell)
+        if not (np.isfinite(c) and 0 < c <= cmax * (1 + 1e-9)):
+            raise ValueError(f"raster cell must be in (0, {cmax:g}] m (a tenth of the swath, r/5 for a disc), got {cell!r}")
         b = tuple(float(v) for v in (umap.bounds if bounds is None else bounds))
         if len(b) != 4 or not (b[0] < b[1] and b[2] < b[3]):
             raise ValueError(f"bounds must be (north_min, north_max, east_min, east_max), got {b}")
-        self.radius = r
+        self.sensor = fp  # the Footprint
+        self.radius = fp.reach  # the farthest ground distance seen (m)
         self.bounds = b
         self.shape = (int(math.ceil((b[1] - b[0]) / c - 1e-9)), int(math.ceil((b[3] - b[2]) / c - 1e-9)))
         self.cell_north = (b[1] - b[0]) / self.shape[0]
@@ -177,7 +164,7 @@ class CoverageRaster:
             raise ValueError("the map has zero mass over the raster")
         self.coverage = np.zeros(self.shape)  # covered share of each cell, in [0, 1]
         self._sorted_mass: np.ndarray | None = None
-        half = r + self._edge
+        half = fp.reach + self._edge
         self._win = (int(math.ceil(2 * half / self.cell_north)) + 2, int(math.ceil(2 * half / self.cell_east)) + 2)
 
     @property
@@ -190,7 +177,7 @@ class CoverageRaster:
         self.coverage[:] = 0.0
 
     def footprint(self, points) -> tuple[np.ndarray, np.ndarray]:
-        """Flat cell indices and covered shares of the discs at ``points`` (M, 2) (unreduced)."""
+        """Flat cell indices and covered shares of the footprints at ``points`` (M, 2) (unreduced)."""
         pts = _as_path(points)
         wn, we = self._win
         i0 = np.floor((pts[:, 0] - self.bounds[0]) / self.cell_north - 0.5 - wn / 2.0 + 1).astype(np.intp)
@@ -199,8 +186,7 @@ class CoverageRaster:
         jj = j0[:, None] + np.arange(we)  # (M, we)
         dn = self.bounds[0] + self.cell_north * (ii + 0.5) - pts[:, :1]
         de = self.bounds[2] + self.cell_east * (jj + 0.5) - pts[:, 1:]
-        d = np.sqrt(dn[:, :, None] ** 2 + de[:, None, :] ** 2)
-        w = np.clip((self.radius - d) / self._edge + 0.5, 0.0, 1.0)
+        w = self.sensor.weights(dn[:, :, None], de[:, None, :], self._edge)
         ok = (ii >= 0) & (ii < self.shape[0])
         okj = (jj >= 0) & (jj < self.shape[1])
         mask = (w > 0) & ok[:, :, None] & okj[:, None, :]
@@ -208,7 +194,7 @@ class CoverageRaster:
         return flat, w[mask]
 
     def stamp_points(self, points) -> None:
-        """Add the discs of radius r centred at ``points`` (M, 2) to the covered union."""
+        """Add the footprints seen from ``points`` (M, 2) to the covered union."""
         pts = _as_path(points)
         if len(pts) == 0:
             return
@@ -219,7 +205,7 @@ class CoverageRaster:
             np.maximum.at(cov, flat, w)
 
     def stamp_path(self, path_xy) -> None:
-        """Add the area swept by the disc moving along the polyline ``path_xy`` (N, 2)."""
+        """Add the area swept by the footprint moving along the polyline ``path_xy`` (N, 2)."""
         self.stamp_points(resample_polyline(path_xy, self.sample_spacing)[0])
 
     def score_curve(self, path_xy, lengths) -> np.ndarray:
@@ -239,14 +225,14 @@ class CoverageRaster:
         return float(self.coverage.sum() * self.cell_area)
 
     def upper_bound(self, path_length) -> np.ndarray | float:
-        """Most mass fraction a path of length ``l`` can cover: a disc of radius r sweeps at
-        most ``2 r l + pi r^2`` m^2, and the densest area of that size holds at most the sum of
+        """Most mass fraction a path of length ``l`` can cover: the footprint sweeps at most
+        ``swath l + area`` m^2 (``2 r l + pi r^2`` for a disc), and the densest area of that size holds at most the sum of
         the heaviest cells up to that area (the last one in part). Scalar or array in."""
         if self._sorted_mass is None:
             self._sorted_mass = np.concatenate([[0.0], np.cumsum(np.sort(self.mass.reshape(-1))[::-1])])
         cum = self._sorted_mass
         l = np.maximum(np.asarray(path_length, dtype=float), 0.0)
-        cells = (2.0 * self.radius * l + math.pi * self.radius**2) / self.cell_area
+        cells = (self.sensor.swath * l + self.sensor.area) / self.cell_area
         n = cum.size - 1
         k = np.minimum(np.floor(cells).astype(np.intp), n)
         frac = np.where(k < n, cells - k, 0.0)

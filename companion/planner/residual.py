@@ -5,10 +5,12 @@ our choice, issue 4) runs the waypoint state machine on
 
     h_res(x) = h(x) * (1 - c(x))
 
-where ``c`` is a smooth coverage field in [0, 1]: 1 under what the sensor (radius ``r``) has
-swept, 0 away from it. ``c`` lives on a raster of cell ``s = r`` over the map bounds: a node
-is 1 when it lies within ``r`` of a covered path segment (``c`` is about 1/2 at distance ``r``,
-and its integral across a straight swath is ``2 r`` to within a cell), and ``c`` is the uniform cubic
+where ``c`` is a smooth coverage field in [0, 1]: 1 under what the sensor (a
+``companion.sensor.Footprint``; the disc of radius ``r``) has swept, 0 away from it. ``c``
+lives on a raster of cell ``s`` = half the swath (``r``) over the map bounds: a node is 1 when
+the footprint swept it along a covered path segment (``Footprint.swept``; for the disc, within
+``r`` of the segment: ``c`` is about 1/2 at distance ``r``, and its integral across a straight
+swath is ``2 r`` to within a cell), and ``c`` is the uniform cubic
 B-spline blend of the 4x4 nodes around a point (a C2 function: values, gradients and Hessians
 are analytic and bounded, so the optimizers and the supervisor see smooth walls about two
 cells wide instead of a step). Marking a segment and every query touch only a few nodes
@@ -31,6 +33,8 @@ import math
 
 import numpy as np
 
+from companion.sensor import Footprint, as_footprint
+
 __all__ = ["CoverageField", "ResidualMap"]
 
 _MAX_CELLS = 64_000_000  # the raster's cell is widened beyond this (uint8: 64 MB at most)
@@ -48,18 +52,21 @@ def _bspline_rows(t: np.ndarray):
 
 
 class CoverageField:
-    """Smooth coverage ``c(x)`` in [0, 1] of the segments swept by a sensor of radius ``r``.
+    """Smooth coverage ``c(x)`` in [0, 1] of the segments swept by the sensor ``sensor_radius``
+    (a ``Footprint``, or a number r: the disc of radius r).
 
     ``bounds`` (north_min, north_max, east_min, east_max) is the area covered by the raster
-    (plus a margin of ``r`` and 3 cells); queries outside it return the edge's (zero) coverage.
+    (plus a margin of the footprint's reach and 3 cells); queries outside it return the edge's
+    (zero) coverage.
     """
 
-    def __init__(self, bounds, sensor_radius: float, cell: float | None = None):
-        r = float(sensor_radius)
-        if not r > 0:
+    def __init__(self, bounds, sensor_radius: float | Footprint, cell: float | None = None):
+        if isinstance(sensor_radius, (int, float)) and not sensor_radius > 0:
             raise ValueError(f"sensor radius must be positive, got {sensor_radius}")
+        self.footprint = as_footprint(sensor_radius)
+        r = self.footprint.reach
         self.radius = r
-        s = float(cell) if cell is not None else r
+        s = float(cell) if cell is not None else 0.5 * self.footprint.swath
         n_min, n_max, e_min, e_max = (float(b) for b in bounds)
         while True:
             margin = int(math.ceil(r / s)) + 3
@@ -85,7 +92,7 @@ class CoverageField:
         return len(self._pending)
 
     def commit(self) -> None:
-        """Rasterize the queued segments: nodes within ``r`` of a segment become covered."""
+        """Rasterize the queued segments: the nodes the footprint swept become covered."""
         for p, q in self._pending:
             self._mark(p, q)
         self.segments_committed += len(self._pending)
@@ -101,15 +108,7 @@ class CoverageField:
             return
         ni = self.origin[0] + s * np.arange(lo[0], hi[0] + 1)
         ej = self.origin[1] + s * np.arange(lo[1], hi[1] + 1)
-        dn = ni[:, None] - p[0]
-        de = ej[None, :] - p[1]
-        seg = q - p
-        L2 = float(seg @ seg)
-        if L2 > 0:
-            tt = np.clip((dn * seg[0] + de * seg[1]) / L2, 0.0, 1.0)
-            dn = dn - tt * seg[0]
-            de = de - tt * seg[1]
-        inside = dn * dn + de * de <= r * r * (1.0 + 1e-9)
+        inside = self.footprint.swept(ni[:, None] - p[0], ej[None, :] - p[1], q - p)
         self.raster[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1] |= inside.astype(np.uint8)
 
     # -- queries -------------------------------------------------------------------------------
