@@ -87,6 +87,21 @@ class CoverageField:
         """Queue the capsule of radius ``r`` around the segment p-q (visible after ``commit``)."""
         self._pending.append((np.asarray(p, dtype=float).reshape(2), np.asarray(q, dtype=float).reshape(2)))
 
+    def sweep_observation(self, previous, position):
+        """The sensor was at ``position`` after ``previous`` (None at first): queue the segment
+        between them once it is half a cell long; returns the new previous position (NaN
+        positions are ignored)."""
+        p = np.asarray(position, dtype=float).reshape(2)
+        if not np.all(np.isfinite(p)):
+            return previous
+        if previous is None:
+            self.add_segment(p, p)
+            return p
+        if math.hypot(*(p - previous)) >= 0.5 * self.cell:
+            self.add_segment(previous, p)
+            return p
+        return previous
+
     @property
     def pending(self) -> int:
         return len(self._pending)
@@ -110,6 +125,33 @@ class CoverageField:
         ej = self.origin[1] + s * np.arange(lo[1], hi[1] + 1)
         inside = self.footprint.swept(ni[:, None] - p[0], ej[None, :] - p[1], q - p)
         self.raster[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1] |= inside.astype(np.uint8)
+
+    def carry_from(self, other: "CoverageField", changed=None) -> None:
+        """Issue 12 item 3 (eq. 1.2's union across the flight): what ``other`` (a field of an
+        earlier map, committed) saw stays seen here, projected onto this raster (nearest node),
+        except at nodes where ``changed(points (..., 2)) -> bool array`` is true (the map
+        changed there). Same raster geometry and no ``changed``: the raster is taken over."""
+        same = other.shape == self.shape and other.cell == self.cell and np.array_equal(other.origin, self.origin)
+        if same and changed is None:
+            self.raster = other.raster
+            return
+        if same:
+            src = other.raster.copy()
+        else:
+            k = np.rint((self.origin[0] + self.cell * np.arange(self.shape[0]) - other.origin[0]) / other.cell)
+            m = np.rint((self.origin[1] + self.cell * np.arange(self.shape[1]) - other.origin[1]) / other.cell)
+            ok_k = (k >= 0) & (k < other.shape[0])
+            ok_m = (m >= 0) & (m < other.shape[1])
+            kk = np.clip(k, 0, other.shape[0] - 1).astype(np.intp)
+            mm = np.clip(m, 0, other.shape[1] - 1).astype(np.intp)
+            src = other.raster[kk[:, None], mm[None, :]] & (ok_k[:, None] & ok_m[None, :]).astype(np.uint8)
+        if changed is not None:
+            i, j = np.nonzero(src)
+            if i.size:
+                pts = np.stack([self.origin[0] + self.cell * i, self.origin[1] + self.cell * j], axis=-1)
+                drop = np.asarray(changed(pts), dtype=bool).reshape(i.shape)
+                src[i[drop], j[drop]] = 0
+        self.raster |= src
 
     # -- queries -------------------------------------------------------------------------------
     def _locate(self, pts: np.ndarray):

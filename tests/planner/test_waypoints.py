@@ -240,14 +240,14 @@ def test_coverage_mode_jumps_instead_of_spiralling_against_covered_ground(six_ne
     seen = []
 
     def record(gen):
-        inner = gen._covered_around
+        inner = gen.policy.covered_around
 
-        def spy(x):
-            v = inner(x)
+        def spy(machine, x):
+            v = inner(machine, x)
             seen.append((v, len(gen.spiral_centres())))
             return v
 
-        gen._covered_around = spy
+        gen.policy.covered_around = spy
 
     gen = WaypointGenerator(six_near, COVERAGE, start=(9.0, -9.0))
     record(gen)
@@ -300,12 +300,12 @@ def test_new_map_resets_the_union_and_starts_from_the_last_waypoint(six_near, si
     wps = run(gen, n=80)
     assert len(gen.covered_waypoints()) == 80
     last = wps[-1].xy
-    gen.update_map(single)
+    gen.update_map(single, reset_coverage=True)
     assert gen.num_maps == 2 and gen.map_index == 1
     first = gen.covered_waypoints()
     assert first.shape == (1, 2) and np.array_equal(first[0], last)  # eq. 1.4
     assert len(gen.covered_waypoints(0)) == 80  # the old union is kept for scoring
-    x = np.array([2.0, -5.0])  # covered under the old map, not in the new union
+    x = np.array([2.0, -5.0])  # covered under the old map; reset_coverage forgets it
     assert gen.surface.value(x) == pytest.approx(single.value(x))
     w = gen.next_waypoint()
     assert w.map_index == 1 and np.hypot(*(w.xy - last)) <= gen.config.waypoint_spacing_m + 1e-9

@@ -1,0 +1,145 @@
+"""The coverage stop policy (our choice, issue 4; SPEC §5 leaves it open).
+
+The machine runs with ``coverage_method`` (default A+TRN) on ``ResidualMap(map, coverage)``:
+the emitted path (and ``observe``d positions) is swept with the sensor footprint into a
+coverage field, committed whenever the optimizer restarts (after a spiral, a jump, a new map),
+so a climb never sees its own footprint. At a stop the machine spirals only if the point is
+mostly uncovered (``c < 1/2``), neither it nor its fitted centre is within ``Dr/2`` of an
+earlier centre on this map, the first ring a spiral there would fly (one swath, ``2 r``, out)
+is at most ``coverage_spiral_max_covered`` covered, and its residual is at least
+``max(exit_ratio, coverage_exit_ratio)`` times the best residual among the map's candidate
+points (``peaks.Candidates``); otherwise it *jumps*: straight to the candidate with the best
+``residual / (distance + T)``, ``T = coverage_transit_horizon_m`` (each candidate is headed
+for once), then a fresh climb. It is done when no candidate has residual left.
+
+The spiral is ``spiral.StadiumSpiral`` (``coverage_spiral: stadium``): rings a swath apart in
+every direction (no gaps, no overlap) around a core segment along the fitted major axis,
+half-length ``s1 - s2`` from the fitted curvatures; its angle exit measures toward the nearest
+core point, and it also ends where ``h < coverage_exit_ratio *`` the best candidate's
+residual. An optimizer step longer than ``max_step_m`` is cut to it, halved until the residual
+increases, and the optimizer restarts there: the residual's covered edges are stiffer than the
+map's ``L``, and Table 2.1 steps would bounce off them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from companion.planner.peaks import Candidates
+from companion.planner.residual import ResidualMap
+from companion.planner.spiral import ClvSpiral, StadiumSpiral
+from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
+
+__all__ = ["CoveragePolicy"]
+
+
+class CoveragePolicy:
+    """Climb the residual map; spiral where uncovered, else jump to the best candidate."""
+
+    sweeps_observations = True
+
+    def __init__(self):
+        self.candidates: Candidates | None = None
+
+    def method(self, config) -> str:
+        return config.coverage_method
+
+    def surface(self, umap, field) -> ResidualMap:
+        return ResidualMap(umap, field)
+
+    def install(self, umap) -> None:
+        self.candidates = Candidates(umap)
+
+    # -- the step cap ------------------------------------------------------------------------
+    def cap_step(self, machine, prev: np.ndarray, x: np.ndarray, step: float) -> np.ndarray:
+        """From ``prev`` toward ``x``: the longest of ``max_step_m``, its half, quarter, ... that
+        increases the residual (down to the stall distance, which then ends the climb)."""
+        cfg = machine.config
+        if not (cfg.max_step_m > 0 and step > cfg.max_step_m):
+            return x
+        direction = (x - prev) / step
+        h0 = float(machine.surface.value(prev))
+        t = cfg.max_step_m
+        while t > cfg.stall_distance_m:
+            cand = machine.clip(prev + direction * t)
+            if float(machine.surface.value(cand)) > h0:
+                return cand
+            t *= 0.5
+        return machine.clip(prev + direction * t)
+
+    # -- the stop ------------------------------------------------------------------------------
+    def covered_around(self, machine, x: np.ndarray) -> float:
+        """Mean coverage at 16 points of the circle one swath (``2 r``) around ``x`` (the first
+        ring a spiral there would fly); points outside the bounds count as covered."""
+        ang = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
+        pts = x + machine.footprint.swath * np.stack([np.cos(ang), np.sin(ang)], -1)
+        b = machine.umap.bounds
+        inside = (pts[:, 0] >= b[0]) & (pts[:, 0] <= b[1]) & (pts[:, 1] >= b[2]) & (pts[:, 1] <= b[3])
+        cov = np.where(inside, np.asarray(machine.field.evaluate(pts), dtype=float), 1.0)
+        return float(cov.mean())
+
+    def best_candidate(self, machine, commit: bool = True):
+        """``peaks.Candidates.best`` from the last waypoint (after a commit if asked)."""
+        if commit:
+            machine.field.commit()
+        return self.candidates.best(  # type: ignore[union-attr]
+            machine.surface, machine.field, machine.last_xy, machine.config.coverage_transit_horizon_m
+        )
+
+    def on_stop(self, machine, x: np.ndarray) -> Spiral | Jump | Finish:
+        cfg = machine.config
+        fit = None
+        if float(machine.field.evaluate(x)) < 0.5 and float(machine.surface.value(x)) > 0:
+            fit = machine.fit(x)
+            if machine.near_earlier_centre(x) or machine.near_earlier_centre(machine.clip(fit.center)):
+                fit = None
+            elif self.covered_around(machine, machine.clip(fit.center)) > cfg.coverage_spiral_max_covered:
+                fit = None
+        if fit is not None:
+            best = self.best_candidate(machine, commit=False)
+            ratio = max(cfg.exit_ratio, cfg.coverage_exit_ratio)
+            if best is None or float(machine.surface.value(x)) >= ratio * best[3]:
+                return Spiral(fit)
+        best = self.best_candidate(machine, commit=True)
+        if best is None:
+            return FINISH
+        self.candidates.consume(best[0])  # type: ignore[union-attr]
+        return Jump(best[1])
+
+    # -- the spiral ----------------------------------------------------------------------------
+    def spiral(self, machine, fit, center: np.ndarray):
+        cfg = machine.config
+        if cfg.coverage_spiral == "stadium":
+            # rings a swath apart everywhere: no gaps and no overlap
+            half = self._stadium_half_length(machine, fit, center)
+            return StadiumSpiral(center, fit.shape, half, cfg.spiral_speed, machine.footprint.swath)
+        return ClvSpiral(center, fit.shape, cfg.spiral_speed, cfg.spiral_radius_step_m)
+
+    def _stadium_half_length(self, machine, fit, center: np.ndarray) -> float:
+        """The core half-length: ``s1 - s2``, the difference of the fitted peak's spreads along
+        its axes (a Gaussian peak ``f (1 - x^2 / (2 s^2))`` has curvature ``f / (2 s^2)``), so
+        the ring at distance ``s2`` follows the ``s1 x s2`` contour; 0 for a round peak or a
+        failed fit, capped."""
+        cfg = machine.config
+        if not fit.shape.elliptic:
+            return 0.0
+        lam = np.linalg.eigvalsh(-0.5 * (fit.Q + fit.Q.T))
+        f = float(machine.surface.value(center))
+        if not (lam[0] > 0 and f > 0):
+            return 0.0
+        s1, s2 = math.sqrt(f / (2.0 * lam[0])), math.sqrt(f / (2.0 * lam[1]))
+        return min(cfg.coverage_stadium_scale * (s1 - s2), cfg.coverage_stadium_max_half_length_m)
+
+    def spiral_floor(self, machine, h_center: float) -> float:
+        cfg = machine.config
+        floor = cfg.exit_ratio * h_center
+        if cfg.coverage_exit_ratio > 0:
+            best = self.best_candidate(machine, commit=False)
+            if best is not None:
+                floor = max(floor, cfg.coverage_exit_ratio * best[3])
+        return floor
+
+    def exit_reference(self, spiral, p: np.ndarray) -> np.ndarray:
+        return spiral.core_point(p)
