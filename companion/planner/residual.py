@@ -128,9 +128,14 @@ class CoverageField:
 
     def carry_from(self, other: "CoverageField", changed=None) -> None:
         """Issue 12 item 3 (eq. 1.2's union across the flight): what ``other`` (a field of an
-        earlier map, committed) saw stays seen here, projected onto this raster (nearest node),
+        earlier map) saw stays seen here (its queued segments stay queued), projected onto this raster (nearest node),
         except at nodes where ``changed(points (..., 2)) -> bool array`` is true (the map
         changed there). Same raster geometry and no ``changed``: the raster is taken over."""
+        if changed is None:  # queued segments are world coordinates: they move over as they are
+            self._pending.extend(other._pending)
+            other._pending = []
+        else:
+            other.commit()
         same = other.shape == self.shape and other.cell == self.cell and np.array_equal(other.origin, self.origin)
         if same and changed is None:
             self.raster = other.raster

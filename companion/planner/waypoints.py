@@ -235,8 +235,7 @@ class WaypointGenerator:
         self.record.new_map()
         old = self._field
         self._field = CoverageField(umap.bounds, self.footprint)
-        if old is not None and not reset_coverage:
-            old.commit()
+        if old is not None and not reset_coverage and self.policy.sweeps_observations:
             self._field.carry_from(old, changed)
         self._surface = self.policy.surface(umap, self._field)
         self.policy.install(umap)
@@ -271,11 +270,9 @@ class WaypointGenerator:
             else:
                 self._queue.appendleft((xy, state))  # the plan's waypoint, once the turn is made
                 xy = self.clip(turn)
-        if self._first:
-            self._first = False
-            self._field.add_segment(xy, xy)  # type: ignore[union-attr]
-        else:
-            self._field.add_segment(self._last, xy)  # type: ignore[union-attr]
+        if self.policy.sweeps_observations:  # the footprint of the path (coverage policy)
+            self._field.add_segment(xy if self._first else self._last, xy)  # type: ignore[union-attr]
+        self._first = False
         if self._lead is not None:
             self._lead.flew(self._last, xy)
         self._last = xy
