@@ -2,7 +2,9 @@
 
 Used by the coverage mode to pick the next region once the optimizer has nothing left to
 climb nearby (our choice, issue 4; the thesis's single-map tests leave it open), and by the
-plan figure to mark the local maxima. Computed once per map, never per waypoint.
+plan figure to mark the local maxima. Computed once per map, never per waypoint, and
+incrementally (``Candidates.prepare``): a mixture's climbs advance a few optimizer iterations at
+a time, so no single call of the waypoint generator pays the whole search (issue 12).
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from companion.maps import GaussianMixture, GridMap
-from companion.planner.hybrid import maximize
+from companion.planner.hybrid import HybridOptimizer
 
 __all__ = ["local_maxima", "candidate_points", "Candidates"]
 
@@ -29,6 +31,52 @@ def _dedupe(pts: np.ndarray, vals: np.ndarray, radius: float) -> tuple[np.ndarra
     return pts[keep], vals[keep]
 
 
+class _Climbs:
+    """``maximize(umap, mean, "A+TRN", tol=1e-6, max_iter=200)`` from every mean in turn,
+    resumable: ``advance(n)`` takes at most ``n`` iterations in all."""
+
+    TOL, MAX_ITER = 1e-6, 200
+
+    def __init__(self, umap: GaussianMixture):
+        self.map = umap
+        self.starts = _clip(umap, np.asarray(umap.means, dtype=float))
+        self.found: list[np.ndarray] = []
+        self._opt: HybridOptimizer | None = None
+
+    @property
+    def done(self) -> bool:
+        return len(self.found) == len(self.starts)
+
+    def advance(self, n: int) -> None:
+        while n > 0 and not self.done:
+            if self._opt is None:
+                self._opt = HybridOptimizer(self.map, "A+TRN", dx=0.1)
+                self._opt.reset(self.starts[len(self.found)])
+            opt = self._opt
+            finished = False
+            while n > 0:
+                prev = opt.x
+                x, _ = opt.step()
+                n -= 1
+                if np.hypot(*(x - prev)) <= self.TOL or opt.iteration >= self.MAX_ITER:
+                    finished = True
+                    break
+            if finished:
+                self.found.append(opt.x.copy())
+                self._opt = None
+
+    def maxima(self, max_points: int) -> tuple[np.ndarray, np.ndarray]:
+        self.advance(1 << 62)
+        pts = _clip(self.map, np.array(self.found))
+        vals = np.asarray(self.map.value(pts), dtype=float)
+        pts, vals = _dedupe(pts, vals, 0.1)
+        return pts[:max_points], vals[:max_points]
+
+
+def _climbable(umap, max_components: int) -> bool:
+    return isinstance(umap, GaussianMixture) and len(umap) <= max_components
+
+
 def local_maxima(umap, max_points: int = 64, max_components: int = 200) -> tuple[np.ndarray, np.ndarray]:
     """Local maxima of ``umap`` inside its bounds, highest first: ``(points (n, 2), values (n,))``.
 
@@ -36,15 +84,8 @@ def local_maxima(umap, max_points: int = 64, max_components: int = 200) -> tuple
     results closer than 0.1 m. A raster: its strict interior peaks (4-neighbourhood). Other
     maps: the peaks of a 64x64 sampling of the bounds.
     """
-    if isinstance(umap, GaussianMixture) and len(umap) <= max_components:
-        found = []
-        for mu in umap.means:
-            res = maximize(umap, _clip(umap, mu[None])[0], "A+TRN", tol=1e-6, max_iter=200)
-            found.append(res.x)
-        pts = _clip(umap, np.array(found))
-        vals = np.asarray(umap.value(pts), dtype=float)
-        pts, vals = _dedupe(pts, vals, 0.1)
-        return pts[:max_points], vals[:max_points]
+    if _climbable(umap, max_components):
+        return _Climbs(umap).maxima(max_points)
     if isinstance(umap, GridMap):
         v = umap.values
         north, east = umap.cell_centers()
@@ -62,11 +103,7 @@ def local_maxima(umap, max_points: int = 64, max_components: int = 200) -> tuple
     return pts, vals[order]
 
 
-def candidate_points(umap, samples: int = 48, keep: int | None = None) -> np.ndarray:
-    """Local maxima plus the ``keep`` (default: all) highest points with positive value of a
-    ``samples``x``samples`` sampling of the bounds: the places the coverage mode may head for
-    next, shape (n, 2)."""
-    peaks, _ = local_maxima(umap)
+def _sample_top(umap, samples: int, keep: int | None) -> np.ndarray:
     b = umap.bounds
     north = np.linspace(b[0], b[1], samples)
     east = np.linspace(b[2], b[3], samples)
@@ -74,17 +111,27 @@ def candidate_points(umap, samples: int = 48, keep: int | None = None) -> np.nda
     grid = np.stack([nn.ravel(), ee.ravel()], axis=1)
     vals = np.asarray(umap.value(grid), dtype=float)
     order = np.argsort(-vals, kind="stable")[:keep]
-    top = grid[order][vals[order] > 0]
-    return np.concatenate([peaks.reshape(-1, 2), top], axis=0)
+    return grid[order][vals[order] > 0]
+
+
+def candidate_points(umap, samples: int = 48, keep: int | None = None) -> np.ndarray:
+    """Local maxima plus the ``keep`` (default: all) highest points with positive value of a
+    ``samples``x``samples`` sampling of the bounds: the places the coverage mode may head for
+    next, shape (n, 2)."""
+    peaks, _ = local_maxima(umap)
+    return np.concatenate([peaks.reshape(-1, 2), _sample_top(umap, samples, keep)], axis=0)
 
 
 class Candidates:
-    """The coverage mode's places to head for on one map (computed on first use, once).
+    """The coverage mode's places to head for on one map (``candidate_points``, computed once).
 
-    ``best(residual, coverage, here, dr)`` picks, among the points not yet ``consume``d that are
-    mostly uncovered (``c < 1/2``) and have residual above 1e-3 of the highest point's value,
-    the one with the best ``residual / (distance + dr)``; it returns ``(index, point, residual,
-    highest residual)`` or None when nothing is left.
+    ``prepare(n)`` advances the search by at most ``n`` optimizer iterations (a mixture's climbs;
+    other maps are searched in one go at first use). ``best(residual, coverage, here, dr)``
+    picks, among the points not yet ``consume``d that are mostly uncovered (``c < 1/2``) and have
+    residual above 1e-3 of the highest point's value, the one with the best ``residual /
+    (distance + dr)``; it returns ``(index, point, residual, highest residual)`` or None when
+    nothing is left. Points whose map value is at most that floor can never qualify (the
+    residual is at most the map) and are left out once the points are known.
     """
 
     def __init__(self, umap):
@@ -92,16 +139,36 @@ class Candidates:
         self.points: np.ndarray | None = None
         self.alive = np.zeros(0, dtype=bool)
         self.h_ref = 0.0
+        self._climbs = _Climbs(umap) if _climbable(umap, 200) else None
+        self._memo = None
+
+    def prepare(self, n: int) -> None:
+        if self.points is None and self._climbs is not None:
+            self._climbs.advance(n)
 
     def _ensure(self) -> np.ndarray:
         if self.points is None:
-            self.points = candidate_points(self.map)
+            if self._climbs is not None:
+                peaks = self._climbs.maxima(64)[0]
+                pts = np.concatenate([peaks.reshape(-1, 2), _sample_top(self.map, 48, None)], axis=0)
+            else:
+                pts = candidate_points(self.map)
+            base = np.asarray(self.map.value(pts), dtype=float)
+            self.h_ref = float(np.max(base, initial=0.0))
+            self.points = pts[base > 1e-3 * self.h_ref]
             self.alive = np.ones(self.points.shape[0], dtype=bool)
-            self.h_ref = float(np.max(self.map.value(self.points), initial=0.0))
         return self.points
 
     def best(self, residual, coverage, here, dr: float):
         pts = self._ensure()
+        key = (id(coverage), coverage.segments_committed, coverage.pending, float(here[0]), float(here[1]), dr)
+        if self._memo is not None and self._memo[0] == key and self._memo[1] == int(self.alive.sum()):
+            return self._memo[2]
+        out = self._best(residual, coverage, here, dr, pts)
+        self._memo = (key, int(self.alive.sum()), out)
+        return out
+
+    def _best(self, residual, coverage, here, dr: float, pts: np.ndarray):
         if not np.any(self.alive):
             return None
         vals = np.asarray(residual.value(pts), dtype=float)
@@ -116,3 +183,4 @@ class Candidates:
 
     def consume(self, i: int) -> None:
         self.alive[i] = False
+        self._memo = None

@@ -38,6 +38,7 @@ from companion.sensor import Footprint, as_footprint
 __all__ = ["CoverageField", "ResidualMap"]
 
 _MAX_CELLS = 64_000_000  # the raster's cell is widened beyond this (uint8: 64 MB at most)
+_BATCH_WINDOW = 16  # segments whose node window is at most this many nodes a side commit in one batch
 
 
 def _bspline_rows(t: np.ndarray):
@@ -107,11 +108,38 @@ class CoverageField:
         return len(self._pending)
 
     def commit(self) -> None:
-        """Rasterize the queued segments: the nodes the footprint swept become covered."""
-        for p, q in self._pending:
-            self._mark(p, q)
+        """Rasterize the queued segments: the nodes the footprint swept become covered (short
+        segments in one batch, long ones one by one; the same nodes either way)."""
+        if not self._pending:
+            return
+        P = np.array([p for p, _ in self._pending])
+        Q = np.array([q for _, q in self._pending])
+        s, r = self.cell, self.radius
+        lo = np.maximum(np.floor((np.minimum(P, Q) - r - self.origin) / s).astype(int), 0)
+        hi = np.minimum(np.ceil((np.maximum(P, Q) + r - self.origin) / s).astype(int), np.array(self.shape) - 1)
+        size = hi - lo + 1
+        batch = np.all(size >= 1, axis=1) & np.all(size <= _BATCH_WINDOW, axis=1)
+        for k in np.nonzero(~batch)[0]:
+            self._mark(P[k], Q[k])
+        if np.any(batch):
+            self._mark_batch(P[batch], Q[batch], lo[batch], hi[batch])
         self.segments_committed += len(self._pending)
         self._pending.clear()
+
+    def _mark_batch(self, P, Q, lo, hi) -> None:
+        """``_mark`` for many short segments at once (a window of nodes per segment)."""
+        w0, w1 = int((hi[:, 0] - lo[:, 0]).max()) + 1, int((hi[:, 1] - lo[:, 1]).max()) + 1
+        ki = lo[:, 0, None] + np.arange(w0)  # (S, w0)
+        kj = lo[:, 1, None] + np.arange(w1)  # (S, w1)
+        window = (ki <= hi[:, 0, None])[:, :, None] & (kj <= hi[:, 1, None])[:, None, :]
+        ni = self.origin[0] + self.cell * ki
+        ej = self.origin[1] + self.cell * kj
+        dn = ni[:, :, None] - P[:, 0, None, None]
+        de = ej[:, None, :] - P[:, 1, None, None]
+        inside = self.footprint.swept(dn, de, (Q - P)[:, None, None, :]) & window
+        ii = np.broadcast_to(ki[:, :, None], inside.shape)[inside]
+        jj = np.broadcast_to(kj[:, None, :], inside.shape)[inside]
+        self.raster[ii, jj] = 1
 
     def _mark(self, p: np.ndarray, q: np.ndarray) -> None:
         s, r = self.cell, self.radius
@@ -128,14 +156,10 @@ class CoverageField:
 
     def carry_from(self, other: "CoverageField", changed=None) -> None:
         """Issue 12 item 3 (eq. 1.2's union across the flight): what ``other`` (a field of an
-        earlier map) saw stays seen here (its queued segments stay queued), projected onto this raster (nearest node),
+        earlier map; its queued segments are committed first) saw stays seen here, projected onto this raster (nearest node),
         except at nodes where ``changed(points (..., 2)) -> bool array`` is true (the map
         changed there). Same raster geometry and no ``changed``: the raster is taken over."""
-        if changed is None:  # queued segments are world coordinates: they move over as they are
-            self._pending.extend(other._pending)
-            other._pending = []
-        else:
-            other.commit()
+        other.commit()  # a new map restarts the optimizer: what was flown becomes visible
         same = other.shape == self.shape and other.cell == self.cell and np.array_equal(other.origin, self.origin)
         if same and changed is None:
             self.raster = other.raster

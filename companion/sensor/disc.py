@@ -47,13 +47,22 @@ class Disc:
         return np.clip((self.radius - d) / edge + 0.5, 0.0, 1.0)
 
     def swept(self, d_north, d_east, segment) -> np.ndarray:
-        """Points within ``r`` of the segment from the origin to ``segment``: a capsule."""
+        """Points within ``r`` of the segment from the origin to ``segment``: a capsule.
+        ``segment`` is (2,) or, for a batch, (..., 2) broadcasting with the offsets."""
         seg = np.asarray(segment, dtype=float)
-        L2 = float(seg @ seg)
-        dn, de = d_north, d_east
-        if L2 > 0:
-            tt = np.clip((dn * seg[0] + de * seg[1]) / L2, 0.0, 1.0)
-            dn = dn - tt * seg[0]
-            de = de - tt * seg[1]
-        r = self.radius
-        return dn * dn + de * de <= r * r * (1.0 + 1e-9)
+        r2 = self.radius * self.radius * (1.0 + 1e-9)
+        if seg.ndim == 1:
+            L2 = float(seg @ seg)
+            dn, de = d_north, d_east
+            if L2 > 0:
+                tt = np.clip((dn * seg[0] + de * seg[1]) / L2, 0.0, 1.0)
+                dn = dn - tt * seg[0]
+                de = de - tt * seg[1]
+            return dn * dn + de * de <= r2
+        sn, se = seg[..., 0], seg[..., 1]
+        L2 = np.array([float(g @ g) for g in seg.reshape(-1, 2)]).reshape(seg.shape[:-1])
+        safe = np.where(L2 > 0, L2, 1.0)
+        tt = np.where(L2 > 0, np.clip((d_north * sn + d_east * se) / safe, 0.0, 1.0), 0.0)
+        dn = d_north - tt * sn
+        de = d_east - tt * se
+        return dn * dn + de * de <= r2

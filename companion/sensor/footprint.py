@@ -8,8 +8,8 @@ consumer reads it through this protocol and nothing else:
   ``edge`` whose centre is at the offsets from the pose (broadcast arrays), anti-aliased at the
   rim; the score's ``CoverageRaster`` and the baselines stamp it;
 * ``swept(d_north, d_east, segment)``: which points at the offsets from a segment's start the
-  sensor sees while its ground point moves along ``segment`` (2,); the coverage mode's
-  ``CoverageField`` marks it;
+  sensor sees while its ground point moves along ``segment`` ((2,), or (..., 2) for a batch of
+  segments broadcasting with the offsets); the coverage mode's ``CoverageField`` marks it;
 * ``reach``: the farthest ground distance seen (m): the window a rasterizer must look at;
 * ``swath``: the width (m) of the strip swept flying straight, which is the lane width of a
   lawnmower and the ring spacing of a coverage spiral (no gaps, no overlap);

@@ -38,10 +38,12 @@ class Square:
         return wn * we
 
     def swept(self, d_north, d_east, segment):
-        n = max(2, int(np.ceil(np.hypot(*segment) / (0.25 * self.h))) + 1)
-        out = np.zeros(np.broadcast(d_north, d_east).shape, dtype=bool)
+        seg = np.asarray(segment, dtype=float)
+        sn, se = seg[..., 0], seg[..., 1]
+        n = max(2, int(np.ceil(np.max(np.hypot(sn, se)) / (0.25 * self.h))) + 1)
+        out = np.zeros(np.broadcast(d_north, d_east, sn).shape, dtype=bool)
         for t in np.linspace(0.0, 1.0, n):
-            out |= (np.abs(d_north - t * segment[0]) <= self.h) & (np.abs(d_east - t * segment[1]) <= self.h)
+            out |= (np.abs(d_north - t * sn) <= self.h) & (np.abs(d_east - t * se) <= self.h)
         return out
 
 
@@ -91,6 +93,33 @@ def test_lawnmower_lanes_are_a_swath_apart():
     lanes = np.unique(np.round(path[mid, 1], 6))
     assert len(lanes) == 5 and np.allclose(np.diff(lanes), 4.0)
     assert lawnmower_length(BOUNDS, (-10, -10), sq) < lawnmower_length(BOUNDS, (-10, -10), 1.0)
+
+
+def test_disc_swept_in_a_batch_matches_one_by_one():
+    d = Disc(1.0)
+    rng = np.random.default_rng(3)
+    segs = rng.normal(size=(40, 2)) * 2.0
+    segs[5] = 0.0  # a point
+    dn, de = rng.uniform(-4, 4, (40, 7, 1)), rng.uniform(-4, 4, (40, 1, 9))
+    batch = d.swept(dn, de, segs[:, None, None, :])
+    one = np.stack([d.swept(dn[k], de[k], segs[k]) for k in range(40)])
+    assert np.array_equal(batch, one)
+
+
+def test_coverage_field_batch_commit_marks_the_same_nodes():
+    rng = np.random.default_rng(5)
+    pts = np.cumsum(rng.normal(size=(200, 2)), axis=0) * 0.6
+    pts = np.clip(pts, -9.0, 9.0)
+    a, b = CoverageField(BOUNDS, 1.0), CoverageField(BOUNDS, 1.0)
+    for p, q in zip(pts, pts[1:]):
+        a.add_segment(p, q)
+        a.commit()  # one at a time
+        b.add_segment(p, q)
+    b.add_segment([-9.0, -9.0], [9.0, 9.0])  # a long one (marked on its own)
+    a.add_segment([-9.0, -9.0], [9.0, 9.0])
+    a.commit()
+    b.commit()  # all at once
+    assert np.array_equal(a.raster, b.raster) and a.raster.sum() > 0
 
 
 def test_coverage_field_marks_the_given_footprint():
