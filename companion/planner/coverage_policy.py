@@ -34,8 +34,6 @@ from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
 
 __all__ = ["CoveragePolicy"]
 
-PREPARE_ITERATIONS = 6  # of the candidate search per next_waypoint (about 5 ms on 15 Gaussians)
-
 
 class CoveragePolicy:
     """Climb the residual map; spiral where uncovered, else jump to the best candidate."""
@@ -53,11 +51,6 @@ class CoveragePolicy:
 
     def install(self, umap) -> None:
         self.candidates = Candidates(umap)
-
-    def prepare(self) -> None:
-        """The candidate search, a few optimizer iterations per waypoint (issue 12: a replan's
-        first calls stay cheap; a stop before it is over finishes it at once)."""
-        self.candidates.prepare(PREPARE_ITERATIONS)  # type: ignore[union-attr]
 
     # -- the step cap ------------------------------------------------------------------------
     def cap_step(self, machine, prev: np.ndarray, x: np.ndarray, step: float) -> np.ndarray:

@@ -2,9 +2,8 @@
 
 Used by the coverage mode to pick the next region once the optimizer has nothing left to
 climb nearby (our choice, issue 4; the thesis's single-map tests leave it open), and by the
-plan figure to mark the local maxima. Computed once per map, never per waypoint, and
-incrementally (``Candidates.prepare``): a mixture's climbs advance a few optimizer iterations at
-a time, so no single call of the waypoint generator pays the whole search (issue 12).
+plan figure to mark the local maxima. Computed once per map, never per waypoint; a
+mixture's climbs run all at once, vectorized (issue 12: a replan's one-off work is cheap).
 """
 
 from __future__ import annotations
@@ -12,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from companion.maps import GaussianMixture, GridMap
-from companion.planner.hybrid import HybridOptimizer
 
 __all__ = ["local_maxima", "candidate_points", "Candidates"]
 
@@ -31,46 +29,48 @@ def _dedupe(pts: np.ndarray, vals: np.ndarray, radius: float) -> tuple[np.ndarra
     return pts[keep], vals[keep]
 
 
-class _Climbs:
-    """``maximize(umap, mean, "A+TRN", tol=1e-6, max_iter=200)`` from every mean in turn,
-    resumable: ``advance(n)`` takes at most ``n`` iterations in all."""
-
-    TOL, MAX_ITER = 1e-6, 200
-
-    def __init__(self, umap: GaussianMixture):
-        self.map = umap
-        self.starts = _clip(umap, np.asarray(umap.means, dtype=float))
-        self.found: list[np.ndarray] = []
-        self._opt: HybridOptimizer | None = None
-
-    @property
-    def done(self) -> bool:
-        return len(self.found) == len(self.starts)
-
-    def advance(self, n: int) -> None:
-        while n > 0 and not self.done:
-            if self._opt is None:
-                self._opt = HybridOptimizer(self.map, "A+TRN", dx=0.1)
-                self._opt.reset(self.starts[len(self.found)])
-            opt = self._opt
-            finished = False
-            while n > 0:
-                prev = opt.x
-                x, _ = opt.step()
-                n -= 1
-                if np.hypot(*(x - prev)) <= self.TOL or opt.iteration >= self.MAX_ITER:
-                    finished = True
-                    break
-            if finished:
-                self.found.append(opt.x.copy())
-                self._opt = None
-
-    def maxima(self, max_points: int) -> tuple[np.ndarray, np.ndarray]:
-        self.advance(1 << 62)
-        pts = _clip(self.map, np.array(self.found))
-        vals = np.asarray(self.map.value(pts), dtype=float)
-        pts, vals = _dedupe(pts, vals, 0.1)
-        return pts[:max_points], vals[:max_points]
+def climb_all(umap, starts: np.ndarray, tol: float = 1e-6, max_iter: int = 200, radius0: float = 0.5) -> np.ndarray:
+    """Trust-region Newton ascent (``methods.newton``'s rule) from every start at once, on a
+    map with vectorized ``value``/``gradient``/``hessian``: per point, Newton components where
+    the map curves down and radius-long normalized-gradient ones elsewhere, clipped to the trust
+    radius, halved until ``h`` increases, radius halved (``rho < 1/4``) or doubled (``rho >
+    3/4`` and clipped, at most 8 m). A point stops once its step is at most ``tol``."""
+    X = np.array(starts, dtype=float).reshape(-1, 2)
+    r = np.full(len(X), float(radius0))
+    live = np.ones(len(X), dtype=bool)
+    for _ in range(max_iter):
+        idx = np.nonzero(live)[0]
+        if idx.size == 0:
+            break
+        x = X[idx]
+        h0 = np.asarray(umap.value(x), dtype=float)
+        g = np.asarray(umap.gradient(x), dtype=float)
+        H = np.asarray(umap.hessian(x), dtype=float)
+        lam, vec = np.linalg.eigh(H)
+        gv = np.einsum("kji,kj->ki", vec, g)
+        gn = np.maximum(np.hypot(g[:, 0], g[:, 1]), 1e-300)
+        comp = np.where(lam < 0, -gv / np.where(lam < 0, lam, -1.0), r[idx, None] * gv / gn[:, None])
+        p = np.einsum("kij,kj->ki", vec, comp)
+        n = np.hypot(p[:, 0], p[:, 1])
+        clipped = n > r[idx]
+        p = np.where(clipped[:, None], p * (r[idx] / np.maximum(n, 1e-300))[:, None], p)
+        todo = np.ones(len(idx), dtype=bool)
+        gain = pred = np.zeros(len(idx))
+        for _ in range(30):
+            pred = np.einsum("ki,ki->k", g, p) + 0.5 * np.einsum("ki,kij,kj->k", p, H, p)
+            gain = np.asarray(umap.value(x + p), dtype=float) - h0
+            todo = ~((gain > 0) | (pred <= 0))
+            if not np.any(todo):
+                break
+            p = np.where(todo[:, None], 0.5 * p, p)
+            clipped &= ~todo
+        rho = np.where(pred > 0, gain / np.where(pred > 0, pred, 1.0), 0.0)
+        r[idx] = np.where(rho < 0.25, np.maximum(0.5 * r[idx], 1e-6), np.where((rho > 0.75) & clipped, np.minimum(2.0 * r[idx], 8.0), r[idx]))
+        flat = (g[:, 0] == 0.0) & (g[:, 1] == 0.0)
+        p[flat] = 0.0
+        X[idx] = x + p
+        live[idx] = np.hypot(p[:, 0], p[:, 1]) > tol
+    return X
 
 
 def _climbable(umap, max_components: int) -> bool:
@@ -80,12 +80,15 @@ def _climbable(umap, max_components: int) -> bool:
 def local_maxima(umap, max_points: int = 64, max_components: int = 200) -> tuple[np.ndarray, np.ndarray]:
     """Local maxima of ``umap`` inside its bounds, highest first: ``(points (n, 2), values (n,))``.
 
-    A mixture (up to ``max_components``): climb from every mean (trust-region Newton) and merge
-    results closer than 0.1 m. A raster: its strict interior peaks (4-neighbourhood). Other
+    A mixture (up to ``max_components``): climb from every mean at once (``climb_all``) and
+    merge results closer than 0.1 m. A raster: its strict interior peaks (4-neighbourhood). Other
     maps: the peaks of a 64x64 sampling of the bounds.
     """
     if _climbable(umap, max_components):
-        return _Climbs(umap).maxima(max_points)
+        pts = _clip(umap, climb_all(umap, _clip(umap, np.asarray(umap.means, dtype=float))))
+        vals = np.asarray(umap.value(pts), dtype=float)
+        pts, vals = _dedupe(pts, vals, 0.1)
+        return pts[:max_points], vals[:max_points]
     if isinstance(umap, GridMap):
         v = umap.values
         north, east = umap.cell_centers()
@@ -123,15 +126,14 @@ def candidate_points(umap, samples: int = 48, keep: int | None = None) -> np.nda
 
 
 class Candidates:
-    """The coverage mode's places to head for on one map (``candidate_points``, computed once).
+    """The coverage mode's places to head for on one map (``candidate_points``, computed once,
+    at first use: a few ms on a 15-Gaussian mixture, tens of ms on a 2000x2000 grid).
 
-    ``prepare(n)`` advances the search by at most ``n`` optimizer iterations (a mixture's climbs;
-    other maps are searched in one go at first use). ``best(residual, coverage, here, dr)``
-    picks, among the points not yet ``consume``d that are mostly uncovered (``c < 1/2``) and have
-    residual above 1e-3 of the highest point's value, the one with the best ``residual /
-    (distance + dr)``; it returns ``(index, point, residual, highest residual)`` or None when
-    nothing is left. Points whose map value is at most that floor can never qualify (the
-    residual is at most the map) and are left out once the points are known.
+    ``best(residual, coverage, here, dr)`` picks, among the points not yet ``consume``d that are
+    mostly uncovered (``c < 1/2``) and have residual above 1e-3 of the highest point's value,
+    the one with the best ``residual / (distance + dr)``; it returns ``(index, point, residual,
+    highest residual)`` or None when nothing is left. Points whose map value is at most that
+    floor can never qualify (the residual is at most the map) and are left out.
     """
 
     def __init__(self, umap):
@@ -139,20 +141,11 @@ class Candidates:
         self.points: np.ndarray | None = None
         self.alive = np.zeros(0, dtype=bool)
         self.h_ref = 0.0
-        self._climbs = _Climbs(umap) if _climbable(umap, 200) else None
         self._memo = None
-
-    def prepare(self, n: int) -> None:
-        if self.points is None and self._climbs is not None:
-            self._climbs.advance(n)
 
     def _ensure(self) -> np.ndarray:
         if self.points is None:
-            if self._climbs is not None:
-                peaks = self._climbs.maxima(64)[0]
-                pts = np.concatenate([peaks.reshape(-1, 2), _sample_top(self.map, 48, None)], axis=0)
-            else:
-                pts = candidate_points(self.map)
+            pts = candidate_points(self.map)
             base = np.asarray(self.map.value(pts), dtype=float)
             self.h_ref = float(np.max(base, initial=0.0))
             self.points = pts[base > 1e-3 * self.h_ref]

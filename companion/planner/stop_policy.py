@@ -11,8 +11,7 @@ between planning modes (``PlannerConfig.mode``):
 * ``spiral(machine, fit, center)`` and ``spiral_floor(machine, h_center)``: the spiral flown
   and the value below which it ends; ``exit_reference(spiral, p)``: the point the spiral's
   angle exit measures toward;
-* ``install(umap)``: per-map state (a new map); ``prepare()``: a slice of once-per-map work,
-  called at every ``next_waypoint`` (so no single call pays it all).
+* ``install(umap)``: per-map state (a new map).
 
 ``machine`` is the generator, read through ``config``, ``footprint``, ``umap``, ``surface``,
 ``field``, ``last_xy``, ``clip(x)``, ``fit(x)`` and ``near_earlier_centre(x)``.
@@ -60,8 +59,6 @@ class StopPolicy(Protocol):
     def surface(self, umap, field): ...
 
     def install(self, umap) -> None: ...
-
-    def prepare(self) -> None: ...
 
     def cap_step(self, machine, prev: np.ndarray, x: np.ndarray, step: float) -> np.ndarray: ...
 

@@ -31,9 +31,6 @@ class ThesisPolicy:
     def install(self, umap) -> None:
         pass
 
-    def prepare(self) -> None:
-        pass
-
     def cap_step(self, machine, prev: np.ndarray, x: np.ndarray, step: float) -> np.ndarray:
         return x
 

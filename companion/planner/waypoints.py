@@ -149,7 +149,6 @@ class WaypointGenerator:
 
     def next_waypoint(self) -> Waypoint:
         """Compute and return the next waypoint (one per call)."""
-        self.policy.prepare()
         if not self._queue and self._reset_at is not None:
             self._restart(self._reset_at)
         if self._queue:
