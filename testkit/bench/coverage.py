@@ -14,6 +14,11 @@ keeps its score for the larger budgets. ``upper bound`` is the mass of the dense
 
 Writes ``coverage.png`` (mean score against path length, as a share of the lawnmower's
 length), ``coverage.csv`` (every run) and ``summary.json`` to ``--out``.
+
+``--replan``: the planner's replan time instead (``testkit.bench.replan``, issue 12).
+``--field-scorer``: the scorer at field scale instead (issue 19): ``CoverageRaster`` on a
+1 km x 1 km 15-Gaussian map with a 40 m footprint at the default resolution (cells <= r/5),
+scoring a 10 km path (goal <= 2 s), and with a 5 m footprint for scale.
 """
 
 from __future__ import annotations
@@ -52,6 +57,41 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--waypoint-cap", type=int, default=200_000, help="most next_waypoint() calls per planner run (default 200000)"
     )
+    parser.add_argument("--replan", action="store_true", help="measure the replan time instead (issue 12)")
+    parser.add_argument("--replans", type=int, default=60, help="with --replan: replans per mode and map")
+    parser.add_argument("--field-scorer", action="store_true", help="time the scorer at field scale instead (issue 19)")
+
+
+def field_scorer(repeats: int = 3) -> int:
+    """Issue 19: score a 10 km path on a 1 km x 1 km map (40 m and 5 m footprints)."""
+    rng = np.random.default_rng(19)
+    b = (0.0, 1000.0, 0.0, 1000.0)
+    gm = GaussianMixture.from_std(np.full(15, 1 / 15), rng.uniform(100, 900, (15, 2)), rng.uniform(40, 200, (15, 2)), bounds=b)
+    t = np.linspace(0.0, 1.0, 4001)
+    path = np.stack([500 + 400 * np.sin(2 * np.pi * 3 * t), 500 + 400 * np.sin(2 * np.pi * 5 * t + 0.3)], 1)
+    path = truncate_polyline(np.vstack([path, path[::-1]]), 10_000.0)
+    print(f"field-scale scorer: 1 km x 1 km map, {polyline_length(path):.0f} m path, best of {repeats}")
+    print(f"{'footprint r':>11s} {'cells':>11s} {'raster s':>9s} {'stamp s':>8s} {'curve(41) s':>11s} {'total s':>8s} {'score':>6s}")
+    worst = 0.0
+    for r in (40.0, 5.0):
+        best = None
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            raster = CoverageRaster(gm, r)
+            t1 = time.perf_counter()
+            raster.stamp_path(path)
+            t2 = time.perf_counter()
+            CoverageRaster(gm, r).score_curve(path, np.linspace(0.0, 10_000.0, CURVE_POINTS))
+            t3 = time.perf_counter()
+            row = (t1 - t0, t2 - t1, t3 - t2, raster.covered_fraction())
+            best = row if best is None or sum(row[:2]) < sum(best[:2]) else best
+        shape = f"{raster.shape[0]}x{raster.shape[1]}"
+        total = best[0] + best[1]
+        if r == 40.0:
+            worst = total
+        print(f"{r:9.0f} m {shape:>11s} {best[0]:9.3f} {best[1]:8.3f} {best[2]:11.3f} {total:8.3f} {best[3]:6.3f}")
+    print(f"goal: 40 m footprint scored in <= 2 s: {'met' if worst <= 2.0 else 'missed'} ({worst:.3f} s)")
+    return 0
 
 
 # -- the maps --------------------------------------------------------------------------------
@@ -252,6 +292,12 @@ def _write_csv(records, path: Path) -> None:
 def main(args: argparse.Namespace) -> int:
     from companion.errors import InputError
 
+    if args.replan:
+        from testkit.bench import replan
+
+        return replan.main(args)
+    if args.field_scorer:
+        return field_scorer()
     if not args.radius > 0:
         raise InputError(f"--radius must be positive, got {args.radius}")
     n_maps, n_starts = (10, 25) if args.full else (args.maps, args.starts)
