@@ -38,12 +38,16 @@ def climb_all(umap, starts: np.ndarray, tol: float = 1e-6, max_iter: int = 200, 
     X = np.array(starts, dtype=float).reshape(-1, 2)
     r = np.full(len(X), float(radius0))
     live = np.ones(len(X), dtype=bool)
+    hx = np.full(len(X), np.nan)  # h at X where known (the accepted step's value)
     for _ in range(max_iter):
         idx = np.nonzero(live)[0]
         if idx.size == 0:
             break
         x = X[idx]
-        h0 = np.asarray(umap.value(x), dtype=float)
+        h0 = hx[idx]
+        unknown = np.isnan(h0)
+        if np.any(unknown):
+            h0[unknown] = np.asarray(umap.value(x[unknown]), dtype=float)
         g = np.asarray(umap.gradient(x), dtype=float)
         H = np.asarray(umap.hessian(x), dtype=float)
         lam, vec = np.linalg.eigh(H)
@@ -69,6 +73,7 @@ def climb_all(umap, starts: np.ndarray, tol: float = 1e-6, max_iter: int = 200, 
         flat = (g[:, 0] == 0.0) & (g[:, 1] == 0.0)
         p[flat] = 0.0
         X[idx] = x + p
+        hx[idx] = np.where(todo | flat, np.nan, h0 + gain)
         live[idx] = np.hypot(p[:, 0], p[:, 1]) > tol
     return X
 
