@@ -2,7 +2,8 @@
 
 Used by the coverage mode to pick the next region once the optimizer has nothing left to
 climb nearby (our choice, issue 4; the thesis's single-map tests leave it open), and by the
-plan figure to mark the local maxima. Computed once per map, never per waypoint.
+plan figure to mark the local maxima. Computed once per map, never per waypoint; a
+mixture's climbs run all at once, vectorized (issue 12: a replan's one-off work is cheap).
 """
 
 from __future__ import annotations
@@ -10,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from companion.maps import GaussianMixture, GridMap
-from companion.planner.hybrid import maximize
 
 __all__ = ["local_maxima", "candidate_points", "Candidates"]
 
@@ -29,19 +29,68 @@ def _dedupe(pts: np.ndarray, vals: np.ndarray, radius: float) -> tuple[np.ndarra
     return pts[keep], vals[keep]
 
 
+def climb_all(umap, starts: np.ndarray, tol: float = 1e-6, max_iter: int = 200, radius0: float = 0.5) -> np.ndarray:
+    """Trust-region Newton ascent (``methods.newton``'s rule) from every start at once, on a
+    map with vectorized ``value``/``gradient``/``hessian``: per point, Newton components where
+    the map curves down and radius-long normalized-gradient ones elsewhere, clipped to the trust
+    radius, halved until ``h`` increases, radius halved (``rho < 1/4``) or doubled (``rho >
+    3/4`` and clipped, at most 8 m). A point stops once its step is at most ``tol``."""
+    X = np.array(starts, dtype=float).reshape(-1, 2)
+    r = np.full(len(X), float(radius0))
+    live = np.ones(len(X), dtype=bool)
+    hx = np.full(len(X), np.nan)  # h at X where known (the accepted step's value)
+    for _ in range(max_iter):
+        idx = np.nonzero(live)[0]
+        if idx.size == 0:
+            break
+        x = X[idx]
+        h0 = hx[idx]
+        unknown = np.isnan(h0)
+        if np.any(unknown):
+            h0[unknown] = np.asarray(umap.value(x[unknown]), dtype=float)
+        g = np.asarray(umap.gradient(x), dtype=float)
+        H = np.asarray(umap.hessian(x), dtype=float)
+        lam, vec = np.linalg.eigh(H)
+        gv = np.einsum("kji,kj->ki", vec, g)
+        gn = np.maximum(np.hypot(g[:, 0], g[:, 1]), 1e-300)
+        comp = np.where(lam < 0, -gv / np.where(lam < 0, lam, -1.0), r[idx, None] * gv / gn[:, None])
+        p = np.einsum("kij,kj->ki", vec, comp)
+        n = np.hypot(p[:, 0], p[:, 1])
+        clipped = n > r[idx]
+        p = np.where(clipped[:, None], p * (r[idx] / np.maximum(n, 1e-300))[:, None], p)
+        todo = np.ones(len(idx), dtype=bool)
+        gain = pred = np.zeros(len(idx))
+        for _ in range(30):
+            pred = np.einsum("ki,ki->k", g, p) + 0.5 * np.einsum("ki,kij,kj->k", p, H, p)
+            gain = np.asarray(umap.value(x + p), dtype=float) - h0
+            todo = ~((gain > 0) | (pred <= 0))
+            if not np.any(todo):
+                break
+            p = np.where(todo[:, None], 0.5 * p, p)
+            clipped &= ~todo
+        rho = np.where(pred > 0, gain / np.where(pred > 0, pred, 1.0), 0.0)
+        r[idx] = np.where(rho < 0.25, np.maximum(0.5 * r[idx], 1e-6), np.where((rho > 0.75) & clipped, np.minimum(2.0 * r[idx], 8.0), r[idx]))
+        flat = (g[:, 0] == 0.0) & (g[:, 1] == 0.0)
+        p[flat] = 0.0
+        X[idx] = x + p
+        hx[idx] = np.where(todo | flat, np.nan, h0 + gain)
+        live[idx] = np.hypot(p[:, 0], p[:, 1]) > tol
+    return X
+
+
+def _climbable(umap, max_components: int) -> bool:
+    return isinstance(umap, GaussianMixture) and len(umap) <= max_components
+
+
 def local_maxima(umap, max_points: int = 64, max_components: int = 200) -> tuple[np.ndarray, np.ndarray]:
     """Local maxima of ``umap`` inside its bounds, highest first: ``(points (n, 2), values (n,))``.
 
-    A mixture (up to ``max_components``): climb from every mean (trust-region Newton) and merge
-    results closer than 0.1 m. A raster: its strict interior peaks (4-neighbourhood). Other
+    A mixture (up to ``max_components``): climb from every mean at once (``climb_all``) and
+    merge results closer than 0.1 m. A raster: its strict interior peaks (4-neighbourhood). Other
     maps: the peaks of a 64x64 sampling of the bounds.
     """
-    if isinstance(umap, GaussianMixture) and len(umap) <= max_components:
-        found = []
-        for mu in umap.means:
-            res = maximize(umap, _clip(umap, mu[None])[0], "A+TRN", tol=1e-6, max_iter=200)
-            found.append(res.x)
-        pts = _clip(umap, np.array(found))
+    if _climbable(umap, max_components):
+        pts = _clip(umap, climb_all(umap, _clip(umap, np.asarray(umap.means, dtype=float))))
         vals = np.asarray(umap.value(pts), dtype=float)
         pts, vals = _dedupe(pts, vals, 0.1)
         return pts[:max_points], vals[:max_points]
@@ -62,11 +111,7 @@ def local_maxima(umap, max_points: int = 64, max_components: int = 200) -> tuple
     return pts, vals[order]
 
 
-def candidate_points(umap, samples: int = 48, keep: int | None = None) -> np.ndarray:
-    """Local maxima plus the ``keep`` (default: all) highest points with positive value of a
-    ``samples``x``samples`` sampling of the bounds: the places the coverage mode may head for
-    next, shape (n, 2)."""
-    peaks, _ = local_maxima(umap)
+def _sample_top(umap, samples: int, keep: int | None) -> np.ndarray:
     b = umap.bounds
     north = np.linspace(b[0], b[1], samples)
     east = np.linspace(b[2], b[3], samples)
@@ -74,17 +119,26 @@ def candidate_points(umap, samples: int = 48, keep: int | None = None) -> np.nda
     grid = np.stack([nn.ravel(), ee.ravel()], axis=1)
     vals = np.asarray(umap.value(grid), dtype=float)
     order = np.argsort(-vals, kind="stable")[:keep]
-    top = grid[order][vals[order] > 0]
-    return np.concatenate([peaks.reshape(-1, 2), top], axis=0)
+    return grid[order][vals[order] > 0]
+
+
+def candidate_points(umap, samples: int = 48, keep: int | None = None) -> np.ndarray:
+    """Local maxima plus the ``keep`` (default: all) highest points with positive value of a
+    ``samples``x``samples`` sampling of the bounds: the places the coverage mode may head for
+    next, shape (n, 2)."""
+    peaks, _ = local_maxima(umap)
+    return np.concatenate([peaks.reshape(-1, 2), _sample_top(umap, samples, keep)], axis=0)
 
 
 class Candidates:
-    """The coverage mode's places to head for on one map (computed on first use, once).
+    """The coverage mode's places to head for on one map (``candidate_points``, computed once,
+    at first use: a few ms on a 15-Gaussian mixture, tens of ms on a 2000x2000 grid).
 
     ``best(residual, coverage, here, dr)`` picks, among the points not yet ``consume``d that are
     mostly uncovered (``c < 1/2``) and have residual above 1e-3 of the highest point's value,
     the one with the best ``residual / (distance + dr)``; it returns ``(index, point, residual,
-    highest residual)`` or None when nothing is left.
+    highest residual)`` or None when nothing is left. Points whose map value is at most that
+    floor can never qualify (the residual is at most the map) and are left out.
     """
 
     def __init__(self, umap):
@@ -92,16 +146,27 @@ class Candidates:
         self.points: np.ndarray | None = None
         self.alive = np.zeros(0, dtype=bool)
         self.h_ref = 0.0
+        self._memo = None
 
     def _ensure(self) -> np.ndarray:
         if self.points is None:
-            self.points = candidate_points(self.map)
+            pts = candidate_points(self.map)
+            base = np.asarray(self.map.value(pts), dtype=float)
+            self.h_ref = float(np.max(base, initial=0.0))
+            self.points = pts[base > 1e-3 * self.h_ref]
             self.alive = np.ones(self.points.shape[0], dtype=bool)
-            self.h_ref = float(np.max(self.map.value(self.points), initial=0.0))
         return self.points
 
     def best(self, residual, coverage, here, dr: float):
         pts = self._ensure()
+        key = (id(coverage), coverage.segments_committed, coverage.pending, float(here[0]), float(here[1]), dr)
+        if self._memo is not None and self._memo[0] == key and self._memo[1] == int(self.alive.sum()):
+            return self._memo[2]
+        out = self._best(residual, coverage, here, dr, pts)
+        self._memo = (key, int(self.alive.sum()), out)
+        return out
+
+    def _best(self, residual, coverage, here, dr: float, pts: np.ndarray):
         if not np.any(self.alive):
             return None
         vals = np.asarray(residual.value(pts), dtype=float)
@@ -116,3 +181,4 @@ class Candidates:
 
     def consume(self, i: int) -> None:
         self.alive[i] = False
+        self._memo = None

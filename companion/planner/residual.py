@@ -5,10 +5,12 @@ our choice, issue 4) runs the waypoint state machine on
 
     h_res(x) = h(x) * (1 - c(x))
 
-where ``c`` is a smooth coverage field in [0, 1]: 1 under what the sensor (radius ``r``) has
-swept, 0 away from it. ``c`` lives on a raster of cell ``s = r`` over the map bounds: a node
-is 1 when it lies within ``r`` of a covered path segment (``c`` is about 1/2 at distance ``r``,
-and its integral across a straight swath is ``2 r`` to within a cell), and ``c`` is the uniform cubic
+where ``c`` is a smooth coverage field in [0, 1]: 1 under what the sensor (a
+``companion.sensor.Footprint``; the disc of radius ``r``) has swept, 0 away from it. ``c``
+lives on a raster of cell ``s`` = half the swath (``r``) over the map bounds: a node is 1 when
+the footprint swept it along a covered path segment (``Footprint.swept``; for the disc, within
+``r`` of the segment: ``c`` is about 1/2 at distance ``r``, and its integral across a straight
+swath is ``2 r`` to within a cell), and ``c`` is the uniform cubic
 B-spline blend of the 4x4 nodes around a point (a C2 function: values, gradients and Hessians
 are analytic and bounded, so the optimizers and the supervisor see smooth walls about two
 cells wide instead of a step). Marking a segment and every query touch only a few nodes
@@ -31,9 +33,12 @@ import math
 
 import numpy as np
 
+from companion.sensor import Footprint, as_footprint
+
 __all__ = ["CoverageField", "ResidualMap"]
 
 _MAX_CELLS = 64_000_000  # the raster's cell is widened beyond this (uint8: 64 MB at most)
+_BATCH_WINDOW = 16  # segments whose node window is at most this many nodes a side commit in one batch
 
 
 def _bspline_rows(t: np.ndarray):
@@ -48,18 +53,21 @@ def _bspline_rows(t: np.ndarray):
 
 
 class CoverageField:
-    """Smooth coverage ``c(x)`` in [0, 1] of the segments swept by a sensor of radius ``r``.
+    """Smooth coverage ``c(x)`` in [0, 1] of the segments swept by the sensor ``sensor_radius``
+    (a ``Footprint``, or a number r: the disc of radius r).
 
     ``bounds`` (north_min, north_max, east_min, east_max) is the area covered by the raster
-    (plus a margin of ``r`` and 3 cells); queries outside it return the edge's (zero) coverage.
+    (plus a margin of the footprint's reach and 3 cells); queries outside it return the edge's
+    (zero) coverage.
     """
 
-    def __init__(self, bounds, sensor_radius: float, cell: float | None = None):
-        r = float(sensor_radius)
-        if not r > 0:
+    def __init__(self, bounds, sensor_radius: float | Footprint, cell: float | None = None):
+        if isinstance(sensor_radius, (int, float)) and not sensor_radius > 0:
             raise ValueError(f"sensor radius must be positive, got {sensor_radius}")
+        self.footprint = as_footprint(sensor_radius)
+        r = self.footprint.reach
         self.radius = r
-        s = float(cell) if cell is not None else r
+        s = float(cell) if cell is not None else 0.5 * self.footprint.swath
         n_min, n_max, e_min, e_max = (float(b) for b in bounds)
         while True:
             margin = int(math.ceil(r / s)) + 3
@@ -80,16 +88,58 @@ class CoverageField:
         """Queue the capsule of radius ``r`` around the segment p-q (visible after ``commit``)."""
         self._pending.append((np.asarray(p, dtype=float).reshape(2), np.asarray(q, dtype=float).reshape(2)))
 
+    def sweep_observation(self, previous, position):
+        """The sensor was at ``position`` after ``previous`` (None at first): queue the segment
+        between them once it is half a cell long; returns the new previous position (NaN
+        positions are ignored)."""
+        p = np.asarray(position, dtype=float).reshape(2)
+        if not np.all(np.isfinite(p)):
+            return previous
+        if previous is None:
+            self.add_segment(p, p)
+            return p
+        if math.hypot(*(p - previous)) >= 0.5 * self.cell:
+            self.add_segment(previous, p)
+            return p
+        return previous
+
     @property
     def pending(self) -> int:
         return len(self._pending)
 
     def commit(self) -> None:
-        """Rasterize the queued segments: nodes within ``r`` of a segment become covered."""
-        for p, q in self._pending:
-            self._mark(p, q)
+        """Rasterize the queued segments: the nodes the footprint swept become covered (short
+        segments in one batch, long ones one by one; the same nodes either way)."""
+        if not self._pending:
+            return
+        P = np.array([p for p, _ in self._pending])
+        Q = np.array([q for _, q in self._pending])
+        s, r = self.cell, self.radius
+        lo = np.maximum(np.floor((np.minimum(P, Q) - r - self.origin) / s).astype(int), 0)
+        hi = np.minimum(np.ceil((np.maximum(P, Q) + r - self.origin) / s).astype(int), np.array(self.shape) - 1)
+        size = hi - lo + 1
+        batch = np.all(size >= 1, axis=1) & np.all(size <= _BATCH_WINDOW, axis=1)
+        for k in np.nonzero(~batch)[0]:
+            self._mark(P[k], Q[k])
+        if np.any(batch):
+            self._mark_batch(P[batch], Q[batch], lo[batch], hi[batch])
         self.segments_committed += len(self._pending)
         self._pending.clear()
+
+    def _mark_batch(self, P, Q, lo, hi) -> None:
+        """``_mark`` for many short segments at once (a window of nodes per segment)."""
+        w0, w1 = int((hi[:, 0] - lo[:, 0]).max()) + 1, int((hi[:, 1] - lo[:, 1]).max()) + 1
+        ki = lo[:, 0, None] + np.arange(w0)  # (S, w0)
+        kj = lo[:, 1, None] + np.arange(w1)  # (S, w1)
+        window = (ki <= hi[:, 0, None])[:, :, None] & (kj <= hi[:, 1, None])[:, None, :]
+        ni = self.origin[0] + self.cell * ki
+        ej = self.origin[1] + self.cell * kj
+        dn = ni[:, :, None] - P[:, 0, None, None]
+        de = ej[:, None, :] - P[:, 1, None, None]
+        inside = self.footprint.swept(dn, de, (Q - P)[:, None, None, :]) & window
+        ii = np.broadcast_to(ki[:, :, None], inside.shape)[inside]
+        jj = np.broadcast_to(kj[:, None, :], inside.shape)[inside]
+        self.raster[ii, jj] = 1
 
     def _mark(self, p: np.ndarray, q: np.ndarray) -> None:
         s, r = self.cell, self.radius
@@ -101,16 +151,36 @@ class CoverageField:
             return
         ni = self.origin[0] + s * np.arange(lo[0], hi[0] + 1)
         ej = self.origin[1] + s * np.arange(lo[1], hi[1] + 1)
-        dn = ni[:, None] - p[0]
-        de = ej[None, :] - p[1]
-        seg = q - p
-        L2 = float(seg @ seg)
-        if L2 > 0:
-            tt = np.clip((dn * seg[0] + de * seg[1]) / L2, 0.0, 1.0)
-            dn = dn - tt * seg[0]
-            de = de - tt * seg[1]
-        inside = dn * dn + de * de <= r * r * (1.0 + 1e-9)
+        inside = self.footprint.swept(ni[:, None] - p[0], ej[None, :] - p[1], q - p)
         self.raster[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1] |= inside.astype(np.uint8)
+
+    def carry_from(self, other: "CoverageField", changed=None) -> None:
+        """Issue 12 item 3 (eq. 1.2's union across the flight): what ``other`` (a field of an
+        earlier map; its queued segments are committed first) saw stays seen here, projected onto this raster (nearest node),
+        except at nodes where ``changed(points (..., 2)) -> bool array`` is true (the map
+        changed there). Same raster geometry and no ``changed``: the raster is taken over."""
+        other.commit()  # a new map restarts the optimizer: what was flown becomes visible
+        same = other.shape == self.shape and other.cell == self.cell and np.array_equal(other.origin, self.origin)
+        if same and changed is None:
+            self.raster = other.raster
+            return
+        if same:
+            src = other.raster.copy()
+        else:
+            k = np.rint((self.origin[0] + self.cell * np.arange(self.shape[0]) - other.origin[0]) / other.cell)
+            m = np.rint((self.origin[1] + self.cell * np.arange(self.shape[1]) - other.origin[1]) / other.cell)
+            ok_k = (k >= 0) & (k < other.shape[0])
+            ok_m = (m >= 0) & (m < other.shape[1])
+            kk = np.clip(k, 0, other.shape[0] - 1).astype(np.intp)
+            mm = np.clip(m, 0, other.shape[1] - 1).astype(np.intp)
+            src = other.raster[kk[:, None], mm[None, :]] & (ok_k[:, None] & ok_m[None, :]).astype(np.uint8)
+        if changed is not None:
+            i, j = np.nonzero(src)
+            if i.size:
+                pts = np.stack([self.origin[0] + self.cell * i, self.origin[1] + self.cell * j], axis=-1)
+                drop = np.asarray(changed(pts), dtype=bool).reshape(i.shape)
+                src[i[drop], j[drop]] = 0
+        self.raster |= src
 
     # -- queries -------------------------------------------------------------------------------
     def _locate(self, pts: np.ndarray):
