@@ -124,8 +124,11 @@ async def test_lockstep_respects_the_speed_cap():
                 client.send(_att())
             await asyncio.sleep(0.002)
         advanced = stub.time_s - t_sim0
-        assert 7.0 <= advanced <= 10.5            # answered every pose, paced at 10x
-        assert stub.counters["lockstep_waits"] > 300
+        # Never faster than the cap (10 s of sim in 1 s of wall, + one tick of slack); the lower
+        # bound only asks for progress: a loaded machine answers fewer poses per wall second
+        # (the speed achieved is a benchmark figure, `sitl-stub --bench`, not a test).
+        assert 1.0 <= advanced <= 10.5
+        assert stub.counters["lockstep_waits"] > 50
     finally:
         await stub.stop()
         client.close()
