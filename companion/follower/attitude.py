@@ -138,13 +138,18 @@ def acceleration_to_attitude(
 class HoverThrustEstimator:
     """Learns the normalized hover thrust from the vertical acceleration error.
 
-    Measurement model (NED, z down): ``a_z = g - g * T_v / h`` where ``T_v`` is the normalized
-    thrust projected on the vertical (``thrust * cos(roll) cos(pitch)``) that was *acting* when
-    ``a_z`` was measured and ``h`` the hover thrust. A one-state Kalman filter (PX4's
-    ``mc_hover_thrust_estimator`` does the same) with a random-walk process noise
-    ``process_noise`` (1/s^0.5) and measurement noise ``accel_noise`` (m/s^2). The estimate is
-    clamped to ``[h_min, h_max]``. Innovations above ``gate`` standard deviations are treated
-    as outliers: they are applied with a correspondingly smaller gain.
+    Measurement model (NED, z down): ``a_z = g - g * T_v * theta`` with ``theta = 1 / h``, where
+    ``T_v`` is the normalized thrust projected on the vertical (``thrust * cos(roll) cos(pitch)``)
+    that was *acting* when ``a_z`` was measured and ``h`` the hover thrust (the linear thrust
+    model of SPEC §8). The model is linear in ``theta``, so a one-state Kalman filter on
+    ``theta`` (PX4's ``mc_hover_thrust_estimator`` filters ``h`` instead) is exact however far
+    the initial guess is: a 5x error is corrected in a few updates. Random-walk process noise
+    ``process_noise`` (on ``h``, 1/s^0.5) and measurement noise ``accel_noise`` (m/s^2);
+    ``initial_std`` is the spread of ``h``. The estimate is clamped to ``[h_min, h_max]``
+    (default 0.05-0.95). An innovation above ``gate`` standard deviations is an outlier: its
+    measurement noise is inflated until it sits on the gate (a bounded step). A second one in
+    a row on the same side means the estimate is wrong: the spread of ``theta`` is widened
+    instead, so a large true error is followed at once (our choice).
     """
 
     def __init__(
@@ -153,8 +158,8 @@ class HoverThrustEstimator:
         initial_std: float = 0.1,
         process_noise: float = 0.01,
         accel_noise: float = 0.5,
-        h_min: float = 0.1,
-        h_max: float = 0.9,
+        h_min: float = 0.05,
+        h_max: float = 0.95,
         gate: float = 3.0,
         g: float = GRAVITY,
     ) -> None:
@@ -163,6 +168,8 @@ class HoverThrustEstimator:
             raise ValueError("hover thrust bounds: need 0 < h_min < h_max < 1")
         if not h_min <= hover_thrust <= h_max:
             raise ValueError(f"hover_thrust: {hover_thrust!r} outside [{h_min}, {h_max}]")
+        if initial_std < 0.0 or process_noise < 0.0 or accel_noise <= 0.0:
+            raise ValueError("hover estimator: need initial_std, process_noise >= 0, accel_noise > 0")
         self.h_min, self.h_max = h_min, h_max
         self.process_noise = process_noise
         self.accel_noise = accel_noise
@@ -174,29 +181,56 @@ class HoverThrustEstimator:
     def reset(self, hover_thrust: float | None = None) -> None:
         """Restart from ``hover_thrust`` (default: the initial value) with the initial spread."""
         h0, std = self._initial
-        self.hover_thrust = float(h0 if hover_thrust is None else hover_thrust)
-        self.variance = std * std
+        h = float(h0 if hover_thrust is None else hover_thrust)
+        _check_finite("hover_thrust", h)
+        self.hover_thrust = min(max(h, self.h_min), self.h_max)
+        self._theta = 1.0 / self.hover_thrust
+        # The spread of theta = 1/h from that of h: the larger side of the interval h +- std.
+        lo = max(self.hover_thrust - std, 0.5 * self.h_min)
+        s_theta = 1.0 / lo - self._theta
+        self.variance = s_theta * s_theta  # of theta
         self.innovation = 0.0
+        self._gated = 0.0  # the last innovation, if it was beyond the gate
 
-    def update(self, dt: float, thrust_vertical: float, accel_z_ned: float) -> float:
-        """One filter step; returns the new hover-thrust estimate."""
-        _check_finite("hover estimator input", dt, thrust_vertical, accel_z_ned)
+    @property
+    def std(self) -> float:
+        """Standard deviation of the hover-thrust estimate (linearized), normalized thrust."""
+        return math.sqrt(self.variance) * self.hover_thrust * self.hover_thrust
+
+    def update(
+        self, dt: float, thrust_vertical: float, accel_z_ned: float, noise_scale: float = 1.0
+    ) -> float:
+        """One filter step; returns the new hover-thrust estimate. ``noise_scale`` multiplies
+        the variance of ``accel_noise`` (e.g. window / dt for a one-tick velocity difference)."""
+        _check_finite("hover estimator input", dt, thrust_vertical, accel_z_ned, noise_scale)
         if dt < 0.0:
             raise ValueError(f"dt: must be >= 0, got {dt!r}")
-        self.variance += self.process_noise * self.process_noise * dt
-        h = self.hover_thrust
+        th = self._theta
+        q = self.process_noise * th * th  # h random walk mapped onto theta
+        self.variance = min(self.variance + q * q * dt, 1e4)
         if thrust_vertical <= 0.0:
-            return h
-        predicted = self.g * (1.0 - thrust_vertical / h)
-        jac = self.g * thrust_vertical / (h * h)  # d a_z / d h
-        r = accel_z_ned - predicted
-        s = jac * jac * self.variance + self.accel_noise * self.accel_noise
-        ratio = abs(r) / math.sqrt(s)
-        k = self.variance * jac / s
-        if ratio > self.gate:  # outlier: bound the correction to `gate` sigmas
-            k *= self.gate / ratio
+            return self.hover_thrust
+        jac = -self.g * thrust_vertical  # d a_z / d theta
+        r = accel_z_ned - (self.g - self.g * thrust_vertical * th)
+        p = self.variance
+        noise = self.accel_noise * self.accel_noise * max(noise_scale, 1e-6)
+        s = jac * jac * p + noise
+        g2 = self.gate * self.gate
+        if r * r > g2 * s:
+            if self._gated * r > 0.0:
+                # Two outliers in a row on the same side: the state is wrong, not the
+                # measurement. Widen the spread until the innovation sits on the gate.
+                p = (r * r / g2 - noise) / (jac * jac)
+            else:  # a single outlier: inflate its noise onto the gate (a bounded step)
+                noise = r * r / g2 - jac * jac * p
+            s = jac * jac * p + noise
+            self._gated = r
+        else:
+            self._gated = 0.0
+        k = p * jac / s
         self.innovation = r
-        h_new = h + k * r
-        self.variance = max((1.0 - k * jac) * self.variance, 1e-12)
-        self.hover_thrust = min(max(h_new, self.h_min), self.h_max)
+        th += k * r
+        self.variance = max((1.0 - k * jac) * p, 1e-12)
+        self._theta = min(max(th, 1.0 / self.h_max), 1.0 / self.h_min)
+        self.hover_thrust = 1.0 / self._theta
         return self.hover_thrust

@@ -32,9 +32,10 @@ import math
 from typing import NamedTuple
 
 from companion.config import FollowerConfig
-from companion.follower.attitude import HoverThrustEstimator, acceleration_to_attitude
+from companion.follower.attitude import GRAVITY, HoverThrustEstimator, acceleration_to_attitude
 from companion.follower.bspline import StreamingBSpline
 from companion.follower.drag import DragEstimator
+from companion.follower.handover import HandoverBlend, body_z
 from companion.follower.inner_loop_model import InnerLoopModel
 from companion.follower.path_following import PathFollower
 from companion.follower.virtual_target import VirtualTarget
@@ -124,8 +125,11 @@ class Follower:
             approach_speed=cfg.approach_speed,
         )
         self.model = InnerLoopModel((tau_d, tau_d, tau_t, tau_t), cfg.command_delay_s)
+        self._hover_prior = min(max(float(hover_thrust), 0.05), 0.95)
+        self._handover: HandoverBlend | None = None
+        self._handover_seed = False
         self.estimator = HoverThrustEstimator(
-            min(max(hover_thrust, 0.1), 0.9),
+            self._hover_prior,
             initial_std=cfg.hover_initial_std,
             process_noise=cfg.hover_process_noise,
             accel_noise=cfg.hover_accel_noise,
@@ -179,7 +183,29 @@ class Follower:
         """The hover thrust in use (the estimate when the estimator is on)."""
         if self.config.hover_estimator:
             return self.estimator.hover_thrust
-        return self.hover_thrust_initial
+        return self._hover_prior
+
+    def seed_hover_thrust(self, value: float) -> None:
+        """Set the hover thrust (normalized; the vehicle's ``MPC_THR_HOVER`` or a measured
+        hover): the estimate restarts from it, and ``reset(reset_hover=True)`` returns to it."""
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"hover thrust seed: expected a number, got {value!r}") from None
+        if not (math.isfinite(value) and 0.0 < value < 1.0):
+            raise ValueError(f"hover thrust seed: must be in (0, 1), got {value!r}")
+        self._hover_prior = min(max(value, self.estimator.h_min), self.estimator.h_max)
+        self.estimator.reset(self._hover_prior)
+        st = self.model.state
+        self.model.reset((st[0], st[1], st[2], self.hover_thrust))
+
+    def begin_handover(self, thrust: float, q_wxyz, blend_s: float = 1.0) -> None:
+        """The autopilot was commanding ``thrust`` (normalized) and attitude ``q_wxyz`` (its
+        ``ATTITUDE_TARGET``): the next command continues them and blends linearly to the
+        follower's over ``blend_s`` seconds of tick ``dt``. If the vehicle hovers at the next
+        tick (speed <= 0.3 m/s), the hover estimate is seeded from ``thrust``'s vertical part."""
+        self._handover = HandoverBlend(thrust, q_wxyz, blend_s)
+        self._handover_seed = True
 
     def reset(self, clear_path: bool = False, reset_hover: bool = False) -> None:
         """Restart the loop: integral, inner-loop model, target at the path start (or no path).
@@ -192,12 +218,14 @@ class Follower:
             self.spline.clear()
         self.target.reset()
         self.law.reset()
-        g_init = (0.0, 0.0, 0.0, self.hover_thrust_initial)
-        self.model.reset(g_init)
         if reset_hover:
-            self.estimator.reset(min(max(self.hover_thrust_initial, 0.1), 0.9))
+            self.estimator.reset(self._hover_prior)
             if self.drag is not None:
                 self.drag.reset()
+        # Issue 11 bug: seed the thrust channel with the estimate in use, not the configured one.
+        self.model.reset((0.0, 0.0, 0.0, self.hover_thrust))
+        self._handover = None
+        self._handover_seed = False
         self._prev_target = None
         self._prev_velocity = None
         self._win = [0.0] * 9  # window sums: model channels, velocity xy, measured accel
@@ -224,6 +252,8 @@ class Follower:
         a_meas = None if accel_ned is None else _vec("accel_ned", accel_ned)
         if self.spline.num_waypoints == 0:
             self.spline.append(p)
+        if self._handover_seed:
+            self._seed_from_handover(v)
         model = self.model
         before = model.state[:]
         model.advance(dt)
@@ -297,14 +327,24 @@ class Follower:
             thrust_min=self.config.thrust_min,
             thrust_max=self.config.thrust_max,
         )
-        tv = att.thrust * math.cos(att.roll) * math.cos(att.pitch)
+        quat, thrust = att.quaternion, att.thrust
+        tv = thrust * math.cos(att.roll) * math.cos(att.pitch)
         acc = att.acceleration_ned
+        if self._handover is not None:
+            quat, thrust = self._handover.apply(dt, quat, thrust)
+            if self._handover.done:
+                self._handover = None
+            else:  # what the blended command does (eq. 3.38 with the estimate)
+                bx, by, bz = body_z(quat)
+                a = thrust / hover * GRAVITY
+                acc = (-a * bx, -a * by, GRAVITY - a * bz)
+                tv = thrust * bz
         model.push((acc[0], acc[1], acc[2], tv))
         self._prev_target = pd
         err = math.sqrt((p[0] - pd[0]) ** 2 + (p[1] - pd[1]) ** 2 + (p[2] - pd[2]) ** 2)
         return FollowerCommand(
-            att.quaternion,
-            att.thrust,
+            quat,
+            thrust,
             att.roll,
             att.pitch,
             att.yaw,
@@ -319,11 +359,23 @@ class Follower:
             self.law.saturated,
         )
 
-    def _accumulate(self, dt, v, a_meas, before, after) -> None:
-        """Average over ``estimator_window_s`` and feed the hover and drag estimators.
+    def _seed_from_handover(self, v) -> None:
+        """At the first tick after ``begin_handover``: a hovering vehicle's thrust is its hover."""
+        self._handover_seed = False
+        hb = self._handover
+        if hb is None:
+            return
+        tv = hb.thrust * body_z(hb.quaternion)[2]
+        if math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) <= 0.3 and tv > 0.0:
+            self._hover_prior = min(max(tv, self.estimator.h_min), self.estimator.h_max)
+            self.estimator.reset(self._hover_prior)
+            self.model.reset((0.0, 0.0, 0.0, tv))
 
-        The measured acceleration is the given one, or the velocity change over the window;
-        the expected one is the inner-loop model's, averaged over the same window.
+    def _accumulate(self, dt, v, a_meas, before, after) -> None:
+        """Feed the hover estimator every tick and the drag estimator over ``estimator_window_s``.
+
+        The measured acceleration is the given one, or the velocity change over the tick
+        (window); the expected one is the inner-loop model's, averaged over the same span.
         """
         pv = self._prev_velocity
         self._prev_velocity = v
@@ -332,6 +384,12 @@ class Follower:
             return
         if dt <= 0.0:
             return
+        if self.config.hover_estimator:
+            # Every tick (a 5x error must be caught within a few ticks, issue 11 item 2), with
+            # the noise of a one-tick velocity difference scaled from that of the window.
+            az = a_meas[2] if a_meas is not None else (v[2] - pv[2]) / dt
+            scale = max(self.config.estimator_window_s / dt, 1.0)
+            self.estimator.update(dt, 0.5 * (before[3] + after[3]), az, noise_scale=scale)
         w = self._win
         for k in range(4):
             w[k] += 0.5 * dt * (before[k] + after[k])
@@ -350,8 +408,6 @@ class Follower:
         else:
             v0 = self._win_v0
             am = ((v[0] - v0[0]) / t, (v[1] - v0[1]) / t, (v[2] - v0[2]) / t)
-        if self.config.hover_estimator:
-            self.estimator.update(t, w[3] / t, am[2])
         if self.drag is not None:
             self.drag.update(t, (w[4] / t, w[5] / t), (am[0] - w[0] / t, am[1] - w[1] / t))
         self._win = [0.0] * 9

@@ -155,6 +155,8 @@ def test_hover_estimator_refuses_nan_and_bad_bounds():
     with pytest.raises(ValueError):
         est.update(0.02, math.nan, 0.0)
     with pytest.raises(ValueError):
-        HoverThrustEstimator(0.95)
+        HoverThrustEstimator(0.97)  # outside the default clamps 0.05-0.95
+    with pytest.raises(ValueError):
+        HoverThrustEstimator(0.04)
     est.update(0.02, 0.5, 1e9)  # an outlier is bounded and clamped
-    assert 0.1 <= est.hover_thrust <= 0.9
+    assert 0.05 <= est.hover_thrust <= 0.95
