@@ -35,6 +35,7 @@ from companion.config import FollowerConfig
 from companion.follower.attitude import GRAVITY, HoverThrustEstimator, acceleration_to_attitude
 from companion.follower.bspline import StreamingBSpline
 from companion.follower.drag import DragEstimator
+from companion.follower.estimator_feed import EstimatorFeed
 from companion.follower.handover import HandoverBlend, body_z
 from companion.follower.inner_loop_model import InnerLoopModel
 from companion.follower.path_following import PathFollower
@@ -141,6 +142,9 @@ class Follower:
                 process_noise=cfg.drag_process_noise,
                 accel_noise=cfg.drag_accel_noise,
             )
+        self.feed = EstimatorFeed(
+            self.estimator if cfg.hover_estimator else None, self.drag, cfg.estimator_window_s
+        )
         self._yaw = math.radians(cfg.yaw_deg)
         self._max_tilt = math.radians(cfg.max_tilt_deg)
         self.reset(clear_path=True, reset_hover=True)
@@ -227,10 +231,7 @@ class Follower:
         self._handover = None
         self._handover_seed = False
         self._prev_target = None
-        self._prev_velocity = None
-        self._win = [0.0] * 9  # window sums: model channels, velocity xy, measured accel
-        self._win_t = 0.0
-        self._win_v0 = None
+        self.feed.reset()
 
     # -- the tick -------------------------------------------------------------------------------
     def tick(self, dt: float, position_ned, velocity_ned, accel_ned=None) -> FollowerCommand:
@@ -265,7 +266,7 @@ class Follower:
             (p[0] - prev[0]) ** 2 + (p[1] - prev[1]) ** 2 + (p[2] - prev[2]) ** 2
         )
         st = self.target.advance(dt, err_prev)
-        self._accumulate(dt, v, a_meas, before, model.state)
+        self.feed.update(dt, v, a_meas, before, model.state)
         pd = st.point.position
         if self.compensated:
             ref_now = self.target.reference()
@@ -370,46 +371,3 @@ class Follower:
             self._hover_prior = min(max(tv, self.estimator.h_min), self.estimator.h_max)
             self.estimator.reset(self._hover_prior)
             self.model.reset((0.0, 0.0, 0.0, tv))
-
-    def _accumulate(self, dt, v, a_meas, before, after) -> None:
-        """Feed the hover estimator every tick and the drag estimator over ``estimator_window_s``.
-
-        The measured acceleration is the given one, or the velocity change over the tick
-        (window); the expected one is the inner-loop model's, averaged over the same span.
-        """
-        pv = self._prev_velocity
-        self._prev_velocity = v
-        if pv is None:
-            self._win_v0 = v
-            return
-        if dt <= 0.0:
-            return
-        if self.config.hover_estimator:
-            # Every tick (a 5x error must be caught within a few ticks, issue 11 item 2), with
-            # the noise of a one-tick velocity difference scaled from that of the window.
-            az = a_meas[2] if a_meas is not None else (v[2] - pv[2]) / dt
-            scale = max(self.config.estimator_window_s / dt, 1.0)
-            self.estimator.update(dt, 0.5 * (before[3] + after[3]), az, noise_scale=scale)
-        w = self._win
-        for k in range(4):
-            w[k] += 0.5 * dt * (before[k] + after[k])
-        w[4] += 0.5 * dt * (v[0] + pv[0])
-        w[5] += 0.5 * dt * (v[1] + pv[1])
-        if a_meas is not None:
-            w[6] += dt * a_meas[0]
-            w[7] += dt * a_meas[1]
-            w[8] += dt * a_meas[2]
-        self._win_t += dt
-        t = self._win_t
-        if t < self.config.estimator_window_s - 1e-9:
-            return
-        if a_meas is not None:
-            am = (w[6] / t, w[7] / t, w[8] / t)
-        else:
-            v0 = self._win_v0
-            am = ((v[0] - v0[0]) / t, (v[1] - v0[1]) / t, (v[2] - v0[2]) / t)
-        if self.drag is not None:
-            self.drag.update(t, (w[4] / t, w[5] / t), (am[0] - w[0] / t, am[1] - w[1] / t))
-        self._win = [0.0] * 9
-        self._win_t = 0.0
-        self._win_v0 = v

@@ -17,8 +17,10 @@ Optional, off in the thesis law (each one a ``FollowerConfig`` field, 0 disables
 * ``start_acceleration``: the target's arc speed rises at most this fast (m/s^2), so it does not
   leave a vehicle at rest with a velocity step of ``V_des``.
 * ``braking_deceleration``: the target brakes to stop on ``gamma_max`` instead of stopping dead,
-  and brakes ahead of segments whose profile speed is lower (a tight turn, a repeated
-  waypoint), at this deceleration (m/s^2).
+  and brakes ahead of every point whose profile speed is lower (a tight turn, a cusp from a
+  repeated waypoint, a reversal), at this deceleration (m/s^2): ``BrakingEnvelope``. With it on,
+  the target's arc speed also never changes by more than ``max_speed_rate * dt`` per tick
+  (``max(start_acceleration, 1.15 braking_deceleration)``).
 
 Everything is plain float arithmetic (no numpy) to keep a tick cheap.
 """
@@ -28,7 +30,9 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from companion.follower.braking import BrakingEnvelope
 from companion.follower.bspline import SplinePoint, StreamingBSpline
+from companion.follower.speed_profile import TINY, speed_profile
 
 __all__ = ["sigma", "speed_profile", "VirtualTarget", "TargetState", "Reference"]
 
@@ -47,54 +51,8 @@ def _dot(a, b) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-_TINY = 1e-9
+_TINY = TINY
 _LARGE_STEP = 0.05  # gamma steps above this are refined on the chord length
-_SEGMENT_SAMPLES = (0.0, 0.25, 0.5, 0.75, 1.0)
-
-
-def speed_profile(
-    pt: SplinePoint,
-    v_des: float,
-    curvature_gain: float = 0.0,
-    max_lateral_acceleration: float = 0.0,
-) -> tuple[float, float, float]:
-    """Eq. 3.31: ``v_d = V_des / (||p'|| (1 + K ||p''||))``, times the optional lateral factor.
-
-    Returns ``(v_d, dv_d/dgamma, ||p'||)``; the arc speed is ``v_d ||p'||`` (``V_des`` where
-    ``||p'||`` vanishes). The derivative uses the spline's third derivative
-    (exact for a cubic). With ``max_lateral_acceleration > 0`` (SPEC §7 choice, ours) the arc
-    speed is multiplied by ``(1 + (V^2 kappa / a_lat)^2)^(-1/4)``. A vanishing ``||p'||`` is
-    floored (the caller caps the ``gamma`` step), so nothing here is ever NaN.
-    """
-    d1, d2, d3 = pt.d1, pt.d2, pt.d3
-    q = math.sqrt(_dot(d1, d1))
-    if q < _TINY:
-        return v_des / _TINY, 0.0, q
-    dq = _dot(d1, d2) / q  # d||p'||/dgamma
-    log_rate = -dq / q  # d(log v_d)/dgamma, accumulated below
-    scale = 1.0
-    if curvature_gain > 0.0:
-        w = math.sqrt(_dot(d2, d2))
-        dw = _dot(d2, d3) / w if w > _TINY else 0.0
-        scale /= 1.0 + curvature_gain * w
-        log_rate -= curvature_gain * dw / (1.0 + curvature_gain * w)
-    if max_lateral_acceleration > 0.0:
-        c = _cross(d1, d2)
-        cn = math.sqrt(_dot(c, c))
-        q3 = q * q * q
-        kappa = cn / q3
-        dcn = _dot(c, _cross(d1, d3)) / cn if cn > _TINY else 0.0
-        dkappa = dcn / q3 - 3.0 * cn * dq / (q3 * q)
-        k = v_des * v_des / max_lateral_acceleration
-        x = k * kappa
-        scale *= (1.0 + x * x) ** -0.25
-        log_rate -= 0.5 * x / (1.0 + x * x) * k * dkappa
-    v_d = v_des * scale / q
-    return v_d, v_d * log_rate, q
 
 
 class Reference(NamedTuple):
@@ -167,6 +125,14 @@ class VirtualTarget:
         self.start_acceleration = start_acceleration
         self.braking_deceleration = braking_deceleration
         self.max_gamma_step = max_gamma_step
+        # The target's speed changes by at most this per second (with braking on; ours): the
+        # ramp's rate, and a margin over the braking deceleration so its envelope is followed.
+        self.max_speed_rate = max(start_acceleration, 1.15 * braking_deceleration)
+        self._envelope = None
+        if braking_deceleration > 0.0:
+            self._envelope = BrakingEnvelope(
+                spline, v_des, braking_deceleration, curvature_gain, max_lateral_acceleration
+            )
         self.reset()
 
     def reset(self, gamma: float = 0.0) -> None:
@@ -175,87 +141,49 @@ class VirtualTarget:
         self.gamma_dot = 0.0
         self._speed = 0.0  # arc speed of the last tick, m/s
         self._sigma = 1.0
-        self._segments: list[tuple[float, float]] = []  # per-segment cache (speed, length)
+        if self.braking_deceleration > 0.0:
+            self._envelope.reset()
         self.state: TargetState | None = None
 
     # -- profile with the optional limits -------------------------------------------------------
-    def _profile(self, gamma: float, pt: SplinePoint) -> tuple[float, float, float]:
+    def _profile(self, gamma: float, pt: SplinePoint, dt: float = 0.0) -> tuple[float, float, float]:
         v_d, dv_d, q = speed_profile(
             pt, self.v_des, self.curvature_gain, self.max_lateral_acceleration
         )
-        if self.braking_deceleration > 0.0 and q > _TINY:
-            limit, slope = self._braking_limit(gamma)
-            if limit < v_d * q:
+        if self._envelope is not None and q > _TINY:
+            lim_c = self._envelope.limit(gamma)
+            if lim_c < v_d * q:
+                # Discrete-time braking (ours): v = sqrt(L^2 + h^2) - h, h = a dt / 2, so
+                # Euler steps of dt reach a stop point with a last speed of at most a dt.
+                a = self.braking_deceleration
+                h = 0.5 * a * dt
+                limit = math.sqrt(lim_c * lim_c + h * h) - h
                 dq = _dot(pt.d1, pt.d2) / q
-                if limit > _TINY:  # d/dgamma of limit/q, limit = sqrt(s_j^2 + 2 a dist)
-                    dv_d = self.braking_deceleration * slope / (limit * q) - limit * dq / (q * q)
+                # d/dgamma of limit/q, with d(L^2)/dgamma = -2 a ||p'||.
+                if limit + h > _TINY:
+                    dv_d = -a / (limit + h) - limit * dq / (q * q)
                 else:
                     dv_d = 0.0
                 v_d = limit / q
         return v_d, dv_d, q
 
-    def _segment_info(self, j: int) -> tuple[float, float]:
-        """(lowest profile arc speed, arc length) of segment ``j``, sampled once and cached:
-        a segment never changes once its four control points exist."""
-        cache = self._segments
-        while len(cache) <= j:
-            k = len(cache)
-            lowest, length, prev = math.inf, 0.0, None
-            for t in _SEGMENT_SAMPLES:
-                pt = self.spline.evaluate(k + t)
-                v_d, _, q = speed_profile(
-                    pt, self.v_des, self.curvature_gain, self.max_lateral_acceleration
-                )
-                if q > _TINY:
-                    lowest = min(lowest, v_d * q)
-                elif k + t > 0.0:  # a cusp (a waypoint entered 3 times): a corner, stop on it
-                    lowest = 0.0
-                c = pt.position
-                if prev is not None:
-                    length += math.sqrt(
-                        (c[0] - prev[0]) ** 2 + (c[1] - prev[1]) ** 2 + (c[2] - prev[2]) ** 2
-                    )
-                prev = c
-            cache.append((min(lowest, self.v_des), length))
-        return cache[j]
-
-    def _braking_limit(self, gamma: float) -> tuple[float, float]:
-        """Arc speed (m/s) from which the target can still brake at ``braking_deceleration`` to
-        the end of the path (speed 0) and to each slower segment ahead (our choice), and
-        ``d dist / d gamma`` (minus the current segment's length)."""
-        gmax = self.spline.gamma_max
-        if gmax <= 0.0:
-            return 0.0, 0.0
-        a = self.braking_deceleration
-        i = min(int(gamma), int(math.ceil(gmax)) - 1)
-        length_i = self._segment_info(i)[1]
-        dist = (1.0 - (gamma - i)) * length_i  # to the start of segment i + 1
-        reach = self.v_des * self.v_des / (2.0 * a)
-        limit = math.inf
-        j = i + 1
-        while True:
-            if j >= gmax:  # the end of the path: stop there
-                return min(limit, math.sqrt(2.0 * a * max(dist, 0.0))), -length_i
-            speed_j, length_j = self._segment_info(j)
-            limit = min(limit, math.sqrt(speed_j * speed_j + 2.0 * a * dist))
-            dist += length_j
-            if dist > reach + length_j:
-                return limit, -length_i
-            j += 1
-
-    def _rates(self, pt, v_d, dv_d, q, sig, speed_cap, dt_cap):
-        """gamma_dot, gamma_ddot and the arc speed (m/s) at one point, given the ramp's cap."""
+    def _rates(self, pt, v_d, dv_d, q, sig, speed_cap, dt_cap, speed_floor=None):
+        """gamma_dot, gamma_ddot and the arc speed (m/s) at one point, given the ramp's cap and
+        the floor of the speed-rate limit."""
         gd = sig * v_d
         speed = gd * q if q > _TINY else sig * self.v_des
-        ramping = False
+        rate = 0.0  # the arc acceleration imposed by a limit, if one binds
+        limited = False
         if speed_cap is not None and speed > speed_cap:
-            speed = speed_cap
+            speed, rate, limited = speed_cap, self.start_acceleration, True
+        elif speed_floor is not None and speed < speed_floor:
+            speed, rate, limited = speed_floor, -self.max_speed_rate, True
+        if limited:
             gd = speed / max(q, _TINY)
-            ramping = True
         if dt_cap is not None and gd > dt_cap:
             gd = dt_cap
-        if ramping and q > _TINY:
-            gdd = self.start_acceleration / q - gd * gd * _dot(pt.d1, pt.d2) / (q * q)
+        if limited and q > _TINY:
+            gdd = rate / q - gd * gd * _dot(pt.d1, pt.d2) / (q * q)
         else:
             gdd = sig * dv_d * gd
         return gd, gdd, speed
@@ -276,7 +204,7 @@ class VirtualTarget:
             step = self._arc_step(step, self._speed * dt)
         self.gamma = min(self.gamma + step, gmax)  # SPEC §6 erratum: min, not max
         pt = self.spline.evaluate(self.gamma)
-        v_d, dv_d, q = self._profile(self.gamma, pt)
+        v_d, dv_d, q = self._profile(self.gamma, pt, dt)
         sig = sigma(error_norm, self.sigmoid_c)
         self._sigma = sig
         waiting = self.gamma >= gmax
@@ -287,8 +215,11 @@ class VirtualTarget:
             cap = None
             if self.start_acceleration > 0.0:
                 cap = self._speed + self.start_acceleration * dt
+            floor = None
+            if self._envelope is not None:  # the speed never drops faster than the rate limit
+                floor = self._speed - self.max_speed_rate * dt
             dt_cap = self.max_gamma_step / dt if dt > 0.0 else None
-            gd, gdd, speed = self._rates(pt, v_d, dv_d, q, sig, cap, dt_cap)
+            gd, gdd, speed = self._rates(pt, v_d, dv_d, q, sig, cap, dt_cap, floor)
         self.gamma_dot = gd
         self._speed = 0.0 if waiting else speed
         self.state = TargetState(self.gamma, pt, v_d, dv_d, gd, gdd, sig, waiting, self._speed)
@@ -365,7 +296,10 @@ class VirtualTarget:
             cap = None
             if self.start_acceleration > 0.0:
                 cap = self._speed + self.start_acceleration * horizon
-            gd, gdd, _ = self._rates(pt, v_d, dv_d, q, s.sigma, cap, None)
+            floor = None
+            if self._envelope is not None:
+                floor = self._speed - self.max_speed_rate * horizon
+            gd, gdd, _ = self._rates(pt, v_d, dv_d, q, s.sigma, cap, None, floor)
         d1, d2 = pt.d1, pt.d2
         gd2 = gd * gd
         return Reference(

@@ -1,0 +1,65 @@
+"""The speed profile of the virtual target at one path point (thesis eq. 3.31; SPEC §7).
+
+``v_d = V_des / (||p'|| (1 + K ||p''||))``, with our optional lateral-acceleration factor; the
+derivative with respect to ``gamma`` for the feed-forward ``h(gamma)`` of eq. 3.35. Plain float
+arithmetic.
+"""
+
+from __future__ import annotations
+
+import math
+
+from companion.follower.bspline import SplinePoint
+
+__all__ = ["speed_profile", "TINY"]
+
+TINY = 1e-9
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def speed_profile(
+    pt: SplinePoint,
+    v_des: float,
+    curvature_gain: float = 0.0,
+    max_lateral_acceleration: float = 0.0,
+) -> tuple[float, float, float]:
+    """Eq. 3.31: ``v_d = V_des / (||p'|| (1 + K ||p''||))``, times the optional lateral factor.
+
+    Returns ``(v_d, dv_d/dgamma, ||p'||)``; the arc speed is ``v_d ||p'||`` (``V_des`` where
+    ``||p'||`` vanishes). The derivative uses the spline's third derivative
+    (exact for a cubic). With ``max_lateral_acceleration > 0`` (SPEC §7 choice, ours) the arc
+    speed is multiplied by ``(1 + (V^2 kappa / a_lat)^2)^(-1/4)``. A vanishing ``||p'||`` is
+    floored (the caller caps the ``gamma`` step), so nothing here is ever NaN.
+    """
+    d1, d2, d3 = pt.d1, pt.d2, pt.d3
+    q = math.sqrt(_dot(d1, d1))
+    if q < TINY:
+        return v_des / TINY, 0.0, q
+    dq = _dot(d1, d2) / q  # d||p'||/dgamma
+    log_rate = -dq / q  # d(log v_d)/dgamma, accumulated below
+    scale = 1.0
+    if curvature_gain > 0.0:
+        w = math.sqrt(_dot(d2, d2))
+        dw = _dot(d2, d3) / w if w > TINY else 0.0
+        scale /= 1.0 + curvature_gain * w
+        log_rate -= curvature_gain * dw / (1.0 + curvature_gain * w)
+    if max_lateral_acceleration > 0.0:
+        c = _cross(d1, d2)
+        cn = math.sqrt(_dot(c, c))
+        q3 = q * q * q
+        kappa = cn / q3
+        dcn = _dot(c, _cross(d1, d3)) / cn if cn > TINY else 0.0
+        dkappa = dcn / q3 - 3.0 * cn * dq / (q3 * q)
+        k = v_des * v_des / max_lateral_acceleration
+        x = k * kappa
+        scale *= (1.0 + x * x) ** -0.25
+        log_rate -= 0.5 * x / (1.0 + x * x) * k * dkappa
+    v_d = v_des * scale / q
+    return v_d, v_d * log_rate, q
