@@ -154,6 +154,9 @@ class FollowerConfig:
     # Both estimators see accelerations averaged over this window (velocity differences are
     # noisy at the control rate); 0 updates them every tick.
     estimator_window_s: float = field(default=0.1, metadata=_rng(0.0, 5.0))
+    # In-flight identification of the inner loop (attitude lag, thrust lag, delay) used by the
+    # compensated law once confident; off: the three values above stay fixed.
+    identify: bool = True
 
     @classmethod
     def thesis_law(cls, **overrides: Any) -> "FollowerConfig":
@@ -166,6 +169,7 @@ class FollowerConfig:
             approach_speed=0.0,
             hover_estimator=False,
             drag_estimator=False,
+            identify=False,
         )
         base.update(overrides)
         return cls(**base)

@@ -52,6 +52,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="also fly the sitl_stub's physics and PX4-like inner loop (in process, no MAVLink)",
     )
     parser.add_argument(
+        "--identification", action="store_true",
+        help="also fly lags 0.05/0.10/0.20 s x true hover thrust 0.10/0.49/0.75 (config 0.49), "
+        "inner-loop identification on and off",
+    )
+    parser.add_argument(
         "--robustness", action="store_true",
         help="also fly a mismatched vehicle: drag 1.0, tau_dir 0.15 s, delay 40 ms, noise",
     )
@@ -203,6 +208,44 @@ def _stub_table(args, shapes, speeds, laws) -> None:
     print()
 
 
+IDENT_LAGS = (0.05, 0.10, 0.20)
+IDENT_HOVERS = (0.10, 0.49, 0.75)
+
+
+def _identification_table(args, shapes) -> None:
+    """Issue 11 item 4: the follower (configured 0.1 s / 20 ms / hover 0.49) on vehicles with
+    other attitude lags and hover thrusts, identification on and off."""
+    print(
+        "identification: vehicle attitude lag x true hover thrust; the follower is configured "
+        "tau 0.1 s, delay 20 ms, hover 0.49 (V_des 0.7)\n"
+        "RMSE / max from the first convergence; alt = max |altitude error| over the whole run; "
+        "identified = (tau_att s, delay ms) in use at the end\n"
+    )
+    header = (
+        f"{'shape':6} {'lag s':>5} {'hover':>5} {'ident':5} {'RMSE m':>7} {'max m':>6} "
+        f"{'alt m':>6} {'identified':>12}"
+    )
+    print(header)
+    print("-" * len(header))
+    for shape in shapes:
+        start, wps = SHAPES[shape]()
+        for lag in IDENT_LAGS:
+            for hover in IDENT_HOVERS:
+                for ident in (True, False):
+                    veh = LaggedPointMass(position=start, tau_direction=lag, hover_thrust=hover)
+                    cfg = FollowerConfig(v_des=0.7, identify=ident)
+                    run = fly(start, wps, cfg, rate_hz=args.rate, vehicle=veh,
+                              assumed_hover_thrust=0.49)
+                    alt = float(np.abs(run.position[:, 2] - run.target[:, 2]).max())
+                    il = run.inner_loop
+                    used = f"{il[0]:.3f}/{il[2] * 1000:.0f}" if il is not None else "-"
+                    print(
+                        f"{shape:6} {lag:5.2f} {hover:5.2f} {'on' if ident else 'off':5} "
+                        f"{run.rmse:7.4f} {run.max_error:6.3f} {alt:6.3f} {used:>12}"
+                    )
+    print()
+
+
 def main(args) -> int:
     speeds = _parse_list(args.speeds, kind=float, what="speed")
     shapes = _parse_list(args.shapes, SHAPES, what="shape")
@@ -244,6 +287,9 @@ def main(args) -> int:
     if args.sitl_stub:
         print()
         _stub_table(args, shapes, speeds, laws)
+    if args.identification:
+        print()
+        _identification_table(args, shapes)
     if args.robustness:
         print()
         vk = dict(tau_direction=0.15, tau_thrust=0.08, delay=0.04, drag=1.0)

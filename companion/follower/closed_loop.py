@@ -77,6 +77,7 @@ class ClosedLoopRun:
     hover_thrust: np.ndarray  # estimate in use
     tick_ns: np.ndarray  # time spent in Follower.tick (clock units, ns), zeros untimed
     converged_m: float = 0.1
+    inner_loop: tuple | None = None  # Follower.inner_loop at the end of the run
 
     def window(self) -> slice:
         """From the first convergence to the target reaching the end of the path."""
@@ -184,5 +185,5 @@ def fly(
     s = slice(0, k_last)
     return ClosedLoopRun(
         ts[s], rec["p"][s], rec["v"][s], rec["tgt"][s], err[s], wait[s], hov[s], tns[s],
-        converged_m,
+        converged_m, fol.inner_loop,
     )

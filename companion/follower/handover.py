@@ -50,6 +50,15 @@ class HandoverBlend:
         self.elapsed = None  # None until the first command
         self.done = False
 
+    def hover_seed(self, velocity_ned, max_speed: float = 0.3) -> float | None:
+        """The vertical part of the autopilot's thrust if the vehicle hovers (speed at most
+        ``max_speed`` m/s): its hover thrust; else None."""
+        v = velocity_ned
+        tv = self.thrust * body_z(self.quaternion)[2]
+        if math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) <= max_speed and tv > 0.0:
+            return tv
+        return None
+
     def weight(self, dt: float) -> float:
         """Advance by ``dt`` (ignored on the first command) and return the follower's weight."""
         self.elapsed = 0.0 if self.elapsed is None else self.elapsed + dt

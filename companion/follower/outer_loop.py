@@ -13,14 +13,11 @@ Waypoints in, attitude and normalized thrust out, ready for ``SET_ATTITUDE_TARGE
 One tick: the virtual target advances along the ``StreamingBSpline`` (slowed by the error of
 the previous tick, eq. 3.26–3.31), the ``PathFollower`` computes ``u_des`` (eq. 3.36), and
 ``acceleration_to_attitude`` turns it into attitude and thrust (eq. 3.40–3.46), using the hover
-thrust learned by the ``HoverThrustEstimator``. With the compensated law a ``DragEstimator``
-learns the linear drag and the law feeds it forward.
-
-With ``law = "compensated"`` (default) the tick also runs an ``InnerLoopModel`` of the
-autopilot (command delay + first-order lag): errors are taken at the state predicted for the
-moment the command takes effect, the feed-forward is the reference acceleration looked ahead
-by the lag, and the lag terms of ``PathFollower`` restore the damping the thesis gains were
-tuned for. ``law = "thesis"`` is eq. 3.36 exactly.
+thrust learned by the ``HoverThrustEstimator``. ``law = "compensated"`` (default) also runs an
+``InnerLoopModel`` of the autopilot (delay + first-order lag, identified in flight by
+``InnerLoopAdaptation`` unless ``identify`` is off): errors at the state predicted for when the
+command takes effect, feed-forward looked ahead by the lag (plus the drag learned by the
+``DragEstimator``), lag terms in ``PathFollower``. ``law = "thesis"`` is eq. 3.36 exactly.
 
 Pure numerics: time enters only as ``dt`` (seconds since the previous tick, from the vehicle's
 timestamps). NaN or infinite inputs raise ValueError; outputs are always finite.
@@ -37,6 +34,7 @@ from companion.follower.bspline import StreamingBSpline
 from companion.follower.drag import DragEstimator
 from companion.follower.estimator_feed import EstimatorFeed
 from companion.follower.handover import HandoverBlend, body_z
+from companion.follower.identification import InnerLoopAdaptation
 from companion.follower.inner_loop_model import InnerLoopModel
 from companion.follower.path_following import PathFollower
 from companion.follower.virtual_target import VirtualTarget
@@ -79,14 +77,13 @@ class Follower:
 
     ``config`` is a ``FollowerConfig``; ``mass_kg`` and ``hover_thrust`` come from the
     ``VehicleConfig``. The follower assumes the vehicle is airborne: the mission calls
-    ``reset()`` before handing control to it (after takeoff, after a failsafe).
+    ``reset()`` (and ``begin_handover``) before handing control to it.
 
     Streaming: ``remaining_segments`` is the path left ahead of the target (segments, about
     one waypoint spacing each); append waypoints while it is still >= 2 or so and the target
     never stops. If it runs out, the target brakes (``braking_deceleration``) and waits on the
     last point (``waiting_at_end``) until a waypoint arrives, then starts again smoothly
-    (``start_acceleration``). One tick costs about 50 us of pure Python (``companion bench
-    follower`` prints it).
+    (``start_acceleration``). ``companion bench follower`` prints the cost of a tick.
     """
 
     def __init__(
@@ -126,6 +123,11 @@ class Follower:
             approach_speed=cfg.approach_speed,
         )
         self.model = InnerLoopModel((tau_d, tau_d, tau_t, tau_t), cfg.command_delay_s)
+        self._tau_d, self._tau_t, self._delay = tau_d, tau_t, cfg.command_delay_s
+        self.adaptation = None  # identification of the inner loop (issue 11 item 4)
+        if self.compensated and cfg.identify:
+            self.adaptation = InnerLoopAdaptation(tau_d, tau_t, cfg.command_delay_s)
+        self._t = 0.0
         self._hover_prior = min(max(float(hover_thrust), 0.05), 0.95)
         self._handover: HandoverBlend | None = None
         self._handover_seed = False
@@ -215,8 +217,8 @@ class Follower:
         """Restart the loop: integral, inner-loop model, target at the path start (or no path).
 
         Call it on takeoff and after a failsafe. ``clear_path`` forgets the waypoints too;
-        ``reset_hover`` forgets the learned hover thrust and drag (kept by default: they
-        describe the airframe, not the flight).
+        ``reset_hover`` forgets the learned hover thrust, drag and inner-loop values (kept by
+        default: they describe the airframe, not the flight).
         """
         if clear_path:
             self.spline.clear()
@@ -226,10 +228,16 @@ class Follower:
             self.estimator.reset(self._hover_prior)
             if self.drag is not None:
                 self.drag.reset()
+            if self.adaptation is not None:
+                self.adaptation.reset()
+                self._use_inner_loop(*self.adaptation.in_use)
+        elif self.adaptation is not None:
+            self.adaptation.restart()
         # Issue 11 bug: seed the thrust channel with the estimate in use, not the configured one.
         self.model.reset((0.0, 0.0, 0.0, self.hover_thrust))
         self._handover = None
         self._handover_seed = False
+        self._h_slow = self.hover_thrust
         self._prev_target = None
         self.feed.reset()
 
@@ -255,6 +263,14 @@ class Follower:
             self.spline.append(p)
         if self._handover_seed:
             self._seed_from_handover(v)
+        ad = self.adaptation
+        if ad is not None:
+            self._t += dt
+            h = self.hover_thrust  # settled: within 2 % of its 1 s average
+            self._h_slow += min(dt, 1.0) * (h - self._h_slow)
+            kd = self.drag.k if self.drag is not None else 0.0
+            if ad.observe(self._t, v, kd, abs(h - self._h_slow) < 0.02 * h):
+                self._use_inner_loop(*ad.in_use)
         model = self.model
         before = model.state[:]
         model.advance(dt)
@@ -270,9 +286,9 @@ class Follower:
         pd = st.point.position
         if self.compensated:
             ref_now = self.target.reference()
-            horizon = self.config.command_delay_s + 0.5 * dt
+            horizon = self._delay + 0.5 * dt
             p_hat, v_hat, a_hat = model.predict(p, v, horizon)
-            tau_d = self.config.inner_loop_tau_s
+            tau_d = self._tau_d
             lead = horizon + tau_d
             ref_l = self.target.preview(lead)  # where the lag makes the command count
             # The reference at t + horizon: third-order Taylor from now, with the jerk of the
@@ -294,7 +310,7 @@ class Follower:
                 r0v[2] + a0[2] * h1 + j2 * h2,
             )
             ah = (a0[0] + j0 * h1, a0[1] + j1 * h1, a0[2] + j2 * h1)
-            w = self.config.thrust_tau_s / tau_d if tau_d > 0.0 else 0.0
+            w = self._tau_t / tau_d if tau_d > 0.0 else 0.0
             kd = self.drag.k if self.drag is not None else 0.0
             vl = ref_l.velocity
             ff = (al[0] + kd * vl[0], al[1] + kd * vl[1], ah[2] + w * (al[2] - ah[2]))
@@ -341,6 +357,8 @@ class Follower:
                 acc = (-a * bx, -a * by, GRAVITY - a * bz)
                 tv = thrust * bz
         model.push((acc[0], acc[1], acc[2], tv))
+        if ad is not None:
+            ad.command(self._t, acc)
         self._prev_target = pd
         err = math.sqrt((p[0] - pd[0]) ** 2 + (p[1] - pd[1]) ** 2 + (p[2] - pd[2]) ** 2)
         return FollowerCommand(
@@ -360,14 +378,23 @@ class Follower:
             self.law.saturated,
         )
 
+    @property
+    def inner_loop(self) -> tuple[float, float, float, bool]:
+        """``(tau_attitude, tau_thrust, delay, identified)`` in use by the compensated law."""
+        ad = self.adaptation
+        return (self._tau_d, self._tau_t, self._delay, ad is not None and ad.identified)
+
+    def _use_inner_loop(self, tau_d: float, tau_t: float, delay: float) -> None:
+        self._tau_d, self._tau_t, self._delay = tau_d, tau_t, delay
+        self.model.taus = (tau_d, tau_d, tau_t, tau_t)
+        self.model.delay = delay
+        self.law.set_lag((tau_d, tau_d, tau_t))
+
     def _seed_from_handover(self, v) -> None:
         """At the first tick after ``begin_handover``: a hovering vehicle's thrust is its hover."""
         self._handover_seed = False
-        hb = self._handover
-        if hb is None:
-            return
-        tv = hb.thrust * body_z(hb.quaternion)[2]
-        if math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) <= 0.3 and tv > 0.0:
+        tv = self._handover.hover_seed(v) if self._handover is not None else None
+        if tv is not None:
             self._hover_prior = min(max(tv, self.estimator.h_min), self.estimator.h_max)
             self.estimator.reset(self._hover_prior)
             self.model.reset((0.0, 0.0, 0.0, tv))
