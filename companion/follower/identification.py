@@ -116,29 +116,22 @@ class InnerLoopIdentifier:
 
     def command(self, t: float, accel_ned) -> None:
         """The command sent at ``t`` (it holds until the next one)."""
-        self._cmds.append((t, accel_ned[0], accel_ned[1], accel_ned[2]))
-
-    def _mean_command(self, t0: float, t1: float):
-        """Mean of the held commands over ``[t0, t1]`` (None if the history does not cover it)."""
         cmds = self._cmds
-        if not cmds or cmds[0][0] > t0 + 1e-9 or t1 <= t0:
-            return None
-        sx = sy = sz = 0.0
-        n = len(cmds)
-        for k in range(n):
-            c = cmds[k]
-            nxt = cmds[k + 1][0] if k + 1 < n else math.inf
-            a = c[0] if c[0] > t0 else t0
-            b = nxt if nxt < t1 else t1
-            if b > a:
-                w = b - a
-                sx += w * c[1]
-                sy += w * c[2]
-                sz += w * c[3]
-            if nxt >= t1:
-                break
-        inv = 1.0 / (t1 - t0)
-        return (sx * inv, sy * inv, sz * inv)
+        if cmds:  # the running integral of the held commands, at this command's start
+            p = cmds[-1]
+            h = t - p[0]
+            c = (p[4] + p[1] * h, p[5] + p[2] * h, p[6] + p[3] * h)
+        else:
+            c = (0.0, 0.0, 0.0)
+        cmds.append((t, accel_ned[0], accel_ned[1], accel_ned[2], c[0], c[1], c[2]))
+
+    def _integral(self, t: float):
+        """The integral of the held commands up to ``t`` (None before the first one)."""
+        for e in reversed(self._cmds):
+            if e[0] <= t + 1e-12:
+                h = t - e[0]
+                return (e[4] + e[1] * h, e[5] + e[2] * h, e[6] + e[3] * h)
+        return None
 
     def observe(self, t: float, velocity_ned, drag_k: float = 0.0, usable: bool = True) -> None:
         """A pose at ``t`` (s): its velocity (NED, m/s); ``drag_k`` the current drag estimate.
@@ -177,17 +170,29 @@ class InnerLoopIdentifier:
             horiz = ((1.0, 0.0, k), (0.0, 1.0, k))
         half = 0.5 * dt
         lam, mx = self.lam, self.min_x2
+        integral = self._integral
+        # What does not depend on the candidate delay: the measured channels.
+        proj = [
+            (nx, ny, nx * (acc[0] + kk * vm[0]) + ny * (acc[1] + kk * vm[1]),
+             nx * (pa[0] + kk * pv[0]) + ny * (pa[1] + kk * pv[1]))
+            for nx, ny, kk in horiz
+        ]
+        fz, pz = acc[2], pa[2]
+        inv_dt = 1.0 / dt
+        hs, zs = self._h, self._z
         for i, d in enumerate(self.delays):
-            u = self._mean_command(t0 - d - half, t - d - half)
-            if u is None:
-                continue
-            sh = self._h[i]
-            for nx, ny, kk in horiz:
-                un = nx * u[0] + ny * u[1]
-                fn = nx * (acc[0] + kk * vm[0]) + ny * (acc[1] + kk * vm[1])
-                pn = nx * (pa[0] + kk * pv[0]) + ny * (pa[1] + kk * pv[1])
+            c0 = integral(t0 - d - half)
+            if c0 is None:
+                break  # longer delays reach further back
+            c1 = integral(t - d - half)
+            u0 = (c1[0] - c0[0]) * inv_dt
+            u1 = (c1[1] - c0[1]) * inv_dt
+            sh = hs[i]
+            for nx, ny, fn, pn in proj:
+                un = nx * u0 + ny * u1
                 sh.update(pn - un, fn - un, lam, mx)
-            self._z[i].update(pa[2] - u[2], acc[2] - u[2], lam, mx)
+            u2 = (c1[2] - c0[2]) * inv_dt
+            zs[i].update(pz - u2, fz - u2, lam, mx)
 
     def _rel_std(self, s: _Scalar, dt: float) -> float:
         if s.den <= 0.0 or s.n < 2:
