@@ -124,12 +124,13 @@ def acceleration_to_attitude(
     roll = math.asin(max(-1.0, min(1.0, -u2 / math.sqrt(u1 * u1 + u2 * u2 + u3 * u3))))
     pitch = math.atan2(u1, u3)
     q = quaternion_from_euler(roll, pitch, yaw)
-    # The acceleration this command gives under eq. 3.38 (R e3 = third column of eq. 3.39).
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    r13 = cr * sp * cy + sr * sy
-    r23 = cr * sp * sy - sr * cy
-    r33 = cr * cp
+    # The acceleration this command gives under eq. 3.38 (R e3 = third column of eq. 3.39):
+    # with the angles above, cos(roll) sin(pitch) = u1/|u|, sin(roll) = -u2/|u| and
+    # cos(roll) cos(pitch) = u3/|u|, so no trigonometry is needed.
+    inv_n = 1.0 / math.sqrt(u1 * u1 + u2 * u2 + u3 * u3)
+    r13 = (u1 * cy - u2 * sy) * inv_n
+    r23 = (u1 * sy + u2 * cy) * inv_n
+    r33 = u3 * inv_n
     a = z / mass
     accel = (-a * r13, -a * r23, -a * r33 + g)
     return AttitudeCommand(roll, pitch, yaw, q, thrust, z, accel, limited)

@@ -16,7 +16,8 @@ channels (the attitude lag) and for the vertical one (the thrust lag), and score
 prediction errors; the best-scoring delay wins. The attitude lag and the delay are confident
 once the excitation has made the spread of the attitude time constant small (relative standard
 deviation below ``confident_rel_std``) over at least ``min_samples`` excited samples; the
-thrust lag separately, on the vertical channel's own spread. Pure float arithmetic,
+thrust lag separately, on the vertical channel's own spread. Once confident, the bank is
+updated on every ``thin``-th tick only (cost; a slow change of the vehicle is still followed). Pure float arithmetic,
 time enters as the tick's ``dt``.
 """
 
@@ -91,7 +92,9 @@ class InnerLoopIdentifier:
         confident_rel_std: float = 0.1,
         min_samples: int = 50,
         min_excitation: float = 0.02,
+        thin: int = 3,
     ) -> None:
+        self.thin = max(int(thin), 1)
         self.delays = tuple(float(d) for d in delays)
         if not self.delays or min(self.delays) < 0.0:
             raise ValueError(f"identification delays: expected values >= 0, got {delays!r}")
@@ -106,6 +109,7 @@ class InnerLoopIdentifier:
         self._h = [_Scalar() for _ in self.delays]  # horizontal (attitude lag)
         self._z = [_Scalar() for _ in self.delays]  # vertical (thrust lag)
         self._dt = 0.02
+        self._confident = False
         self.restart()
 
     def restart(self) -> None:
@@ -113,6 +117,7 @@ class InnerLoopIdentifier:
         self._cmds: deque = deque(maxlen=16)  # (t_sent, ux, uy, uz)
         self._prev = None  # (t, v, drag) of the previous pose
         self._prev_f = None  # (mean acceleration, mean horizontal velocity) of the last tick
+        self._ticks = 0
 
     def command(self, t: float, accel_ned) -> None:
         """The command sent at ``t`` (it holds until the next one)."""
@@ -158,6 +163,9 @@ class InnerLoopIdentifier:
         pa, pv = prev_f
         if not usable:
             return
+        self._ticks += 1
+        if self._confident and self._ticks % self.thin:
+            return  # once confident, every ``thin``-th tick is enough to follow a change
         # The horizontal channel is taken across the velocity, where drag (-k v) has no part:
         # a small error of the drag estimate along the track is as large as the lag's own
         # signal there. Below 0.2 m/s (drag negligible) both axes are used with the estimate.
@@ -206,6 +214,13 @@ class InnerLoopIdentifier:
         la = -math.log(alpha)
         return std_alpha / (alpha * la)
 
+    def score_ratio(self, delay: float) -> float:
+        """The best candidate's prediction-error score over that of the candidate nearest to
+        ``delay`` (1 when that one is the best; lower: the best predicts clearly better)."""
+        scores = [h.score for h in self._h]
+        j = min(range(len(self.delays)), key=lambda i: abs(self.delays[i] - delay))
+        return min(scores) / scores[j] if scores[j] > 0.0 else 1.0
+
     def estimate(self) -> Identified:
         """The best delay's time constants; ``confident`` per the class docstring."""
         # The delay is chosen on the horizontal channel: the vertical one also carries the
@@ -222,6 +237,7 @@ class InnerLoopIdentifier:
         lim = self.confident_rel_std
         confident = rel_h <= lim and sh.n >= self.min_samples
         thrust_ok = rel_z <= lim and sz.n >= self.min_samples
+        self._confident = confident
         return Identified(
             _tau(a_h, dt), _tau(a_z, dt), self.delays[best], confident, thrust_ok, rel_h, rel_z,
             ratio,
@@ -234,8 +250,9 @@ class InnerLoopAdaptation:
     Starts from the configured ``(tau_attitude, tau_thrust, delay)``. Every ``check_every``
     observations the identifier's estimate is read; after ``confirmations`` confident reads in
     a row, a time constant that differs by more than ``min_change`` (relative) or a delay that
-    differs by ``min_delay_change`` s or more replaces the value in use (the thrust lag only
-    when it is confident itself). ``observe`` returns True when the values in use changed.
+    differs by ``min_delay_change`` s or more and predicts better (score ratio below
+    ``delay_score_ratio`` against the delay in use) replaces the value in use (the thrust lag
+    only when it is confident itself). ``observe`` returns True when the values in use changed.
     """
 
     def __init__(
@@ -248,7 +265,9 @@ class InnerLoopAdaptation:
         confirmations: int = 3,
         min_change: float = 0.15,
         min_delay_change: float = 0.01,
+        delay_score_ratio: float = 0.8,
     ) -> None:
+        self.delay_score_ratio = float(delay_score_ratio)
         self.identifier = InnerLoopIdentifier() if identifier is None else identifier
         self.configured = (float(tau_attitude), float(tau_thrust), float(delay))
         self.check_every = int(check_every)
@@ -288,7 +307,12 @@ class InnerLoopAdaptation:
         new_t = tau_t
         if est.thrust_confident and abs(est.tau_thrust - tau_t) > self.min_change * tau_t:
             new_t = est.tau_thrust
-        new_d = est.delay if abs(est.delay - delay) >= self.min_delay_change - 1e-12 else delay
+        new_d = delay
+        if (
+            abs(est.delay - delay) >= self.min_delay_change - 1e-12
+            and self.identifier.score_ratio(delay) < self.delay_score_ratio
+        ):
+            new_d = est.delay
         if (new_a, new_t, new_d) == self.in_use:
             return False
         self.in_use = (new_a, new_t, new_d)

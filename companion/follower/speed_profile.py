@@ -20,10 +20,6 @@ def _dot(a, b) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
 def speed_profile(
     pt: SplinePoint,
     v_des: float,
@@ -39,10 +35,12 @@ def speed_profile(
     floored (the caller caps the ``gamma`` step), so nothing here is ever NaN.
     """
     d1, d2, d3 = pt.d1, pt.d2, pt.d3
-    q = math.sqrt(_dot(d1, d1))
+    ax, ay, az = d1
+    bx, by, bz = d2
+    q = math.sqrt(ax * ax + ay * ay + az * az)
     if q < TINY:
         return v_des / TINY, 0.0, q
-    dq = _dot(d1, d2) / q  # d||p'||/dgamma
+    dq = (ax * bx + ay * by + az * bz) / q  # d||p'||/dgamma
     log_rate = -dq / q  # d(log v_d)/dgamma, accumulated below
     scale = 1.0
     if curvature_gain > 0.0:
@@ -51,11 +49,18 @@ def speed_profile(
         scale /= 1.0 + curvature_gain * w
         log_rate -= curvature_gain * dw / (1.0 + curvature_gain * w)
     if max_lateral_acceleration > 0.0:
-        c = _cross(d1, d2)
-        cn = math.sqrt(_dot(c, c))
+        # c = p' x p'' and d||c||/dgamma = c . (p' x p''') / ||c||, written out (hot path).
+        cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+        cn = math.sqrt(cx * cx + cy * cy + cz * cz)
         q3 = q * q * q
         kappa = cn / q3
-        dcn = _dot(c, _cross(d1, d3)) / cn if cn > TINY else 0.0
+        if cn > TINY:
+            ex, ey, ez = d3
+            dcn = (
+                cx * (ay * ez - az * ey) + cy * (az * ex - ax * ez) + cz * (ax * ey - ay * ex)
+            ) / cn
+        else:
+            dcn = 0.0
         dkappa = dcn / q3 - 3.0 * cn * dq / (q3 * q)
         k = v_des * v_des / max_lateral_acceleration
         x = k * kappa

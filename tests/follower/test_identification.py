@@ -130,6 +130,9 @@ class ScriptedIdentifier:
     def estimate(self):
         return self.script.pop(0)
 
+    def score_ratio(self, delay):
+        return 0.5
+
 
 def est(tau, delay, confident=True, tau_thrust=0.05, thrust_confident=False):
     return Identified(tau, tau_thrust, delay, confident, thrust_confident, 0.01, 0.5, 0.5)
