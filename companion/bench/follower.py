@@ -9,7 +9,9 @@ convergence (``||e_p|| <= 0.1 m``) to the target reaching the end of the path; t
 the median of ``time.perf_counter_ns`` around ``Follower.tick`` over every tick of the run.
 
 Goals (issue 3): RMSE <= 0.05 m with mean speed >= 90 % of V_des at 0.7 m/s; RMSE <= 0.15 m with
-mean speed >= 1.2 m/s at 2 m/s; median tick <= 100 us.
+mean speed >= 1.2 m/s at 2 m/s; median tick <= 100 us. ``--identification`` adds the table of
+issue 11 item 4: attitude lags 0.05/0.10/0.20 s x true hover thrust 0.10/0.49/0.75, the
+inner-loop identification on and off (RMSE, max error, altitude excursion, values in use).
 """
 
 from __future__ import annotations
@@ -223,7 +225,7 @@ def _identification_table(args, shapes) -> None:
     )
     header = (
         f"{'shape':6} {'lag s':>5} {'hover':>5} {'ident':5} {'RMSE m':>7} {'max m':>6} "
-        f"{'alt m':>6} {'identified':>12}"
+        f"{'alt m':>6} {'identified':>12} {'tick us':>7}"
     )
     print(header)
     print("-" * len(header))
@@ -235,13 +237,14 @@ def _identification_table(args, shapes) -> None:
                     veh = LaggedPointMass(position=start, tau_direction=lag, hover_thrust=hover)
                     cfg = FollowerConfig(v_des=0.7, identify=ident)
                     run = fly(start, wps, cfg, rate_hz=args.rate, vehicle=veh,
-                              assumed_hover_thrust=0.49)
+                              assumed_hover_thrust=0.49, clock=time.perf_counter_ns)
                     alt = float(np.abs(run.position[:, 2] - run.target[:, 2]).max())
                     il = run.inner_loop
                     used = f"{il[0]:.3f}/{il[2] * 1000:.0f}" if il is not None else "-"
                     print(
                         f"{shape:6} {lag:5.2f} {hover:5.2f} {'on' if ident else 'off':5} "
-                        f"{run.rmse:7.4f} {run.max_error:6.3f} {alt:6.3f} {used:>12}"
+                        f"{run.rmse:7.4f} {run.max_error:6.3f} {alt:6.3f} {used:>12} "
+                        f"{run.median_tick_us:7.1f}"
                     )
     print()
 
@@ -273,8 +276,8 @@ def main(args) -> int:
             ns = np.concatenate(all_ticks[law])
             print(
                 f"tick ({law}): median {np.median(ns) / 1000:.1f} us, p90 "
-                f"{np.percentile(ns, 90) / 1000:.1f} us over {ns.size} ticks "
-                f"(goal <= {TICK_GOAL_US:g} us median)"
+                f"{np.percentile(ns, 90) / 1000:.1f} us, p99 {np.percentile(ns, 99) / 1000:.1f} us "
+                f"over {ns.size} ticks (goal <= {TICK_GOAL_US:g} us median)"
             )
     if "ours" in laws:
         ns = np.concatenate(all_ticks["ours"]) if all_ticks["ours"] else np.zeros(0)
