@@ -83,9 +83,10 @@ def acceleration_to_attitude(
     """
     ux, uy, uz = u_des_ned
     ux, uy, uz = float(ux), float(uy), float(uz)
-    _check_finite("u_des_ned", ux, uy, uz)
-    _check_finite("yaw", yaw)
-    _check_finite("mass/hover_thrust", mass, hover_thrust)
+    if not (math.isfinite(ux) and math.isfinite(uy) and math.isfinite(uz)):
+        raise ValueError(f"u_des_ned: not finite: {(ux, uy, uz)!r}")
+    if not (math.isfinite(yaw) and math.isfinite(mass) and math.isfinite(hover_thrust)):
+        raise ValueError(f"yaw/mass/hover_thrust: not finite: {(yaw, mass, hover_thrust)!r}")
     if mass <= 0.0:
         raise ValueError(f"mass: must be > 0, got {mass!r}")
     if not 0.0 < hover_thrust < 1.0:
@@ -203,7 +204,13 @@ class HoverThrustEstimator:
     ) -> float:
         """One filter step; returns the new hover-thrust estimate. ``noise_scale`` multiplies
         the variance of ``accel_noise`` (e.g. window / dt for a one-tick velocity difference)."""
-        _check_finite("hover estimator input", dt, thrust_vertical, accel_z_ned, noise_scale)
+        if not (
+            math.isfinite(dt) and math.isfinite(thrust_vertical) and math.isfinite(accel_z_ned)
+            and math.isfinite(noise_scale)
+        ):
+            raise ValueError(
+                f"hover estimator input: not finite: {(dt, thrust_vertical, accel_z_ned)!r}"
+            )
         if dt < 0.0:
             raise ValueError(f"dt: must be >= 0, got {dt!r}")
         th = self._theta

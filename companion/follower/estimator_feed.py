@@ -57,10 +57,13 @@ class EstimatorFeed:
             scale = max(self.window_s / dt, 1.0)
             self.hover.update(dt, 0.5 * (before[3] + after[3]), az, noise_scale=scale)
         w = self._win
-        for k in range(4):
-            w[k] += 0.5 * dt * (before[k] + after[k])
-        w[4] += 0.5 * dt * (v[0] + pv[0])
-        w[5] += 0.5 * dt * (v[1] + pv[1])
+        h = 0.5 * dt
+        w[0] += h * (before[0] + after[0])
+        w[1] += h * (before[1] + after[1])
+        w[2] += h * (before[2] + after[2])
+        w[3] += h * (before[3] + after[3])
+        w[4] += h * (v[0] + pv[0])
+        w[5] += h * (v[1] + pv[1])
         if a_meas is not None:
             w[6] += dt * a_meas[0]
             w[7] += dt * a_meas[1]

@@ -43,6 +43,7 @@ class InnerLoopModel:
         self.state = list(x)  # realized values now
         self.active = list(x)  # command acting now
         self._queue: deque = deque()  # (apply_time, values) in time order
+        self._fh, self._ftaus, self._f = None, None, None  # lag factors of the last step
 
     def push(self, values) -> None:
         """A command sent now; it acts from ``now + delay``."""
@@ -67,8 +68,14 @@ class InnerLoopModel:
             h = t_stop - t
             if h > 0.0:
                 u = self.active
-                for k in range(4):
-                    x[k] += (u[k] - x[k]) * _lag_factor(h, taus[k])
+                if h != self._fh or taus is not self._ftaus:  # one tick is usually one step
+                    self._fh, self._ftaus = h, taus
+                    self._f = [_lag_factor(h, tau) for tau in taus]
+                f = self._f
+                x[0] += (u[0] - x[0]) * f[0]
+                x[1] += (u[1] - x[1]) * f[1]
+                x[2] += (u[2] - x[2]) * f[2]
+                x[3] += (u[3] - x[3]) * f[3]
                 t = t_stop
             if nxt <= t_end + 1e-9:
                 self._pop_due(nxt)
