@@ -12,13 +12,15 @@ commands over the same tick shifted by ``delay + dt/2``::
 
 a regression with one unknown. For each candidate delay of a small bank (0-60 ms), a scalar
 recursive least squares with directional forgetting estimates ``alpha`` for the horizontal
-channels (the attitude lag) and for the vertical one (the thrust lag), and scores its one-step
-prediction errors; the best-scoring delay wins. The attitude lag and the delay are confident
-once the excitation has made the spread of the attitude time constant small (relative standard
-deviation below ``confident_rel_std``) over at least ``min_samples`` excited samples; the
-thrust lag separately, on the vertical channel's own spread. Once confident, the bank is
-updated on every ``thin``-th tick only (cost; a slow change of the vehicle is still followed). Pure float arithmetic,
-time enters as the tick's ``dt``.
+channel (the attitude lag; taken across the velocity, where drag has no part, above 0.2 m/s)
+and for the vertical one (the thrust lag), and scores its one-step prediction errors; the
+horizontal score picks the delay. The attitude lag and the delay are confident once the
+spread of the attitude time constant is small (relative standard deviation below
+``confident_rel_std``) over at least ``min_samples`` excited samples; the thrust lag
+separately, on the vertical channel's own spread (level flight seldom excites it). Once
+confident, the bank is updated on every ``thin``-th tick only (cost). Measured choice: on the
+lagged point mass a bank of first-order models tracked tau within 30 % in 2-5 s of flight.
+Pure float arithmetic; time enters as the pose times.
 """
 
 from __future__ import annotations
