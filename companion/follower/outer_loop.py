@@ -13,14 +13,11 @@ Waypoints in, attitude and normalized thrust out, ready for ``SET_ATTITUDE_TARGE
 One tick: the virtual target advances along the ``StreamingBSpline`` (slowed by the error of
 the previous tick, eq. 3.26–3.31), the ``PathFollower`` computes ``u_des`` (eq. 3.36), and
 ``acceleration_to_attitude`` turns it into attitude and thrust (eq. 3.40–3.46), using the hover
-thrust learned by the ``HoverThrustEstimator``. With the compensated law a ``DragEstimator``
-learns the linear drag and the law feeds it forward.
-
-With ``law = "compensated"`` (default) the tick also runs an ``InnerLoopModel`` of the
-autopilot (command delay + first-order lag): errors are taken at the state predicted for the
-moment the command takes effect, the feed-forward is the reference acceleration looked ahead
-by the lag, and the lag terms of ``PathFollower`` restore the damping the thesis gains were
-tuned for. ``law = "thesis"`` is eq. 3.36 exactly.
+thrust learned by the ``HoverThrustEstimator``. ``law = "compensated"`` (default) also runs an
+``InnerLoopModel`` of the autopilot (delay + first-order lag, identified in flight by
+``InnerLoopAdaptation`` unless ``identify`` is off): errors at the state predicted for when the
+command takes effect, feed-forward looked ahead by the lag (plus the drag learned by the
+``DragEstimator``), lag terms in ``PathFollower``. ``law = "thesis"`` is eq. 3.36 exactly.
 
 Pure numerics: time enters only as ``dt`` (seconds since the previous tick, from the vehicle's
 timestamps). NaN or infinite inputs raise ValueError; outputs are always finite.
@@ -32,9 +29,12 @@ import math
 from typing import NamedTuple
 
 from companion.config import FollowerConfig
-from companion.follower.attitude import HoverThrustEstimator, acceleration_to_attitude
+from companion.follower.attitude import GRAVITY, HoverThrustEstimator, acceleration_to_attitude
 from companion.follower.bspline import StreamingBSpline
 from companion.follower.drag import DragEstimator
+from companion.follower.estimator_feed import EstimatorFeed
+from companion.follower.handover import HandoverBlend, body_z
+from companion.follower.identification import InnerLoopAdaptation
 from companion.follower.inner_loop_model import InnerLoopModel
 from companion.follower.path_following import PathFollower
 from companion.follower.virtual_target import VirtualTarget
@@ -77,14 +77,13 @@ class Follower:
 
     ``config`` is a ``FollowerConfig``; ``mass_kg`` and ``hover_thrust`` come from the
     ``VehicleConfig``. The follower assumes the vehicle is airborne: the mission calls
-    ``reset()`` before handing control to it (after takeoff, after a failsafe).
+    ``reset()`` (and ``begin_handover``) before handing control to it.
 
     Streaming: ``remaining_segments`` is the path left ahead of the target (segments, about
     one waypoint spacing each); append waypoints while it is still >= 2 or so and the target
     never stops. If it runs out, the target brakes (``braking_deceleration``) and waits on the
     last point (``waiting_at_end``) until a waypoint arrives, then starts again smoothly
-    (``start_acceleration``). One tick costs about 50 us of pure Python (``companion bench
-    follower`` prints it).
+    (``start_acceleration``). ``companion bench follower`` prints the cost of a tick.
     """
 
     def __init__(
@@ -124,8 +123,16 @@ class Follower:
             approach_speed=cfg.approach_speed,
         )
         self.model = InnerLoopModel((tau_d, tau_d, tau_t, tau_t), cfg.command_delay_s)
+        self._tau_d, self._tau_t, self._delay = tau_d, tau_t, cfg.command_delay_s
+        self.adaptation = None  # identification of the inner loop (issue 11 item 4)
+        if self.compensated and cfg.identify:
+            self.adaptation = InnerLoopAdaptation(tau_d, tau_t, cfg.command_delay_s)
+        self._t = 0.0
+        self._hover_prior = min(max(float(hover_thrust), 0.05), 0.95)
+        self._handover: HandoverBlend | None = None
+        self._handover_seed = False
         self.estimator = HoverThrustEstimator(
-            min(max(hover_thrust, 0.1), 0.9),
+            self._hover_prior,
             initial_std=cfg.hover_initial_std,
             process_noise=cfg.hover_process_noise,
             accel_noise=cfg.hover_accel_noise,
@@ -137,6 +144,9 @@ class Follower:
                 process_noise=cfg.drag_process_noise,
                 accel_noise=cfg.drag_accel_noise,
             )
+        self.feed = EstimatorFeed(
+            self.estimator if cfg.hover_estimator else None, self.drag, cfg.estimator_window_s
+        )
         self._yaw = math.radians(cfg.yaw_deg)
         self._max_tilt = math.radians(cfg.max_tilt_deg)
         self.reset(clear_path=True, reset_hover=True)
@@ -179,30 +189,57 @@ class Follower:
         """The hover thrust in use (the estimate when the estimator is on)."""
         if self.config.hover_estimator:
             return self.estimator.hover_thrust
-        return self.hover_thrust_initial
+        return self._hover_prior
+
+    def seed_hover_thrust(self, value: float) -> None:
+        """Set the hover thrust (normalized; the vehicle's ``MPC_THR_HOVER`` or a measured
+        hover): the estimate restarts from it, and ``reset(reset_hover=True)`` returns to it."""
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"hover thrust seed: expected a number, got {value!r}") from None
+        if not (math.isfinite(value) and 0.0 < value < 1.0):
+            raise ValueError(f"hover thrust seed: must be in (0, 1), got {value!r}")
+        self._hover_prior = min(max(value, self.estimator.h_min), self.estimator.h_max)
+        self.estimator.reset(self._hover_prior)
+        st = self.model.state
+        self.model.reset((st[0], st[1], st[2], self.hover_thrust))
+
+    def begin_handover(self, thrust: float, q_wxyz, blend_s: float = 1.0) -> None:
+        """The autopilot was commanding ``thrust`` (normalized) and attitude ``q_wxyz`` (its
+        ``ATTITUDE_TARGET``): the next command continues them and blends linearly to the
+        follower's over ``blend_s`` seconds of tick ``dt``. If the vehicle hovers at the next
+        tick (speed <= 0.3 m/s), the hover estimate is seeded from ``thrust``'s vertical part."""
+        self._handover = HandoverBlend(thrust, q_wxyz, blend_s)
+        self._handover_seed = True
 
     def reset(self, clear_path: bool = False, reset_hover: bool = False) -> None:
         """Restart the loop: integral, inner-loop model, target at the path start (or no path).
 
         Call it on takeoff and after a failsafe. ``clear_path`` forgets the waypoints too;
-        ``reset_hover`` forgets the learned hover thrust and drag (kept by default: they
-        describe the airframe, not the flight).
+        ``reset_hover`` forgets the learned hover thrust, drag and inner-loop values (kept by
+        default: they describe the airframe, not the flight).
         """
         if clear_path:
             self.spline.clear()
         self.target.reset()
         self.law.reset()
-        g_init = (0.0, 0.0, 0.0, self.hover_thrust_initial)
-        self.model.reset(g_init)
         if reset_hover:
-            self.estimator.reset(min(max(self.hover_thrust_initial, 0.1), 0.9))
+            self.estimator.reset(self._hover_prior)
             if self.drag is not None:
                 self.drag.reset()
+            if self.adaptation is not None:
+                self.adaptation.reset()
+                self._use_inner_loop(*self.adaptation.in_use)
+        elif self.adaptation is not None:
+            self.adaptation.restart()
+        # Issue 11 bug: seed the thrust channel with the estimate in use, not the configured one.
+        self.model.reset((0.0, 0.0, 0.0, self.hover_thrust))
+        self._handover = None
+        self._handover_seed = False
+        self._h_slow = self.hover_thrust
         self._prev_target = None
-        self._prev_velocity = None
-        self._win = [0.0] * 9  # window sums: model channels, velocity xy, measured accel
-        self._win_t = 0.0
-        self._win_v0 = None
+        self.feed.reset()
 
     # -- the tick -------------------------------------------------------------------------------
     def tick(self, dt: float, position_ned, velocity_ned, accel_ned=None) -> FollowerCommand:
@@ -224,6 +261,16 @@ class Follower:
         a_meas = None if accel_ned is None else _vec("accel_ned", accel_ned)
         if self.spline.num_waypoints == 0:
             self.spline.append(p)
+        if self._handover_seed:
+            self._seed_from_handover(v)
+        ad = self.adaptation
+        if ad is not None:
+            self._t += dt
+            h = self.hover_thrust  # settled: within 2 % of its 1 s average
+            self._h_slow += min(dt, 1.0) * (h - self._h_slow)
+            kd = self.drag.k if self.drag is not None else 0.0
+            if ad.observe(self._t, v, kd, abs(h - self._h_slow) < 0.02 * h):
+                self._use_inner_loop(*ad.in_use)
         model = self.model
         before = model.state[:]
         model.advance(dt)
@@ -235,13 +282,13 @@ class Follower:
             (p[0] - prev[0]) ** 2 + (p[1] - prev[1]) ** 2 + (p[2] - prev[2]) ** 2
         )
         st = self.target.advance(dt, err_prev)
-        self._accumulate(dt, v, a_meas, before, model.state)
+        self.feed.update(dt, v, a_meas, before, model.state)
         pd = st.point.position
         if self.compensated:
             ref_now = self.target.reference()
-            horizon = self.config.command_delay_s + 0.5 * dt
+            horizon = self._delay + 0.5 * dt
             p_hat, v_hat, a_hat = model.predict(p, v, horizon)
-            tau_d = self.config.inner_loop_tau_s
+            tau_d = self._tau_d
             lead = horizon + tau_d
             ref_l = self.target.preview(lead)  # where the lag makes the command count
             # The reference at t + horizon: third-order Taylor from now, with the jerk of the
@@ -263,7 +310,7 @@ class Follower:
                 r0v[2] + a0[2] * h1 + j2 * h2,
             )
             ah = (a0[0] + j0 * h1, a0[1] + j1 * h1, a0[2] + j2 * h1)
-            w = self.config.thrust_tau_s / tau_d if tau_d > 0.0 else 0.0
+            w = self._tau_t / tau_d if tau_d > 0.0 else 0.0
             kd = self.drag.k if self.drag is not None else 0.0
             vl = ref_l.velocity
             ff = (al[0] + kd * vl[0], al[1] + kd * vl[1], ah[2] + w * (al[2] - ah[2]))
@@ -297,14 +344,26 @@ class Follower:
             thrust_min=self.config.thrust_min,
             thrust_max=self.config.thrust_max,
         )
-        tv = att.thrust * math.cos(att.roll) * math.cos(att.pitch)
+        quat, thrust = att.quaternion, att.thrust
+        tv = thrust * math.cos(att.roll) * math.cos(att.pitch)
         acc = att.acceleration_ned
+        if self._handover is not None:
+            quat, thrust = self._handover.apply(dt, quat, thrust)
+            if self._handover.done:
+                self._handover = None
+            else:  # what the blended command does (eq. 3.38 with the estimate)
+                bx, by, bz = body_z(quat)
+                a = thrust / hover * GRAVITY
+                acc = (-a * bx, -a * by, GRAVITY - a * bz)
+                tv = thrust * bz
         model.push((acc[0], acc[1], acc[2], tv))
+        if ad is not None:
+            ad.command(self._t, acc)
         self._prev_target = pd
         err = math.sqrt((p[0] - pd[0]) ** 2 + (p[1] - pd[1]) ** 2 + (p[2] - pd[2]) ** 2)
         return FollowerCommand(
-            att.quaternion,
-            att.thrust,
+            quat,
+            thrust,
             att.roll,
             att.pitch,
             att.yaw,
@@ -319,41 +378,23 @@ class Follower:
             self.law.saturated,
         )
 
-    def _accumulate(self, dt, v, a_meas, before, after) -> None:
-        """Average over ``estimator_window_s`` and feed the hover and drag estimators.
+    @property
+    def inner_loop(self) -> tuple[float, float, float, bool]:
+        """``(tau_attitude, tau_thrust, delay, identified)`` in use by the compensated law."""
+        ad = self.adaptation
+        return (self._tau_d, self._tau_t, self._delay, ad is not None and ad.identified)
 
-        The measured acceleration is the given one, or the velocity change over the window;
-        the expected one is the inner-loop model's, averaged over the same window.
-        """
-        pv = self._prev_velocity
-        self._prev_velocity = v
-        if pv is None:
-            self._win_v0 = v
-            return
-        if dt <= 0.0:
-            return
-        w = self._win
-        for k in range(4):
-            w[k] += 0.5 * dt * (before[k] + after[k])
-        w[4] += 0.5 * dt * (v[0] + pv[0])
-        w[5] += 0.5 * dt * (v[1] + pv[1])
-        if a_meas is not None:
-            w[6] += dt * a_meas[0]
-            w[7] += dt * a_meas[1]
-            w[8] += dt * a_meas[2]
-        self._win_t += dt
-        t = self._win_t
-        if t < self.config.estimator_window_s - 1e-9:
-            return
-        if a_meas is not None:
-            am = (w[6] / t, w[7] / t, w[8] / t)
-        else:
-            v0 = self._win_v0
-            am = ((v[0] - v0[0]) / t, (v[1] - v0[1]) / t, (v[2] - v0[2]) / t)
-        if self.config.hover_estimator:
-            self.estimator.update(t, w[3] / t, am[2])
-        if self.drag is not None:
-            self.drag.update(t, (w[4] / t, w[5] / t), (am[0] - w[0] / t, am[1] - w[1] / t))
-        self._win = [0.0] * 9
-        self._win_t = 0.0
-        self._win_v0 = v
+    def _use_inner_loop(self, tau_d: float, tau_t: float, delay: float) -> None:
+        self._tau_d, self._tau_t, self._delay = tau_d, tau_t, delay
+        self.model.taus = (tau_d, tau_d, tau_t, tau_t)
+        self.model.delay = delay
+        self.law.set_lag((tau_d, tau_d, tau_t))
+
+    def _seed_from_handover(self, v) -> None:
+        """At the first tick after ``begin_handover``: a hovering vehicle's thrust is its hover."""
+        self._handover_seed = False
+        tv = self._handover.hover_seed(v) if self._handover is not None else None
+        if tv is not None:
+            self._hover_prior = min(max(tv, self.estimator.h_min), self.estimator.h_max)
+            self.estimator.reset(self._hover_prior)
+            self.model.reset((0.0, 0.0, 0.0, tv))
