@@ -8,7 +8,7 @@ import pytest
 from companion.config import FollowerConfig
 from companion.follower import Follower, HoverThrustEstimator
 from companion.follower.handover import HandoverBlend
-from companion.follower.testing_model import LaggedPointMass
+from testkit.point_mass import LaggedPointMass
 
 DT = 0.02
 LEVEL = (1.0, 0.0, 0.0, 0.0)

@@ -7,13 +7,13 @@ import pytest
 
 from companion.config import FollowerConfig
 from companion.follower import Follower
-from companion.follower.closed_loop import fly, thesis_test2_waypoints
+from testkit.closed_loop import fly, thesis_test2_waypoints
 from companion.follower.identification import (
     Identified,
     InnerLoopAdaptation,
     InnerLoopIdentifier,
 )
-from companion.follower.testing_model import LaggedPointMass
+from testkit.point_mass import LaggedPointMass
 
 DT = 0.02
 
