@@ -27,6 +27,7 @@ __all__ = [
     "PlannerConfig",
     "FollowerConfig",
     "MissionConfig",
+    "EnvelopeConfig",
     "VehicleConfig",
     "LinkConfig",
     "CompanionConfig",
@@ -172,6 +173,22 @@ class FollowerConfig:
 
 
 @dataclass(frozen=True)
+class EnvelopeConfig:
+    """Where the vehicle may be (issue 11): beyond any limit is a failsafe (hold, land, exit 1)."""
+
+    # Excursion from the path (the follower's target position), once the hand-over blend is
+    # done and the follower has come within converged_m of the path once.
+    vertical_m: float = field(default=1.0, metadata=_rng(0.0, None))
+    horizontal_m: float = field(default=3.0, metadata=_rng(0.0, None))
+    converged_m: float = field(default=0.3, metadata=_rng(0.0, None))
+    # The map bounds grown by this margin (no geofence for a flight without a map).
+    geofence_margin_m: float = field(default=5.0, metadata=_rng(0.0, None))
+    # Above mission.altitude_m + this margin.
+    # (negative puts the ceiling below the mission altitude: a check of the failsafe itself)
+    ceiling_margin_m: float = field(default=1.5, metadata=_rng(-500.0, None))
+
+
+@dataclass(frozen=True)
 class MissionConfig:
     """What the flight does and when it ends."""
 
@@ -192,6 +209,16 @@ class MissionConfig:
     disarm_timeout_s: float = field(default=5.0, metadata=_rng(0.0, None))
     # After a failsafe hold, how long to wait for the link before giving up on landing.
     recovery_timeout_s: float = field(default=5.0, metadata=_rng(0.0, None))
+    # Hand-over: the first OFFBOARD setpoints blend from the autopilot's own last command
+    # (ATTITUDE_TARGET) to the follower's over this long (vehicle seconds; 0: no blend).
+    handover_blend_s: float = field(default=1.0, metadata=_rng(0.0, 10.0))
+    # The hover thrust is the mean ATTITUDE_TARGET thrust over this long of hover before
+    # OFFBOARD (vehicle seconds); without ATTITUDE_TARGET, the hover-thrust parameter, then
+    # vehicle.hover_thrust.
+    hover_sample_s: float = field(default=0.5, metadata=_rng(0.0, 10.0))
+    # Waypoints the planner worker keeps computed ahead of the follower's need.
+    planner_buffer: int = field(default=4, metadata=_rng(1, 100))
+    envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", choices=("pymavlink", "mavsdk"), help="override link.backend of the config")
     parser.add_argument("--duration", type=float, metavar="S", help="override mission.duration_s (vehicle seconds of survey)")
     parser.add_argument("--estimator", action="store_true", help="close the loop with the simulated estimator: new maps from what was flown")
+    parser.add_argument("--take-over", action="store_true", help="accept a vehicle that is already armed or airborne (refused by default, exit 2)")
     parser.add_argument("--quiet", action="store_true", help="print only the summary")
 
 
@@ -61,6 +62,7 @@ class Prepared:
     name: str
     estimator: bool
     quiet: bool
+    take_over: bool = False
 
 
 def _parse_start(text: str) -> np.ndarray:
@@ -137,31 +139,29 @@ def prepare(args: argparse.Namespace) -> Prepared:
     log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
     if log_dir.exists() and not log_dir.is_dir():
         raise InputError(f"--log-dir {log_dir}: exists and is not a folder")
-    return Prepared(args.url, config, umap, map_path, waypoints, start, log_dir, name, args.estimator, args.quiet)
+    return Prepared(args.url, config, umap, map_path, waypoints, start, log_dir, name, args.estimator, args.quiet,
+                    args.take_over)
 
 
-def _waypoint_source(prep: Prepared, start_xy):
-    from companion.mission import FixedWaypoints
+def _survey(prep: Prepared, log: FlightLog):
+    """The one owner of the map, the planner and the coverage (map sources built here)."""
+    from companion.mission import Survey
 
-    if prep.waypoints is not None:
-        return FixedWaypoints(prep.waypoints)
-    from companion.planner.waypoints import WaypointGenerator
-
-    return WaypointGenerator(prep.umap, prep.config.planner, start=tuple(start_xy))
-
-
-def _map_source(prep: Prepared):
-    if prep.umap is None:
-        return None
-    if prep.estimator:
+    map_source = estimator = None
+    if prep.umap is not None and prep.estimator:
         from companion.map_sources import EstimatorConfig, SimulatedEstimator
 
-        return SimulatedEstimator(prep.umap, EstimatorConfig(sensor_radius_m=prep.config.planner.sensor_radius_m))
-    if prep.map_path is not None:
+        map_source = estimator = SimulatedEstimator(
+            prep.umap, EstimatorConfig(sensor_radius_m=prep.config.planner.sensor_radius_m))
+    elif prep.umap is not None and prep.map_path is not None:
         from companion.map_sources import FileMapSource
 
-        return FileMapSource(prep.map_path, initial=prep.umap)
-    return None
+        map_source = FileMapSource(prep.map_path, initial=prep.umap)
+    m = prep.config.mission
+    return Survey(log, prep.config.planner, umap=prep.umap, waypoints=prep.waypoints,
+                  start_xy=prep.start, map_source=map_source, estimator=estimator,
+                  target_score=m.target_score, buffer=m.planner_buffer,
+                  poll_period_s=m.map_poll_period_s)
 
 
 async def _open_vehicle(prep: Prepared, observer):
@@ -180,7 +180,7 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     """Connect, fly the mission, write the log and the report; returns (exit code, report)."""
     from companion.cli.report import summary_lines
     from companion.mavlink_io.tlog import TlogWriter
-    from companion.mission import Mission
+    from companion.mission import Mission, VehicleNotOurs
     from companion.evaluation.report import write_report
 
     if say is None:
@@ -190,48 +190,45 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     wall0 = time.monotonic()
     vehicle = await _open_vehicle(prep, tlog.observe)
     mission = None
+    loop = asyncio.get_running_loop()
+    # Ctrl-C / SIGTERM land the vehicle; the handlers stay until the report is written, so
+    # a second Ctrl-C after touchdown cannot skip it.
+    stop = lambda: mission.request_stop("interrupted") if mission else None  # noqa: E731
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            loop.add_signal_handler(sig, stop)
+        except (NotImplementedError, RuntimeError):  # not the main thread / not Unix
+            pass
     try:
-        loop = asyncio.get_running_loop()
-        stop = lambda: mission.request_stop("interrupted") if mission else None  # noqa: E731
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
-                loop.add_signal_handler(sig, stop)
-            except (NotImplementedError, RuntimeError):  # not the main thread / not Unix
-                pass
-        say(f"companion: {prep.name} via {prep.url} ({prep.config.link.backend}), log in {prep.log_dir}")
-        map_source = _map_source(prep)
-        if prep.umap is not None:
-            log.map_used(0.0, prep.umap)
-        mission = Mission(
-            vehicle,
-            prep.config,
-            lambda start_xy: _waypoint_source(prep, start_xy),
-            log,
-            start_xy=prep.start,
-            map_source=map_source,
-            say=say,
-            umap=prep.umap,
-        )
-        outcome = await mission.run()
+        try:
+            say(f"companion: {prep.name} via {prep.url} ({prep.config.link.backend}), log in {prep.log_dir}")
+            mission = Mission(vehicle, prep.config, _survey(prep, log), log, say=say,
+                              take_over=prep.take_over)
+            outcome = await mission.run()
+        except VehicleNotOurs as exc:
+            raise InputError(str(exc)) from None
+        finally:
+            stats = vehicle.stats()
+            await vehicle.close()
+            tlog.close()
+        meta = {
+            "scenario": prep.name,
+            "url": prep.url,
+            "config": prep.config,
+            "outcome": dataclasses.asdict(outcome),
+            "hover_source": outcome.hover_source,
+            "hover_thrust": outcome.hover_thrust,
+            "link_stats": stats,
+            "wall_time_s": time.monotonic() - wall0,
+        }
+        log.save(meta)
+        report = write_report(prep.log_dir)
     finally:
-        stats = vehicle.stats() if hasattr(vehicle, "stats") else None
-        await vehicle.close()
-        tlog.close()
         for sig in (signal.SIGINT, signal.SIGTERM):
             try:
-                asyncio.get_running_loop().remove_signal_handler(sig)
+                loop.remove_signal_handler(sig)
             except (NotImplementedError, RuntimeError):
                 pass
-    meta = {
-        "scenario": prep.name,
-        "url": prep.url,
-        "config": prep.config,
-        "outcome": dataclasses.asdict(outcome),
-        "link_stats": stats,
-        "wall_time_s": time.monotonic() - wall0,
-    }
-    log.save(meta)
-    report = write_report(prep.log_dir)
     for line in summary_lines(report):
         print(line, flush=True)
     print(f"log and report in {prep.log_dir}", flush=True)

@@ -43,6 +43,7 @@ TICK_COLUMNS: dict[str, int] = {
     "hover_thrust": 1,  # estimate in use
     "tick_us": 1,  # compute time of the control tick (pose in -> setpoint out), microseconds
     "latency_us": 1,  # pose frame received -> setpoint sent, microseconds (wall clock)
+    "sent_wall_s": 1,  # time.monotonic() right after the setpoint was sent (0 when not streaming)
     "surveying": 1,  # 1 while the survey phase runs, 0 during climb / transit
     "streaming": 1,  # 1 when this pose was answered with a setpoint (the columns above are set)
     "airborne": 1,  # 1 while armed and not on the ground

@@ -35,54 +35,19 @@ from companion.config import LinkConfig
 from companion.mavlink_io.errors import CommandError, LinkError
 from companion.mavlink_io.mavsdk_bridge import RawBridge
 from companion.mavlink_io.pose import Pose, PoseAssembler
-from companion.mavlink_io.px4_modes import encode_px4_mode
+from companion.mavlink_io.autopilots import AutopilotFlavour, flavour_named
 from companion.mavlink_io.setpoint import (SetpointLimits, check_attitude_setpoint,
                                            quaternion_to_euler)
 from companion.mavlink_io.signing import SigningConfig
 from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
 from companion.mavlink_io.urls import MavlinkUrl
-from companion.mavlink_io.streams import PoseStreams
+from companion.mavlink_io.streams import _TARGET_HISTORY, PoseStreams
 from companion.mavlink_io.vehicle import signing_from_config
+from companion.mavlink_io.mavsdk_support import _RESULT_TO_MAV, _num, follow_state, route_mavsdk_logs
 
 __all__ = ["MavsdkVehicle", "route_mavsdk_logs"]
 
 log = logging.getLogger(__name__)
-
-#: MAVSDK ActionResult / OffboardResult / MavlinkDirectResult name -> MAV_RESULT (None: no ack).
-_RESULT_TO_MAV = {"COMMAND_DENIED": 2, "COMMAND_DENIED_LANDED_STATE_UNKNOWN": 2,
-                  "COMMAND_DENIED_NOT_LANDED": 2, "BUSY": 1, "UNSUPPORTED": 3, "FAILED": 4}
-_FLIGHT_MODES = {"READY": "AUTO.READY", "TAKEOFF": "AUTO.TAKEOFF", "HOLD": "AUTO.LOITER",
-                 "MISSION": "AUTO.MISSION", "RETURN_TO_LAUNCH": "AUTO.RTL", "LAND": "AUTO.LAND",
-                 "OFFBOARD": "OFFBOARD", "FOLLOW_ME": "AUTO.FOLLOW_TARGET", "MANUAL": "MANUAL",
-                 "ALTCTL": "ALTCTL", "POSCTL": "POSCTL", "ACRO": "ACRO",
-                 "STABILIZED": "STABILIZED", "RATTITUDE": "RATTITUDE"}
-_LANDED = {"UNKNOWN": "UNDEFINED", "ON_GROUND": "ON_GROUND", "IN_AIR": "IN_AIR",
-           "TAKING_OFF": "TAKEOFF", "LANDING": "LANDING"}
-
-
-def _num(value: Any) -> float:
-    """A JSON number as float; anything else (null, string) as NaN so validation drops it."""
-    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) \
-        else math.nan
-
-
-def route_mavsdk_logs(logger_name: str = "mavsdk") -> None:
-    """Send MAVSDK core's log lines to Python ``logging`` instead of stdout.
-
-    MAVSDK's log sink is process-wide (its own global), so this affects every MAVSDK
-    instance in the process; calling it again is harmless.
-    """
-    import mavsdk
-
-    logger = logging.getLogger(logger_name)
-    levels = {0: logging.DEBUG, 1: logging.INFO, 2: logging.WARNING, 3: logging.ERROR}
-
-    def sink(level: Any, message: str, file: str | None, line: int) -> bool:
-        logger.log(levels.get(int(level), logging.INFO), "%s", message)
-        return True  # suppress MAVSDK's own printing
-
-    mavsdk.log_subscribe(sink)
-
 
 class MavsdkVehicle(PoseStreams):
     """The MAVSDK backend of the vehicle interface (see module docstring)."""
@@ -90,11 +55,14 @@ class MavsdkVehicle(PoseStreams):
     backend = "mavsdk"
 
     def __init__(self, transport: MavlinkTransport, config: LinkConfig,
-                 limits: SetpointLimits | None = None) -> None:
+                 limits: SetpointLimits | None = None,
+                 flavour: AutopilotFlavour | None = None) -> None:
         import mavsdk  # the native binding; imported here so the pymavlink path never needs it
 
         self._mavsdk_mod = mavsdk
         self.config = config
+        self.flavour = flavour or flavour_named("px4")
+        self.attitude_targets: collections.deque = collections.deque(maxlen=_TARGET_HISTORY)
         self.transport = transport
         self.limits = limits or SetpointLimits()
         self.autopilot: tuple[int, int] | None = None
@@ -118,7 +86,7 @@ class MavsdkVehicle(PoseStreams):
         transport.set_message_handler(self._on_link_message)
         self._system: Any = None
         self._action = self._offboard = None
-        self._telemetry = self._direct = None
+        self._telemetry = self._direct = self._param = None
         self._offboard_active = False
         self._setpoints_blocked = False
 
@@ -152,16 +120,21 @@ class MavsdkVehicle(PoseStreams):
         self.transport.add_frame_observer(observer)
 
     def _on_link_message(self, msg: Any) -> None:
-        # Link health only: the autopilot's HEARTBEAT as decoded by our codec.
-        if msg.get_msgId() == 0 and msg.autopilot != 8 and (
+        # Link health (the autopilot's HEARTBEAT as decoded by our codec) and the autopilot's
+        # own ATTITUDE_TARGET (for the hover thrust and the hand-over).
+        mid = msg.get_msgId()
+        if mid == 0 and msg.autopilot != 8 and (
                 self.autopilot is None or msg.get_srcSystem() == self.autopilot[0]):
             self.last_heartbeat_monotonic = time.monotonic()
+        elif mid == 83 and self.autopilot is not None and msg.get_srcSystem() == self.autopilot[0]:
+            self._record_attitude_target(msg.time_boot_ms / 1000.0, msg.q, msg.thrust)
 
     async def connect(self, timeout_s: float | None = None) -> None:
         """Discover the autopilot through MAVSDK, set stream rates, start subscriptions."""
         from mavsdk.asyncio import System
         from mavsdk.asyncio.plugins.action import ActionAsync
         from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
+        from mavsdk.asyncio.plugins.param import ParamAsync
         from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
         from mavsdk.plugins.offboard import Offboard
 
@@ -193,8 +166,9 @@ class MavsdkVehicle(PoseStreams):
         self._offboard = Offboard(raw)
         self._telemetry = TelemetryAsync(self._system)
         self._direct = MavlinkDirectAsync(self._system)
+        self._param = ParamAsync(self._system)
         for coro in (self._pose_messages("ATTITUDE_QUATERNION"),
-                     self._pose_messages("LOCAL_POSITION_NED"), self._state_streams()):
+                     self._pose_messages("LOCAL_POSITION_NED"), follow_state(self)):
             self._tasks.append(self._loop.create_task(coro))
         await self._set_rates()
 
@@ -232,29 +206,6 @@ class MavsdkVehicle(PoseStreams):
             pose = self._assembler.local_position(msg, time.monotonic())
             if pose is not None:
                 self._publish(pose)
-
-    async def _state_streams(self) -> None:
-        async def armed() -> None:
-            async for value in self._telemetry.subscribe_armed():
-                self.armed = bool(value)
-                self._state_changed.set()
-
-        async def mode() -> None:
-            async for value in self._telemetry.subscribe_flight_mode():
-                self.flight_mode = _FLIGHT_MODES.get(value.name, "UNKNOWN")
-                self._state_changed.set()
-
-        async def landed() -> None:
-            async for value in self._telemetry.subscribe_landed_state():
-                self.landed_state = _LANDED.get(value.name, "UNDEFINED")
-                self._state_changed.set()
-
-        async def text() -> None:
-            async for value in self._telemetry.subscribe_status_text():
-                clean = "".join(c for c in str(value.text) if c.isprintable())[:200]
-                self.last_statustext = (time.monotonic(), clean)
-
-        await asyncio.gather(armed(), mode(), landed(), text())
 
     # ------------------------------------------------------------------ state
     def stats(self) -> dict[str, Any]:
@@ -324,22 +275,44 @@ class MavsdkVehicle(PoseStreams):
         if not await self._leave_offboard():
             await self._call(176, "hold", self._action.hold())
 
+    async def start_external_control(self) -> None:
+        """Hand the vehicle to the streamed setpoints (Offboard.start; send one first)."""
+        await self.set_mode(self.flavour.mode_for("external"))
+
+    async def read_param(self, name: str, timeout_s: float | None = None) -> float:
+        """A float parameter through MAVSDK's Param plugin (PARAM_REQUEST_READ ->
+        PARAM_VALUE); ``CommandError`` if refused or not answered within ``timeout_s``."""
+        self._need()
+        timeout = self.config.command_timeout_s * (self.config.command_retries + 1) \
+            if timeout_s is None else timeout_s
+        try:
+            return float(await asyncio.wait_for(
+                self._call(0, f"PARAM_REQUEST_READ {name}", self._param.get_param_float(name)),
+                timeout))
+        except asyncio.TimeoutError:
+            raise CommandError(0, f"PARAM_REQUEST_READ {name}", None,
+                               detail="no PARAM_VALUE answer") from None
+
     async def set_mode(self, mode: str) -> None:
-        """OFFBOARD -> Offboard.start; AUTO.LOITER/LAND/TAKEOFF/RTL -> Action; else DO_SET_MODE."""
-        main, sub = encode_px4_mode(mode)
+        """External control -> Offboard.start; hold/land/takeoff/RTL -> Action; else
+        DO_SET_MODE (mode numbers from the flavour)."""
+        main, sub = self.flavour.encode_mode(mode)
         self._need()
         name = f"set_mode {mode}"
-        if (main, sub) == (6, 0):
+        fl = self.flavour
+        role = {fl.encode_mode(fl.mode_for(r)): r for r in ("external", "hold", "land", "takeoff")}
+        wanted = role.get((main, sub))
+        if wanted == "external":
             self._setpoints_blocked = False
             await self._call(176, name, self._in_thread(self._offboard.start))
             self._offboard_active = True
             return
-        if await self._leave_offboard() and (main, sub) == (4, 3):
+        if await self._leave_offboard() and wanted == "hold":
             return  # Offboard.stop already switched to Hold
-        actions = {(4, 3): self._action.hold, (4, 6): self._action.land,
-                   (4, 2): self._action.takeoff, (4, 5): self._action.return_to_launch}
-        if (main, sub) in actions:
-            await self._call(176, name, actions[(main, sub)]())
+        actions = {"hold": self._action.hold, "land": self._action.land,
+                   "takeoff": self._action.takeoff}
+        if wanted in actions:
+            await self._call(176, name, actions[wanted]())
             return
         await self.command_long(176, (1.0, float(main), float(sub)), name)
 

@@ -2,8 +2,10 @@
 
 A class using ``PoseStreams`` sets ``self._subs = []``, ``self._state_changed =
 asyncio.Event()``, ``self._closed``, ``self.pose``, ``self.last_heartbeat_monotonic`` and
-``self.dropped`` (a Counter), ``self.transport`` and ``self._assembler``, calls ``_publish(pose)`` for each accepted pose and sets
-``_state_changed`` when armed / mode / landed state change.
+``self.dropped`` (a Counter), ``self.transport``, ``self._assembler``, ``self.flavour`` (an
+``AutopilotFlavour``) and ``self.attitude_targets`` (a deque of ``_TARGET_HISTORY``), calls
+``_publish(pose)`` for each accepted pose, ``_record_attitude_target`` for each
+ATTITUDE_TARGET, and sets ``_state_changed`` when armed / mode / landed state change.
 """
 
 from __future__ import annotations
@@ -12,13 +14,23 @@ import asyncio
 import collections
 import math
 import time
-from typing import Any, AsyncIterator, Callable
+from typing import Any, AsyncIterator, Callable, NamedTuple
 
 from companion.mavlink_io.errors import LinkError
 from companion.mavlink_io.pose import Pose
 from companion.mavlink_io.setpoint import SetpointLimits
 
-__all__ = ["PoseStreams"]
+__all__ = ["PoseStreams", "AttitudeTarget"]
+
+_TARGET_HISTORY = 64  # ATTITUDE_TARGETs kept: several seconds at PX4's 10 Hz or more
+
+
+class AttitudeTarget(NamedTuple):
+    """What the autopilot's own controller commands (ATTITUDE_TARGET), vehicle time."""
+
+    time_s: float
+    q_wxyz: tuple[float, float, float, float]
+    thrust: float
 
 
 class _PoseSubscription:
@@ -39,6 +51,39 @@ class PoseStreams:
     dropped: collections.Counter[str]
     limits: SetpointLimits
     config: Any  # LinkConfig
+
+    flavour: Any  # AutopilotFlavour
+    attitude_targets: collections.deque
+
+    @property
+    def control_role(self) -> str:
+        """What the current mode does, flavour-neutral: "external", "hold", "land",
+        "takeoff", "other" or "unknown" (see ``mavlink_io.autopilots``)."""
+        return self.flavour.role_of(self.flight_mode)
+
+    def _record_attitude_target(self, time_s: float, q: Any, thrust: float) -> None:
+        try:
+            qt = tuple(float(c) for c in q)
+            thrust = float(thrust)
+        except (TypeError, ValueError):
+            self.dropped["bad_attitude_target"] += 1
+            return
+        norm = math.sqrt(sum(c * c for c in qt)) if len(qt) == 4 else 0.0
+        if not (math.isfinite(time_s) and math.isfinite(thrust) and 0.0 <= thrust <= 1.0
+                and math.isfinite(norm) and abs(norm - 1.0) < 1e-2):
+            self.dropped["bad_attitude_target"] += 1
+            return
+        self.attitude_targets.append(AttitudeTarget(time_s, tuple(c / norm for c in qt), thrust))
+
+    def last_attitude_target(self) -> AttitudeTarget | None:
+        """The autopilot's latest own attitude + thrust command (None if never seen)."""
+        return self.attitude_targets[-1] if self.attitude_targets else None
+
+    def mean_commanded_thrust(self, since_s: float) -> tuple[float, int] | None:
+        """Mean ATTITUDE_TARGET thrust over targets stamped >= ``since_s`` (vehicle time),
+        with their count; None if there is none."""
+        vals = [a.thrust for a in self.attitude_targets if a.time_s >= since_s]
+        return (sum(vals) / len(vals), len(vals)) if vals else None
 
     def drop_counts(self) -> dict[str, int]:
         """All refused input by reason: frames (codec), pose samples, routing."""

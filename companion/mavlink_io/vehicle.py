@@ -31,12 +31,13 @@ from typing import Any, Callable
 
 from companion.config import LinkConfig
 from companion.mavlink_io.commands import CommandSender
-from companion.mavlink_io.errors import CommandError, LinkError
+from companion.mavlink_io.errors import LinkError
+from companion.mavlink_io.params import ParamClient
 from companion.mavlink_io.pose import Pose, PoseAssembler
-from companion.mavlink_io.px4_modes import decode_px4_mode, encode_px4_mode
+from companion.mavlink_io.autopilots import AutopilotFlavour, flavour_named
 from companion.mavlink_io.setpoint import SetpointLimits, check_attitude_setpoint
 from companion.mavlink_io.signing import SigningConfig, load_key_env, load_key_file
-from companion.mavlink_io.streams import PoseStreams
+from companion.mavlink_io.streams import _TARGET_HISTORY, PoseStreams
 from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
 from companion.mavlink_io.urls import MavlinkUrl
 
@@ -50,6 +51,7 @@ _ARMED_FLAG = 128
 # message ids (common.xml)
 _HEARTBEAT, _STATUSTEXT, _COMMAND_ACK, _LPN, _ATT_Q = 0, 253, 77, 32, 31
 _ODOMETRY, _EXT_SYS_STATE, _HOME_POSITION, _GPI, _PARAM_VALUE = 331, 245, 242, 33, 22
+_ATTITUDE_TARGET = 83
 
 
 def signing_from_config(config: LinkConfig) -> SigningConfig | None:
@@ -69,8 +71,10 @@ class Vehicle(PoseStreams):
     backend = "pymavlink"
 
     def __init__(self, transport: MavlinkTransport, config: LinkConfig | None = None,
-                 limits: SetpointLimits | None = None) -> None:
+                 limits: SetpointLimits | None = None,
+                 flavour: AutopilotFlavour | None = None) -> None:
         self.config = config or LinkConfig()
+        self.flavour = flavour or flavour_named("px4")
         self.transport = transport
         self.dialect = transport.codec.dialect
         self.limits = limits or SetpointLimits()
@@ -85,18 +89,19 @@ class Vehicle(PoseStreams):
         self.last_heartbeat_monotonic: float | None = None
         self.last_statustext: tuple[float, str] | None = None
         self.dropped: collections.Counter[str] = collections.Counter()
+        self.attitude_targets: collections.deque = collections.deque(maxlen=_TARGET_HISTORY)
         self._assembler = PoseAssembler(self.config.pose_source)
         self._subs: list = []  # PoseStreams subscriptions
         self._listeners: list[Callable[[Any], None]] = []
         self._state_changed = asyncio.Event()
         self._discovered = asyncio.Event()
-        self._params: dict[str, asyncio.Queue] = {}
         self._t0 = time.monotonic()
         self._closed = False
         self._commands = CommandSender(
             self.dialect, self._send, self._target, lambda: self.last_statustext,
             self.config.command_timeout_s, self.config.command_retries,
             self.config.command_in_progress_timeout_s)
+        self._param_client = ParamClient(self.dialect, self._send, self._target, self.config)
         transport.set_message_handler(self._on_message)
         self._heartbeat_task = asyncio.get_running_loop().create_task(self._heartbeat_loop())
 
@@ -224,10 +229,10 @@ class Vehicle(PoseStreams):
             self.home_amsl_m = msg.altitude / 1000.0
         elif mid == _GPI and self.home_amsl_m is None:
             self.home_amsl_m = (msg.alt - msg.relative_alt) / 1000.0
+        elif mid == _ATTITUDE_TARGET:
+            self._record_attitude_target(msg.time_boot_ms / 1000.0, msg.q, msg.thrust)
         elif mid == _PARAM_VALUE:
-            queue = self._params.get(str(msg.param_id))
-            if queue is not None:
-                queue.put_nowait(msg)
+            self._param_client.on_value(msg)
         for listener in self._listeners:
             listener(msg)
 
@@ -246,7 +251,7 @@ class Vehicle(PoseStreams):
         self.last_heartbeat_monotonic = time.monotonic()
         self.armed = bool(msg.base_mode & _ARMED_FLAG)
         self.custom_mode = msg.custom_mode
-        self.flight_mode = decode_px4_mode(msg.custom_mode)
+        self.flight_mode = self.flavour.decode_mode(msg.custom_mode)
         self._state_changed.set()
 
     # ------------------------------------------------------------------ state
@@ -274,13 +279,17 @@ class Vehicle(PoseStreams):
         await self.command_long(400, (0.0, 21196.0 if force else 0.0), "disarm")
 
     async def set_mode(self, mode: str) -> None:
-        """MAV_CMD_DO_SET_MODE (176) with the PX4 custom main/sub mode of ``mode``."""
-        main, sub = encode_px4_mode(mode)
+        """MAV_CMD_DO_SET_MODE (176) with the flavour's custom main/sub mode of ``mode``."""
+        main, sub = self.flavour.encode_mode(mode)
         await self.command_long(176, (1.0, float(main), float(sub)), f"set_mode {mode}")
 
     async def hold(self) -> None:
-        """Switch to AUTO.LOITER (PX4 Hold)."""
-        await self.set_mode("AUTO.LOITER")
+        """Switch to the flavour's hold mode (PX4: AUTO.LOITER)."""
+        await self.set_mode(self.flavour.mode_for("hold"))
+
+    async def start_external_control(self) -> None:
+        """Hand the vehicle to the streamed setpoints (PX4: OFFBOARD); stream them first."""
+        await self.set_mode(self.flavour.mode_for("external"))
 
     async def land(self) -> None:
         """MAV_CMD_NAV_LAND (21) at the current position."""
@@ -290,8 +299,9 @@ class Vehicle(PoseStreams):
         """MAV_CMD_NAV_TAKEOFF (22) to ``altitude_m`` above home.
 
         PX4 reads param7 as AMSL altitude: with a known home altitude (HOME_POSITION or
-        GLOBAL_POSITION_INT) we send home + altitude; otherwise we set MIS_TAKEOFF_ALT and
-        send NaN (PX4 then climbs MIS_TAKEOFF_ALT above home).
+        GLOBAL_POSITION_INT) we send home + altitude; otherwise we set the flavour's take-off
+        altitude parameter (PX4: MIS_TAKEOFF_ALT) and send NaN (the autopilot then climbs
+        that far above home).
         """
         if not (isinstance(altitude_m, (int, float)) and math.isfinite(altitude_m)
                 and 0.0 < altitude_m <= 1000.0):
@@ -299,30 +309,17 @@ class Vehicle(PoseStreams):
         if self.home_amsl_m is not None and math.isfinite(self.home_amsl_m):
             alt = self.home_amsl_m + float(altitude_m)
         else:
-            await self.set_param("MIS_TAKEOFF_ALT", float(altitude_m))
+            await self.set_param(self.flavour.takeoff_altitude_param, float(altitude_m))
             alt = NAN
         await self.command_long(22, (0.0, 0.0, 0.0, NAN, NAN, NAN, alt), "takeoff")
 
+    async def read_param(self, name: str, timeout_s: float | None = None) -> float:
+        """PARAM_REQUEST_READ ``name``; the PARAM_VALUE's value (``CommandError`` if none)."""
+        return await self._param_client.read(name, timeout_s)
+
     async def set_param(self, name: str, value: float, timeout_s: float | None = None) -> float:
-        """PARAM_SET a REAL32 parameter; wait for the PARAM_VALUE echo (with retries)."""
-        if not math.isfinite(value) or not 0 < len(name) <= 16 or not name.isascii():
-            raise ValueError(f"parameter {name!r} = {value!r}: bad name or non-finite value")
-        system, component = self._target()
-        timeout = self.config.command_timeout_s if timeout_s is None else timeout_s
-        queue: asyncio.Queue = asyncio.Queue()
-        self._params[name] = queue
-        try:
-            for _ in range(self.config.command_retries + 1):
-                self._send(self.dialect.MAVLink_param_set_message(
-                    system, component, name.encode("ascii"), float(value), 9))  # REAL32
-                try:
-                    echo = await asyncio.wait_for(queue.get(), timeout)
-                except asyncio.TimeoutError:
-                    continue
-                return float(echo.param_value)
-        finally:
-            del self._params[name]
-        raise CommandError(0, f"PARAM_SET {name}", None, detail="no PARAM_VALUE echo")
+        """PARAM_SET a REAL32 parameter; the PARAM_VALUE echo's value (with retries)."""
+        return await self._param_client.set(name, value, timeout_s)
 
     # ------------------------------------------------------------------ setpoints
     def send_attitude_target(self, q_wxyz: Any, thrust: float,

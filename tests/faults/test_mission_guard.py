@@ -1,6 +1,6 @@
 """At the mission level nothing bad reaches the wire, whatever poses the vehicle reports.
 
-The mission's control loop is fed absurd (finite) poses — positions a thousand kilometres
+The mission's control tick is fed absurd (finite) poses — positions a thousand kilometres
 away, velocities of 1 km/s, vehicle time that jumps ahead or goes back (an autopilot reboot) —
 through a stand-in vehicle whose ``send_attitude_target`` is the real setpoint guard. Every
 pose gets exactly one setpoint, every setpoint sent passed the guard (finite unit quaternion,
@@ -21,7 +21,10 @@ from companion.config import CompanionConfig
 from companion.logs.flightlog import FlightLog
 from companion.mavlink_io.pose import Pose
 from companion.mavlink_io.setpoint import SetpointLimits, check_attitude_setpoint
-from companion.mission import FixedWaypoints, Mission
+from companion.follower import Follower
+from companion.mission import ControlTick
+from companion.mission.blend import HandoverBlend
+from companion.mission.observers import TickLog
 
 CONFIG = CompanionConfig()
 F = CONFIG.follower
@@ -35,6 +38,7 @@ class GuardedVehicle:
         self._poses = poses
         self.pose = None
         self.armed, self.landed_state = True, "IN_AIR"
+        self.events: list[str] = []
         self.sent: list[tuple[tuple, float]] = []
         self.refused = 0
 
@@ -62,6 +66,18 @@ pose_step = st.tuples(
 )
 
 
+def _tick(vehicle, log) -> ControlTick:
+    """The mission's control tick, streaming, holding (0, 0, -1), with the log observer."""
+    tick = ControlTick(vehicle, blend=HandoverBlend(0.0), converged_m=0.3,
+                       on_breach=lambda b: None,
+                       say_event=lambda kind, msg: vehicle.events.append(msg))
+    tick.follower = Follower(CONFIG.follower, mass_kg=1.0, hover_thrust=0.49)
+    tick.follower.append_waypoint((0.0, 0.0, -1.0))
+    tick.observers.append(TickLog(log, lambda: "NONE"))
+    tick.start_streaming()
+    return tick
+
+
 def _poses(steps):
     t = 100.0
     out = []
@@ -78,12 +94,9 @@ def test_absurd_poses_never_put_a_bad_setpoint_on_the_wire(tmp_path_factory, ste
     poses = _poses(steps)
     vehicle = GuardedVehicle(poses)
     log = FlightLog(tmp_path_factory.mktemp("log"))
-    mission = Mission(vehicle, CONFIG, lambda xy: FixedWaypoints([[0.0, 0.0], [1.0, 1.0]]), log, say=lambda _m: None)
-    mission.follower.reset(clear_path=True)
-    mission.follower.append_waypoint((0.0, 0.0, -1.0))
-    mission._streaming = True
-    asyncio.run(mission._control_loop())
-    assert mission._control_error is None, mission._control_error
+    tick = _tick(vehicle, log)
+    asyncio.run(tick.run())
+    assert tick.error is None, tick.error
     assert len(vehicle.sent) == len(poses)  # one setpoint per pose, level hover when refused
     for q, thrust in vehicle.sent:
         assert all(math.isfinite(c) for c in q) and abs(math.sqrt(sum(c * c for c in q)) - 1) < 1e-6
@@ -97,11 +110,10 @@ def test_vehicle_clock_going_back_does_not_stop_the_control_loop(tmp_path):
     times = [50.0 + 0.02 * k for k in range(20)] + [0.5 + 0.02 * k for k in range(20)]
     poses = [Pose(t, np.zeros(3) + [0, 0, -1.0], np.zeros(3), q, t, 0.0) for t in times]
     vehicle = GuardedVehicle(poses)
-    mission = Mission(vehicle, CONFIG, lambda xy: FixedWaypoints([[0.0, 0.0]]), FlightLog(tmp_path), say=lambda _m: None)
-    mission.follower.reset(clear_path=True)
-    mission.follower.append_waypoint((0.0, 0.0, -1.0))
-    mission._streaming = True
-    asyncio.run(mission._control_loop())
-    assert mission._control_error is None
+    log = FlightLog(tmp_path)
+    tick = _tick(vehicle, log)
+    asyncio.run(tick.run())
+    assert tick.error is None
     assert len(vehicle.sent) == len(poses) and vehicle.refused == 0
-    assert any("time went back" in e["message"] for e in mission.log.events)
+    assert any("time went back" in m for m in vehicle.events)
+    assert len(log) == len(poses)

@@ -1,0 +1,118 @@
+"""``Survey``: the one owner of the map, the planner and the coverage (the map's one route in).
+
+Built from what the flight will look at (an uncertainty map, or a fixed waypoint list), it
+makes the waypoint source in ``prepare()`` — before arming, so a planner that cannot be built
+or cannot produce its first waypoint stops the mission on the ground — and runs it in a
+``SurveyWorker`` thread. Every map the flight uses enters here: the first one at
+construction, new ones from the map source (polled in the worker) through ``drain()``; each
+goes to the planner, the coverage score and the flight log (``FlightLog.map_used``).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from companion.config import PlannerConfig
+from companion.evaluation.metrics import CoverageRaster
+from companion.logs.flightlog import FlightLog
+from companion.mission.waypoints import FixedWaypoints, WaypointSource
+from companion.mission.worker import SurveyWorker
+
+__all__ = ["Survey"]
+
+
+class Survey:
+    """What is surveyed and how (see module docstring).
+
+    ``umap``: the uncertainty map (None for a fixed-waypoint flight); ``waypoints``: a fixed
+    (north, east) list instead of the planner; ``map_source``: new maps in flight (``poll()``
+    and ``last_error``); ``estimator``: the map source that also wants the flown positions
+    (``observe(xy, t)``), declared, or None; ``target_score``: > 0 keeps a coverage raster.
+    """
+
+    def __init__(self, log: FlightLog, planner: PlannerConfig, *, umap=None, waypoints=None,
+                 start_xy=None, map_source=None, estimator=None, target_score: float = 0.0,
+                 buffer: int = 2, poll_period_s: float = 0.5,
+                 make_source: Callable[[np.ndarray], WaypointSource] | None = None) -> None:
+        if umap is None and waypoints is None and make_source is None:
+            raise ValueError("a survey needs a map or a waypoint list")
+        self.log = log
+        self.planner_config = planner
+        self.umap = umap
+        self.fixed = None if waypoints is None else np.asarray(waypoints, dtype=float)
+        self.start_xy = None if start_xy is None else np.asarray(start_xy, dtype=float)
+        self.map_source = map_source
+        self.estimator = estimator
+        self.target_score = float(target_score)
+        self.buffer = int(buffer)
+        self.poll_period_s = float(poll_period_s)
+        self._make_source = make_source
+        self.worker: SurveyWorker | None = None
+        self.start: np.ndarray | None = None
+        self.coverage = None
+        self._last_xy: tuple[float, float] | None = None
+        if umap is not None:
+            log.map_used(0.0, umap)
+            if self.target_score > 0:
+                self.coverage = CoverageRaster(umap, planner.sensor_radius_m)
+
+    def prepare(self, here_xy) -> None:
+        """Build the waypoint source at the start (``start_xy``, else ``here_xy``), compute its
+        first waypoint, start the worker. Raises what the planner raises (on the ground)."""
+        start = self.start_xy if self.start_xy is not None else np.asarray(here_xy, dtype=float)[:2]
+        self.start = np.array(start, dtype=float)
+        if self._make_source is not None:
+            source = self._make_source(self.start)
+        elif self.fixed is not None:
+            source = FixedWaypoints(self.fixed)
+        else:
+            from companion.planner.waypoints import WaypointGenerator
+
+            source = WaypointGenerator(self.umap, self.planner_config, start=tuple(self.start))
+        first = None if source.done else source.next_waypoint()
+        if first is not None and not np.all(np.isfinite(np.asarray(first.xy, dtype=float))):
+            raise ValueError(f"the planner's first waypoint is not finite: {first.xy}")
+        self.worker = SurveyWorker(source, depth=self.buffer, map_source=self.map_source,
+                                   estimator=self.estimator, poll_period_s=self.poll_period_s,
+                                   first=first)
+        self.worker.start()  # fills its buffer while the vehicle takes off
+
+    def take(self):
+        return self.worker.take()
+
+    def exhausted(self) -> bool:
+        return self.worker.exhausted()
+
+    @property
+    def error(self) -> BaseException | None:
+        return None if self.worker is None else self.worker.error
+
+    def observe(self, xy: tuple[float, float], t: float) -> None:
+        """The flown position: to the planner and the estimator (worker), and the score."""
+        self.worker.observe(xy, t)
+        if self.coverage is not None:
+            self.coverage.stamp_path(np.array([self._last_xy or xy, xy]))
+            self._last_xy = xy
+
+    def covered_fraction(self) -> float:
+        return 0.0 if self.coverage is None else self.coverage.covered_fraction()
+
+    def drain(self, vehicle_time_s: float, say_event: Callable[[str, str], None]) -> None:
+        """Take in what the worker found (new maps, refused maps); call it off the tick."""
+        if self.worker is None:
+            return
+        for kind, item in self.worker.events():
+            if kind == "map_error":
+                say_event("map", item)
+                continue
+            self.umap = item
+            if self.coverage is not None:  # a new map starts a new union (eq. 1.2)
+                self.coverage = CoverageRaster(item, self.planner_config.sensor_radius_m)
+            self.log.map_used(vehicle_time_s, item)
+            say_event("map", "new map received")
+
+    def close(self) -> None:
+        if self.worker is not None:
+            self.worker.close()
