@@ -39,7 +39,9 @@ class LinkWatchdog:
         v = m.vehicle
         while True:
             await asyncio.sleep(self.period_s)
-            if not m.tick.streaming or m.failsafe_event.is_set():
+            if m.failsafe_event.is_set():
+                return  # another failsafe (the envelope) took over
+            if not m.tick.streaming:
                 continue
             role = v.control_role
             if self.expect_external and role == "external":
