@@ -242,6 +242,10 @@ class LinkConfig:
     # A command acked MAV_RESULT_IN_PROGRESS gets this long for its final ack.
     command_in_progress_timeout_s: float = field(default=10.0, metadata=_rng(0.0, None))
     connect_timeout_s: float = field(default=10.0, metadata=_rng(0.0, None))
+    # The autopilot is the system that sent this many HEARTBEATs within discovery_window_s
+    # (wall seconds), not the sender of the first frame.
+    discovery_heartbeats: int = field(default=3, metadata=_rng(1, 100))
+    discovery_window_s: float = field(default=3.0, metadata=_rng(0.1, 60.0))
     # Our MAVLink identity: an onboard computer (MAV_COMP_ID_ONBOARD_COMPUTER = 191).
     system_id: int = field(default=1, metadata=_rng(1, 255))
     component_id: int = field(default=191, metadata=_rng(1, 255))

@@ -211,6 +211,11 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
             stats = vehicle.stats()
             await vehicle.close()
             tlog.close()
+        if vehicle.autopilot is None:  # nothing flew: no report to compute, exit at once
+            log.save({"scenario": prep.name, "url": prep.url, "outcome": dataclasses.asdict(outcome)})
+            print(f"companion: no autopilot found ({outcome.reason if outcome.reason != 'not started' else outcome.error})",
+                  flush=True)
+            return 1, {}
         meta = {
             "scenario": prep.name,
             "url": prep.url,

@@ -28,10 +28,10 @@ import json
 import logging
 import math
 import time
-from types import SimpleNamespace
 from typing import Any, Callable
 
 from companion.config import LinkConfig
+from companion.mavlink_io.discovery import Discovery
 from companion.mavlink_io.errors import CommandError, LinkError
 from companion.mavlink_io.mavsdk_bridge import RawBridge
 from companion.mavlink_io.pose import Pose, PoseAssembler
@@ -43,7 +43,8 @@ from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
 from companion.mavlink_io.urls import MavlinkUrl
 from companion.mavlink_io.streams import _TARGET_HISTORY, PoseStreams
 from companion.mavlink_io.vehicle import signing_from_config
-from companion.mavlink_io.mavsdk_support import _RESULT_TO_MAV, _num, follow_state, route_mavsdk_logs
+from companion.mavlink_io.mavsdk_support import (_RESULT_TO_MAV, follow_pose, follow_state,
+                                                  route_mavsdk_logs)
 
 __all__ = ["MavsdkVehicle", "route_mavsdk_logs"]
 
@@ -89,6 +90,13 @@ class MavsdkVehicle(PoseStreams):
         self._telemetry = self._direct = self._param = None
         self._offboard_active = False
         self._setpoints_blocked = False
+        # our own check of a consistent HEARTBEAT stream before MAVSDK's discovery
+        self._discovery = Discovery(heartbeats=config.discovery_heartbeats,
+                                    window_s=config.discovery_window_s,
+                                    signed=transport.codec.signing is not None,
+                                    target_system=config.target_system)
+        self._link_choice: tuple[int, int] | None = None
+        self._link_found = asyncio.Event()
 
     @classmethod
     async def open(cls, url: str | MavlinkUrl, config: LinkConfig | None = None, *,
@@ -123,6 +131,13 @@ class MavsdkVehicle(PoseStreams):
         # Link health (the autopilot's HEARTBEAT as decoded by our codec) and the autopilot's
         # own ATTITUDE_TARGET (for the hover thrust and the hand-over).
         mid = msg.get_msgId()
+        if self._link_choice is None:
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            if mid == 0 and self._discovery.heartbeat(src, msg, time.monotonic()) is not None:
+                self._link_choice = src
+                self._link_found.set()
+            elif mid in (31, 32, 331):
+                self._discovery.pose(src)
         if mid == 0 and msg.autopilot != 8 and (
                 self.autopilot is None or msg.get_srcSystem() == self.autopilot[0]):
             self.last_heartbeat_monotonic = time.monotonic()
@@ -139,6 +154,13 @@ class MavsdkVehicle(PoseStreams):
         from mavsdk.plugins.offboard import Offboard
 
         timeout = self.config.connect_timeout_s if timeout_s is None else timeout_s
+        started = time.monotonic()
+        try:
+            await asyncio.wait_for(self._link_found.wait(), timeout)
+        except asyncio.TimeoutError:
+            raise LinkError(f"no autopilot HEARTBEAT stream on {self.transport.url.text} within "
+                            f"{timeout:g} s") from None
+        timeout = max(1.0, timeout - (time.monotonic() - started))
         fut = self._loop.create_future()
 
         def found(system: Any) -> None:
@@ -156,9 +178,9 @@ class MavsdkVehicle(PoseStreams):
                             f"{timeout:g} s")
         self._system = System(raw)
         sysid = await self._system.get_system_id()
-        if self.config.target_system and sysid != self.config.target_system:
-            raise LinkError(f"autopilot has system id {sysid}, expected "
-                            f"{self.config.target_system}")
+        if sysid != self._link_choice[0]:
+            raise LinkError(f"MAVSDK found system {sysid}, but the consistent HEARTBEAT "
+                            f"stream is system {self._link_choice[0]}")
         self.autopilot = (sysid, 1)
         self._action = ActionAsync(self._system)
         # One Offboard plugin object (MAVSDK keeps the setpoint per object): the sync one,
@@ -167,8 +189,8 @@ class MavsdkVehicle(PoseStreams):
         self._telemetry = TelemetryAsync(self._system)
         self._direct = MavlinkDirectAsync(self._system)
         self._param = ParamAsync(self._system)
-        for coro in (self._pose_messages("ATTITUDE_QUATERNION"),
-                     self._pose_messages("LOCAL_POSITION_NED"), follow_state(self)):
+        for coro in (follow_pose(self, "ATTITUDE_QUATERNION"),
+                     follow_pose(self, "LOCAL_POSITION_NED"), follow_state(self)):
             self._tasks.append(self._loop.create_task(coro))
         await self._set_rates()
 
@@ -184,28 +206,6 @@ class MavsdkVehicle(PoseStreams):
             except Exception as exc:  # noqa: BLE001 - a refused rate is logged, not fatal
                 self._count("stream_request_failed")
                 log.warning("MAVSDK set_rate_%s failed: %s", name, exc)
-
-    async def _pose_messages(self, name: str) -> None:
-        async for m in self._direct.subscribe_message(name):
-            if self.autopilot is None or (m.system_id, m.component_id) != self.autopilot:
-                self._count("other_system")
-                continue
-            try:
-                f = json.loads(m.fields_json)
-                if name == "ATTITUDE_QUATERNION":
-                    self._assembler.attitude(SimpleNamespace(
-                        time_boot_ms=int(f["time_boot_ms"]), q1=_num(f.get("q1")),
-                        q2=_num(f.get("q2")), q3=_num(f.get("q3")), q4=_num(f.get("q4"))))
-                    continue
-                msg = SimpleNamespace(time_boot_ms=int(f["time_boot_ms"]),
-                                      **{k: _num(f.get(k)) for k in ("x", "y", "z",
-                                                                     "vx", "vy", "vz")})
-            except (ValueError, KeyError, TypeError):
-                self._count("bad_json")
-                continue
-            pose = self._assembler.local_position(msg, time.monotonic())
-            if pose is not None:
-                self._publish(pose)
 
     # ------------------------------------------------------------------ state
     def stats(self) -> dict[str, Any]:

@@ -5,10 +5,12 @@ from __future__ import annotations
 import asyncio
 import logging
 import math
+import json
 import time
+from types import SimpleNamespace
 from typing import Any
 
-__all__ = ["route_mavsdk_logs", "follow_state"]
+__all__ = ["route_mavsdk_logs", "follow_state", "follow_pose"]
 
 #: MAVSDK ActionResult / OffboardResult / MavlinkDirectResult name -> MAV_RESULT (None: no ack).
 _RESULT_TO_MAV = {"COMMAND_DENIED": 2, "COMMAND_DENIED_LANDED_STATE_UNKNOWN": 2,
@@ -65,3 +67,28 @@ async def follow_state(vehicle) -> None:
             vehicle.last_statustext = (time.monotonic(), clean)
 
     await asyncio.gather(armed(), mode(), landed(), text())
+
+
+async def follow_pose(vehicle, name: str) -> None:
+    """LOCAL_POSITION_NED / ATTITUDE_QUATERNION of ``vehicle`` (a ``MavsdkVehicle``) as
+    MavlinkDirect delivers them (JSON), into its pose assembler; runs until cancelled."""
+    async for m in vehicle._direct.subscribe_message(name):
+        if vehicle.autopilot is None or (m.system_id, m.component_id) != vehicle.autopilot:
+            vehicle._count("other_system")
+            continue
+        try:
+            f = json.loads(m.fields_json)
+            if name == "ATTITUDE_QUATERNION":
+                vehicle._assembler.attitude(SimpleNamespace(
+                    time_boot_ms=int(f["time_boot_ms"]), q1=_num(f.get("q1")),
+                    q2=_num(f.get("q2")), q3=_num(f.get("q3")), q4=_num(f.get("q4"))))
+                continue
+            msg = SimpleNamespace(time_boot_ms=int(f["time_boot_ms"]),
+                                  **{k: _num(f.get(k)) for k in ("x", "y", "z",
+                                                                 "vx", "vy", "vz")})
+        except (ValueError, KeyError, TypeError):
+            vehicle._count("bad_json")
+            continue
+        pose = vehicle._assembler.local_position(msg, time.monotonic())
+        if pose is not None:
+            vehicle._publish(pose)

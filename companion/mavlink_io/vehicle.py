@@ -32,6 +32,7 @@ from typing import Any, Callable
 from companion.config import LinkConfig
 from companion.mavlink_io.commands import CommandSender
 from companion.mavlink_io.errors import LinkError
+from companion.mavlink_io.discovery import Discovery
 from companion.mavlink_io.params import ParamClient
 from companion.mavlink_io.pose import Pose, PoseAssembler
 from companion.mavlink_io.autopilots import AutopilotFlavour, flavour_named
@@ -95,6 +96,10 @@ class Vehicle(PoseStreams):
         self._listeners: list[Callable[[Any], None]] = []
         self._state_changed = asyncio.Event()
         self._discovered = asyncio.Event()
+        self._discovery = Discovery(heartbeats=self.config.discovery_heartbeats,
+                                    window_s=self.config.discovery_window_s,
+                                    signed=transport.codec.signing is not None,
+                                    target_system=self.config.target_system)
         self._t0 = time.monotonic()
         self._closed = False
         self._commands = CommandSender(
@@ -195,8 +200,11 @@ class Vehicle(PoseStreams):
     def _on_message(self, msg: Any) -> None:
         mid = msg.get_msgId()  # not msg.id: STATUSTEXT has a field named "id"
         src = (msg.get_srcSystem(), msg.get_srcComponent())
-        if mid == _HEARTBEAT and self.autopilot is None:
-            self._discover(msg, src)
+        if self.autopilot is None:
+            if mid == _HEARTBEAT:
+                self._discover(msg, src)
+            elif mid in (_LPN, _ODOMETRY, _ATT_Q):
+                self._discovery.pose(src)
         if self.autopilot is None:
             self.dropped["before_discovery"] += 1
             return
@@ -237,9 +245,7 @@ class Vehicle(PoseStreams):
             listener(msg)
 
     def _discover(self, msg: Any, src: tuple[int, int]) -> None:
-        if msg.autopilot == _MAV_AUTOPILOT_INVALID or msg.type == _MAV_TYPE_GCS:
-            return
-        if self.config.target_system and src[0] != self.config.target_system:
+        if self._discovery.heartbeat(src, msg, time.monotonic()) is None:
             return
         self.autopilot = src
         self.autopilot_type = msg.autopilot

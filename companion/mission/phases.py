@@ -148,7 +148,7 @@ class Handover:
         m.tick.blend.release()
         m.watchdog.expect_external = True
         m.tick.envelope = self._envelope(m)
-        m.event("phase", "external control accepted")
+        m.event("phase", v.flavour.mode_for("external"))  # e.g. "OFFBOARD" (scripts wait for it)
         return MissionState.SURVEY
 
     async def _hover(self, m) -> tuple[float, str]:

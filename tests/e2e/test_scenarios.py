@@ -8,6 +8,8 @@ machine is shared and a timed test would flake.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -40,6 +42,21 @@ def _check_flight(run, scenario: str):
     assert r["control_tick_us"]["p50"] > 0 and r["control_tick_us"]["p99"] >= r["control_tick_us"]["p50"]
     for name in ("ticks.npz", "flight.tlog", "report.json", "top_view.png", "error.png", "speed.png"):
         assert (run.log_dir / name).is_file(), name
+    _check_hover_and_handover(run)
+
+
+def _check_hover_and_handover(run):
+    """The hover thrust came from the vehicle (the stub's SIH quad hovers at ~0.49), and the
+    first external setpoints continue the autopilot's command: no thrust step at the switch."""
+    meta = json.loads((run.log_dir / "meta.json").read_text())
+    assert meta["hover_source"] in ("attitude_target", "parameter"), meta["hover_source"]
+    assert abs(meta["hover_thrust"] - 0.49) < 0.05, meta["hover_thrust"]
+    ticks = np.load(run.log_dir / "ticks.npz")
+    streamed = np.flatnonzero(ticks["streaming"] > 0)
+    first = ticks["thrust"][streamed[:10]]
+    assert np.all(np.abs(first - meta["hover_thrust"]) < 0.02), first
+    sent = ticks["sent_wall_s"][streamed]
+    assert np.all(np.diff(sent) >= 0.0) and sent[0] > 0.0
 
 
 @pytest.mark.timeout(240)

@@ -238,3 +238,135 @@ async def test_ack_for_another_gcs_is_ignored(fast_link):
     finally:
         await vehicle.close()
         fake.close()
+
+
+# ---------------------------------------------------------------- discovery, parameters, ownership
+class _ParamPX4(FakePX4):
+    """The fake plus PARAM_REQUEST_READ answers and PX4's own ATTITUDE_TARGET stream."""
+
+    params = {"MPC_THR_HOVER": 0.3}
+
+    def datagram_received(self, data: bytes, addr) -> None:
+        before = len(self.received)
+        super().datagram_received(data, addr)
+        for m in self.received[before:]:
+            if m.get_type() == "PARAM_REQUEST_READ" and m.param_id in self.params:
+                self.send(self.mav_param(m.param_id))
+
+    def mav_param(self, name: str):
+        from pymavlink.dialects.v20 import common as mav
+
+        return mav.MAVLink_param_value_message(name.encode(), self.params[name], 9, 1, 0)
+
+    async def stream_targets(self, thrust: float, n: int) -> None:
+        from pymavlink.dialects.v20 import common as mav
+
+        for _ in range(n):
+            self.send(mav.MAVLink_attitude_target_message(self.time_ms(), 7, [1, 0, 0, 0], 0, 0, 0, thrust))
+            await asyncio.sleep(0.02)
+
+
+async def test_read_param_and_the_autopilots_own_attitude_target(fast_link):
+    vehicle = await Vehicle.open("udpin://127.0.0.1:0", fast_link)
+    fake = await _ParamPX4.start(vehicle.transport.local_address[1])
+    try:
+        await vehicle.connect()
+        assert await vehicle.read_param("MPC_THR_HOVER") == pytest.approx(0.3)
+        with pytest.raises(CommandError, match="NO_SUCH_PARAM|PARAM_REQUEST_READ"):
+            await vehicle.read_param("NO_SUCH_PARAM", timeout_s=0.1)
+        assert vehicle.last_attitude_target() is None
+        t0 = (await vehicle.next_pose(2.0)).time_s
+        await fake.stream_targets(0.31, 10)
+        mean, count = vehicle.mean_commanded_thrust(t0)
+        assert count == 10 and mean == pytest.approx(0.31, abs=1e-6)
+        assert vehicle.last_attitude_target().q_wxyz == (1.0, 0.0, 0.0, 0.0)
+        assert vehicle.control_role == "hold"  # AUTO.LOITER, flavour-neutral
+    finally:
+        await vehicle.close()
+        fake.close()
+
+
+async def test_discovery_waits_for_a_heartbeat_stream_and_prefers_the_pose_sender(fast_link):
+    """A forged HEARTBEAT stream of system 7 (no pose) loses to the autopilot that sends pose."""
+    from pymavlink.dialects.v20 import common as mav
+
+    vehicle = await Vehicle.open("udpin://127.0.0.1:0", fast_link)
+    port = vehicle.transport.local_address[1]
+    loop = asyncio.get_running_loop()
+    forger_tx, _ = await loop.create_datagram_endpoint(asyncio.DatagramProtocol,
+                                                       remote_addr=("127.0.0.1", port))
+    forger = mav.MAVLink(None, 7, 1)
+
+    async def forge():
+        for _ in range(40):
+            forger_tx.sendto(mav.MAVLink_heartbeat_message(2, 12, 1, 0, 4, 3).pack(forger))
+            await asyncio.sleep(0.1)
+
+    forging = loop.create_task(forge())
+    fake = await FakePX4.start(port, stream_always=True)
+    try:
+        found = await vehicle.wait_autopilot(3.0)
+        assert found == (1, 1)
+        assert vehicle.dropped["before_discovery"] >= 3  # it waited for a consistent stream
+    finally:
+        forging.cancel()
+        forger_tx.close()
+        await vehicle.close()
+        fake.close()
+
+
+async def test_a_single_heartbeat_is_not_an_autopilot(fast_link):
+    vehicle = await Vehicle.open("udpin://127.0.0.1:0", fast_link)
+    fake = await FakePX4.start(vehicle.transport.local_address[1])
+    try:
+        await asyncio.sleep(0.05)
+        fake.send_heartbeat = False  # at most one heartbeat got out
+        with pytest.raises(LinkError, match="no autopilot"):
+            await vehicle.wait_autopilot(0.8)
+    finally:
+        await vehicle.close()
+        fake.close()
+
+
+def _mission(vehicle, tmp_path, **kw):
+    from companion.config import CompanionConfig
+    from companion.logs.flightlog import FlightLog
+    from companion.mission import Mission, Survey
+
+    config = dataclasses.replace(CompanionConfig(), link=vehicle.config)
+    log = FlightLog(tmp_path)
+    survey = Survey(log, config.planner, waypoints=[[0.0, 0.0], [1.0, 0.0]])
+    return Mission(vehicle, config, survey, log, say=lambda _m: None, **kw)
+
+
+async def test_an_armed_airborne_vehicle_is_refused_with_nothing_sent(fast_link, tmp_path):
+    from companion.mission import VehicleNotOurs
+
+    vehicle = await Vehicle.open("udpin://127.0.0.1:0", fast_link)
+    fake = await FakePX4.start(vehicle.transport.local_address[1])
+    fake.armed, fake.landed_state = True, 2  # IN_AIR, under someone else's control
+    try:
+        with pytest.raises(VehicleNotOurs, match="--take-over"):
+            await _mission(vehicle, tmp_path).run()
+        sent = {m.get_type() for m in fake.received} - {"HEARTBEAT"}
+        assert sent == {"COMMAND_LONG"}
+        assert {m.command for m in fake.received if m.get_type() == "COMMAND_LONG"} == {511}
+    finally:
+        await vehicle.close()
+        fake.close()
+
+
+async def test_stop_with_no_autopilot_returns_within_a_second(fast_link, tmp_path):
+    import time
+
+    vehicle = await Vehicle.open("udpin://127.0.0.1:0",
+                                 dataclasses.replace(fast_link, connect_timeout_s=10.0))
+    mission = _mission(vehicle, tmp_path)
+    try:
+        asyncio.get_running_loop().call_later(0.2, mission.request_stop, "interrupted")
+        t0 = time.monotonic()
+        outcome = await mission.run()
+        assert time.monotonic() - t0 < 1.0
+        assert outcome.reason == "interrupted" and not outcome.landed
+    finally:
+        await vehicle.close()
