@@ -4,9 +4,11 @@ Everything from outside (URL, config, map or scenario, signing key, start) is re
 validated before the link opens: a bad input exits 2 with one line on stderr and nothing is
 sent to the vehicle. During the flight the phases are printed as they happen; at the end the
 flight log folder holds ticks, waypoints, events, the raw ``flight.tlog``, ``report.json`` and
-the figures, and a summary is printed. Ctrl-C (SIGINT) or SIGTERM lands the vehicle first.
+the figures, and a summary is printed. Ctrl-C (SIGINT) or SIGTERM lands the vehicle first
+(with no autopilot found yet it ends the wait at once). A vehicle already armed or airborne is
+refused (exit 2, nothing sent but the stream requests) unless ``--take-over``.
 Exit status: 0 when the mission ended landed and disarmed without failsafe or error, 1
-otherwise, 2 on bad input.
+otherwise (an envelope failsafe included), 2 on bad input.
 """
 
 from __future__ import annotations

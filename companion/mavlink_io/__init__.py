@@ -3,9 +3,12 @@
 ``open_vehicle(url, config)`` is the entry point: it returns a ``Vehicle`` (pymavlink
 backend) or a ``MavsdkVehicle`` (MAVSDK v4 backend) according to ``config.backend``; both
 offer the same interface (``connect``, ``poses``, ``arm``, ``set_mode``, ``takeoff``,
-``land``, ``hold``, ``disarm``, ``send_attitude_target``, ``heartbeat_age``, ``pose_age``,
-``drop_counts``, ``stats``, ``link_problem``, ``close``). Only this package touches MAVLink
-on the companion side.
+``land``, ``hold``, ``start_external_control``, ``disarm``, ``read_param``,
+``send_attitude_target``, ``last_attitude_target``, ``mean_commanded_thrust``,
+``control_role``, ``heartbeat_age``, ``pose_age``, ``drop_counts``, ``stats``,
+``link_problem``, ``close``). What differs between autopilots (mode names, the hover-thrust
+and take-off parameters) is an ``AutopilotFlavour`` (``autopilots/``; PX4 today), held as
+``vehicle.flavour``. Only this package touches MAVLink on the companion side.
 
 Usage (the control loop runs as its own task, so commands awaited meanwhile never stall
 the setpoint stream; in lockstep the stub waits for one setpoint per pose)::
@@ -21,7 +24,7 @@ the setpoint stream; in lockstep the stub waits for one setpoint per pose)::
             vehicle.send_attitude_target(q, thrust, time_s=pose.time_s)
 
     task = asyncio.create_task(control())         # pre-streams setpoints
-    await vehicle.arm(); await vehicle.set_mode("OFFBOARD")  # CommandError if refused
+    await vehicle.arm(); await vehicle.start_external_control()  # CommandError if refused
 """
 
 from __future__ import annotations

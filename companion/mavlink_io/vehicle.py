@@ -1,10 +1,10 @@
-"""``Vehicle``: one PX4 autopilot seen through pymavlink over an asyncio transport.
+"""``Vehicle``: one autopilot (PX4 flavour by default) seen through pymavlink over asyncio.
 
 The companion is an onboard computer (MAV_TYPE_ONBOARD_CONTROLLER, component 191 by default)
-that sends HEARTBEAT at ``heartbeat_rate_hz``. The autopilot is the sender of the first
-HEARTBEAT whose ``autopilot`` is not MAV_AUTOPILOT_INVALID (or the configured
-``target_system``); afterwards only that (system, component) is listened to and everything
-else is counted ``other_system``. ``connect()`` waits for it and asks for LOCAL_POSITION_NED
+that sends HEARTBEAT at ``heartbeat_rate_hz``. The autopilot is found by ``discovery.py`` (a
+consistent HEARTBEAT stream of a real autopilot, or the configured ``target_system``);
+afterwards only that (system, component) is listened to and everything else is counted
+``other_system``. ``connect()`` waits for it and asks for LOCAL_POSITION_NED
 and ATTITUDE_QUATERNION (or ODOMETRY) at ``pose_rate_hz`` and EXTENDED_SYS_STATE and
 HOME_POSITION at ``status_rate_hz`` with MAV_CMD_SET_MESSAGE_INTERVAL.
 

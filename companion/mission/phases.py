@@ -149,6 +149,11 @@ class Handover:
         m.watchdog.expect_external = True
         m.tick.envelope = self._envelope(m)
         m.event("phase", v.flavour.mode_for("external"))  # e.g. "OFFBOARD" (scripts wait for it)
+        # The hand-over ends when the blend does: hover in place until the follower's command
+        # is sent as it is (a survey started meanwhile would be flown with a diluted command).
+        deadline = v.pose.time_s + cfg.mission.handover_blend_s + 1.0
+        while not m.tick.blend.done and v.pose.time_s < deadline and not m.stopping():
+            await v.next_pose(_pose_timeout(m))
         return MissionState.SURVEY
 
     async def _hover(self, m) -> tuple[float, str]:
