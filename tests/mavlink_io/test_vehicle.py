@@ -370,3 +370,28 @@ async def test_stop_with_no_autopilot_returns_within_a_second(fast_link, tmp_pat
         assert outcome.reason == "interrupted" and not outcome.landed
     finally:
         await vehicle.close()
+
+
+async def test_a_planner_that_cannot_be_built_stops_the_mission_before_arming(fast_link, tmp_path):
+    from companion.config import CompanionConfig
+    from companion.logs.flightlog import FlightLog
+    from companion.mission import Mission, Survey
+
+    def broken(start_xy):
+        raise ValueError(f"planner: method not registered (start {start_xy.tolist()})")
+
+    vehicle = await Vehicle.open("udpin://127.0.0.1:0", fast_link)
+    fake = await FakePX4.start(vehicle.transport.local_address[1])
+    try:
+        config = dataclasses.replace(CompanionConfig(), link=fast_link)
+        log = FlightLog(tmp_path)
+        mission = Mission(vehicle, config, Survey(log, config.planner, make_source=broken), log,
+                          say=lambda _m: None)
+        outcome = await mission.run()
+        assert "method not registered" in (outcome.error or "")
+        commands = {m.command for m in fake.received if m.get_type() == "COMMAND_LONG"}
+        assert 400 not in commands and 22 not in commands  # never armed, never took off
+        assert not fake.armed and not outcome.ok
+    finally:
+        await vehicle.close()
+        fake.close()
