@@ -174,18 +174,15 @@ class FollowerConfig:
 
 @dataclass(frozen=True)
 class EnvelopeConfig:
-    """Where the vehicle may be (issue 11): beyond any limit is a failsafe (hold, land, exit 1)."""
+    """Where the vehicle may be (issue 11); beyond a limit is a failsafe (hold, land, exit 1).
+    Path limits (off the follower's target) count after the blend and a first convergence;
+    the geofence is the map bounds + margin; the ceiling mission.altitude_m + margin."""
 
-    # Excursion from the path (the follower's target position), once the hand-over blend is
-    # done and the follower has come within converged_m of the path once.
     vertical_m: float = field(default=1.0, metadata=_rng(0.0, None))
     horizontal_m: float = field(default=3.0, metadata=_rng(0.0, None))
     converged_m: float = field(default=0.3, metadata=_rng(0.0, None))
-    # The map bounds grown by this margin (no geofence for a flight without a map).
     geofence_margin_m: float = field(default=5.0, metadata=_rng(0.0, None))
-    # Above mission.altitude_m + this margin.
-    # (negative puts the ceiling below the mission altitude: a check of the failsafe itself)
-    ceiling_margin_m: float = field(default=1.5, metadata=_rng(-500.0, None))
+    ceiling_margin_m: float = field(default=1.5, metadata=_rng(-500.0, None))  # < 0: tests only
 
 
 @dataclass(frozen=True)
@@ -200,24 +197,18 @@ class MissionConfig:
     # How often the flown position is handed to the planner (coverage) and the estimator.
     observe_period_s: float = field(default=0.1, metadata=_rng(0.0, None))
     map_poll_period_s: float = field(default=0.5, metadata=_rng(0.01, None))
-    # The survey starts once the vehicle hovers within this distance of the start point.
-    start_tolerance_m: float = field(default=0.1, metadata=_rng(0.0, None))
+    start_tolerance_m: float = field(default=0.1, metadata=_rng(0.0, None))  # hover this near the start
     transit_timeout_s: float = field(default=120.0, metadata=_rng(0.0, None))  # vehicle seconds
-    # Phase timeouts, wall seconds.
-    takeoff_timeout_s: float = field(default=30.0, metadata=_rng(0.0, None))
+    takeoff_timeout_s: float = field(default=30.0, metadata=_rng(0.0, None))  # wall s, as the next two
     land_timeout_s: float = field(default=60.0, metadata=_rng(0.0, None))
     disarm_timeout_s: float = field(default=5.0, metadata=_rng(0.0, None))
-    # After a failsafe hold, how long to wait for the link before giving up on landing.
+    # After a link-failsafe hold, how long to wait for the link before giving up on landing.
     recovery_timeout_s: float = field(default=5.0, metadata=_rng(0.0, None))
-    # Hand-over: the first OFFBOARD setpoints blend from the autopilot's own last command
-    # (ATTITUDE_TARGET) to the follower's over this long (vehicle seconds; 0: no blend).
+    # Vehicle seconds: blend from the autopilot's last command to the follower's; mean
+    # ATTITUDE_TARGET thrust in hover before the hand-over (else MPC_THR_HOVER, else config).
     handover_blend_s: float = field(default=1.0, metadata=_rng(0.0, 10.0))
-    # The hover thrust is the mean ATTITUDE_TARGET thrust over this long of hover before
-    # OFFBOARD (vehicle seconds); without ATTITUDE_TARGET, the hover-thrust parameter, then
-    # vehicle.hover_thrust.
     hover_sample_s: float = field(default=0.5, metadata=_rng(0.0, 10.0))
-    # Waypoints the planner worker keeps computed ahead of the follower's need.
-    planner_buffer: int = field(default=4, metadata=_rng(1, 100))
+    planner_buffer: int = field(default=4, metadata=_rng(1, 100))  # waypoints computed ahead
     envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)
 
 
@@ -239,18 +230,15 @@ class LinkConfig:
     pose_timeout_s: float = field(default=0.25, metadata=_rng(0.0, None))
     command_timeout_s: float = field(default=1.0, metadata=_rng(0.0, None))
     command_retries: int = field(default=3, metadata=_rng(0, None))
-    # A command acked MAV_RESULT_IN_PROGRESS gets this long for its final ack.
-    command_in_progress_timeout_s: float = field(default=10.0, metadata=_rng(0.0, None))
+    command_in_progress_timeout_s: float = field(default=10.0, metadata=_rng(0.0, None))  # after IN_PROGRESS
     connect_timeout_s: float = field(default=10.0, metadata=_rng(0.0, None))
-    # The autopilot is the system that sent this many HEARTBEATs within discovery_window_s
-    # (wall seconds), not the sender of the first frame.
+    # Unsigned link: the autopilot sent this many HEARTBEATs within the window (wall s).
     discovery_heartbeats: int = field(default=3, metadata=_rng(1, 100))
     discovery_window_s: float = field(default=3.0, metadata=_rng(0.1, 60.0))
     # Our MAVLink identity: an onboard computer (MAV_COMP_ID_ONBOARD_COMPUTER = 191).
     system_id: int = field(default=1, metadata=_rng(1, 255))
     component_id: int = field(default=191, metadata=_rng(1, 255))
-    # 0: the first autopilot heard; else only this system id.
-    target_system: int = field(default=0, metadata=_rng(0, 255))
+    target_system: int = field(default=0, metadata=_rng(0, 255))  # 0: any autopilot; else only this id
     heartbeat_rate_hz: float = field(default=1.0, metadata=_rng(0.1, 50.0))
     # LOCAL_POSITION_NED / ATTITUDE_QUATERNION (or ODOMETRY) rate asked with SET_MESSAGE_INTERVAL.
     pose_rate_hz: float = field(default=50.0, metadata=_rng(1.0, 1000.0))
