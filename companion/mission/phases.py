@@ -274,6 +274,10 @@ class Land:
                 await v.wait_for(lambda veh: not veh.armed, cfg.mission.disarm_timeout_s, "auto-disarm")
             except LinkError:
                 await v.disarm()
+                try:  # the HEARTBEAT that shows it
+                    await v.wait_for(lambda veh: not veh.armed, 2.0, "disarmed")
+                except LinkError:
+                    pass
             m.outcome.disarmed = not v.armed
             m.event("phase", "landed and disarmed")
         except (CommandError, LinkError) as exc:

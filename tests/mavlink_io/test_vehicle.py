@@ -395,3 +395,61 @@ async def test_a_planner_that_cannot_be_built_stops_the_mission_before_arming(fa
     finally:
         await vehicle.close()
         fake.close()
+
+
+class _HoveringPX4(_ParamPX4):
+    """A vehicle hovering still at 1 m whose own controller commands ``thrust`` at a 0.1 rad
+    roll (ATTITUDE_TARGET) while it is not in OFFBOARD."""
+
+    thrust = 0.25
+    q_roll = [math.cos(0.05), math.sin(0.05), 0.0, 0.0]
+
+    async def _streams(self) -> None:
+        from pymavlink.dialects.v20 import common as mav
+
+        while True:
+            await asyncio.sleep(0.02)
+            t = self.time_ms()
+            self.send(mav.MAVLink_attitude_quaternion_message(t, 1.0, 0.0, 0.0, 0.0, 0, 0, 0))
+            x, y, z = self.position
+            self.send(mav.MAVLink_local_position_ned_message(t, x, y, z, 0.0, 0.0, 0.0))
+            if self.custom_mode != 6 << 16:
+                self.send(mav.MAVLink_attitude_target_message(t, 7, self.q_roll, 0, 0, 0, self.thrust))
+
+
+@pytest.mark.timeout(60)
+async def test_the_mission_hands_over_from_the_autopilots_own_command(fast_link, tmp_path):
+    from companion.config import CompanionConfig
+    from companion.logs.flightlog import FlightLog
+    from companion.mission import Mission, Survey
+
+    vehicle = await Vehicle.open("udpin://127.0.0.1:0", fast_link)
+    fake = await _HoveringPX4.start(vehicle.transport.local_address[1])
+    fake.position = [0.0, 0.0, -1.0]
+    try:
+        base = CompanionConfig()
+        config = dataclasses.replace(base, link=fast_link, mission=dataclasses.replace(
+            base.mission, duration_s=1.0, disarm_timeout_s=0.2, start_tolerance_m=5.0))
+        log = FlightLog(tmp_path)
+        mission = Mission(vehicle, config, Survey(log, config.planner, waypoints=[[0.0, 0.0], [0.5, 0.0]]),
+                          log, say=lambda _m: None)
+        outcome = await mission.run()
+        assert outcome.hover_source == "attitude_target"
+        assert outcome.hover_thrust == pytest.approx(0.25, abs=1e-6)
+        switch = next(i for i, m in enumerate(fake.received) if m.get_type() == "COMMAND_LONG"
+                      and m.command == 176 and m.param2 == 6.0)
+        setpoints = [(i, m) for i, m in enumerate(fake.received) if m.get_type() == "SET_ATTITUDE_TARGET"]
+        before = [m for i, m in setpoints if i < switch]
+        after = [m for i, m in setpoints if i > switch]
+        assert before, "setpoints stream before the switch"
+        for m in before:  # until the switch: exactly the autopilot's own command
+            assert m.thrust == pytest.approx(0.25, abs=1e-6)
+            assert list(m.q) == pytest.approx(fake.q_roll, abs=1e-6)
+        rolls = [2.0 * math.atan2(m.q[1], m.q[0]) for m in after[:60]]
+        assert rolls[0] == pytest.approx(0.1, abs=0.01)  # the blend starts where PX4 was
+        assert all(b <= a + 1e-3 for a, b in zip(rolls, rolls[1:]))  # and leaves it gradually
+        assert abs(rolls[-1]) < 0.05
+        assert outcome.landed and outcome.disarmed
+    finally:
+        await vehicle.close()
+        fake.close()
