@@ -28,6 +28,7 @@ __all__ = [
     "PlannerConfig",
     "FollowerConfig",
     "MissionConfig",
+    "EnvelopeConfig",
     "VehicleConfig",
     "LinkConfig",
     "CompanionConfig",
@@ -113,6 +114,19 @@ class FollowerConfig:
 
 
 @dataclass(frozen=True)
+class EnvelopeConfig:
+    """Where the vehicle may be (issue 11); beyond a limit is a failsafe (hold, land, exit 1).
+    Path limits (off the follower's target) count after the blend and a first convergence;
+    the geofence is the map bounds + margin; the ceiling mission.altitude_m + margin."""
+
+    vertical_m: float = field(default=1.0, metadata=_rng(0.0, None))
+    horizontal_m: float = field(default=3.0, metadata=_rng(0.0, None))
+    converged_m: float = field(default=0.3, metadata=_rng(0.0, None))
+    geofence_margin_m: float = field(default=5.0, metadata=_rng(0.0, None))
+    ceiling_margin_m: float = field(default=1.5, metadata=_rng(-500.0, None))  # < 0: tests only
+
+
+@dataclass(frozen=True)
 class MissionConfig:
     """What the flight does and when it ends."""
 
@@ -133,6 +147,12 @@ class MissionConfig:
     disarm_timeout_s: float = field(default=5.0, metadata=_pos(3600.0))
     # After a failsafe hold, how long to wait for the link before giving up on landing.
     recovery_timeout_s: float = field(default=5.0, metadata=_pos(3600.0))
+    # Vehicle seconds: blend from the autopilot's last command to the follower's; mean
+    # ATTITUDE_TARGET thrust in hover before the hand-over (else MPC_THR_HOVER, else config).
+    handover_blend_s: float = field(default=1.0, metadata=_rng(0.0, 10.0))
+    hover_sample_s: float = field(default=0.5, metadata=_rng(0.0, 10.0))
+    planner_buffer: int = field(default=4, metadata=_rng(1, 100))  # waypoints computed ahead
+    envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)
 
 
 @dataclass(frozen=True)
@@ -156,11 +176,13 @@ class LinkConfig:
     # A command acked MAV_RESULT_IN_PROGRESS gets this long for its final ack.
     command_in_progress_timeout_s: float = field(default=10.0, metadata=_pos(3600.0))
     connect_timeout_s: float = field(default=10.0, metadata=_pos(3600.0))
+    # Unsigned link: the autopilot sent this many HEARTBEATs within the window (wall s).
+    discovery_heartbeats: int = field(default=3, metadata=_rng(1, 100))
+    discovery_window_s: float = field(default=3.0, metadata=_rng(0.1, 60.0))
     # Our MAVLink identity: an onboard computer (MAV_COMP_ID_ONBOARD_COMPUTER = 191).
     system_id: int = field(default=1, metadata=_rng(1, 255))
     component_id: int = field(default=191, metadata=_rng(1, 255))
-    # 0: the first autopilot heard; else only this system id.
-    target_system: int = field(default=0, metadata=_rng(0, 255))
+    target_system: int = field(default=0, metadata=_rng(0, 255))  # 0: any autopilot; else only this id
     heartbeat_rate_hz: float = field(default=1.0, metadata=_rng(0.1, 50.0))
     # LOCAL_POSITION_NED / ATTITUDE_QUATERNION (or ODOMETRY) rate asked with SET_MESSAGE_INTERVAL.
     pose_rate_hz: float = field(default=50.0, metadata=_rng(1.0, 1000.0))
