@@ -21,7 +21,10 @@ def summary_lines(report: dict) -> list[str]:
     score = report.get("surveillance_score") or {}
     tick = report.get("control_tick_us") or {}
     lat = report.get("pose_to_setpoint_latency_us") or {}
-    return [
+    gap = report.get("setpoint_gap") or {}
+    gv, gw = gap.get("vehicle_s") or {}, gap.get("wall_s") or {}
+    lines = [
+        f"verdict: {report.get('verdict')}",
         f"end: {report.get('end_reason')}{'  error: ' + report['error'] if report.get('error') else ''}",
         f"landed: {report['landed']}  disarmed: {report['disarmed']}  failsafes: {len(report['failsafes'])}",
         f"tracking RMSE {f(report['tracking_rmse_m'], '.3f')} m, max {f(report['max_tracking_error_m'], '.3f')} m, "
@@ -30,7 +33,15 @@ def summary_lines(report: dict) -> list[str]:
         f" ({report['waypoints']} waypoints)",
         f"flight {report['flight_time_s']:.1f} s, control tick p50 {f(tick.get('p50'), '.0f')} us p99 {f(tick.get('p99'), '.0f')} us, "
         f"pose->setpoint p99 {f(lat.get('p99'), '.0f')} us",
+        f"setpoint gap (vehicle) p50 {f(gv.get('p50'), '.3f')} s p99.9 {f(gv.get('p99_9'), '.3f')} s "
+        f"max {f(gv.get('max'), '.3f')} s ({f(gap.get('max_periods'), '.1f')} pose periods); "
+        f"wall p99.9 {f(gw.get('p99_9'), '.3f')} s max {f(gw.get('max'), '.3f')} s",
     ]
+    if report.get("hover_source") or report.get("hover_thrust_final") is not None:
+        lines.append(f"hover thrust final {f(report.get('hover_thrust_final'), '.3f')} (source: {report.get('hover_source') or 'n/a'})")
+    for err in report.get("log_errors") or []:
+        lines.append(f"log error: {err}")
+    return lines
 
 
 def main(args: argparse.Namespace) -> int:

@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from companion.logs.flightlog import FlightRecord  # noqa: E402
+from companion.logs.record import FlightRecord  # noqa: E402
 
 __all__ = ["plot_flight", "STATE_COLOURS"]
 
