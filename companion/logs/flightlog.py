@@ -20,8 +20,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import queue
-import threading
 import time
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
@@ -30,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from companion.errors import InputError
+from companion.logs.chunks import RowChunks
 from companion.logs.columns import ROW_WIDTH, STATE_CODES, TICK_COLUMNS, column_slices
 from companion.logs.logdir import check_log_dir
 from companion.logs.record import FlightRecord, read_flight_log
@@ -37,8 +36,6 @@ from companion.logs.record import FlightRecord, read_flight_log
 __all__ = ["TICK_COLUMNS", "STATE_CODES", "FlightLog", "check_log_dir", "read_flight_log", "FlightRecord", "SPOOL_NAME"]
 
 SPOOL_NAME = "ticks.spool"  # raw float64 rows of ROW_WIDTH, removed once ticks.npz is written
-SPARE_CHUNKS = 2  # zeroed buffers made at the start, beside the one in use
-MAX_PENDING_BYTES = 32 * 1024 * 1024  # the writer may fall this far behind before ticks are dropped
 
 
 def _jsonable(obj: Any) -> Any:
@@ -64,8 +61,6 @@ class FlightLog:
     """
 
     def __init__(self, directory: str | Path, chunk_ticks: int = 4096, spool_path: str | Path | None = None):
-        if chunk_ticks < 1:
-            raise ValueError(f"chunk_ticks must be >= 1, got {chunk_ticks}")
         self.dir = Path(directory)
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
@@ -73,24 +68,10 @@ class FlightLog:
             self._spool = open(self._spool_path, "wb", buffering=0)
         except OSError as exc:
             raise InputError(f"--log-dir {self.dir}: cannot create the flight log ({exc.strerror or exc})") from exc
-        self._chunk_ticks = chunk_ticks
-        self._buffers = 1 + SPARE_CHUNKS
-        self._free: queue.SimpleQueue = queue.SimpleQueue()  # zeroed buffers ready for use
-        for _ in range(SPARE_CHUNKS):
-            self._free.put(np.full((chunk_ticks, ROW_WIDTH), 0.0))  # pages touched now, not in flight
-        self._chunk = np.full((chunk_ticks, ROW_WIDTH), 0.0)
-        self._full: queue.Queue = queue.Queue()  # (buffer, rows) for the writer thread; None ends it
-        self._writer = threading.Thread(target=self._write_chunks, name="flightlog-writer", daemon=True)
-        self._writer.start()
-        self._slices = column_slices()
-        self._row = 0
-        self._handed = 0  # rows handed to the writer
-        self._spooled = 0  # rows the writer has written
-        self._write_failure: str | None = None  # set by the writer thread, reported by tick()
+        self._rows = RowChunks(chunk_ticks, self._write_rows, "flightlog-writer")
         self._stopped = False  # the tick log failed: ticks are no longer recorded
         self._saved = False
         self._dropped = 0  # ticks not recorded (control thread)
-        self._lost = 0  # rows not written (writer thread)
         self.log_errors: list[str] = []
         self.events: list[dict[str, Any]] = []
         self.waypoints: list[tuple[float, float, float, str, float]] = []
@@ -99,93 +80,46 @@ class FlightLog:
     @property
     def dropped_ticks(self) -> int:
         """Ticks that are not in the log because writing it failed."""
-        return self._dropped + self._lost
+        return self._dropped + self._rows.lost
 
     def __len__(self) -> int:
-        return self._handed + self._row
+        return len(self._rows)
 
     def tick(self, **values) -> None:
         """Record one control tick; missing columns stay 0, an unknown name is a ValueError."""
-        if self._stopped or self._write_failure is not None:
-            self._dropped(values.get("t"))
+        if self._stopped or self._rows.failure is not None:
+            self._drop(values.get("t"))
             return
-        row = self._chunk[self._row]
-        slices = self._slices
-        try:
-            for k, v in values.items():
-                row[slices[k]] = v
-        except KeyError as exc:
-            row[:] = 0.0
-            raise ValueError(f"FlightLog.tick: unknown field {exc.args[0]!r} (known: {', '.join(TICK_COLUMNS)})") from None
-        self._row += 1
-        if self._row == self._chunk_ticks:
-            self._hand_over()
+        if not self._rows.put(values):
+            self._dropped += self._rows.chunk_ticks
+            self._stop(f"tick log writer to {self._spool_path} fell behind (disk too slow); "
+                       "ticks are no longer recorded, the flight goes on", values.get("t"))
 
-    def _dropped(self, t) -> None:
+    def _drop(self, t) -> None:
         self._dropped += 1
         if not self._stopped:  # the writer failed: say so once, from the control thread
-            self._stop(self._write_failure or "tick log failed", None if t is None else float(t))
+            self._stop(self._failure_message(), t)
 
-    def _hand_over(self) -> None:
-        """Give the full chunk to the writer thread and continue in a spare zeroed buffer."""
-        try:
-            spare = self._free.get_nowait()
-        except queue.Empty:  # the writer is behind: a new buffer, within the budget
-            if (self._buffers + 1) * self._chunk.nbytes > max(MAX_PENDING_BYTES, 4 * self._chunk.nbytes):
-                self._dropped += self._row
-                self._stop(f"tick log writer to {self._spool_path} fell {self._buffers - 1} chunks behind "
-                           "(disk too slow); ticks are no longer recorded, the flight goes on",
-                           float(self._chunk[self._row - 1, 0]))
-                return
-            spare = np.full(self._chunk.shape, 0.0)
-            self._buffers += 1
-        self._full.put((self._chunk, self._row))
-        self._handed += self._row
-        self._chunk = spare
-        self._row = 0
+    def _failure_message(self) -> str:
+        return (f"tick log write to {self._spool_path} failed ({self._rows.failure}); "
+                "ticks are no longer recorded, the flight goes on")
 
-    def _write_chunks(self) -> None:
-        """Writer thread: append full chunks to the spool file, recycle the buffers."""
-        while True:
-            item = self._full.get()
-            try:
-                if item is None:
-                    return
-                buf, rows = item
-                if self._write_failure is None:
-                    try:
-                        data = memoryview(buf[:rows]).cast("B")
-                        while data:
-                            data = data[self._spool.write(data) :]
-                        self._spooled += rows
-                    except (OSError, ValueError) as exc:  # ValueError: the file was closed
-                        self._lost += rows
-                        self._write_failure = (
-                            f"tick log write to {self._spool_path} failed ({getattr(exc, 'strerror', None) or exc}); "
-                            "ticks are no longer recorded, the flight goes on"
-                        )
-                else:
-                    self._lost += rows
-                buf.fill(0.0)
-                self._free.put(buf)
-            finally:
-                self._full.task_done()
+    def _write_rows(self, rows: np.ndarray) -> None:
+        """Writer thread: append rows to the spool file."""
+        data = memoryview(rows).cast("B")
+        while data:
+            data = data[self._spool.write(data) :]
 
-    def _stop(self, message: str, vehicle_time_s: float | None) -> None:
+    def _stop(self, message: str, vehicle_time_s) -> None:
         self._stopped = True
-        self._row = 0
         self.log_errors.append(message)
-        self.event("log_error", message, vehicle_time_s)
+        self.event("log_error", message, None if vehicle_time_s is None else float(vehicle_time_s))
 
     def close(self) -> None:
         """Write what is pending, end the writer thread and close the spool file (idempotent)."""
-        if self._writer.is_alive():
-            if not self._stopped and self._row:
-                self._hand_over()
-            self._full.put(None)
-            self._writer.join()
-        if self._write_failure is not None and not self._stopped:
-            self._stop(self._write_failure, None)
+        self._rows.close()
+        if self._rows.failure is not None and not self._stopped:
+            self._stop(self._failure_message(), None)
         try:
             self._spool.close()
         except OSError:
@@ -204,22 +138,22 @@ class FlightLog:
         """Remember a map flown over (from ``vehicle_time_s`` on) for the report."""
         self.maps.append((float(vehicle_time_s), umap))
 
-    def _rows(self) -> np.ndarray:
+    def _all_rows(self) -> np.ndarray:
         """Every recorded row so far (the spool read back, then the current chunk)."""
         if self._saved:
             with np.load(self.dir / "ticks.npz") as z:
                 return np.concatenate([z[k].reshape(len(z["t"]), -1) for k in TICK_COLUMNS], axis=1)
-        self._full.join()  # the chunks handed over are on disk
-        current = self._chunk[: self._row]
-        if not self._spooled:
+        self._rows.join()  # the chunks handed over are on disk
+        current = self._rows.chunk[: self._rows.row]
+        if not self._rows.consumed:
             return current.copy()
-        spooled = np.fromfile(self._spool_path, dtype=np.float64, count=self._spooled * ROW_WIDTH)
+        spooled = np.fromfile(self._spool_path, dtype=np.float64, count=self._rows.consumed * ROW_WIDTH)
         return np.concatenate([spooled.reshape(-1, ROW_WIDTH), current])
 
     def columns(self) -> dict[str, np.ndarray]:
         """The recorded ticks so far (copies), one array per column."""
-        rows = self._rows()
-        return {k: rows[:, s] for k, s in self._slices.items()}
+        rows = self._all_rows()
+        return {k: rows[:, s] for k, s in column_slices().items()}
 
     def save(self, meta: dict | None = None) -> list[str]:
         """Write ticks, waypoints, events, maps and meta into the folder; returns ``log_errors``.
@@ -244,12 +178,12 @@ class FlightLog:
             self.log_errors.append(f"{self.dir / name}: not written ({exc.strerror or exc})")
 
     def _save_ticks(self, path: Path) -> None:
-        n = self._spooled
+        n = self._rows.consumed
         if n:
             rows = np.memmap(self._spool_path, dtype=np.float64, mode="r", shape=(n, ROW_WIDTH))
         else:
             rows = np.zeros((0, ROW_WIDTH))
-        np.savez_compressed(path, **{k: np.ascontiguousarray(rows[:, s]) for k, s in self._slices.items()})
+        np.savez_compressed(path, **{k: np.ascontiguousarray(rows[:, s]) for k, s in column_slices().items()})
         del rows
         if self._spool_path.parent == self.dir:
             os.unlink(self._spool_path)

@@ -60,9 +60,9 @@ def test_memory_is_flat_in_flight_length(tmp_path):
             if k % 64 == 0:
                 time.sleep(0)  # a control loop waits for the next pose: the writer gets its turn
             if k == n // 10:
-                log._full.join()
+                log._rows.join()
                 at10 = tracemalloc.get_traced_memory()[0]
-        log._full.join()
+        log._rows.join()
         at90 = tracemalloc.get_traced_memory()[0]
     finally:
         tracemalloc.stop()
