@@ -33,7 +33,7 @@ from companion.logs.columns import ROW_WIDTH, STATE_CODES, TICK_COLUMNS, column_
 from companion.logs.logdir import check_log_dir
 from companion.logs.record import FlightRecord, read_flight_log
 
-__all__ = ["TICK_COLUMNS", "STATE_CODES", "FlightLog", "check_log_dir", "read_flight_log", "FlightRecord", "SPOOL_NAME"]
+__all__ = ["TICK_COLUMNS", "STATE_CODES", "FlightLog", "check_log_dir", "read_flight_log", "FlightRecord", "SPOOL_NAME", "map_raster"]
 
 SPOOL_NAME = "ticks.spool"  # raw float64 rows of ROW_WIDTH, removed once ticks.npz is written
 
@@ -201,7 +201,7 @@ class FlightLog:
             return
         arrays = {}
         for n, (t, umap) in enumerate(self.maps):
-            grid = umap if hasattr(umap, "values") else umap.discretize(_map_resolution(umap))
+            grid = map_raster(umap)
             arrays[f"values_{n}"] = grid.values
             arrays[f"bounds_{n}"] = np.array(grid.bounds)
             arrays[f"t_{n}"] = np.array(t)
@@ -210,6 +210,9 @@ class FlightLog:
         np.savez_compressed(path, count=np.array(len(self.maps)), **arrays)
 
 
-def _map_resolution(umap) -> float:
+def map_raster(umap):
+    """The map as a ``GridMap``: itself when it is one, else sampled 400 cells across."""
+    if hasattr(umap, "values"):
+        return umap
     b = umap.bounds
-    return max(b[1] - b[0], b[3] - b[2]) / 400.0
+    return umap.discretize(max(b[1] - b[0], b[3] - b[2]) / 400.0)

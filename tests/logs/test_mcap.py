@@ -1,0 +1,134 @@
+"""The MCAP flight log read back with the ``mcap`` reader: channels, schemas, counts, times."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from companion.cli import main
+from companion.errors import InputError
+from companion.evaluation.report import build_report
+from companion.logs.flightlog import FlightLog
+from companion.logs.mcap import MCAP_NAME, PATH_PERIOD_S, TOPICS, McapLog
+from companion.logs.mcap_read import read_mcap_ticks
+from companion.logs.record import read_flight_log
+from companion.maps import GridMap
+
+N, STREAM_FROM, DT = 600, 50, 0.02
+
+
+class Both:
+    """The mission's view: FlightLog and McapLog observe the same calls."""
+
+    def __init__(self, d):
+        self.logs = [FlightLog(d, chunk_ticks=128), McapLog(d, chunk_ticks=32)]
+
+    def __getattr__(self, name):
+        return lambda *a, **kw: [getattr(log, name)(*a, **kw) for log in self.logs]
+
+
+def _fly(d):
+    both = Both(d)
+    both.map_used(0.0, GridMap(np.ones((21, 21)), (-5.0, -5.0), 0.5))
+    both.event("phase", "take off", 0.0)
+    for k in range(N):
+        t = 1.0 + DT * k
+        on = k >= STREAM_FROM
+        fields = dict(t=t, position=(math.cos(t), math.sin(t), -1.0), velocity=(-math.sin(t), math.cos(t), 0.0),
+                      q=(1.0, 0.0, 0.0, 0.0), airborne=1.0)
+        if on:
+            fields.update(target_position=(math.cos(t), math.sin(t), -1.0), position_error=0.01 + 0.001 * (k % 7),
+                          rpy=(0.01, -0.02, 0.3), thrust=0.5, hover_thrust=0.49, streaming=1.0, surveying=1.0,
+                          gamma=0.1 * k, gamma_max=0.1 * N + 1.0, sent_wall_s=50.0 + t)
+        both.tick(**fields)
+        if k % 100 == 0:
+            both.waypoint((math.cos(t), math.sin(t), -1.0), "GLOBAL", t)
+        if k == 300:
+            both.map_used(t, GridMap(np.ones((21, 21)) * 2.0, (-5.0, -5.0), 0.5))
+            both.event("failsafe", "altitude envelope left", t, action="hold")
+    both.event("phase", "landed", 1.0 + DT * N)
+    for log in both.logs:
+        assert log.save({"outcome": {"landed": True, "disarmed": True}}) == []
+    return both
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory):
+    d = tmp_path_factory.mktemp("mcap")
+    _fly(d)
+    return d
+
+
+def _summary(path):
+    with open(path, "rb") as f:
+        s = make_reader(f).get_summary()
+    counts = {c.topic: s.statistics.channel_message_counts.get(cid, 0) for cid, c in s.channels.items()}
+    schemas = {c.topic: (s.schemas[c.schema_id].name, s.schemas[c.schema_id].encoding, c.message_encoding)
+               for c in s.channels.values()}
+    return s, counts, schemas
+
+
+def test_every_channel_with_foxglove_schemas(flown):
+    _s, counts, schemas = _summary(flown / MCAP_NAME)
+    assert set(schemas) == set(TOPICS)
+    for topic, (name, encoding, msg_encoding) in schemas.items():
+        assert name == TOPICS[topic]
+        if name.startswith("foxglove."):
+            assert (encoding, msg_encoding) == ("protobuf", "protobuf"), topic
+        else:
+            assert (encoding, msg_encoding) == ("jsonschema", "json"), topic
+
+
+def test_counts_and_time_range_match_ticks(flown):
+    s, counts, _ = _summary(flown / MCAP_NAME)
+    ticks = read_flight_log(flown).ticks
+    streaming = int((ticks["streaming"] > 0.5).sum())
+    assert counts["/vehicle/pose"] == counts["/companion/tick"] == len(ticks["t"]) == N
+    assert counts["/setpoint"] == counts["/setpoint/attitude"] == counts["/tracking/error"] == streaming == N - STREAM_FROM
+    assert counts["/planner/waypoints"] == 6 and counts["/map"] == 2
+    assert counts["/events"] == 3 and counts["/failsafes"] == 1
+    duration = ticks["t"][-1] - ticks["t"][0]
+    assert abs(counts["/vehicle/path"] - duration / PATH_PERIOD_S) <= 2
+    with open(flown / MCAP_NAME, "rb") as f:
+        times = [m.log_time for _s, _c, m in make_reader(f).iter_messages(topics=["/vehicle/pose"])]
+    np.testing.assert_array_equal(times, np.round(ticks["t"] * 1e9).astype(np.int64))  # one per tick, in order
+    # the whole file spans the first map (t = 0) to the landing event, ticks inside
+    assert s.statistics.message_start_time == 0
+    assert s.statistics.message_end_time == round((1.0 + DT * N) * 1e9)
+
+
+def test_tick_channel_reads_back_as_the_npz(flown):
+    npz = read_flight_log(flown).ticks
+    mc = read_mcap_ticks(flown / MCAP_NAME)
+    for k in npz:
+        np.testing.assert_allclose(mc[k], npz[k], rtol=0, atol=1e-12, err_msg=k)
+
+
+def test_report_from_the_mcap_alone(flown, tmp_path):
+    for name in ("flight.mcap", "events.json", "meta.json", "waypoints.csv", "map.npz"):
+        (tmp_path / name).write_bytes((flown / name).read_bytes())
+    from_npz = build_report(read_flight_log(flown))
+    from_mcap = build_report(read_flight_log(tmp_path))
+    assert from_mcap["tracking_rmse_m"] == pytest.approx(from_npz["tracking_rmse_m"], abs=1e-12)
+    assert from_mcap["setpoint_gap"] == from_npz["setpoint_gap"]
+    assert from_mcap["ticks"] == N and from_mcap["verdict"] == from_npz["verdict"]
+
+
+def test_truncated_mcap_is_refused_with_one_line(flown, tmp_path, capsys):
+    data = (flown / MCAP_NAME).read_bytes()
+    (tmp_path / MCAP_NAME).write_bytes(data[: len(data) // 3])
+    with pytest.raises(InputError, match="flight.mcap"):
+        read_flight_log(tmp_path)
+    assert main(["report", str(tmp_path), "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "flight.mcap" in err[0]
+
+
+def test_unknown_tick_field_is_refused(tmp_path):
+    log = McapLog(tmp_path)
+    with pytest.raises(ValueError, match="unknown field 'speed'"):
+        log.tick(t=0.0, speed=1.0)
+    log.close()
