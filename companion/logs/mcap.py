@@ -32,7 +32,7 @@ from foxglove import messages as fm
 from companion.errors import InputError
 from companion.follower.attitude import quaternion_from_euler
 from companion.logs.chunks import RowChunks
-from companion.logs.columns import TICK_COLUMNS, column_slices
+from companion.logs.columns import TICK_COLUMNS
 from companion.logs.flightlog import map_raster
 
 __all__ = ["McapLog", "MCAP_NAME", "TOPICS", "PATH_PERIOD_S"]
@@ -71,6 +71,15 @@ def _json_schema(name: str, props: dict) -> foxglove.Schema:
 
 def _tick_props() -> dict:
     return {k: (_num(k) if w == 1 else _vec(w, k)) for k, w in TICK_COLUMNS.items()}
+
+
+def _layout() -> list[tuple[str, int, int]]:
+    """(name, first index in the row, width) of each tick column."""
+    out, start = [], 0
+    for name, width in TICK_COLUMNS.items():
+        out.append((name, start, width))
+        start += width
+    return out
 
 
 def _stamp(ns: int) -> fm.Timestamp:
@@ -112,8 +121,7 @@ class McapLog:
         self._map = fc.GridChannel("/map", context=c)
         self._events = fc.LogChannel("/events", context=c)
         self._failsafes = fc.LogChannel("/failsafes", context=c)
-        self._slices = column_slices()
-        self._names = list(TICK_COLUMNS)
+        self._layout = _layout()
         self._path_points: list = []
         self._path_t0: float | None = None
         self._segments = 0
@@ -164,16 +172,14 @@ class McapLog:
 
     # -- the consumer thread ---------------------------------------------------------------
     def _emit_rows(self, rows: np.ndarray) -> None:
-        s = self._slices
-        names = self._names
-        for row in rows:
-            t = float(row[0])
+        layout = self._layout
+        for row in rows.tolist():
+            values = {k: (row[a] if w == 1 else row[a : a + w]) for k, a, w in layout}
+            t = values["t"]
             ns = _ns(t)
             stamp = _stamp(ns)
-            p = row[s["position"]]
-            self._pose.log(fm.PoseInFrame(timestamp=stamp, frame_id=FRAME, pose=_pose(p, row[s["q"]])), log_time=ns)
-            values = {k: (row[s[k]] if isinstance(s[k], int) else row[s[k]].tolist()) for k in names}
-            values = {k: (float(v) if not isinstance(v, list) else v) for k, v in values.items()}
+            p = values["position"]
+            self._pose.log(fm.PoseInFrame(timestamp=stamp, frame_id=FRAME, pose=_pose(p, values["q"])), log_time=ns)
             self._tick.log(values, log_time=ns)
             if values["streaming"] > 0.5:
                 roll, pitch, yaw = values["rpy"]
