@@ -1,11 +1,13 @@
 """Flight log folder writer: per-tick records streamed to disk in fixed chunks, events, maps.
 
 ``FlightLog`` is written by the mission (the imperative shell) and read back by
-``companion report`` (``companion.logs.record.read_flight_log``). Ticks are written into one
-preallocated chunk of ``chunk_ticks`` rows; a full chunk is appended to a spool file in the
-folder and the same buffer is reused, so memory stays flat however long the flight. A write
-failure (disk full, folder removed, permission) stops the tick log, is recorded once as a
-``log_error`` event and in ``log_errors``, and never raises into the control loop. Files:
+``companion report`` (``companion.logs.record.read_flight_log``). Ticks are written into a
+preallocated chunk of ``chunk_ticks`` rows (``RowChunks``); a full chunk is appended to a spool
+file in the folder by a writer thread and its buffer reused, so memory stays flat however long
+the flight and the control tick never waits for the disk. ``save`` turns the spool into
+``ticks.npz``. A write failure (disk full, folder removed, permission) stops the tick log, is
+recorded once as a ``log_error`` event and in ``log_errors``, and never raises into the
+control loop. Files:
 
 * ``ticks.npz``     one array per column of ``TICK_COLUMNS`` (vehicle time first);
 * ``waypoints.csv`` north, east, down, state, vehicle time the waypoint was handed over;
@@ -178,6 +180,8 @@ class FlightLog:
             self.log_errors.append(f"{self.dir / name}: not written ({exc.strerror or exc})")
 
     def _save_ticks(self, path: Path) -> None:
+        if self._saved:  # saved once already: the spool is gone, ticks.npz stands
+            return
         n = self._rows.consumed
         if n:
             rows = np.memmap(self._spool_path, dtype=np.float64, mode="r", shape=(n, ROW_WIDTH))

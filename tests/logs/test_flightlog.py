@@ -94,3 +94,13 @@ def test_log_dir_removed_during_flight_is_reported_not_raised(tmp_path):
     errors = log.save({"scenario": "s"})
     assert any("ticks.npz" in e and "not written" in e for e in errors)
     assert any("meta.json" in e for e in errors)
+
+
+def test_save_twice_keeps_the_ticks(tmp_path):
+    log = FlightLog(tmp_path, chunk_ticks=4)
+    _log_ticks(log, 10)
+    assert log.save({}) == []
+    log.tick(t=99.0)  # after the save: not part of this log
+    assert log.save({"again": True}) == []
+    rec = read_flight_log(tmp_path)
+    assert len(rec.ticks["t"]) == 10 and rec.meta["again"] is True
