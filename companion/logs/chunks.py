@@ -55,7 +55,7 @@ class RowChunks:
         return self.handed + self.row
 
     def put(self, values: dict) -> bool:
-        """Write one row; False when the consumer is too far behind (the row is dropped)."""
+        """Write one row; False when it completed a chunk that had to be dropped (consumer too far behind)."""
         row = self.chunk[self.row]
         slices = self.slices
         try:
@@ -73,7 +73,7 @@ class RowChunks:
         return True
 
     def hand_over(self) -> bool:
-        """Give the rows written so far to the consumer; False (rows dropped) when too far behind."""
+        """Give the rows written so far to the consumer; False when they were dropped (too far behind)."""
         if not self.row:
             return True
         try:

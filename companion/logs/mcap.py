@@ -128,13 +128,15 @@ class McapLog:
         self._waypoints: list = []
         self._rows = RowChunks(chunk_ticks, self._emit_rows, "mcap-writer")
         self.errors: list[str] = []
+        self._behind = False
         self._closed = False
 
     # -- the observer interface (control thread) -------------------------------------------
     def tick(self, **values) -> None:
         """Record one control tick (same fields as ``FlightLog.tick``)."""
-        if self._rows.failure is None:
-            self._rows.put(values)
+        if self._rows.failure is None and not self._rows.put(values) and not self._behind:
+            self._behind = True
+            self.errors.append(f"{self.path}: the MCAP writer fell behind; ticks were dropped")
 
     def event(self, kind: str, message: str, vehicle_time_s: float | None = None, **extra) -> None:
         t = self._now() if vehicle_time_s is None else float(vehicle_time_s)
