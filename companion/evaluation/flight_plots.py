@@ -4,7 +4,9 @@
   path and the waypoints coloured by planner state;
 * ``error.png``     — the position error ``||p - p_d(gamma)||`` against time;
 * ``speed.png``     — the horizontal speed and the desired speed against time;
-* ``thrust.png``    — commanded thrust, hover-thrust estimate and altitude against time.
+* ``thrust.png``    — commanded thrust, hover-thrust estimate and altitude against time;
+* ``gaps.png``      — the time between consecutive setpoints (vehicle time, and wall time when
+  logged) against time, with issue 13's limits of 1.5 and 3 pose periods.
 """
 
 from __future__ import annotations
@@ -96,7 +98,29 @@ def plot_flight(record: FlightRecord, out_dir: Path) -> list[Path]:
     ax.grid(alpha=0.3)
     ax.set_title("thrust and altitude")
     paths.append(_save(fig, out_dir / "thrust.png"))
+    paths.append(_plot_gaps(t, time, out_dir / "gaps.png"))
     return paths
+
+
+def _plot_gaps(t: dict, time: np.ndarray, path: Path) -> Path:
+    on = t["streaming"] > 0.5
+    pairs = np.flatnonzero(on[:-1] & on[1:])
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.plot(time[pairs + 1], 1e3 * np.diff(t["t"])[pairs], ".", ms=2, label="vehicle time")
+    sent = t["sent_wall_s"]
+    stamped = pairs[(sent[pairs] > 0) & (sent[pairs + 1] > 0)]
+    if stamped.size:
+        ax.plot(time[stamped + 1], 1e3 * np.diff(sent)[stamped], ".", ms=2, label="wall time")
+    if len(t["t"]) > 1:
+        period = float(np.median(np.diff(t["t"])))
+        for k, style in ((1.5, "--"), (3.0, ":")):
+            ax.axhline(1e3 * k * period, color="k", ls=style, lw=0.8, label=f"{k:g} pose periods")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("setpoint gap (ms)")
+    ax.set_title("time between consecutive setpoints")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
 
 
 def _save(fig, path: Path) -> Path:

@@ -130,3 +130,11 @@ def test_companion_report_prints_the_verdict_and_gaps(tmp_path, capsys):
     assert "verdict: pass" in out
     assert "max 0.100 s (5.0 pose periods)" in out
     assert "hover thrust final 0.359 (source: ATTITUDE_TARGET)" in out
+
+
+def test_figures_include_the_setpoint_gaps(tmp_path):
+    _flight(tmp_path, gap_at=30)
+    r = write_report(tmp_path, plots=True)
+    names = sorted(p.rsplit("/", 1)[-1] for p in r["figures"])
+    assert names == ["error.png", "gaps.png", "speed.png", "thrust.png", "top_view.png"]
+    assert all((tmp_path / n).stat().st_size > 1000 for n in names)
