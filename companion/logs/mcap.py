@@ -3,7 +3,7 @@
 ``McapLog`` is an observer with FlightLog's methods (``tick(**fields)``, ``event``,
 ``waypoint``, ``map_used``, ``save``/``close``); the mission calls both. ``tick`` only writes a
 row into a preallocated chunk (as FlightLog does); a consumer thread turns rows into messages,
-yielding the interpreter after each tick's messages so the control loop is never held up.
+releasing the interpreter every ``HOLD_S`` of work so the control loop is never held up longer.
 Log times are vehicle times (ns). Channels (topic: schema, when):
 
 * ``/vehicle/pose``        foxglove.PoseInFrame, every tick (frame ``ned``: x north, y east, z down)
@@ -40,6 +40,7 @@ __all__ = ["McapLog", "MCAP_NAME", "TOPICS", "PATH_PERIOD_S"]
 MCAP_NAME = "flight.mcap"
 FRAME = "ned"
 PATH_PERIOD_S = 0.5
+HOLD_S = 100e-6  # longest run of message encoding between two releases of the interpreter
 TOPICS = {
     "/vehicle/pose": "foxglove.PoseInFrame",
     "/setpoint/attitude": "foxglove.PoseInFrame",
@@ -175,6 +176,8 @@ class McapLog:
     # -- the consumer thread ---------------------------------------------------------------
     def _emit_rows(self, rows: np.ndarray) -> None:
         layout = self._layout
+        clock = time.perf_counter
+        last_yield = clock()
         for row in rows.tolist():
             values = {k: (row[a] if w == 1 else row[a : a + w]) for k, a, w in layout}
             t = values["t"]
@@ -196,7 +199,9 @@ class McapLog:
             self._path_points.append((t, values["position"]))
             if t - self._path_t0 >= PATH_PERIOD_S:
                 self._flush_path()
-            time.sleep(0)  # let the control thread in between two ticks' messages
+            if clock() - last_yield >= HOLD_S:
+                time.sleep(0)  # release the interpreter: the control thread waits at most ~HOLD_S
+                last_yield = clock()
 
     def _flush_path(self, force: bool = False) -> None:
         pts = self._path_points
