@@ -40,13 +40,13 @@ __all__ = ["TICK_COLUMNS", "STATE_CODES", "FlightLog", "check_log_dir", "read_fl
 SPOOL_NAME = "ticks.spool"  # raw float64 rows of ROW_WIDTH, removed once ticks.npz is written
 
 
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
     if is_dataclass(obj) and not isinstance(obj, type):
-        return _jsonable(asdict(obj))
+        return jsonable(asdict(obj))
     if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, (np.floating, np.integer)):
@@ -129,7 +129,7 @@ class FlightLog:
 
     def event(self, kind: str, message: str, vehicle_time_s: float | None = None, **extra) -> dict:
         """Record a phase change, failsafe or link problem; returns the record."""
-        rec = {"kind": kind, "message": message, "t": vehicle_time_s, "wall_time": time.time(), **_jsonable(extra)}
+        rec = {"kind": kind, "message": message, "t": vehicle_time_s, "wall_time": time.time(), **jsonable(extra)}
         self.events.append(rec)
         return rec
 
@@ -167,10 +167,10 @@ class FlightLog:
         self._write("ticks.npz", self._save_ticks)  # what was recorded, even after a failure
         self._write("waypoints.csv", self._save_waypoints)
         self._write("map.npz", self._save_maps)
-        self._write("events.json", lambda p: p.write_text(json.dumps(_jsonable(self.events), indent=1)))
+        self._write("events.json", lambda p: p.write_text(json.dumps(jsonable(self.events), indent=1)))
         if meta is not None:
             full = {**meta, "log_errors": list(self.log_errors)}
-            self._write("meta.json", lambda p: p.write_text(json.dumps(_jsonable(full), indent=1)))
+            self._write("meta.json", lambda p: p.write_text(json.dumps(jsonable(full), indent=1)))
         return list(self.log_errors)
 
     def _write(self, name: str, write) -> None:

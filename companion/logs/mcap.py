@@ -33,7 +33,7 @@ from companion.errors import InputError
 from companion.follower.attitude import quaternion_from_euler
 from companion.logs.chunks import RowChunks
 from companion.logs.columns import TICK_COLUMNS
-from companion.logs.flightlog import map_raster
+from companion.logs.flightlog import jsonable, map_raster
 
 __all__ = ["McapLog", "MCAP_NAME", "TOPICS", "PATH_PERIOD_S"]
 
@@ -131,18 +131,22 @@ class McapLog:
         self.errors: list[str] = []
         self._behind = False
         self._closed = False
+        self._last_t: float | None = None
 
     # -- the observer interface (control thread) -------------------------------------------
     def tick(self, **values) -> None:
         """Record one control tick (same fields as ``FlightLog.tick``)."""
+        self._last_t = values.get("t", self._last_t)
         if self._rows.failure is None and not self._rows.put(values) and not self._behind:
             self._behind = True
             self.errors.append(f"{self.path}: the MCAP writer fell behind; ticks were dropped")
 
-    def event(self, kind: str, message: str, vehicle_time_s: float | None = None, **extra) -> None:
-        t = self._now() if vehicle_time_s is None else float(vehicle_time_s)
+    def event(self, kind: str, message: str, vehicle_time_s: float | None = None, **extra) -> dict:
+        """Log a phase change, failsafe or link problem (at the last tick's time when not given)."""
+        t = self._last_t if vehicle_time_s is None else float(vehicle_time_s)
         self._rows.hand_over()  # the ticks before it go first
         self._rows.submit(lambda: self._emit_event(kind, message, t, extra))
+        return {"kind": kind, "message": message, "t": t, **extra}
 
     def waypoint(self, ned, state: str, vehicle_time_s: float) -> None:
         wp = (float(ned[0]), float(ned[1]), float(ned[2]), str(state))
@@ -152,11 +156,13 @@ class McapLog:
         self._rows.submit(lambda: self._emit_map(float(vehicle_time_s), umap))
 
     def save(self, meta: dict | None = None) -> list[str]:
-        """Finish the file (``meta`` is not stored here; it lives in meta.json); returns errors."""
-        self.close()
+        """Finish the file, ``meta`` as the MCAP metadata record ``companion`` (its JSON under
+        ``json``, with ``scenario`` and ``hover_source`` beside it); returns the errors."""
+        self.close(meta)
         return list(self.errors)
 
-    def close(self) -> None:
+    def close(self, meta: dict | None = None) -> None:
+        """Write what is pending and finish the file (idempotent)."""
         if self._closed:
             return
         self._closed = True
@@ -165,13 +171,13 @@ class McapLog:
             self.errors.append(f"{self.path}: MCAP log stopped ({self._rows.failure})")
         try:
             self._flush_path(force=True)
+            if meta is not None:
+                record = {"json": json.dumps(jsonable(meta))}
+                record.update({k: str(meta[k]) for k in ("scenario", "hover_source") if meta.get(k) is not None})
+                self._writer.write_metadata("companion", record)
             self._writer.close()
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types
             self.errors.append(f"{self.path}: MCAP log not finished ({exc})")
-
-    def _now(self) -> float | None:
-        r = self._rows
-        return float(r.chunk[r.row - 1, 0]) if r.row else None
 
     # -- the consumer thread ---------------------------------------------------------------
     def _emit_rows(self, rows: np.ndarray) -> None:

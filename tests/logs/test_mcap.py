@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -51,7 +52,7 @@ def _fly(d):
             both.event("failsafe", "altitude envelope left", t, action="hold")
     both.event("phase", "landed", 1.0 + DT * N)
     for log in both.logs:
-        assert log.save({"outcome": {"landed": True, "disarmed": True}}) == []
+        assert log.save({"outcome": {"landed": True, "disarmed": True}, "hover_source": "MPC_THR_HOVER"}) == []
     return both
 
 
@@ -132,3 +133,19 @@ def test_unknown_tick_field_is_refused(tmp_path):
     with pytest.raises(ValueError, match="unknown field 'speed'"):
         log.tick(t=0.0, speed=1.0)
     log.close()
+
+
+def test_metadata_and_events_at_the_last_tick_time(flown, tmp_path):
+    with open(flown / MCAP_NAME, "rb") as f:
+        reader = make_reader(f)
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert meta["companion"]["hover_source"] == "MPC_THR_HOVER"
+    assert json.loads(meta["companion"]["json"])["outcome"]["landed"] is True
+    log = McapLog(tmp_path)
+    log.tick(t=3.5)
+    rec = log.event("link", "pose late")  # no time given: the last tick's
+    log.close()
+    assert rec["t"] == 3.5
+    with open(tmp_path / MCAP_NAME, "rb") as f:
+        times = [m.log_time for _s, _c, m in make_reader(f).iter_messages(topics=["/events"])]
+    assert times == [3_500_000_000]
