@@ -51,3 +51,16 @@ def test_message_is_one_line(tmp_path):
     with pytest.raises(InputError) as err:
         check_log_dir(tmp_path / "f" / "x" / "y", 0)
     assert "\n" not in str(err.value)
+
+
+def test_dangling_symlink(tmp_path):
+    os.symlink(tmp_path / "nowhere", tmp_path / "link")
+    with pytest.raises(InputError, match="dangling symbolic link"):
+        check_log_dir(tmp_path / "link" / "log", 0)
+
+
+def test_symlink_to_a_folder_is_fine(tmp_path):
+    (tmp_path / "real").mkdir()
+    os.symlink(tmp_path / "real", tmp_path / "link")
+    assert check_log_dir(tmp_path / "link" / "log", 0).is_dir()
+    assert (tmp_path / "real" / "log").is_dir()
