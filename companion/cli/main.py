@@ -31,6 +31,7 @@ BENCHMARKS = (
     ("e2e", "testkit.bench.e2e", "the thesis's flight tests through the SITL stub"),
     ("faults", "testkit.bench.faults", "link faults, spoofing and failsafes"),
     ("hostile", "testkit.bench.hostile", "hostile-input corpus: tried, refused cleanly, worst time to refuse"),
+    ("vehicles", "testkit.bench.vehicles", "every stub airframe x the thesis flights, default config"),
 )
 
 

@@ -28,9 +28,11 @@ import numpy as np
 
 from companion.config import CompanionConfig, from_dict, load_config_dict
 from companion.errors import InputError
-from companion.logs.flightlog import FlightLog
+from companion.logs.flightlog import FlightLog, check_log_dir
 from companion.maps import load_map
 from companion.scenario import builtin_path, load_scenario
+
+MAX_DURATION_S = 86_400.0  # the range of mission.duration_s
 
 __all__ = ["add_arguments", "main", "prepare", "fly", "Prepared"]
 
@@ -49,6 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--estimator", action="store_true", help="close the loop with the simulated estimator: new maps from what was flown")
     parser.add_argument("--take-over", action="store_true", help="accept a vehicle that is already armed or airborne (refused by default, exit 2)")
     parser.add_argument("--quiet", action="store_true", help="print only the summary")
+    parser.add_argument("--no-mcap", action="store_true", help="do not write flight.mcap (Foxglove) beside ticks.npz")
 
 
 @dataclass
@@ -64,6 +67,7 @@ class Prepared:
     estimator: bool
     quiet: bool
     take_over: bool = False
+    mcap: bool = True
 
 
 def _parse_start(text: str) -> np.ndarray:
@@ -107,8 +111,8 @@ def prepare(args: argparse.Namespace) -> Prepared:
         if not (b[0] <= start[0] <= b[1] and b[2] <= start[1] <= b[3]):
             raise InputError(f"--start {start.tolist()} is outside the map bounds {list(b)}")
     if args.duration is not None:
-        if not (np.isfinite(args.duration) and args.duration > 0):
-            raise InputError(f"--duration: expected a positive number of seconds, got {args.duration}")
+        if not (np.isfinite(args.duration) and 0 < args.duration <= MAX_DURATION_S):
+            raise InputError(f"--duration: expected seconds in (0, {MAX_DURATION_S:g}], got {args.duration}")
         config = dataclasses.replace(config, mission=dataclasses.replace(config.mission, duration_s=float(args.duration)))
     if args.backend:
         config = dataclasses.replace(config, link=dataclasses.replace(config.link, backend=args.backend))
@@ -121,10 +125,9 @@ def prepare(args: argparse.Namespace) -> Prepared:
         raise InputError("--estimator needs a map (a scenario with fixed waypoints has none)")
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
-    if log_dir.exists() and not log_dir.is_dir():
-        raise InputError(f"--log-dir {log_dir}: exists and is not a folder")
+    check_log_dir(log_dir)  # under a file, a link loop, unwritable, no room: one line, exit 2
     return Prepared(args.url, config, umap, map_path, waypoints, start, log_dir, name, args.estimator, args.quiet,
-                    args.take_over)
+                    args.take_over, not args.no_mcap)
 
 
 def _survey(prep: Prepared, log: FlightLog):
@@ -165,11 +168,15 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     from companion.cli.report import summary_lines
     from companion.mavlink_io.tlog import TlogWriter
     from companion.mission import Mission, VehicleNotOurs
-    from companion.evaluation.report import write_report
+    from companion.evaluation.report import verdict, write_report
+    from companion.logs.mcap import McapLog
+    from companion.logs.sinks import LogSinks
 
     if say is None:
         say = (lambda _msg: None) if prep.quiet else (lambda msg: print(msg, flush=True))
     log = FlightLog(prep.log_dir)
+    if prep.mcap:
+        log = LogSinks(log, McapLog(prep.log_dir))
     tlog = TlogWriter(prep.log_dir / "flight.tlog")
     wall0 = time.monotonic()
     vehicle = await _open_vehicle(prep, tlog.observe)
@@ -206,7 +213,7 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
             "config": prep.config,
             "outcome": dataclasses.asdict(outcome),
             "hover_source": outcome.hover_source,
-            "hover_thrust": outcome.hover_thrust,
+            "hover_thrust_initial": outcome.hover_thrust,
             "link_stats": stats,
             "wall_time_s": time.monotonic() - wall0,
         }
@@ -221,7 +228,8 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     for line in summary_lines(report):
         print(line, flush=True)
     print(f"log and report in {prep.log_dir}", flush=True)
-    return (0 if outcome.ok else 1), report
+    # The exit status follows the report's verdict: landed, disarmed, no failsafe, no error.
+    return (0 if outcome.ok and verdict(report) == "pass" else 1), report
 
 
 def main(args: argparse.Namespace) -> int:

@@ -21,8 +21,9 @@ class WaypointSource(Protocol):
     def observe(self, position_xy) -> None:
         """Where the vehicle has been (the coverage planner avoids it)."""
 
-    def update_map(self, new_map) -> None:
-        """A new uncertainty map replaces the current one."""
+    def update_map(self, new_map, committed=None) -> None:
+        """A new uncertainty map replaces the current one; ``committed``: the last (north, east)
+        waypoints already handed to the follower, oldest first, which the new plan continues."""
 
 
 @dataclass(frozen=True)
@@ -57,5 +58,5 @@ class FixedWaypoints:
     def observe(self, position_xy) -> None:
         """A fixed list does not depend on where the vehicle has been."""
 
-    def update_map(self, new_map) -> None:
+    def update_map(self, new_map, committed=None) -> None:
         """A fixed list does not depend on the map."""

@@ -32,6 +32,9 @@ class SurveyWorker:
         self.depth = int(depth)
         self.poll_period_s = float(poll_period_s)
         self._buffer: collections.deque = collections.deque()
+        # The last waypoints handed to the follower: the committed path a replan continues
+        # (issue 12: a new plan starts from it, in its direction, never reversing abruptly).
+        self._handed: collections.deque = collections.deque(maxlen=3)
         if first is not None:
             self._buffer.append(first)
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
@@ -51,6 +54,7 @@ class SurveyWorker:
             wp = self._buffer.popleft()
         except IndexError:
             return None
+        self._handed.append((float(wp.xy[0]), float(wp.xy[1])))
         self._inbox.put(("wake",))
         return wp
 
@@ -129,8 +133,8 @@ class SurveyWorker:
             if err and err != last_error:
                 self._events.append(("map_error", f"map update refused, keeping the previous map: {err}"))
             return err or last_error
-        self.source.update_map(new)
-        self._buffer.clear()  # computed on the old map
+        self._buffer.clear()  # computed on the old map, not handed out yet
+        self.source.update_map(new, committed=list(self._handed) or None)
         self._exhausted = False
         self._events.append(("map", new))
         return last_error

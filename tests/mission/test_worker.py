@@ -51,7 +51,7 @@ class SlowSource:
         self.threads.add(threading.current_thread().name)
         self.observed.append(xy)
 
-    def update_map(self, m) -> None:
+    def update_map(self, m, committed=None) -> None:
         self.maps.append(m)
 
 
