@@ -138,6 +138,8 @@ class MissionConfig:
     # How often the flown position is handed to the planner (coverage) and the estimator.
     observe_period_s: float = field(default=0.1, metadata=_rng(0.0, 60.0))
     map_poll_period_s: float = field(default=0.5, metadata=_rng(0.01, 3600.0))
+    # --estimator: the simulated estimator publishes a new map this often (vehicle seconds).
+    estimator_period_s: float = field(default=5.0, metadata=_pos(3600.0))
     # The survey starts once the vehicle hovers within this distance of the start point.
     start_tolerance_m: float = field(default=0.1, metadata=_rng(0.0, None))
     transit_timeout_s: float = field(default=120.0, metadata=_pos(86_400.0))  # vehicle seconds

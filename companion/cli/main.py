@@ -32,6 +32,7 @@ BENCHMARKS = (
     ("faults", "testkit.bench.faults", "link faults, spoofing and failsafes"),
     ("hostile", "testkit.bench.hostile", "hostile-input corpus: tried, refused cleanly, worst time to refuse"),
     ("vehicles", "testkit.bench.vehicles", "every stub airframe x the thesis flights, default config"),
+    ("updates", "testkit.bench.updates", "map updates in flight: once per change, tracking and scores through replans"),
 )
 
 

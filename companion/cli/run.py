@@ -139,7 +139,8 @@ def _survey(prep: Prepared, log: FlightLog):
         from companion.maps.sources import EstimatorConfig, SimulatedEstimator
 
         map_source = estimator = SimulatedEstimator(
-            prep.umap, EstimatorConfig(sensor_radius_m=prep.config.planner.sensor_radius_m))
+            prep.umap, EstimatorConfig(sensor_radius_m=prep.config.planner.sensor_radius_m,
+                                       period_s=prep.config.mission.estimator_period_s))
     elif prep.umap is not None and prep.map_path is not None:
         from companion.maps.sources import FileMapSource
 

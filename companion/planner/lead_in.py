@@ -1,12 +1,14 @@
 """A replan that respects the flight (issue 12 item 2): a turn-limited lead-in.
 
 After a new map the plan continues from the last committed waypoint (one the follower
-already has) in the direction of travel. While the new plan's next waypoint lies more than
+already has) in the direction of travel. The direction to the new plan's first waypoint, seen
+from there, is the goal heading, fixed for the whole lead-in: while it lies more than
 ``max_turn`` off the current heading, the lead-in flies a waypoint ``step`` metres ahead on a
-heading turned by ``max_turn`` toward it instead, so no two consecutive segments meet at more
-than ``max_turn``; once the plan's waypoint is within ``max_turn`` of the heading the lead-in
-is over. Bounded: after ``ceil(180 / max_turn) + 2`` turned waypoints (a target inside the
-turning circle) it hands over to the plan. Pure numerics.
+heading turned by ``max_turn`` toward it, so no two consecutive segments meet at more than
+``max_turn``; once within ``max_turn`` the lead-in is over. The goal heading is fixed because
+the plan's next waypoint is typically a step or two away: re-aimed at it after every turned
+waypoint, the lead-in would chase a point inside its own turning circle and fly loops. So a
+reversal is at most a U-turn of ``ceil(180 / max_turn)`` waypoints. Pure numerics.
 """
 
 from __future__ import annotations
@@ -61,6 +63,8 @@ class LeadIn:
         self.max_turn = float(max_turn)
         self.step = float(step)
         self.remaining = int(math.ceil(math.pi / self.max_turn - 1e-9)) + 2
+        self.goal: np.ndarray | None = None  # the goal heading, set by the first proposal
+        self.turned = 0  # waypoints turned so far
         self.active = True
 
     def propose(self, last: np.ndarray, target: np.ndarray) -> np.ndarray | None:
@@ -68,7 +72,9 @@ class LeadIn:
         the lead-in is then over)."""
         if not self.active:
             return None
-        d = np.asarray(target, dtype=float) - last
+        if self.goal is None:
+            self.goal = np.asarray(target, dtype=float) - last
+        d = self.goal
         if self.remaining <= 0 or turn_angle(self.heading, d) <= self.max_turn * (1.0 - 1e-9):
             self.active = False
             return None
@@ -77,7 +83,13 @@ class LeadIn:
         c, s = math.cos(a), math.sin(a)
         h = np.array([c * self.heading[0] - s * self.heading[1], s * self.heading[0] + c * self.heading[1]])
         self.remaining -= 1
+        self.turned += 1
         return last + self.step * h
+
+    def aligned_step(self, last: np.ndarray) -> np.ndarray:
+        """``last`` + one step along the goal heading (where the plan resumes after a turn)."""
+        g = self.goal if self.goal is not None else self.heading
+        return last + self.step * g / math.hypot(g[0], g[1])
 
     def flew(self, last: np.ndarray, new: np.ndarray) -> None:
         """A waypoint was emitted from ``last`` to ``new``: it sets the heading."""

@@ -266,7 +266,13 @@ class WaypointGenerator:
         if self._lead is not None:
             turn = self._lead.propose(self._last, xy)
             if turn is None:
-                self._lead = None
+                lead, self._lead = self._lead, None
+                if lead.turned and self._state in (GLOBAL, LOCAL):
+                    # The plan's waypoint was computed before the turn, behind the vehicle now:
+                    # resume one step along the goal heading and climb again from there.
+                    self._queue.clear()
+                    xy = self.clip(lead.aligned_step(self._last))
+                    self._opt.reset(xy)
             else:
                 self._queue.appendleft((xy, state))  # the plan's waypoint, once the turn is made
                 xy = self.clip(turn)

@@ -77,7 +77,16 @@ def test_lead_in_turns_by_the_limit_toward_the_target():
     p = lead.propose(last, np.array([0.0, -5.0]))  # target due west
     assert p is not None and math.degrees(turn_angle([0.0, 1.0], p - last)) == pytest.approx(45.0)
     lead.flew(last, p)
+    # the goal heading is fixed at the first proposal (due west): it keeps turning toward it,
+    # whatever the plan's next point is, until aligned
+    for _ in range(3):
+        q = lead.propose(p, p + lead.heading * 3.0)
+        assert q is not None and math.degrees(turn_angle(lead.heading, q - p)) == pytest.approx(45.0)
+        lead.flew(p, q)
+        p = q
     assert lead.propose(p, p + lead.heading * 3.0) is None and not lead.active  # aligned: over
+    assert lead.turned == 4
+    assert np.allclose(lead.heading, [0.0, -1.0])
 
 
 # -- coverage carried across maps ----------------------------------------------------------
