@@ -9,8 +9,6 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-# moving to the test kit (the lead's part of issue 10): they drive a stub by design
-_TEST_KIT = {"bench", "spoofer.py", "faultproxy.py", "launch.py"}
 
 
 def _imports(path: Path) -> set[str]:
@@ -26,9 +24,6 @@ def _imports(path: Path) -> set[str]:
 
 def _files(package: str):
     for path in sorted((ROOT / package).rglob("*.py")):
-        rel = path.relative_to(ROOT / package)
-        if package == "companion" and rel.parts[0] in _TEST_KIT:
-            continue
         yield path
 
 
