@@ -20,6 +20,7 @@ import numpy as np
 
 from companion.config import PlannerConfig, load_config
 from companion.errors import InputError
+from companion.cli.maparg import add_home_argument, read_map
 from companion.maps import load_map
 
 PROGRESS_EVERY = 200  # waypoints between progress lines on stderr
@@ -35,6 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", metavar="FILE", help="companion YAML config (its planner section is used)")
     parser.add_argument("--mode", choices=("thesis", "coverage"), help="planning mode (overrides the config)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    add_home_argument(parser)
 
 
 def _default_map_path():
@@ -124,7 +126,7 @@ def main(args: argparse.Namespace) -> int:
     else:
         if not Path(args.map).exists() and not Path(args.map).is_symlink():  # a FIFO or folder: load_map says so
             raise InputError(f"--map: {args.map}: no such file")
-        umap = load_map(args.map)
+        umap = read_map(args.map, None, args.home, say=None if args.quiet else (lambda m: print(m, file=sys.stderr)))
     start = _parse_start(args.start, umap.bounds)
     out = Path(args.out)
     try:

@@ -29,7 +29,7 @@ import numpy as np
 from companion.config import CompanionConfig, from_dict, load_config_dict
 from companion.errors import InputError
 from companion.logs.flightlog import FlightLog, check_log_dir
-from companion.maps import load_map
+from companion.cli.maparg import add_home_argument, is_georeferenced, read_map
 from companion.scenario import builtin_path, load_scenario
 
 MAX_DURATION_S = 86_400.0  # the range of mission.duration_s
@@ -51,6 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--estimator", action="store_true", help="close the loop with the simulated estimator: new maps from what was flown")
     parser.add_argument("--take-over", action="store_true", help="accept a vehicle that is already armed or airborne (refused by default, exit 2)")
     parser.add_argument("--quiet", action="store_true", help="print only the summary")
+    add_home_argument(parser)
     parser.add_argument("--no-mcap", action="store_true", help="do not write flight.mcap (Foxglove) beside ticks.npz")
 
 
@@ -100,8 +101,10 @@ def prepare(args: argparse.Namespace) -> Prepared:
         else:
             config = from_dict(CompanionConfig, base)
             map_path = Path(args.map) if args.map else builtin_path("maps", "default.yaml")
-            umap = load_map(map_path, config.maps)
+            umap = read_map(map_path, config.maps, args.home, say=None if args.quiet else print)
             name = map_path.stem
+            if is_georeferenced(map_path):
+                map_path = None  # placed once from --home; not watched for updates
     except MemoryError:  # e.g. a .npy header claiming a huge array: refuse, never a traceback
         raise InputError(f"{args.scenario or args.map}: map too large to load into memory") from None
     if args.start is not None:
