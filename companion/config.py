@@ -21,11 +21,13 @@ from mavwire.typed_config import value_range as _rng
 from companion.maps.limits import MapLimits
 from mavwire.yamlsafe import load_yaml_file
 from companion.planner.settings import PLANNER_METHODS, PlannerConfig
+from companion.sensor.settings import SensorConfig
 
 __all__ = [
     "ConfigError",
     "PLANNER_METHODS",
     "PlannerConfig",
+    "SensorConfig",
     "FollowerConfig",
     "MissionConfig",
     "VehicleConfig",
@@ -178,12 +180,15 @@ class CompanionConfig:
     follower: FollowerConfig = field(default_factory=FollowerConfig)
     vehicle: VehicleConfig = field(default_factory=VehicleConfig)
     link: LinkConfig = field(default_factory=LinkConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)  # the onboard sensor (companion.sensor)
     maps: MapLimits = field(default_factory=MapLimits)  # limits on every map read (companion.maps.limits)
 
 
 def _check_consistency(obj: Any, prefix: str) -> None:
     if isinstance(obj, FollowerConfig) and obj.thrust_min >= obj.thrust_max:
         raise ConfigError(f"{prefix}thrust_min: must be below thrust_max")
+    if isinstance(obj, SensorConfig) and obj.min_altitude_m > obj.max_altitude_m:
+        raise ConfigError(f"{prefix}min_altitude_m: must be at most max_altitude_m")
 
 
 def from_dict(cls: type, data: typing.Mapping[str, Any], prefix: str = "") -> Any:

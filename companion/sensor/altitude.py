@@ -1,0 +1,64 @@
+"""Altitude as a decision (issue 15): the survey altitude with the most expected detection per
+metre flown. Pure numerics.
+
+Flying level and straight at altitude ``h`` a ground point at cross-track offset ``y`` is
+detected with the best probability any look gives it, ``P(y) = max_x w_h(x, y)`` (the looks
+of one pass are not independent: the score keeps the best, ``CoverageRaster``); the expected
+detection per metre flown is the effective sweep width ``W(h) = integral P(y) dy`` (m: a disc
+of radius r gives 2 r). Higher sees wider but worse.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from companion.sensor.pose import PoseSensor
+
+__all__ = ["effective_width", "best_altitude"]
+
+
+def effective_width(footprint, samples: int = 241) -> float:
+    """``W`` (m) of a footprint flown north (its weights at yaw 0), on a grid of ``samples``^2
+    points over its reach."""
+    r = float(footprint.reach)
+    x = np.linspace(-r, r, samples)
+    step = x[1] - x[0]
+    w = footprint.weights(x[:, None], x[None, :], step)
+    return float(np.max(w, axis=0).sum() * step)
+
+
+def best_altitude(sensor, limits, speed: float = 0.0, candidates: int = 81) -> float:
+    """The altitude in ``limits = (low, high)`` (m) maximizing ``W(h)`` at ``speed`` (ties and
+    pose-independent sensors: the lowest); a coarse grid of ``candidates`` then a golden-section
+    refinement around the best node."""
+    lo, hi = (float(v) for v in limits)
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+        raise ValueError(f"altitude limits must be 0 < low <= high, got {limits!r}")
+    if not isinstance(sensor, PoseSensor) or lo == hi:
+        return lo
+
+    def W(h: float) -> float:
+        return effective_width(sensor.at(h, (0.0, 0.0, 0.0), speed))
+
+    hs = np.linspace(lo, hi, candidates)
+    ws = np.array([W(h) for h in hs])
+    k = int(np.argmax(ws))
+    if ws[k] <= 0:
+        return lo
+    a, b = hs[max(k - 1, 0)], hs[min(k + 1, candidates - 1)]
+    g = (math.sqrt(5) - 1) / 2
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = W(c), W(d)
+    for _ in range(20):
+        if fc >= fd:
+            b, d, fd = d, c, fc
+            c = b - g * (b - a)
+            fc = W(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + g * (b - a)
+            fd = W(d)
+    best = 0.5 * (a + b)
+    return float(best) if W(best) >= ws[k] else float(hs[k])
