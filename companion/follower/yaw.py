@@ -1,0 +1,88 @@
+"""Yaw planning for the sensor (issue 15): where the vehicle's nose points, within a yaw-rate
+limit. Pure numerics: time enters as ``dt`` (s), angles are radians, NED yaw (0 = north,
+positive towards east).
+
+Modes: ``path`` (along the path tangent: a forward or body-fixed camera looks where it flies),
+``hold`` (a fixed yaw: a gimbal, or a sensor that does not care), ``peak`` (towards the peak
+being surveyed). The yaw moves towards its target by the shorter way round, at most
+``max_rate_deg_s * dt`` per update, and is returned wrapped to (-pi, pi] (no jump across
++-pi: the step is taken on the unwrapped angle).
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["YawPlanner", "wrap_angle", "YAW_MODES"]
+
+YAW_MODES = ("path", "hold", "peak")
+
+
+def wrap_angle(a: float) -> float:
+    """``a`` wrapped to (-pi, pi]."""
+    w = math.fmod(a + math.pi, 2.0 * math.pi)
+    if w <= 0.0:
+        w += 2.0 * math.pi
+    return w - math.pi
+
+
+def _heading(v) -> float | None:
+    """The NED heading of a (north, east) vector, None when it is too short or not finite."""
+    if v is None:
+        return None
+    n, e = float(v[0]), float(v[1])
+    if not (math.isfinite(n) and math.isfinite(e)) or math.hypot(n, e) < 1e-9:
+        return None
+    return math.atan2(e, n)
+
+
+class YawPlanner:
+    """The yaw setpoint (module docstring). ``hold_yaw_deg`` is the held yaw (``hold``);
+    ``initial_yaw_rad`` the vehicle's yaw when planning starts; ``peak_min_distance_m`` the
+    distance to the peak below which ``peak`` keeps its last target (right above it the
+    bearing is meaningless)."""
+
+    def __init__(self, mode: str = "path", max_rate_deg_s: float = 45.0, hold_yaw_deg: float = 0.0,
+                 initial_yaw_rad: float = 0.0, peak_min_distance_m: float = 0.5):
+        if mode not in YAW_MODES:
+            raise ValueError(f"yaw mode must be one of {', '.join(YAW_MODES)}, got {mode!r}")
+        if not (math.isfinite(max_rate_deg_s) and max_rate_deg_s > 0):
+            raise ValueError(f"yaw max_rate_deg_s must be > 0, got {max_rate_deg_s!r}")
+        for name, v in (("hold_yaw_deg", hold_yaw_deg), ("initial_yaw_rad", initial_yaw_rad),
+                        ("peak_min_distance_m", peak_min_distance_m)):
+            if not math.isfinite(v):
+                raise ValueError(f"yaw {name} must be finite, got {v!r}")
+        self.mode = mode
+        self.max_rate = math.radians(max_rate_deg_s)
+        self.hold_yaw = wrap_angle(math.radians(hold_yaw_deg))
+        self.peak_min_distance = float(peak_min_distance_m)
+        self.yaw = wrap_angle(float(initial_yaw_rad))
+        self.target = self.yaw if mode != "hold" else self.hold_yaw
+
+    def reset(self, yaw_rad: float) -> None:
+        """Start again from the vehicle's yaw ``yaw_rad`` (e.g. after a handover)."""
+        self.yaw = wrap_angle(float(yaw_rad))
+
+    def _target(self, path_tangent_ne, position_ne, peak_ne) -> float:
+        if self.mode == "hold":
+            return self.hold_yaw
+        if self.mode == "path":
+            h = _heading(path_tangent_ne)
+        else:
+            h = None
+            if peak_ne is not None and position_ne is not None:
+                d = (float(peak_ne[0]) - float(position_ne[0]), float(peak_ne[1]) - float(position_ne[1]))
+                if math.hypot(*d) >= self.peak_min_distance:
+                    h = _heading(d)
+        return self.target if h is None else h
+
+    def update(self, dt: float, path_tangent_ne=None, position_ne=None, peak_ne=None) -> float:
+        """Advance by ``dt`` s towards the mode's target; returns the yaw setpoint (rad). A
+        missing or degenerate input (zero tangent, no peak) keeps the last target."""
+        if not (math.isfinite(dt) and dt >= 0):
+            raise ValueError(f"yaw update needs dt >= 0, got {dt!r}")
+        self.target = self._target(path_tangent_ne, position_ne, peak_ne)
+        err = wrap_angle(self.target - self.yaw)
+        step = max(-self.max_rate * dt, min(self.max_rate * dt, err))
+        self.yaw = wrap_angle(self.yaw + step)
+        return self.yaw
