@@ -22,22 +22,12 @@ from typing import Iterable
 
 import numpy as np
 
-from companion.sensor import Footprint, as_footprint
+from companion.sensor import Footprint, PoseSensor, as_footprint
 
 __all__ = [
-    "CoverageRaster",
-    "surveillance_score",
-    "trajectory_score",
-    "score_curve",
-    "upper_bound",
-    "mission_scores",
-    "polyline_length",
-    "resample_polyline",
-    "densify_polyline",
-    "truncate_polyline",
-    "tracking_rmse",
-    "tracking_max",
-    "tracking_summary",
+    "CoverageRaster", "surveillance_score", "trajectory_score", "score_curve", "upper_bound", "mission_scores",
+    "polyline_length", "resample_polyline", "densify_polyline", "truncate_polyline", "path_headings",
+    "tracking_rmse", "tracking_max", "tracking_summary",
 ]
 
 # Points x stencil cells stamped per chunk; bounds the temporaries of a long trajectory.
@@ -129,9 +119,15 @@ class CoverageRaster:
     ``cell`` the largest allowed cell size (m), default and maximum a tenth of the footprint's
     swath (``r / 5`` for a disc, SPEC §1). The cells are chosen to tile the bounds exactly, so
     they are at most ``cell`` on a side. Cell centres sample the map (midpoint rule).
+
+    Issue 15: with a ``PoseSensor`` (a camera, a range sensor) the covered share of a cell is
+    the detection probability of the best look at it (**choice**: the looks of one pass are
+    not independent, so they are not compounded), and the score is the expected detected
+    mass; a path (``stamp_path``, ``score_curve``) is flown level at the sensor's altitude
+    with the yaw along the path at ``speed`` m/s; ``stamp_poses`` stamps the poses flown.
     """
 
-    def __init__(self, umap, radius: float | Footprint, cell: float | None = None, bounds=None):
+    def __init__(self, umap, radius: float | Footprint, cell: float | None = None, bounds=None, speed: float = 0.0):
         fp = as_footprint(radius)
         cmax = fp.swath / 10.0
         c = cmax if cell is None else float(cell)
@@ -141,6 +137,7 @@ class CoverageRaster:
         if len(b) != 4 or not (b[0] < b[1] and b[2] < b[3]):
             raise ValueError(f"bounds must be (north_min, north_max, east_min, east_max), got {b}")
         self.sensor = fp  # the Footprint
+        self.speed = float(speed)  # ground speed of a path (pose sensors)
         self.radius = fp.reach  # the farthest ground distance seen (m)
         self.bounds = b
         self.shape = (int(math.ceil((b[1] - b[0]) / c - 1e-9)), int(math.ceil((b[3] - b[2]) / c - 1e-9)))
@@ -178,20 +175,10 @@ class CoverageRaster:
 
     def footprint(self, points) -> tuple[np.ndarray, np.ndarray]:
         """Flat cell indices and covered shares of the footprints at ``points`` (M, 2) (unreduced)."""
-        pts = _as_path(points)
-        wn, we = self._win
-        i0 = np.floor((pts[:, 0] - self.bounds[0]) / self.cell_north - 0.5 - wn / 2.0 + 1).astype(np.intp)
-        j0 = np.floor((pts[:, 1] - self.bounds[2]) / self.cell_east - 0.5 - we / 2.0 + 1).astype(np.intp)
-        ii = i0[:, None] + np.arange(wn)  # (M, wn)
-        jj = j0[:, None] + np.arange(we)  # (M, we)
-        dn = self.bounds[0] + self.cell_north * (ii + 0.5) - pts[:, :1]
-        de = self.bounds[2] + self.cell_east * (jj + 0.5) - pts[:, 1:]
-        w = self.sensor.weights(dn[:, :, None], de[:, None, :], self._edge)
-        ok = (ii >= 0) & (ii < self.shape[0])
-        okj = (jj >= 0) & (jj < self.shape[1])
-        mask = (w > 0) & ok[:, :, None] & okj[:, None, :]
-        flat = (ii[:, :, None] * self.shape[1] + jj[:, None, :])[mask]
-        return flat, w[mask]
+        flat, dn, de, ok = self._window(_as_path(points), self._win)
+        w = self.sensor.weights(dn, de, self._edge)
+        mask = (w > 0) & ok
+        return flat[mask], w[mask]
 
     def stamp_points(self, points) -> None:
         """Add the footprints seen from ``points`` (M, 2) to the covered union."""
@@ -204,9 +191,61 @@ class CoverageRaster:
             flat, w = self.footprint(pts[k : k + step])
             np.maximum.at(cov, flat, w)
 
+    def stamp_poses(self, points, altitude_m, rpy, speed=0.0) -> None:
+        """Issue 15: add the footprints of a ``PoseSensor`` seen from the poses flown: ground
+        points (M, 2), altitudes (M,) m, roll/pitch/yaw (M, 3) rad, ground speeds (M,) m/s
+        (scalars broadcast). A plain ``Footprint`` ignores the pose (``stamp_points``)."""
+        pts = _as_path(points)
+        if len(pts) == 0:
+            return
+        if not isinstance(self.sensor, PoseSensor):
+            self.stamp_points(pts)
+            return
+        m = len(pts)
+        h = np.broadcast_to(np.asarray(altitude_m, dtype=float), (m,))
+        att = np.broadcast_to(np.asarray(rpy, dtype=float), (m, 3))
+        v = np.broadcast_to(np.asarray(speed, dtype=float), (m,))
+        if not (np.all(np.isfinite(h)) and np.all(np.isfinite(att)) and np.all(np.isfinite(v))):
+            raise ValueError("poses must be finite (altitude, roll, pitch, yaw, speed)")
+        cov = self.coverage.reshape(-1)
+        half = max(self.sensor.reach_at(h, att), self.radius) + self._edge
+        win = (int(math.ceil(2 * half / self.cell_north)) + 2, int(math.ceil(2 * half / self.cell_east)) + 2)
+        step = max(1, _STAMP_ELEMENTS // (win[0] * win[1]))
+        for k in range(0, m, step):
+            sl = slice(k, k + step)
+            flat, dn, de, ok = self._window(pts[sl], win)
+            w = self.sensor.weights_at(dn, de, self._edge, h[sl, None, None], att[sl, None, None, :], v[sl, None, None])
+            mask = (w > 0) & ok
+            np.maximum.at(cov, flat[mask], w[mask])
+
+    def _window(self, pts, win):
+        """Flat cell indices, offsets (M, wn, 1), (M, 1, we) and validity of a ``win`` window
+        around each point (M, 2)."""
+        wn, we = win
+        i0 = np.floor((pts[:, 0] - self.bounds[0]) / self.cell_north - 0.5 - wn / 2.0 + 1).astype(np.intp)
+        j0 = np.floor((pts[:, 1] - self.bounds[2]) / self.cell_east - 0.5 - we / 2.0 + 1).astype(np.intp)
+        ii = i0[:, None] + np.arange(wn)
+        jj = j0[:, None] + np.arange(we)
+        dn = (self.bounds[0] + self.cell_north * (ii + 0.5) - pts[:, :1])[:, :, None]
+        de = (self.bounds[2] + self.cell_east * (jj + 0.5) - pts[:, 1:])[:, None, :]
+        ok = ((ii >= 0) & (ii < self.shape[0]))[:, :, None] & ((jj >= 0) & (jj < self.shape[1]))[:, None, :]
+        flat = ii[:, :, None] * self.shape[1] + jj[:, None, :]
+        return flat, dn, de, ok
+
+    def stamp_samples(self, points, headings) -> None:
+        """Path samples (M, 2) with headings (M,) rad (a ``PoseSensor`` flies level at its
+        altitude, yaw along the path, at ``self.speed``; a plain footprint ignores them)."""
+        if isinstance(self.sensor, PoseSensor):
+            hd = np.asarray(headings, dtype=float)
+            rpy = np.stack([np.zeros_like(hd), np.zeros_like(hd), hd], axis=-1)
+            self.stamp_poses(points, self.sensor.altitude_m, rpy, self.speed)
+        else:
+            self.stamp_points(points)
+
     def stamp_path(self, path_xy) -> None:
         """Add the area swept by the footprint moving along the polyline ``path_xy`` (N, 2)."""
-        self.stamp_points(resample_polyline(path_xy, self.sample_spacing)[0])
+        pts, _ = resample_polyline(path_xy, self.sample_spacing)
+        self.stamp_samples(pts, path_headings(pts))
 
     def score_curve(self, path_xy, lengths) -> np.ndarray:
         """Stamp ``path_xy`` (on top of what is covered) and return the covered fraction after
@@ -266,22 +305,34 @@ def score_curve(umap, path_xy, radius: float, lengths, cell: float | None = None
     return CoverageRaster(umap, radius, cell).score_curve(path_xy, lengths)
 
 
+def path_headings(pts) -> np.ndarray:
+    """NED yaw (rad) along a sampled polyline (M, 2): of the step to the next sample (the last
+    keeps the previous one's; a single point: 0)."""
+    p = _as_path(pts)
+    if len(p) < 2:
+        return np.zeros(len(p))
+    d = np.diff(p, axis=0)
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    return np.concatenate([yaw, yaw[-1:]])
+
+
 def _curve_on(raster: CoverageRaster, path_xy, lengths) -> np.ndarray:
     """Stamp ``path_xy`` on ``raster`` in order of arc length, reading the score at ``lengths``."""
     ls = np.asarray(lengths, dtype=float)
     flat = ls.reshape(-1)
     pts, s = resample_polyline(path_xy, raster.sample_spacing)
+    yaw = path_headings(pts)
     out = np.empty(flat.shape)
     done = 0  # samples stamped so far
     for idx in np.argsort(flat, kind="stable"):
         l = flat[idx]
         upto = int(np.searchsorted(s, l, side="right"))
         if upto > done:
-            raster.stamp_points(pts[done:upto])
+            raster.stamp_samples(pts[done:upto], yaw[done:upto])
             done = upto
         if done < len(pts) and done > 0 and s[done - 1] < l:  # the interpolated end point
             a = (l - s[done - 1]) / (s[done] - s[done - 1])
-            raster.stamp_points(pts[done - 1] + a * (pts[done] - pts[done - 1]))
+            raster.stamp_samples((pts[done - 1] + a * (pts[done] - pts[done - 1]))[None], yaw[done - 1 : done])
         out[idx] = raster.covered_fraction()
     return out.reshape(ls.shape)
 

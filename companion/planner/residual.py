@@ -25,6 +25,12 @@ push every iterate off the peak it is climbing).
 ``ResidualMap`` implements the map interface (``value``, ``gradient``, ``second_differences``,
 ``hessian``, ``value_gradient_hessian``, ``bounds``), so ``HybridOptimizer`` and the spiral
 fit run on it unchanged.
+
+Issue 15: a node holds the detection probability of the best look at it (in steps of 1/255;
+a ``Footprint.swept`` that answers True/False marks 1), so with a camera or a range sensor
+``c`` is the probability that what is there was seen, and ``h_res`` the mass still expected
+undetected. ``sweep_pose`` marks the footprint of the pose actually flown (altitude, attitude,
+speed; ``companion.sensor.footprint_at``) instead of the plan's.
 """
 
 from __future__ import annotations
@@ -33,12 +39,18 @@ import math
 
 import numpy as np
 
-from companion.sensor import Footprint, as_footprint
+from companion.sensor import Footprint, as_footprint, footprint_at, rpy_from_quaternion
 
 __all__ = ["CoverageField", "ResidualMap"]
 
 _MAX_CELLS = 64_000_000  # the raster's cell is widened beyond this (uint8: 64 MB at most)
 _BATCH_WINDOW = 16  # segments whose node window is at most this many nodes a side commit in one batch
+_FULL = 255  # the raster's value of a node seen with probability 1
+
+
+def _levels(seen) -> np.ndarray:
+    """``Footprint.swept``'s answer (bool, or a probability in [0, 1]) as raster levels."""
+    return np.rint(np.clip(np.asarray(seen, dtype=float), 0.0, 1.0) * _FULL).astype(np.uint8)
 
 
 def _bspline_rows(t: np.ndarray):
@@ -81,6 +93,7 @@ class CoverageField:
         self.shape = (n0, n1)
         self.raster = np.zeros(self.shape, dtype=np.uint8)
         self._pending: list[tuple[np.ndarray, np.ndarray]] = []
+        self._pending_posed: list[tuple[np.ndarray, np.ndarray, Footprint]] = []
         self.segments_committed = 0
 
     # -- building ------------------------------------------------------------------------------
@@ -103,13 +116,34 @@ class CoverageField:
             return p
         return previous
 
+    def sweep_pose(self, previous, position_ned, attitude, speed: float, sensor):
+        """``sweep_observation`` with the footprint of the pose flown (issue 15): ``sensor`` (a
+        ``PoseSensor`` or a plain ``Footprint``) seen from ``position_ned`` (3,) (altitude
+        ``-down``) at ``attitude`` (a quaternion ``[w, x, y, z]`` or roll, pitch, yaw rad) and
+        ground ``speed`` (m/s). Non-finite poses and poses on or below the ground are ignored."""
+        pos = np.asarray(position_ned, dtype=float).reshape(3)
+        att = np.asarray(attitude, dtype=float).reshape(-1)
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(att)) and math.isfinite(speed)) or pos[2] >= 0:
+            return previous
+        rpy = rpy_from_quaternion(att) if att.size == 4 else att.reshape(3)
+        fp = footprint_at(sensor, -pos[2], rpy, abs(speed))
+        p = pos[:2].copy()
+        if previous is None or math.hypot(*(p - previous)) >= 0.5 * self.cell:
+            self._pending_posed.append((p if previous is None else previous, p, fp))
+            return p
+        return previous
+
     @property
     def pending(self) -> int:
-        return len(self._pending)
+        return len(self._pending) + len(self._pending_posed)
 
     def commit(self) -> None:
         """Rasterize the queued segments: the nodes the footprint swept become covered (short
         segments in one batch, long ones one by one; the same nodes either way)."""
+        for p, q, fp in self._pending_posed:
+            self._mark(p, q, fp)
+        self.segments_committed += len(self._pending_posed)
+        self._pending_posed.clear()
         if not self._pending:
             return
         P = np.array([p for p, _ in self._pending])
@@ -136,13 +170,15 @@ class CoverageField:
         ej = self.origin[1] + self.cell * kj
         dn = ni[:, :, None] - P[:, 0, None, None]
         de = ej[:, None, :] - P[:, 1, None, None]
-        inside = self.footprint.swept(dn, de, (Q - P)[:, None, None, :]) & window
+        level = _levels(self.footprint.swept(dn, de, (Q - P)[:, None, None, :])) * window
+        inside = level > 0
         ii = np.broadcast_to(ki[:, :, None], inside.shape)[inside]
         jj = np.broadcast_to(kj[:, None, :], inside.shape)[inside]
-        self.raster[ii, jj] = 1
+        np.maximum.at(self.raster, (ii, jj), level[inside])
 
-    def _mark(self, p: np.ndarray, q: np.ndarray) -> None:
-        s, r = self.cell, self.radius
+    def _mark(self, p: np.ndarray, q: np.ndarray, footprint: Footprint | None = None) -> None:
+        fp = self.footprint if footprint is None else footprint
+        s, r = self.cell, fp.reach
         lo = np.floor((np.minimum(p, q) - r - self.origin) / s).astype(int)
         hi = np.ceil((np.maximum(p, q) + r - self.origin) / s).astype(int)
         lo = np.maximum(lo, 0)
@@ -151,8 +187,9 @@ class CoverageField:
             return
         ni = self.origin[0] + s * np.arange(lo[0], hi[0] + 1)
         ej = self.origin[1] + s * np.arange(lo[1], hi[1] + 1)
-        inside = self.footprint.swept(ni[:, None] - p[0], ej[None, :] - p[1], q - p)
-        self.raster[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1] |= inside.astype(np.uint8)
+        level = _levels(fp.swept(ni[:, None] - p[0], ej[None, :] - p[1], q - p))
+        view = self.raster[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1]
+        np.maximum(view, level, out=view)
 
     def carry_from(self, other: "CoverageField", changed=None) -> None:
         """Issue 12 item 3 (eq. 1.2's union across the flight): what ``other`` (a field of an
@@ -173,14 +210,14 @@ class CoverageField:
             ok_m = (m >= 0) & (m < other.shape[1])
             kk = np.clip(k, 0, other.shape[0] - 1).astype(np.intp)
             mm = np.clip(m, 0, other.shape[1] - 1).astype(np.intp)
-            src = other.raster[kk[:, None], mm[None, :]] & (ok_k[:, None] & ok_m[None, :]).astype(np.uint8)
+            src = other.raster[kk[:, None], mm[None, :]] * (ok_k[:, None] & ok_m[None, :]).astype(np.uint8)
         if changed is not None:
             i, j = np.nonzero(src)
             if i.size:
                 pts = np.stack([self.origin[0] + self.cell * i, self.origin[1] + self.cell * j], axis=-1)
                 drop = np.asarray(changed(pts), dtype=bool).reshape(i.shape)
                 src[i[drop], j[drop]] = 0
-        self.raster |= src
+        np.maximum(self.raster, src, out=self.raster)
 
     # -- queries -------------------------------------------------------------------------------
     def _locate(self, pts: np.ndarray):
@@ -194,7 +231,7 @@ class CoverageField:
 
     def _patches(self, k, m) -> np.ndarray:
         r = np.arange(-1, 3)
-        return self.raster[(k[..., None, None] + r[:, None]), (m[..., None, None] + r[None, :])].astype(float)
+        return self.raster[(k[..., None, None] + r[:, None]), (m[..., None, None] + r[None, :])] * (1.0 / _FULL)
 
     def evaluate(self, xy, derivatives: int = 0):
         """``c`` at points ``xy`` (..., 2); with ``derivatives`` 1 also the gradient (..., 2),
@@ -230,7 +267,7 @@ class CoverageField:
         patch = self.raster[k - 1 : k + 3, m - 1 : m + 3]
         if not patch.any():
             return None
-        return patch.tolist(), u - k, v - m
+        return (patch * (1.0 / _FULL)).tolist(), u - k, v - m
 
     @staticmethod
     def _rows(t: float):

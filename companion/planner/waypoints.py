@@ -211,6 +211,12 @@ class WaypointGenerator:
         if self.policy.sweeps_observations:
             self._observed = self._field.sweep_observation(self._observed, position_xy)  # type: ignore[union-attr]
 
+    def observe_pose(self, position_ned, attitude, speed: float = 0.0) -> None:
+        """Issue 15: ``observe`` with the footprint actually flown: the sensor seen from
+        ``position_ned`` (3,) at ``attitude`` (``[w, x, y, z]`` or roll, pitch, yaw rad), ``speed`` m/s."""
+        if self.policy.sweeps_observations:
+            self._observed = self._field.sweep_pose(self._observed, position_ned, attitude, speed, self.footprint)  # type: ignore[union-attr]
+
     # -- for the stop policies ------------------------------------------------------------
     def clip(self, x: np.ndarray) -> np.ndarray:
         """``x`` clipped to the map bounds."""

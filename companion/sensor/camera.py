@@ -95,6 +95,15 @@ class Camera:
         return Camera(math.degrees(self.hfov), math.degrees(self.vfov), math.degrees(self.mount_pitch),
                       self.gimballed, self.detection, altitude_m, self.max_range_m)
 
+    def weights_at(self, d_north, d_east, edge: float, altitude_m, rpy, speed) -> np.ndarray:
+        h = np.asarray(altitude_m, dtype=float)
+        quad = counter_clockwise(self.ground_quad(h, rpy))
+        return _weights(self, quad, h, speed, d_north, d_east, edge)
+
+    def reach_at(self, altitude_m, rpy) -> float:
+        q = self.ground_quad(np.asarray(altitude_m, dtype=float), rpy)
+        return float(np.hypot(q[..., 0], q[..., 1]).max())
+
     # -- geometry -----------------------------------------------------------------------------
     def corner_rays(self, rpy) -> np.ndarray:
         """Unit NED directions of the four corner rays (..., 4, 3) for attitude(s) ``rpy``

@@ -25,7 +25,11 @@ class PoseSensor(Protocol):
       caps ``v_des`` at it);
     * ``at(altitude_m, rpy, speed)``: the ``Footprint`` seen from that pose, in the map plane
       around the ground point below the vehicle (``rpy`` (3,) radians);
-    * ``at_altitude(altitude_m)``: the same model flown at another altitude.
+    * ``at_altitude(altitude_m)``: the same model flown at another altitude;
+    * ``weights_at(d_north, d_east, edge, altitude_m, rpy, speed)``: ``Footprint.weights`` for
+      many poses at once (``altitude_m``, ``speed`` (...), ``rpy`` (..., 3) broadcasting with
+      the offsets' leading axes), the score's stamp of a flown trajectory;
+    * ``reach_at(altitude_m, rpy)``: the farthest ground distance seen from any of those poses.
     """
 
     @property
@@ -37,6 +41,10 @@ class PoseSensor(Protocol):
     def at(self, altitude_m: float, rpy, speed: float = 0.0) -> Footprint: ...
 
     def at_altitude(self, altitude_m: float) -> "PoseSensor": ...
+
+    def weights_at(self, d_north, d_east, edge: float, altitude_m, rpy, speed) -> np.ndarray: ...
+
+    def reach_at(self, altitude_m, rpy) -> float: ...
 
 
 def rpy_from_quaternion(q_wxyz) -> np.ndarray:

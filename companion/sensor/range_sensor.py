@@ -74,6 +74,14 @@ class RangeSensor(RangeView):
     def max_useful_speed(self) -> float:
         return self.detection.max_useful_speed
 
+    def weights_at(self, d_north, d_east, edge: float, altitude_m, rpy, speed) -> np.ndarray:
+        h = np.asarray(altitude_m, dtype=float)
+        p = np.where(h > self.max_altitude_m, 0.0, self.detection.p_max * self.detection.speed_factor(speed))
+        return p * self._disc.weights(np.asarray(d_north, dtype=float), np.asarray(d_east, dtype=float), edge)
+
+    def reach_at(self, altitude_m, rpy) -> float:
+        return self.radius_m
+
     def at(self, altitude_m: float, rpy=(0.0, 0.0, 0.0), speed: float = 0.0) -> RangeView:
         return RangeView(self.radius_m, self._p(float(altitude_m), speed))
 
