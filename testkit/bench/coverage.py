@@ -16,6 +16,8 @@ Writes ``coverage.png`` (mean score against path length, as a share of the lawnm
 length), ``coverage.csv`` (every run) and ``summary.json`` to ``--out``.
 
 ``--replan``: the planner's replan time instead (``testkit.bench.replan``, issue 12).
+``--sensor MODEL``: issue 15, the sensor-aware plan against the sensor-blind one scored with a
+sensor model (``testkit.bench.sensor_coverage``).
 ``--field-scorer``: the scorer at field scale instead (issue 19): ``CoverageRaster`` on a
 1 km x 1 km 15-Gaussian map with a 40 m footprint at the default resolution (cells <= r/5),
 scoring a 10 km path (goal <= 2 s), and with a 5 m footprint for scale.
@@ -60,6 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--replan", action="store_true", help="measure the replan time instead (issue 12)")
     parser.add_argument("--replans", type=int, default=60, help="with --replan: replans per mode and map")
     parser.add_argument("--field-scorer", action="store_true", help="time the scorer at field scale instead (issue 19)")
+    parser.add_argument("--sensor", choices=("disc", "down", "forward", "range", "all"), default=None,
+                        help="issue 15: the sensor-aware plan against the sensor-blind one with this sensor model")
+    parser.add_argument("--speed", type=float, default=0.7, help="with --sensor: ground speed (m/s) the score assumes")
 
 
 def field_scorer(repeats: int = 3) -> int:
@@ -306,6 +311,12 @@ def main(args: argparse.Namespace) -> int:
     cases = benchmark_maps(args.seed, n_maps, n_starts, six_near=not args.no_six_near)
     if not cases:
         raise InputError("no maps to run (--maps 0 with --no-six-near)")
+    if args.sensor is not None:
+        from testkit.bench.sensor_coverage import main_sensor
+
+        if not (math.isfinite(args.speed) and args.speed >= 0):
+            raise InputError(f"--speed must be >= 0, got {args.speed}")
+        return main_sensor(args, cases)
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

@@ -1,0 +1,150 @@
+"""`companion bench coverage --sensor MODEL` (issue 15): the sensor-aware plan against the
+sensor-blind one, both scored with the true sensor model (expected detected mass).
+
+On the maps of ``testkit.bench.coverage`` (the 6-near-Gaussian map and the seeded protocol
+maps), from each start: ``aware`` is the coverage-mode ``WaypointGenerator`` given the model
+(residual map of detection probabilities, ring spacing from its footprint width at the flown
+altitude); ``blind`` is today's planner with the disc of the same area; ``lawnmower`` has lanes
+one footprint width apart; ``greedy`` and ``ergodic`` are the baselines. Every path is scored
+with the model (flown level at its altitude, yaw along the path, at ``--speed``). Budgets are
+10/25/50/100 % of the lawnmower's full length with the model's lanes.
+
+Models (the thesis scale: maps of 20-30 m, the disc r = 1 m): ``disc`` (r = 1 m); ``down``
+(camera 60x45 deg, mount 0 deg, at 1.5 m, detection half range 3 m, incidence exponent 1);
+``forward`` (the same camera pitched 30 deg forward); ``range`` (gas sensor: r = 0.5 m,
+p = 0.9, below 2 m, flown at 1 m).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+
+import numpy as np
+
+from companion.config import PlannerConfig
+from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower_length
+from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
+from companion.sensor import Camera, Detection, Disc, RangeSensor, equal_area_disc
+
+__all__ = ["SENSORS", "sensor_model", "run_sensor", "main_sensor"]
+
+SENSORS = ("disc", "down", "forward", "range")
+METHODS = ("aware", "blind", "lawnmower", "greedy", "ergodic")
+FRACTIONS = (0.10, 0.25, 0.50, 1.00)
+
+
+def sensor_model(name: str):
+    """The bench's sensor models (module docstring)."""
+    det = Detection(p_max=1.0, half_range_m=3.0, incidence_exponent=1.0, max_useful_speed=2.0)
+    if name == "disc":
+        return Disc(1.0)
+    if name == "down":
+        return Camera(60.0, 45.0, 0.0, False, det, altitude_m=1.5)
+    if name == "forward":
+        return Camera(60.0, 45.0, 30.0, False, det, altitude_m=1.5)
+    if name == "range":
+        return RangeSensor(0.5, 2.0, Detection(p_max=0.9, max_useful_speed=1.0), altitude_m=1.0)
+    raise ValueError(f"unknown sensor {name!r} (one of {', '.join(SENSORS)})")
+
+
+def _planner(umap, start, footprint, budget: float, cap: int):
+    from companion.planner.waypoints import WaypointGenerator
+
+    cfg = dataclasses.replace(PlannerConfig(), mode="coverage")
+    gen = WaypointGenerator(umap, cfg, start=(float(start[0]), float(start[1])), footprint=footprint)
+    pts = [np.asarray(gen.next_waypoint().xy, dtype=float)]
+    length, idle, calls = 0.0, 0, 1
+    while length < budget and not gen.done and idle < 1000 and calls < cap:
+        xy = np.asarray(gen.next_waypoint().xy, dtype=float)
+        calls += 1
+        step = math.hypot(*(xy - pts[-1]))
+        if step == 0.0:
+            idle += 1
+            continue
+        idle = 0
+        pts.append(xy)
+        length += step
+    return truncate_polyline(np.array(pts), budget)
+
+
+def fly(method: str, umap, start, sensor, budget: float, cap: int) -> np.ndarray:
+    if method == "aware":
+        return _planner(umap, start, sensor, budget, cap)
+    if method == "blind":
+        return _planner(umap, start, equal_area_disc(sensor), budget, cap)
+    if method == "lawnmower":
+        return lawnmower(umap.bounds, start, sensor, budget)
+    if method == "greedy":
+        return greedy(umap, start, sensor, budget)
+    if method == "ergodic":
+        return ergodic(umap, start, sensor, budget)
+    raise ValueError(f"unknown method {method!r}")
+
+
+def run_sensor(cases, sensor, speed: float, cap: int, log=None) -> list[dict]:
+    """One record per (map, start): each method's score at the budgets."""
+    log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    out = []
+    n_runs = sum(len(s) for _, _, s in cases)
+    for name, umap, starts in cases:
+        for start in starts:
+            t0 = time.perf_counter()
+            full = lawnmower_length(umap.bounds, start, sensor)
+            lengths = np.array(FRACTIONS) * full
+            raster = CoverageRaster(umap, sensor, speed=speed)
+            rec = {"map": name, "start": [float(start[0]), float(start[1])], "full_length_m": full, "scores": {}}
+            for method in METHODS:
+                path = fly(method, umap, start, sensor, full, cap)
+                raster.reset()
+                rec["scores"][method] = raster.score_curve(path, lengths).tolist()
+                rec.setdefault("length_m", {})[method] = polyline_length(path)
+            out.append(rec)
+            log(f"[{len(out)}/{n_runs}] {name} ({start[0]:+.1f}, {start[1]:+.1f}) {time.perf_counter() - t0:.1f}s @25%: "
+                + " ".join(f"{m}={rec['scores'][m][1]:.3f}" for m in METHODS))
+    return out
+
+
+def summarize(records, sensor_name: str, sensor, out=print) -> dict:
+    """The table (mean score per method and budget) and the issue's goals."""
+    out(f"\nsensor {sensor_name}: {sensor!r}; {len(records)} runs; expected detected mass / total mass (mean)")
+    head = f"{'method':<11}" + "".join(f"{f'{int(100 * f)} %':>10}" for f in FRACTIONS)
+    out(head)
+    out("-" * len(head))
+    means = {m: np.mean([r["scores"][m] for r in records], axis=0) for m in METHODS}
+    for m in METHODS:
+        out(f"{m:<11}" + "".join(f"{v:10.3f}" for v in means[m]))
+    goals = {}
+    gain = means["aware"][1] / means["blind"][1] - 1.0 if means["blind"][1] > 0 else float("inf")
+    camera = isinstance(sensor, Camera)
+    goals["aware_vs_blind_gain@25%"] = float(gain)
+    verdict = ("met" if gain >= 0.15 else "MISSED") if camera else "(goal for cameras only)"
+    out(f"aware vs blind at 25 %: {100 * gain:+.1f} % (goal >= +15 %): {verdict}")
+    for k, f in enumerate(FRACTIONS[:3]):
+        for m in ("lawnmower", "greedy", "ergodic"):
+            ok = bool(means["aware"][k] >= means[m][k])
+            goals[f"aware>={m}@{int(100 * f)}%"] = ok
+            out(f"  {int(100 * f):>3} % aware {means['aware'][k]:.3f} >= {m:<9} {means[m][k]:.3f}: {'met' if ok else 'MISSED'}")
+    return {"means": {m: v.tolist() for m, v in means.items()}, "goals": goals}
+
+
+def main_sensor(args, cases) -> int:
+    """Run ``--sensor`` (a name or ``all``) on ``cases``; prints the tables, writes
+    ``sensor_<name>.json`` to ``args.out``."""
+    import json
+    from pathlib import Path
+
+    names = SENSORS if args.sensor == "all" else (args.sensor,)
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        sensor = sensor_model(name)
+        t0 = time.perf_counter()
+        records = run_sensor(cases, sensor, args.speed, args.waypoint_cap)
+        summary = summarize(records, name, sensor)
+        summary["runs"] = records
+        (out_dir / f"sensor_{name}.json").write_text(json.dumps(summary, indent=1))
+        print(f"wrote {out_dir / f'sensor_{name}.json'} ({time.perf_counter() - t0:.0f} s)")
+    return 0
