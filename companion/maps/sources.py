@@ -37,6 +37,7 @@ from companion.maps.checks import check_map
 from companion.maps.grid import GridMap
 from companion.maps.limits import MapLimits
 from companion.maps.mixture import GaussianMixture
+from companion.sensor import as_footprint, footprint_at, rpy_from_quaternion
 from mavwire.safefile import file_identity, read_regular_file
 
 __all__ = ["check_map", "MapSource", "FileMapSource", "EstimatorConfig", "SimulatedEstimator"]
@@ -206,6 +207,13 @@ class SimulatedEstimator:
     between them, smooth at the rim) is multiplied by ``1 - p_detect * footprint``. The new
     map is returned by that ``observe`` call and by the next ``poll()``. A period whose map is
     the current one (to 1e-9 of its peak) publishes nothing (once per change, as the file source).
+
+    Issue 15: with a ``sensor`` (a ``companion.sensor`` model: ``Camera``, ``RangeSensor``,
+    ``Disc``) the footprint is the model's instead of the smooth disc, and its weights are the
+    model's detection probabilities (a cell is multiplied by ``1 - p_detect * p``; set
+    ``p_detect`` to 1 to use the model's probability alone); ``observe_pose`` observes with the
+    footprint of the pose flown (altitude, attitude, speed), ``observe`` with the model's
+    default pose (level at its altitude, yaw along the path).
     """
 
     def __init__(
@@ -214,8 +222,11 @@ class SimulatedEstimator:
         config: EstimatorConfig | None = None,
         rng: np.random.Generator | None = None,
         t0: float = 0.0,
+        sensor=None,
     ):
         self.config = config or EstimatorConfig()
+        self.sensor = None if sensor is None else as_footprint(sensor)
+        self._last_fp = self.sensor
         self.rng = rng if rng is not None else np.random.default_rng(0)
         check_map(prior_map, "prior map")
         if isinstance(prior_map, GridMap):
@@ -251,7 +262,25 @@ class SimulatedEstimator:
         if p.shape != (2,) or not np.all(np.isfinite(p)) or not math.isfinite(t):
             self.last_error = f"estimator: refused observation {xy!r} at t={t!r} (not a finite position and time)"
             return None
-        self._sweep(p)
+        self._sweep(p, self.sensor)
+        if t - self._t_last >= self.config.period_s:
+            return self._publish(t)
+        return None
+
+    def observe_pose(self, position_ned, attitude, speed: float, t: float):
+        """``observe`` with the sensor model's footprint from the pose flown: ``position_ned``
+        (3,), ``attitude`` (``[w, x, y, z]`` or roll, pitch, yaw rad), ground ``speed`` m/s
+        (without a model: ``observe`` of the position). Non-finite input is refused."""
+        pos = np.asarray(position_ned, dtype=float).reshape(-1)
+        att = np.asarray(attitude, dtype=float).reshape(-1)
+        ok = pos.shape == (3,) and att.size in (3, 4) and np.all(np.isfinite(pos)) and np.all(np.isfinite(att))
+        if not (ok and math.isfinite(speed) and math.isfinite(t)) or (self.sensor is not None and pos[2] >= 0):
+            self.last_error = f"estimator: refused pose {position_ned!r}, {attitude!r}, {speed!r} at t={t!r}"
+            return None
+        if self.sensor is None:
+            return self.observe(pos[:2], t)
+        rpy = rpy_from_quaternion(att) if att.size == 4 else att
+        self._sweep(pos[:2].copy(), footprint_at(self.sensor, -pos[2], rpy, abs(speed)))
         if t - self._t_last >= self.config.period_s:
             return self._publish(t)
         return None
@@ -262,12 +291,14 @@ class SimulatedEstimator:
         return m
 
     # -- numerics ------------------------------------------------------------------------
-    def _sweep(self, p: np.ndarray) -> None:
-        """Add the footprint of the segment from the previous position to ``p`` to the union."""
+    def _sweep(self, p: np.ndarray, footprint=None) -> None:
+        """Add the footprint of the segment from the previous position to ``p`` to the union
+        (``footprint``: a sensor model's, else the smooth disc of the config)."""
         cfg = self.config
         a = p if self._last_xy is None else self._last_xy
         self._last_xy = p
-        reach = cfg.sensor_radius_m + 0.5 * cfg.edge_m
+        self._last_fp = footprint
+        reach = cfg.sensor_radius_m + 0.5 * cfg.edge_m if footprint is None else footprint.reach
         lo, hi = np.minimum(a, p) - reach, np.maximum(a, p) + reach
         i0, i1 = np.searchsorted(self.north, [lo[0], hi[0]])
         j0, j1 = np.searchsorted(self.east, [lo[1], hi[1]])
@@ -275,6 +306,11 @@ class SimulatedEstimator:
             return
         nn, ee = np.meshgrid(self.north[i0:i1], self.east[j0:j1], indexing="ij")
         ab = p - a
+        if footprint is not None:
+            w = np.asarray(footprint.swept(nn - a[0], ee - a[1], ab), dtype=float)
+            block = self._swept[i0:i1, j0:j1]
+            np.maximum(block, w, out=block)
+            return
         L2 = float(ab @ ab)
         if L2 > 0:
             s = np.clip(((nn - a[0]) * ab[0] + (ee - a[1]) * ab[1]) / L2, 0.0, 1.0)
@@ -297,7 +333,7 @@ class SimulatedEstimator:
         self._swept[:] = 0.0
         if self._last_xy is not None:  # the current position starts the next period's sweep
             last, self._last_xy = self._last_xy, None
-            self._sweep(last)
+            self._sweep(last, self._last_fp)
         if not np.any(np.abs(values - self._values) > _SAME_MAP_RTOL * float(self._values.max())):
             return None  # nothing changed (nothing swept, regrowth below rounding): not an update
         try:
