@@ -26,10 +26,11 @@ push every iterate off the peak it is climbing).
 ``hessian``, ``value_gradient_hessian``, ``bounds``), so ``HybridOptimizer`` and the spiral
 fit run on it unchanged.
 
-Issue 15: a node holds the detection probability of the best look at it (in steps of 1/255;
-a ``Footprint.swept`` that answers True/False marks 1), so with a camera or a range sensor
-``c`` is the probability that what is there was seen, and ``h_res`` the mass still expected
-undetected. ``sweep_pose`` marks the footprint of the pose actually flown (altitude, attitude,
+Issue 15: a node holds the detection probability of the best look at it as a share of the
+best the sensor can do (``peak``, its highest weight: 1 for a disc; in steps of 1/255; a
+``Footprint.swept`` that answers True/False marks 1). The score keeps the best look at each
+point (``CoverageRaster``), so ``h_res`` is the mass another look could still add: 0 where the
+sensor already looked as well as it can, a share where it saw only with its rim. ``sweep_pose`` marks the footprint of the pose actually flown (altitude, attitude,
 speed; ``companion.sensor.footprint_at``) instead of the plan's.
 """
 
@@ -78,6 +79,9 @@ class CoverageField:
             raise ValueError(f"sensor radius must be positive, got {sensor_radius}")
         self.footprint = as_footprint(sensor_radius)
         r = self.footprint.reach
+        g = np.linspace(-r, r, 81)
+        peak = float(np.max(self.footprint.weights(g[:, None], g[None, :], g[1] - g[0])))
+        self.peak = peak if peak > 0 else 1.0  # the best detection probability of one look
         self.radius = r
         s = float(cell) if cell is not None else 0.5 * self.footprint.swath
         n_min, n_max, e_min, e_max = (float(b) for b in bounds)
@@ -170,7 +174,7 @@ class CoverageField:
         ej = self.origin[1] + self.cell * kj
         dn = ni[:, :, None] - P[:, 0, None, None]
         de = ej[:, None, :] - P[:, 1, None, None]
-        level = _levels(self.footprint.swept(dn, de, (Q - P)[:, None, None, :])) * window
+        level = _levels(self.footprint.swept(dn, de, (Q - P)[:, None, None, :]) / self.peak) * window
         inside = level > 0
         ii = np.broadcast_to(ki[:, :, None], inside.shape)[inside]
         jj = np.broadcast_to(kj[:, None, :], inside.shape)[inside]
@@ -187,7 +191,7 @@ class CoverageField:
             return
         ni = self.origin[0] + s * np.arange(lo[0], hi[0] + 1)
         ej = self.origin[1] + s * np.arange(lo[1], hi[1] + 1)
-        level = _levels(fp.swept(ni[:, None] - p[0], ej[None, :] - p[1], q - p))
+        level = _levels(np.asarray(fp.swept(ni[:, None] - p[0], ej[None, :] - p[1], q - p), dtype=float) / self.peak)
         view = self.raster[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1]
         np.maximum(view, level, out=view)
 

@@ -3,11 +3,14 @@ sensor-blind one, both scored with the true sensor model (expected detected mass
 
 On the maps of ``testkit.bench.coverage`` (the 6-near-Gaussian map and the seeded protocol
 maps), from each start: ``aware`` is the coverage-mode ``WaypointGenerator`` given the model
-(residual map of detection probabilities, ring spacing from its footprint width at the flown
-altitude); ``blind`` is today's planner with the disc of the same area; ``lawnmower`` has lanes
+flown at the altitude ``best_altitude`` chooses within ``ALTITUDE_LIMITS`` (residual map of
+detection probabilities, ring spacing from its footprint width at that altitude); ``aware_h0``
+the same at the model's configured altitude (no altitude decision); ``blind`` is today's
+planner with the disc of the same area as the footprint at the configured altitude; ``lawnmower`` has lanes
 one footprint width apart; ``greedy`` and ``ergodic`` are the baselines. Every path is scored
-with the model (flown level at its altitude, yaw along the path, at ``--speed``). Budgets are
-10/25/50/100 % of the lawnmower's full length with the model's lanes.
+with the model at the altitude it is flown (level, yaw along the path, at ``--speed``) on one
+raster. Budgets are 10/25/50/100 % of the lawnmower's full length with the model's lanes at
+the configured altitude.
 
 Models (the thesis scale: maps of 20-30 m, the disc r = 1 m): ``disc`` (r = 1 m); ``down``
 (camera 60x45 deg, mount 0 deg, at 1.5 m, detection half range 3 m, incidence exponent 1);
@@ -27,12 +30,13 @@ import numpy as np
 from companion.config import PlannerConfig
 from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower_length
 from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
-from companion.sensor import Camera, Detection, Disc, RangeSensor, equal_area_disc
+from companion.sensor import Camera, Detection, Disc, PoseSensor, RangeSensor, best_altitude, equal_area_disc
 
 __all__ = ["SENSORS", "sensor_model", "run_sensor", "main_sensor"]
 
 SENSORS = ("disc", "down", "forward", "range")
-METHODS = ("aware", "blind", "lawnmower", "greedy", "ergodic")
+METHODS = ("aware", "aware_h0", "blind", "lawnmower", "greedy", "ergodic")
+ALTITUDE_LIMITS = (0.5, 5.0)  # m: the survey altitudes the aware plan may choose from
 FRACTIONS = (0.10, 0.25, 0.50, 1.00)
 
 
@@ -70,9 +74,16 @@ def _planner(umap, start, footprint, budget: float, cap: int):
     return truncate_polyline(np.array(pts), budget)
 
 
+def flown_sensor(method: str, sensor):
+    """The model at the altitude ``method`` flies it: the best one for ``aware``."""
+    if method == "aware" and isinstance(sensor, PoseSensor):
+        return sensor.at_altitude(best_altitude(sensor, ALTITUDE_LIMITS))
+    return sensor
+
+
 def fly(method: str, umap, start, sensor, budget: float, cap: int) -> np.ndarray:
-    if method == "aware":
-        return _planner(umap, start, sensor, budget, cap)
+    if method in ("aware", "aware_h0"):
+        return _planner(umap, start, flown_sensor(method, sensor), budget, cap)
     if method == "blind":
         return _planner(umap, start, equal_area_disc(sensor), budget, cap)
     if method == "lawnmower":
@@ -94,11 +105,11 @@ def run_sensor(cases, sensor, speed: float, cap: int, log=None) -> list[dict]:
             t0 = time.perf_counter()
             full = lawnmower_length(umap.bounds, start, sensor)
             lengths = np.array(FRACTIONS) * full
-            raster = CoverageRaster(umap, sensor, speed=speed)
+            cell = min(sensor.swath, flown_sensor("aware", sensor).swath) / 10.0
             rec = {"map": name, "start": [float(start[0]), float(start[1])], "full_length_m": full, "scores": {}}
             for method in METHODS:
                 path = fly(method, umap, start, sensor, full, cap)
-                raster.reset()
+                raster = CoverageRaster(umap, flown_sensor(method, sensor), cell, speed=speed)
                 rec["scores"][method] = raster.score_curve(path, lengths).tolist()
                 rec.setdefault("length_m", {})[method] = polyline_length(path)
             out.append(rec)
@@ -109,7 +120,9 @@ def run_sensor(cases, sensor, speed: float, cap: int, log=None) -> list[dict]:
 
 def summarize(records, sensor_name: str, sensor, out=print) -> dict:
     """The table (mean score per method and budget) and the issue's goals."""
-    out(f"\nsensor {sensor_name}: {sensor!r}; {len(records)} runs; expected detected mass / total mass (mean)")
+    chosen = flown_sensor("aware", sensor)
+    out(f"\nsensor {sensor_name}: {sensor!r}; aware flies {chosen!r}; {len(records)} runs; "
+        "expected detected mass / total mass (mean)")
     head = f"{'method':<11}" + "".join(f"{f'{int(100 * f)} %':>10}" for f in FRACTIONS)
     out(head)
     out("-" * len(head))
@@ -122,6 +135,9 @@ def summarize(records, sensor_name: str, sensor, out=print) -> dict:
     goals["aware_vs_blind_gain@25%"] = float(gain)
     verdict = ("met" if gain >= 0.15 else "MISSED") if camera else "(goal for cameras only)"
     out(f"aware vs blind at 25 %: {100 * gain:+.1f} % (goal >= +15 %): {verdict}")
+    g0 = means["aware_h0"][1] / means["blind"][1] - 1.0 if means["blind"][1] > 0 else float("inf")
+    goals["aware_h0_vs_blind_gain@25%"] = float(g0)
+    out(f"aware_h0 (no altitude choice) vs blind at 25 %: {100 * g0:+.1f} %")
     for k, f in enumerate(FRACTIONS[:3]):
         for m in ("lawnmower", "greedy", "ergodic"):
             ok = bool(means["aware"][k] >= means[m][k])

@@ -14,13 +14,22 @@ from companion.sensor import Camera, Detection, Disc, RangeSensor
 BOUNDS = (-10.0, 10.0, -10.0, 10.0)
 
 
-def test_residual_holds_the_detection_probability_of_the_look():
-    cam = Camera(60, 45, 0.0, detection=Detection(p_max=0.6), altitude_m=2.0)
-    f = CoverageField(BOUNDS, cam)
+def test_residual_holds_the_detection_probability_of_the_look_as_a_share_of_the_best():
+    """p = 0.6 / (1 + (R / 2)^2) at 2 m: 0.3 below the camera (the best look, ``peak``); at
+    the rim 1.15 m across, R^2 = 4 + 1.33: p = 0.6 / 2.33 = 0.257, 0.857 of the best."""
+    cam = Camera(60, 45, 0.0, detection=Detection(p_max=0.6, half_range_m=2.0), altitude_m=2.0)
+    f = CoverageField(BOUNDS, cam, cell=0.05)
+    assert f.peak == pytest.approx(0.3, rel=1e-3)
     f.add_segment([0.0, 0.0], [4.0, 0.0])
     f.commit()
-    assert f.raster.max() == round(0.6 * 255)  # p_max under the swath (levels of 1/255)
-    assert 0.5 < f.value_at([2.0, 0.0]) <= 0.6 + 1e-9 and f.value_at([2.0, 8.0]) == 0.0
+    k = int(round((2.0 - f.origin[0]) / f.cell))
+    row = f.raster[k] / 255.0
+    east = f.origin[1] + f.cell * np.arange(f.shape[1])
+    assert row[np.argmin(np.abs(east))] == pytest.approx(1.0, abs=1 / 255)
+    rim = np.argmin(np.abs(east - 1.1))
+    by_hand = (0.6 / (1 + (4 + 1.1**2) / 4)) / 0.3
+    assert row[rim] == pytest.approx(by_hand, abs=1.5 / 255)
+    assert f.value_at([2.0, 8.0]) == 0.0
     d = CoverageField(BOUNDS, Disc(1.0))
     d.add_segment([0.0, 0.0], [4.0, 0.0])
     d.commit()
