@@ -4,6 +4,9 @@ Writes to ``--out``: ``waypoints.csv`` (``x, y, state``: north, east in metres a
 that produced each waypoint), ``score.csv`` (the surveillance score against path length: over
 the waypoint discs (SPEC §1, thesis), over the straight path between them, and the upper bound)
 and ``plan.png`` (the map, maxima, waypoints by state, B-spline path, spiral ellipses, score).
+With a ``sensor:`` section in ``--config`` (issue 15) the plan uses that model and
+``score.csv`` gains ``model_score``: the expected detected mass of the path with the model
+(``path_score`` stays the disc score, for comparison with today's figures).
 Without ``--map`` the built-in default map (the thesis's six-near-Gaussian map) is used.
 """
 
@@ -68,14 +71,28 @@ def _planner_config(args) -> PlannerConfig:
     return cfg
 
 
-def plan_waypoints(umap, cfg: PlannerConfig, start, budget: float, progress=None):
-    """Run the generator until the path is ``budget`` metres long or it is done.
+def _sensor(args, cfg: PlannerConfig):
+    """The configured sensor model (issue 15) at its survey altitude; None for the disc."""
+    from companion.sensor.build import build_sensor
+
+    full = load_config(args.config)
+    if full.sensor.model == "disc":
+        return None
+    try:
+        return build_sensor(full.sensor, cfg.sensor_radius_m, full.mission.altitude_m)
+    except ValueError as exc:
+        raise InputError(f"{args.config}: {exc}") from None
+
+
+def plan_waypoints(umap, cfg: PlannerConfig, start, budget: float, progress=None, sensor=None):
+    """Run the generator (with the ``sensor`` model, default the disc of the config) until
+    the path is ``budget`` metres long or it is done.
 
     Returns ``(points (N, 2), states, generator)``.
     """
     from companion.planner.waypoints import WaypointGenerator
 
-    gen = WaypointGenerator(umap, cfg, start=start)
+    gen = WaypointGenerator(umap, cfg, start=start, footprint=sensor)
     pts, states = [], []
     length = 0.0
     while len(pts) < MAX_WAYPOINTS:
@@ -91,9 +108,10 @@ def plan_waypoints(umap, cfg: PlannerConfig, start, budget: float, progress=None
     return np.array(pts).reshape(-1, 2), states, gen
 
 
-def score_table(umap, pts: np.ndarray, radius: float) -> dict[str, np.ndarray]:
+def score_table(umap, pts: np.ndarray, radius: float, sensor=None) -> dict[str, np.ndarray]:
     """Score against path length at up to ``SCORE_SAMPLES`` waypoints: waypoint discs (SPEC §1,
-    thesis), the straight path between waypoints, and the upper bound."""
+    thesis), the straight path between waypoints, and the upper bound; with a ``sensor`` model
+    also ``model_score``, the expected detected mass of the path with it (issue 15)."""
     from companion.evaluation.metrics import CoverageRaster, score_curve, upper_bound
 
     cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]) if len(pts) else np.zeros(0)
@@ -106,12 +124,15 @@ def score_table(umap, pts: np.ndarray, radius: float) -> dict[str, np.ndarray]:
         done = i + 1
         discs[k] = raster.covered_fraction()
     lengths = cum[idx]
-    return {
+    out = {
         "length_m": lengths,
         "waypoint_score": discs,
         "path_score": np.asarray(score_curve(umap, pts, radius, lengths), dtype=float),
         "upper_bound": np.asarray(upper_bound(umap, lengths, radius), dtype=float),
     }
+    if sensor is not None:
+        out["model_score"] = np.asarray(CoverageRaster(umap, sensor).score_curve(pts, lengths), dtype=float)
+    return out
 
 
 def main(args: argparse.Namespace) -> int:
@@ -136,12 +157,13 @@ def main(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"plan: {n} waypoints, {length:.1f} / {args.budget:g} m", file=sys.stderr, flush=True)
 
-    pts, states, gen = plan_waypoints(umap, cfg, start, args.budget, progress)
+    sensor = _sensor(args, cfg)
+    pts, states, gen = plan_waypoints(umap, cfg, start, args.budget, progress, sensor)
     with open(out / "waypoints.csv", "w", encoding="utf-8") as f:
         f.write("x,y,state\n")
         for (x, y), s in zip(pts, states):
             f.write(f"{x:.6f},{y:.6f},{s}\n")
-    table = score_table(umap, pts, cfg.sensor_radius_m)
+    table = score_table(umap, pts, cfg.sensor_radius_m, sensor)
     cols = list(table)
     with open(out / "score.csv", "w", encoding="utf-8") as f:
         f.write(",".join(cols) + "\n")
@@ -168,6 +190,7 @@ def main(args: argparse.Namespace) -> int:
     print(
         f"{len(pts)} waypoints, {length:.1f} m, {len(spirals)} spirals{' (done)' if gen.done else ''}; "
         f"score: waypoint discs {table['waypoint_score'][-1]:.3f}, path {table['path_score'][-1]:.3f}"
+        + (f"; expected detected with {sensor!r}: {table['model_score'][-1]:.3f}" if sensor is not None else "")
     )
     print(f"wrote {out / 'waypoints.csv'}, {out / 'score.csv'}, {out / 'plan.png'}")
     return 0
