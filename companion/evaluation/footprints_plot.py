@@ -75,7 +75,7 @@ def plot_footprints(umap, poses, sensor, path, max_footprints: int = 60, plan_xy
         ax.add_patch(_patch(sensor, pos[k], rpy[k], float(speed[k])))
         drawn += 1
     ax.set(xlim=(b[0], b[1]), ylim=(b[2], b[3]), xlabel="north (m)", ylabel="east (m)")
-    ax.set_title(f"footprints flown ({drawn} of {len(pos)} poses): {sensor!r}", fontsize=9)
+    ax.set_title(f"footprints flown ({drawn} of {len(pos)} poses)\n{sensor!r}", fontsize=8)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     out = Path(path)
