@@ -9,14 +9,17 @@ consumer reads it through this protocol and nothing else:
   rim; the score's ``CoverageRaster`` and the baselines stamp it;
 * ``swept(d_north, d_east, segment)``: which points at the offsets from a segment's start the
   sensor sees while its ground point moves along ``segment`` ((2,), or (..., 2) for a batch of
-  segments broadcasting with the offsets); the coverage mode's ``CoverageField`` marks it;
+  segments broadcasting with the offsets): booleans, or (a sensor with a detection model,
+  issue 15) the best detection probability in [0, 1]; the coverage mode's ``CoverageField``
+  marks it;
 * ``reach``: the farthest ground distance seen (m): the window a rasterizer must look at;
 * ``swath``: the width (m) of the strip swept flying straight, which is the lane width of a
   lawnmower and the ring spacing of a coverage spiral (no gaps, no overlap);
 * ``area``: the ground area seen from one pose (m^2), for the score's upper bound.
 
 A different sensor (a camera's rectangle, a range sensor's annulus) is one module with a
-class implementing these five members.
+class implementing these five members; one whose footprint depends on the pose (altitude,
+attitude, speed) also implements ``companion.sensor.pose.PoseSensor``.
 """
 
 from __future__ import annotations
