@@ -90,3 +90,15 @@ def test_bad_sensor_config_names_the_key(tmp_path, text, key):
     p.write_text(text)
     with pytest.raises(ConfigError, match=key):
         load_config(p)
+
+
+@pytest.mark.parametrize("name", ["down_camera", "forward_camera", "gas_sensor", "thermal_best_altitude"])
+def test_shipped_sensor_examples_load_and_build(name):
+    import importlib.resources
+
+    with importlib.resources.as_file(importlib.resources.files("companion.configs") / "sensors" / f"{name}.yaml") as p:
+        cfg = load_config(p)
+    model = build_sensor(cfg.sensor, cfg.planner.sensor_radius_m, cfg.mission.altitude_m)
+    assert model.swath > 0 and model.area > 0
+    if cfg.sensor.choose_altitude:
+        assert cfg.sensor.min_altitude_m <= model.altitude_m <= cfg.sensor.max_altitude_m
