@@ -95,8 +95,10 @@ class FollowerConfig:
     # noisy at the control rate); 0 updates them every tick.
     estimator_window_s: float = field(default=0.1, metadata=_rng(0.0, 5.0))
     # In-flight identification of the inner loop (attitude lag, thrust lag, delay) used by the
-    # compensated law once confident; off: the three values above stay fixed.
-    identify: bool = True
+    # compensated law once confident; off (default): the three values above stay fixed. Off by
+    # default because `companion bench vehicles` measured it worse on the stub's six airframes
+    # (worst RMSE 0.048 m against 0.019 m with the fixed model and the vehicle's hover thrust).
+    identify: bool = False
 
     @classmethod
     def thesis_law(cls, **overrides: Any) -> "FollowerConfig":

@@ -33,7 +33,7 @@ def fly_for(seconds, cfg, lag, delay, drag=0.0):
 @pytest.mark.parametrize("lag", [0.05, 0.10, 0.20])
 @pytest.mark.parametrize("delay", [0.0, 0.02, 0.04])
 def test_identified_values_land_near_the_truth_within_20_s(lag, delay):
-    fol = fly_for(20.0, FollowerConfig(), lag, delay)
+    fol = fly_for(20.0, FollowerConfig(identify=True), lag, delay)
     tau, tau_thrust, d, identified = fol.inner_loop
     assert fol.adaptation.last.confident  # (identified stays False where 0.1 s / 20 ms is right)
     assert identified or (lag, delay) == (0.1, 0.02)
@@ -46,7 +46,7 @@ def test_identified_values_land_near_the_truth_within_20_s(lag, delay):
 
 
 def test_identification_with_drag():
-    fol = fly_for(20.0, FollowerConfig(), 0.2, 0.02, drag=1.0)
+    fol = fly_for(20.0, FollowerConfig(identify=True), 0.2, 0.02, drag=1.0)
     tau, _, d, identified = fol.inner_loop
     assert identified and abs(tau - 0.2) <= 0.3 * 0.2 and abs(d - 0.02) <= 0.01 + 1e-9
 
@@ -61,7 +61,7 @@ def test_identify_off_keeps_the_configured_model():
 @pytest.mark.parametrize("lag, delay", [(0.1, 0.0), (0.1, 0.04), (0.2, 0.0), (0.2, 0.04)])
 def test_tracking_with_identification_is_as_good_as_the_right_fixed_model(lag, delay):
     start, wps = thesis_test2_waypoints()
-    on = fly(start, wps, FollowerConfig(),
+    on = fly(start, wps, FollowerConfig(identify=True),
              vehicle=LaggedPointMass(position=start, tau_direction=lag, delay=delay))
     right = fly(start, wps, FollowerConfig(identify=False, inner_loop_tau_s=lag,
                                            command_delay_s=delay),
