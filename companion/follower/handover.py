@@ -10,13 +10,23 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["HandoverBlend", "body_z"]
+from companion.follower.attitude import GRAVITY
+
+__all__ = ["HandoverBlend", "body_z", "command_effect"]
 
 
 def body_z(q) -> tuple[float, float, float]:
     """Third column of the rotation matrix (body FRD -> NED) of the unit quaternion (w, x, y, z)."""
     w, x, y, z = q
     return (2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
+
+
+def command_effect(q, thrust: float, hover: float):
+    """Eq. 3.38 with the hover estimate: the NED acceleration and vertical thrust that the
+    command ``(q, thrust)`` produces, ``((a_n, a_e, a_d), thrust * body_z[2])``."""
+    bx, by, bz = body_z(q)
+    a = thrust / hover * GRAVITY
+    return (-a * bx, -a * by, GRAVITY - a * bz), thrust * bz
 
 
 def _unit_quaternion(name: str, q) -> tuple[float, float, float, float]:
@@ -49,6 +59,11 @@ class HandoverBlend:
         self.blend_s = blend_s
         self.elapsed = None  # None until the first command
         self.done = False
+
+    @property
+    def started(self) -> bool:
+        """True once the first blended command has been computed."""
+        return self.elapsed is not None
 
     def hover_seed(self, velocity_ned, max_speed: float = 0.3) -> float | None:
         """The vertical part of the autopilot's thrust if the vehicle hovers (speed at most

@@ -29,11 +29,11 @@ import math
 from typing import NamedTuple
 
 from companion.config import FollowerConfig
-from companion.follower.attitude import GRAVITY, HoverThrustEstimator, acceleration_to_attitude
+from companion.follower.attitude import HoverThrustEstimator, acceleration_to_attitude
 from companion.follower.bspline import StreamingBSpline
 from companion.follower.drag import DragEstimator
 from companion.follower.estimator_feed import EstimatorFeed
-from companion.follower.handover import HandoverBlend, body_z
+from companion.follower.handover import HandoverBlend, command_effect
 from companion.follower.identification import InnerLoopAdaptation
 from companion.follower.inner_loop_model import InnerLoopModel
 from companion.follower.path_following import PathFollower
@@ -130,7 +130,6 @@ class Follower:
         self._t = 0.0
         self._hover_prior = min(max(float(hover_thrust), 0.05), 0.95)
         self._handover: HandoverBlend | None = None
-        self._handover_seed = False
         self.estimator = HoverThrustEstimator(
             self._hover_prior,
             initial_std=cfg.hover_initial_std,
@@ -211,7 +210,11 @@ class Follower:
         follower's over ``blend_s`` seconds of tick ``dt``. If the vehicle hovers at the next
         tick (speed <= 0.3 m/s), the hover estimate is seeded from ``thrust``'s vertical part."""
         self._handover = HandoverBlend(thrust, q_wxyz, blend_s)
-        self._handover_seed = True
+
+    @property
+    def handover_active(self) -> bool:
+        """True from ``begin_handover`` until a tick sends the follower's own command unblended."""
+        return self._handover is not None
 
     def reset(self, clear_path: bool = False, reset_hover: bool = False) -> None:
         """Restart the loop: integral, inner-loop model, target at the path start (or no path).
@@ -236,7 +239,6 @@ class Follower:
         # Issue 11 bug: seed the thrust channel with the estimate in use, not the configured one.
         self.model.reset((0.0, 0.0, 0.0, self.hover_thrust))
         self._handover = None
-        self._handover_seed = False
         self._h_slow = self.hover_thrust
         self._prev_target = None
         self.feed.reset()
@@ -261,8 +263,9 @@ class Follower:
         a_meas = None if accel_ned is None else _vec("accel_ned", accel_ned)
         if self.spline.num_waypoints == 0:
             self.spline.append(p)
-        if self._handover_seed:
-            self._seed_from_handover(v)
+        ho = self._handover
+        if ho is not None and not ho.started:  # a hovering vehicle's thrust is its hover
+            self._seed_hover_from(ho.hover_seed(v))
         ad = self.adaptation
         if ad is not None:
             self._t += dt
@@ -352,10 +355,7 @@ class Follower:
             if self._handover.done:
                 self._handover = None
             else:  # what the blended command does (eq. 3.38 with the estimate)
-                bx, by, bz = body_z(quat)
-                a = thrust / hover * GRAVITY
-                acc = (-a * bx, -a * by, GRAVITY - a * bz)
-                tv = thrust * bz
+                acc, tv = command_effect(quat, thrust, hover)
         model.push((acc[0], acc[1], acc[2], tv))
         if ad is not None:
             ad.command(self._t, acc)
@@ -390,10 +390,8 @@ class Follower:
         self.model.delay = delay
         self.law.set_lag((tau_d, tau_d, tau_t))
 
-    def _seed_from_handover(self, v) -> None:
-        """At the first tick after ``begin_handover``: a hovering vehicle's thrust is its hover."""
-        self._handover_seed = False
-        tv = self._handover.hover_seed(v) if self._handover is not None else None
+    def _seed_hover_from(self, tv: float | None) -> None:
+        """At the first tick of a hand-over: the hover thrust ``tv`` seen in hover, if any."""
         if tv is not None:
             self._hover_prior = min(max(tv, self.estimator.h_min), self.estimator.h_max)
             self.estimator.reset(self._hover_prior)

@@ -2,9 +2,9 @@
 
 * ``mission.py``   ``Mission``: the shared context and the phase sequence;
 * ``phases.py``    one small class per phase (``async run(mission) -> next state``);
-* ``tick.py``      ``ControlTick``: one setpoint per pose, then the declared observers;
+* ``tick.py``      ``ControlTick``: one setpoint per pose, then the declared observers; holds
+                   the autopilot's own command until external control is accepted;
 * ``observers.py`` tick observers: flight log, waypoint feed, planner/estimator/score feed;
-* ``blend.py``     ``HandoverBlend``: the first external setpoints continue the autopilot's;
 * ``envelope.py``  ``Envelope``: path, geofence and ceiling limits (failsafe kinds);
 * ``watchdog.py``  ``LinkWatchdog``: stale pose, lost heartbeat, the autopilot taking over;
 * ``survey.py``    ``Survey``: the map, the planner and the coverage (the map's one route in);

@@ -8,7 +8,7 @@ Pure: positions in, a breach or None out. Four limits, each a failsafe kind:
 * ``geofence``            outside the map bounds grown by ``geofence_margin_m``;
 * ``ceiling``             higher than the mission altitude plus ``ceiling_margin_m``.
 
-The path limits are armed (``arm()``) only once the hand-over blend is done and the follower
+The path limits are armed (``arm()``) only once the follower's hand-over blend is done and it
 has converged once; geofence and ceiling hold from the hand-over on.
 """
 

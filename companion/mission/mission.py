@@ -17,7 +17,6 @@ import math
 from companion.config import CompanionConfig
 from companion.logs.flightlog import FlightLog
 from companion.mavlink_io.errors import CommandError, LinkError
-from companion.mission.blend import HandoverBlend
 from companion.mission.envelope import Breach
 from companion.mission.observers import TickLog
 from companion.mission.phases import Connect, Handover, Land, SurveyFlight, Takeoff, VehicleNotOurs
@@ -51,8 +50,7 @@ class Mission:
         self.hover_parameter: float | None = None
         self.last_appended: tuple[float, float, float] | None = None
         self.waypoint_feed = None
-        self.tick = ControlTick(vehicle, blend=HandoverBlend(config.mission.handover_blend_s),
-                                converged_m=config.mission.envelope.converged_m,
+        self.tick = ControlTick(vehicle, converged_m=config.mission.envelope.converged_m,
                                 on_breach=self._on_breach, say_event=self._tick_event)
         self.tick.observers.append(TickLog(log, self._planner_state))
         self.watchdog = LinkWatchdog(self)

@@ -1,8 +1,9 @@
 """The mission's phases, one small class each (PX4 flight-task shape: ``async run(mission)``).
 
 ``Connect`` (autopilot, pose stream, ownership, hover parameter, the planner built and checked
-on the ground), ``Takeoff``, ``Handover`` (the hover thrust measured, setpoints streamed from
-the autopilot's own last command, external control, the blend and the envelope armed),
+on the ground), ``Takeoff``, ``Handover`` (the hover thrust measured, the autopilot's own last
+command streamed back to it, external control, then the follower's blend from that command
+and the envelope),
 ``SurveyFlight`` (transit to the start, then the survey until an end condition) and ``Land``.
 Each returns the next ``MissionState``. Link and autopilot problems raise ``LinkError`` /
 ``CommandError``; the mission turns them into the outcome.
@@ -135,9 +136,9 @@ class Handover:
         f.append_waypoint((float(p[0]), float(p[1]), -cfg.mission.altitude_m))
         last = v.last_attitude_target()
         if last is not None and v.pose.time_s - last.time_s <= 1.0:
-            m.tick.blend.start(last.q_wxyz, last.thrust)
+            m.tick.hold(last.q_wxyz, last.thrust)
         else:  # no recent command seen: continue from the attitude flown and the hover thrust
-            m.tick.blend.start(tuple(float(c) for c in v.pose.q_wxyz), hover)
+            m.tick.hold(tuple(float(c) for c in v.pose.q_wxyz), hover)
         m.tick.follower = f
         m.tick.start_streaming()
         t0 = v.pose.time_s  # the autopilot wants the stream before the switch (> 2 Hz)
@@ -145,14 +146,14 @@ class Handover:
             await v.next_pose(_pose_timeout(m))
         m.event("phase", "setpoints streaming; handing over to external control")
         await v.start_external_control()
-        m.tick.blend.release()
+        m.tick.release(cfg.mission.handover_blend_s)
         m.watchdog.expect_external = True
         m.tick.envelope = self._envelope(m)
         m.event("phase", v.flavour.mode_for("external"))  # e.g. "OFFBOARD" (scripts wait for it)
         # The hand-over ends when the blend does: hover in place until the follower's command
         # is sent as it is (a survey started meanwhile would be flown with a diluted command).
         deadline = v.pose.time_s + cfg.mission.handover_blend_s + 1.0
-        while not m.tick.blend.done and v.pose.time_s < deadline and not m.stopping():
+        while not m.tick.handover_done and v.pose.time_s < deadline and not m.stopping():
             await v.next_pose(_pose_timeout(m))
         return MissionState.SURVEY
 

@@ -1,10 +1,14 @@
 """The control tick: one setpoint per pose, then the declared observers (SPEC §9).
 
 ``ControlTick.run()`` is the pose -> setpoint path: for each pose the follower computes the
-command, the hand-over blend mixes in the autopilot's own last command, the envelope is
-checked, the setpoint is sent, and only then the observers run (logging, waypoint feed,
-planner/estimator feed, coverage score). Nothing here waits: the planner and the map source
-live in the survey's worker thread, and observers must be cheap.
+command, the setpoint is sent, the envelope is checked, and only then the observers run
+(logging, waypoint feed, planner/estimator feed, coverage score). Nothing here waits: the
+planner and the map source live in the survey's worker thread, and observers must be cheap.
+
+The hand-over (issue 11 item 2): ``hold(q, thrust)`` sends the autopilot's own last command
+instead of the follower's until ``release(blend_s)`` (external control accepted); then the
+follower restarts and blends from that command to its own (``Follower.begin_handover``, inside
+the follower so its estimators see the thrust actually sent).
 """
 
 from __future__ import annotations
@@ -16,7 +20,6 @@ from typing import Any, Callable, Protocol
 from companion.follower import Follower, FollowerCommand
 from companion.mavlink_io.errors import LinkError
 from companion.mavlink_io.setpoint import SetpointError
-from companion.mission.blend import HandoverBlend
 from companion.mission.envelope import Breach, Envelope
 
 __all__ = ["ControlTick", "TickObserver", "TickRecord"]
@@ -49,16 +52,17 @@ class ControlTick:
 
     ``follower`` is set by the mission once the hover thrust is known; ``streaming`` makes
     poses answered with setpoints; ``envelope`` (set at the hand-over) is checked each
-    streamed tick and ``on_breach(breach)`` called once; ``say_event(kind, message)`` records
+    streamed tick, its path limits armed once the hand-over is done and the follower has
+    converged, and ``on_breach(breach)`` called once; ``say_event(kind, message)`` records
     events. ``observers`` is the declared list of ``TickObserver``.
     """
 
-    def __init__(self, vehicle, *, blend: HandoverBlend, converged_m: float,
+    def __init__(self, vehicle, *, converged_m: float,
                  on_breach: Callable[[Breach], None],
                  say_event: Callable[[str, str], None]) -> None:
         self.vehicle = vehicle
         self.follower: Follower | None = None
-        self.blend = blend
+        self.held: tuple[tuple[float, float, float, float], float] | None = None
         self.envelope: Envelope | None = None
         self.converged_m = float(converged_m)
         self.observers: list[TickObserver] = []
@@ -76,6 +80,27 @@ class ControlTick:
 
     def stop_streaming(self) -> None:
         self.streaming = False
+
+    def hold(self, q_wxyz, thrust: float) -> None:
+        """Send ``(q_wxyz, thrust)`` (the autopilot's own command) instead of the follower's
+        until ``release``: the autopilot does not follow our setpoints yet."""
+        self.held = (tuple(float(c) for c in q_wxyz), float(thrust))
+
+    def release(self, blend_s: float) -> None:
+        """External control is accepted: the follower restarts (what it computed while its
+        commands were not flown is dropped) and blends from the held command to its own over
+        ``blend_s`` vehicle seconds."""
+        held, self.held = self.held, None
+        f = self.follower
+        if held is not None and f is not None:
+            f.reset()
+            f.begin_handover(held[1], held[0], blend_s)
+
+    @property
+    def handover_done(self) -> bool:
+        """True once the follower's own command is sent unblended (nothing held)."""
+        f = self.follower
+        return self.held is None and (f is None or not f.handover_active)
 
     def on_pose(self, pose) -> None:
         """Answer one pose (synchronous and cheap)."""
@@ -97,7 +122,9 @@ class ControlTick:
             dt = 0.0
         p = pose.position_ned
         cmd = follower.tick(dt, p, pose.velocity_ned)
-        q, thrust = self.blend.apply(t, cmd.quaternion, cmd.thrust)
+        q, thrust = cmd.quaternion, cmd.thrust
+        if self.held is not None:
+            q, thrust = self.held
         try:
             v.send_attitude_target(q, thrust, t)
         except SetpointError as exc:  # the guard refused: hover level instead
@@ -109,7 +136,7 @@ class ControlTick:
         latency_us = (sent_wall - pose.received_monotonic_s) * 1e6
         env = self.envelope
         if env is not None and not self._breached:
-            if not env.path_armed and self.blend.done and cmd.position_error <= self.converged_m:
+            if not env.path_armed and self.handover_done and cmd.position_error <= self.converged_m:
                 env.arm()
             breach = env.check(p, cmd.target_position)
             if breach is not None:

@@ -23,7 +23,6 @@ from companion.mavlink_io.pose import Pose
 from companion.mavlink_io.setpoint import SetpointLimits, check_attitude_setpoint
 from companion.follower import Follower
 from companion.mission import ControlTick
-from companion.mission.blend import HandoverBlend
 from companion.mission.observers import TickLog
 
 CONFIG = CompanionConfig()
@@ -68,7 +67,7 @@ pose_step = st.tuples(
 
 def _tick(vehicle, log) -> ControlTick:
     """The mission's control tick, streaming, holding (0, 0, -1), with the log observer."""
-    tick = ControlTick(vehicle, blend=HandoverBlend(0.0), converged_m=0.3,
+    tick = ControlTick(vehicle, converged_m=0.3,
                        on_breach=lambda b: None,
                        say_event=lambda kind, msg: vehicle.events.append(msg))
     tick.follower = Follower(CONFIG.follower, mass_kg=1.0, hover_thrust=0.49)

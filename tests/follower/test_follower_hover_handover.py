@@ -147,3 +147,28 @@ def test_seed_hover_thrust_and_reset_keep_it():
     for bad in (math.nan, 0.0, 1.0, "x"):
         with pytest.raises(ValueError, match="hover thrust seed"):
             fol.seed_hover_thrust(bad)
+
+
+def test_handover_active_from_begin_until_the_first_unblended_command():
+    fol = Follower(FollowerConfig(), hover_thrust=0.49)
+    fol.append_waypoint((0.0, 0.0, -1.0))
+    assert not fol.handover_active
+    fol.begin_handover(0.49, LEVEL, blend_s=0.1)
+    assert fol.handover_active
+    for k in range(5):  # elapsed 0, 0.02, ..., 0.08 s: still blending
+        fol.tick(0.0 if k == 0 else DT, (0.0, 0.0, -1.0), (0.0, 0.0, 0.0))
+        assert fol.handover_active
+    fol.tick(DT, (0.0, 0.0, -1.0), (0.0, 0.0, 0.0))  # 0.1 s: the follower's own command
+    assert not fol.handover_active
+    fol.begin_handover(0.49, LEVEL, blend_s=1.0)
+    fol.reset()  # a reset (failsafe, survey start) ends a hand-over
+    assert not fol.handover_active
+
+
+def test_handover_blend_takes_the_shorter_arc_for_a_sign_flipped_quaternion():
+    tilted = (math.cos(0.1), math.sin(0.1), 0.0, 0.0)  # 0.2 rad roll
+    hb = HandoverBlend(0.5, LEVEL, 1.0)
+    hb.apply(0.0, tuple(-c for c in tilted), 0.5)
+    q, _ = hb.apply(0.5, tuple(-c for c in tilted), 0.5)
+    assert q[0] > 0.99  # half-way to 0.2 rad roll, not through a full turn
+    assert 2.0 * math.atan2(q[1], q[0]) == pytest.approx(0.1, abs=1e-3)

@@ -143,7 +143,11 @@ async def test_the_mission_hands_over_from_the_autopilots_own_command(fast_link,
             assert list(m.q) == pytest.approx(fake.q_roll, abs=1e-6)
         rolls = [2.0 * math.atan2(m.q[1], m.q[0]) for m in after[:60]]
         assert rolls[0] == pytest.approx(0.1, abs=0.01)  # the blend starts where PX4 was
-        assert all(b <= a + 1e-3 for a, b in zip(rolls, rolls[1:]))  # and leaves it gradually
+        # ... and leaves it gradually. The blend is inside the follower, whose inner-loop model
+        # sees the blended roll and corrects the drift it predicts (the fake vehicle does not
+        # fly it): a level undershoot of ~2 mrad, dropped by the reset at the survey start.
+        assert all(b <= a + 2e-3 for a, b in zip(rolls, rolls[1:]))
+        assert min(rolls) > -0.005
         assert abs(rolls[-1]) < 0.05
         assert outcome.landed and outcome.disarmed
     finally:

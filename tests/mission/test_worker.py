@@ -14,7 +14,6 @@ from companion.follower import Follower
 from companion.logs.flightlog import FlightLog
 from companion.mavlink_io.pose import Pose
 from companion.mission import ControlTick, FixedWaypoints
-from companion.mission.blend import HandoverBlend
 from companion.mission.observers import TickLog, WaypointFeed
 from companion.mission.worker import SurveyWorker
 
@@ -82,7 +81,7 @@ def test_a_slow_planner_never_delays_a_setpoint(tmp_path):
     worker = SurveyWorker(source, depth=2)
     worker.start()
     vehicle = PoseVehicle(n=100)  # 2 s of poses
-    tick = ControlTick(vehicle, blend=HandoverBlend(0.0), converged_m=0.3,
+    tick = ControlTick(vehicle, converged_m=0.3,
                        on_breach=lambda b: None, say_event=lambda k, m: None)
     follower = Follower(CONFIG.follower, mass_kg=1.0, hover_thrust=0.49)
     follower.append_waypoint((0.0, 0.0, -1.0))
