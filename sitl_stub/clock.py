@@ -10,6 +10,14 @@ Falling behind by more than ``max_lag_s`` re-bases the clock instead of bursting
 Lockstep (``Lockstep``): after a pose is published while an offboard stream is alive, the
 simulation waits, at most ``timeout_s`` of wall time, for the next setpoint before advancing;
 the speed factor still caps the pace (``--speed inf --lockstep``: as fast as the client answers).
+
+A slow tick (issue 13): when a wait times out in OFFBOARD, the server paces the simulation at
+real time (``SimClock.real_time(True, t)``, at most ``speed``) until setpoints come back. The
+offboard-loss timer (COM_OF_LOSS_T, simulation time) then counts wall time, the clock of the
+lockstep release: a client that stalls for 0.5 s of wall time at 50x loses 0.5 s of vehicle time
+(what a real vehicle would), not 25 s, and no failsafe; one that stays silent for COM_OF_LOSS_T
+of wall time still gets it. ``real_time_spells`` and ``real_time_s`` (vehicle seconds flown so)
+count the stalls.
 """
 
 from __future__ import annotations
@@ -37,6 +45,11 @@ class SimClock:
         self._wall0 = now()
         self._sim0 = 0.0
         self._last_yield = self._wall0
+        self._full_speed = speed
+        self._slowed = False
+        self._slow_since = self._slow_from_real = 0.0
+        self.real_time_spells = 0
+        self.real_time_s = 0.0
 
     def rebase(self, sim_t: float) -> None:
         """Make ``sim_t`` correspond to now (after a pause such as a lockstep wait)."""
@@ -58,6 +71,23 @@ class SimClock:
             self._last_yield = now
             return 0.0
         return None
+
+    def real_time(self, on: bool, sim_t: float) -> None:
+        """Pace at real time (``on``; never faster than ``speed``) or at ``speed`` again, from
+        ``sim_t``; cheap when nothing changes (called at every event)."""
+        if on == self._slowed:
+            if on:
+                self.real_time_s = self._slow_from_real + (sim_t - self._slow_since)
+            return
+        self._slowed = on
+        if on:
+            self.real_time_spells += 1
+            self._slow_since, self._slow_from_real = sim_t, self.real_time_s
+            self.speed = min(self._full_speed, 1.0)
+        else:
+            self.speed = self._full_speed
+        self.unlimited = math.isinf(self.speed)
+        self.rebase(sim_t)
 
     def mark_yielded(self) -> None:
         """The loop yielded for another reason (e.g. a lockstep wait)."""
@@ -82,6 +112,12 @@ class Lockstep:
         self.timeouts = 0
         self.stale = 0
         self.wait_time_s = 0.0
+
+    def counters(self) -> dict:
+        """``lockstep_waits``, ``lockstep_timeouts`` (waits released by the wall clock) and
+        ``lockstep_stale`` (setpoints answering an older pose)."""
+        return {"lockstep_waits": self.waits, "lockstep_timeouts": self.timeouts,
+                "lockstep_stale": self.stale}
 
     def published(self, stamp_ms: int) -> None:
         """A pose stamped ``stamp_ms`` (its ``time_boot_ms``) went out."""

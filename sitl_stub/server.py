@@ -15,9 +15,9 @@ came from.  One task runs the simulation: it steps the physics up to the next ev
 message due, a 100 Hz log row), publishes, and sleeps as the clock says; datagrams are handled
 between events.  In lockstep, each published pose (LOCAL_POSITION_NED or ODOMETRY: what a
 companion ticks on) waits (at most ``lockstep_timeout_s`` of wall time) for the next setpoint
-while a setpoint stream is alive; a timeout releases lockstep until the next setpoint.  Outgoing
-frames are bundled into datagrams of up to ~1.4 kB (as PX4's UDP link does), flushed at the end
-of every event.  The shared ``mavwire`` codec frames, checks, signs and packs.
+while a setpoint stream is alive; a timeout releases lockstep until the next setpoint and, in
+OFFBOARD, paces the simulation at real time meanwhile (see ``clock``).  Outgoing frames are bundled
+into datagrams of up to ~1.4 kB (as PX4's UDP link does), flushed at the end of every event.
 """
 
 from __future__ import annotations
@@ -203,8 +203,7 @@ class StubServer:
         c["tx_errors"] = self.tx_errors
         c["pose_ticks"] = self.pose_ticks
         if self.lockstep is not None:
-            ls = self.lockstep
-            c.update(lockstep_waits=ls.waits, lockstep_timeouts=ls.timeouts, lockstep_stale=ls.stale)
+            c.update(self.lockstep.counters(), lockstep_real_time_s=round(self.clock.real_time_s, 3))
         c.update({f"sent_{k}": v for k, v in self.streams.sent.items()})
         return c
 
@@ -389,6 +388,7 @@ class StubServer:
                     clock.mark_yielded()
                     if not ok:
                         self._lockstep_engaged = False
+            clock.real_time(lockstep is not None and not self._lockstep_engaged and ap.mode == "OFFBOARD", t)
             d = clock.delay(t)      # --speed stays an upper bound in lockstep too
             if d is not None:
                 now = time.monotonic()

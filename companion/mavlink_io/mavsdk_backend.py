@@ -11,6 +11,9 @@ quaternion), and the pose (LOCAL_POSITION_NED and ATTITUDE_QUATERNION as deliver
 MAVSDK's ``position_velocity_ned`` has no timestamp). MAVSDK's errors become the same
 ``CommandError`` (with the MAVSDK result name in ``backend_result``).
 
+Pose latency starts at the kernel receive stamp of the LOCAL_POSITION_NED datagram (``PoseArrivals``)
+and ends when ``Offboard.set_attitude`` returns (before MAVSDK's thread hands the frame to the socket).
+
 The link itself is our ``MavlinkTransport`` bridged into MAVSDK over ``raw://`` (see
 ``mavsdk_bridge.py``): same URLs, frame observers (.tlog), drop counters, signing.
 
@@ -43,8 +46,8 @@ from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
 from companion.mavlink_io.urls import MavlinkUrl
 from companion.mavlink_io.streams import _TARGET_HISTORY, PoseStreams
 from companion.mavlink_io.vehicle import signing_from_config
-from companion.mavlink_io.mavsdk_support import (_RESULT_TO_MAV, follow_pose, follow_state,
-                                                  route_mavsdk_logs)
+from companion.mavlink_io.mavsdk_support import (_RESULT_TO_MAV, LINK_READ_IDS, PoseArrivals,
+                                                  follow_pose, follow_state, route_mavsdk_logs)
 
 __all__ = ["MavsdkVehicle", "route_mavsdk_logs"]
 
@@ -84,6 +87,8 @@ class MavsdkVehicle(PoseStreams):
         self._core = mavsdk.Mavsdk(mavsdk.Configuration.create_manual(
             config.system_id, config.component_id, True))
         self._bridge = RawBridge(self._core, transport, self._loop)
+        transport.codec.wanted = LINK_READ_IDS
+        self._pose_rx = PoseArrivals()
         transport.set_message_handler(self._on_link_message)
         self._system: Any = None
         self._action = self._offboard = None
@@ -131,6 +136,9 @@ class MavsdkVehicle(PoseStreams):
         # Link health (the autopilot's HEARTBEAT as decoded by our codec) and the autopilot's
         # own ATTITUDE_TARGET (for the hover thrust and the hand-over).
         mid = msg.get_msgId()
+        if mid == 32:  # LOCAL_POSITION_NED: keep its socket arrival for the pose MAVSDK delivers
+            self._pose_rx.arrived(msg.get_srcSystem(), msg.time_boot_ms,
+                                  self.transport.rx_monotonic_s)
         if self._link_choice is None:
             src = (msg.get_srcSystem(), msg.get_srcComponent())
             if mid == 0 and self._discovery.heartbeat(src, msg, time.monotonic()) is not None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import collections
 import logging
 import math
 import json
@@ -10,7 +11,11 @@ import time
 from types import SimpleNamespace
 from typing import Any
 
-__all__ = ["route_mavsdk_logs", "follow_state", "follow_pose"]
+__all__ = ["route_mavsdk_logs", "follow_state", "follow_pose", "PoseArrivals", "LINK_READ_IDS"]
+
+#: Ids our codec decodes for the MAVSDK backend: HEARTBEAT, ATTITUDE_TARGET and the pose ids
+#: discovery counts; every other frame reaches MAVSDK as raw bytes only (codec fast path).
+LINK_READ_IDS = frozenset({0, 83, 31, 32, 331})
 
 #: MAVSDK ActionResult / OffboardResult / MavlinkDirectResult name -> MAV_RESULT (None: no ack).
 _RESULT_TO_MAV = {"COMMAND_DENIED": 2, "COMMAND_DENIED_LANDED_STATE_UNKNOWN": 2,
@@ -89,6 +94,27 @@ async def follow_pose(vehicle, name: str) -> None:
         except (ValueError, KeyError, TypeError):
             vehicle._count("bad_json")
             continue
-        pose = vehicle._assembler.local_position(msg, time.monotonic())
+        arrived = vehicle._pose_rx.take(m.system_id, msg.time_boot_ms)
+        pose = vehicle._assembler.local_position(
+            msg, time.monotonic() if arrived is None else arrived)
         if pose is not None:
             vehicle._publish(pose)
+
+
+class PoseArrivals:
+    """Socket arrival times of LOCAL_POSITION_NED frames, by (system id, ``time_boot_ms``),
+    until MAVSDK delivers the same message (the oldest are forgotten past ``keep``)."""
+
+    def __init__(self, keep: int = 64) -> None:
+        self._keep = keep
+        self._at: collections.OrderedDict[tuple[int, int], float] = collections.OrderedDict()
+
+    def arrived(self, system_id: int, time_boot_ms: int, monotonic_s: float) -> None:
+        """The frame stamped ``time_boot_ms`` reached the socket at ``monotonic_s``."""
+        self._at[(system_id, time_boot_ms)] = monotonic_s
+        if len(self._at) > self._keep:
+            self._at.popitem(last=False)
+
+    def take(self, system_id: int, time_boot_ms: int) -> float | None:
+        """The arrival of that frame (forgotten afterwards), or None if unseen."""
+        return self._at.pop((system_id, time_boot_ms), None)

@@ -36,7 +36,8 @@ class Pose:
     velocity_ned : (3,) local NED velocity (m/s).
     q_wxyz : (4,) unit Hamilton quaternion, body FRD -> NED, [w, x, y, z].
     attitude_time_s : vehicle time of the attitude sample (s).
-    received_monotonic_s : host ``time.monotonic()`` when the tick arrived (link health only).
+    received_monotonic_s : host ``time.monotonic()`` at which the tick's datagram reached the
+        socket (kernel receive stamp where the backend has one); link health and latency only.
     """
 
     time_s: float

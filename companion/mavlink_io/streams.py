@@ -54,6 +54,9 @@ class PoseStreams:
 
     flavour: Any  # AutopilotFlavour
     attitude_targets: collections.deque
+    # when the latest pose was handed to the streams (its datagram may have waited in the
+    # socket; ``Pose.received_monotonic_s`` is the arrival, for latency figures)
+    _pose_read_monotonic_s: float | None = None
 
     @property
     def control_role(self) -> str:
@@ -94,6 +97,7 @@ class PoseStreams:
 
     def _publish(self, pose: Pose) -> None:
         self.pose = pose
+        self._pose_read_monotonic_s = time.monotonic()
         for sub in self._subs:
             if len(sub.items) == sub.items.maxlen:
                 self.dropped["pose_overrun"] += 1
@@ -111,8 +115,9 @@ class PoseStreams:
         return math.inf if t is None else time.monotonic() - t
 
     def pose_age(self) -> float:
-        """Wall seconds since the last accepted pose (inf if none yet)."""
-        return math.inf if self.pose is None else time.monotonic() - self.pose.received_monotonic_s
+        """Wall seconds since the last accepted pose was read (inf if none yet)."""
+        t = self._pose_read_monotonic_s
+        return math.inf if t is None else time.monotonic() - t
 
     def link_problem(self) -> str | None:
         """None while the link is healthy, else what is wrong: no/late HEARTBEAT beyond

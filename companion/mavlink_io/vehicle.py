@@ -9,7 +9,14 @@ and ATTITUDE_QUATERNION (or ODOMETRY) at ``pose_rate_hz`` and EXTENDED_SYS_STATE
 HOME_POSITION at ``status_rate_hz`` with MAV_CMD_SET_MESSAGE_INTERVAL.
 
 Pose (see ``pose.py`` for assembly and validity): ``async for pose in vehicle.poses()``;
-``vehicle.pose`` is the latest one. Vehicle time (``Pose.time_s``) comes from the autopilot's
+``vehicle.pose`` is the latest one. Its ``received_monotonic_s`` is the kernel's receive stamp
+of the datagram that carried the position (``mavwire.rxtime``), so latency figures start at
+the socket, not at the read.
+
+Decoding: only the ids the vehicle reads (``READ_IDS``: pose, heartbeat, acks, parameters,
+status, ATTITUDE_TARGET) are decoded; the codec's fast path checks every other frame (CRC,
+signature) and counts it in ``rx_unread`` without building a Python object (the ``.tlog``
+still gets it). ``add_message_listener(listener, ids)`` widens the set. Vehicle time (``Pose.time_s``) comes from the autopilot's
 ``time_boot_ms``/``time_usec``; the wall clock (``time.monotonic``) is only used for link
 health (``heartbeat_age()``, ``pose_age()``) and command timeouts.
 
@@ -42,7 +49,7 @@ from companion.mavlink_io.streams import _TARGET_HISTORY, PoseStreams
 from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
 from companion.mavlink_io.urls import MavlinkUrl
 
-__all__ = ["Vehicle", "signing_from_config", "LANDED_STATES"]
+__all__ = ["Vehicle", "signing_from_config", "LANDED_STATES", "READ_IDS"]
 
 log = logging.getLogger(__name__)
 NAN = float("nan")
@@ -53,6 +60,9 @@ _ARMED_FLAG = 128
 _HEARTBEAT, _STATUSTEXT, _COMMAND_ACK, _LPN, _ATT_Q = 0, 253, 77, 32, 31
 _ODOMETRY, _EXT_SYS_STATE, _HOME_POSITION, _GPI, _PARAM_VALUE = 331, 245, 242, 33, 22
 _ATTITUDE_TARGET = 83
+#: Message ids the vehicle decodes (everything else takes the codec's fast path).
+READ_IDS = frozenset({_HEARTBEAT, _STATUSTEXT, _COMMAND_ACK, _LPN, _ATT_Q, _ODOMETRY,
+                      _EXT_SYS_STATE, _HOME_POSITION, _GPI, _PARAM_VALUE, _ATTITUDE_TARGET})
 
 
 def signing_from_config(config: LinkConfig) -> SigningConfig | None:
@@ -107,6 +117,7 @@ class Vehicle(PoseStreams):
             self.config.command_timeout_s, self.config.command_retries,
             self.config.command_in_progress_timeout_s)
         self._param_client = ParamClient(self.dialect, self._send, self._target, self.config)
+        transport.codec.wanted = READ_IDS
         transport.set_message_handler(self._on_message)
         self._heartbeat_task = asyncio.get_running_loop().create_task(self._heartbeat_loop())
 
@@ -134,8 +145,15 @@ class Vehicle(PoseStreams):
         """``observer(direction, wall_time_s, frame)`` for every frame in and out (.tlog)."""
         self.transport.add_frame_observer(observer)
 
-    def add_message_listener(self, listener: Callable[[Any], None]) -> None:
-        """``listener(msg)`` for every accepted message from the autopilot (pymavlink obj)."""
+    def add_message_listener(self, listener: Callable[[Any], None],
+                             ids: frozenset[int] | None = None) -> None:
+        """``listener(msg)`` for every accepted message from the autopilot (pymavlink obj)
+        whose id is decoded: ``READ_IDS`` plus ``ids`` (``None``: decode every id)."""
+        codec = self.transport.codec
+        if ids is None:
+            codec.wanted = None
+        elif codec.wanted is not None:
+            codec.wanted = codec.wanted | frozenset(ids)
         self._listeners.append(listener)
 
     def _send(self, msg: Any) -> bool:
@@ -212,7 +230,7 @@ class Vehicle(PoseStreams):
             self.dropped["other_system"] += 1
             return
         if mid == _LPN or mid == _ODOMETRY:
-            now = time.monotonic()
+            now = self.transport.rx_monotonic_s  # the datagram's kernel receive stamp
             pose = (self._assembler.local_position(msg, now) if mid == _LPN
                     else self._assembler.odometry(msg, now))
             if pose is not None:
@@ -264,7 +282,8 @@ class Vehicle(PoseStreams):
     def stats(self) -> dict[str, Any]:
         """Counters for logs and reports."""
         codec = self.transport.codec
-        return {"rx_frames": codec.rx_frames, "tx_frames": codec.tx_frames,
+        return {"rx_frames": codec.rx_frames, "rx_unread": codec.rx_unread,
+                "tx_frames": codec.tx_frames,
                 "poses": self._assembler.accepted, "commands_sent": self._commands.sent,
                 "commands_retransmitted": self._commands.retransmitted,
                 "link": dict(self.transport.counters), "dropped": self.drop_counts()}
