@@ -31,6 +31,7 @@ BENCHMARKS = (
     ("e2e", "testkit.bench.e2e", "the thesis's flight tests through the SITL stub"),
     ("faults", "testkit.bench.faults", "link faults, spoofing and failsafes"),
     ("hostile", "testkit.bench.hostile", "hostile-input corpus: tried, refused cleanly, worst time to refuse"),
+    ("latency", "testkit.bench.latency", "setpoint gaps, CPU per tick, real-time factor, RSS; slow maps, a slow CPU"),
 )
 
 

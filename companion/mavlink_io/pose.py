@@ -19,12 +19,31 @@ from __future__ import annotations
 
 import collections
 import math
+import struct
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Pose", "PoseAssembler"]
+__all__ = ["Pose", "PoseAssembler", "frame_source"]
+
+# Wire order of the payload's first fields (MAVLink 2 trims trailing zero bytes: padded back)
+_LPN = struct.Struct("<I6f")       # LOCAL_POSITION_NED: time_boot_ms, x, y, z, vx, vy, vz
+_ATT_Q = struct.Struct("<I4f")     # ATTITUDE_QUATERNION: time_boot_ms, q1..q4 (w, x, y, z)
+
+
+def frame_source(frame: bytes) -> tuple[int, tuple[int, int]]:
+    """(message id, (system id, component id)) of a MAVLink 2 or 1 frame."""
+    if frame[0] == 0xFD:
+        return frame[7] | (frame[8] << 8) | (frame[9] << 16), (frame[5], frame[6])
+    return frame[5], (frame[3], frame[4])
+
+
+def _payload(frame: bytes, size: int) -> bytes:
+    """The first ``size`` payload bytes of a checked MAVLink 1 or 2 frame, zero-padded."""
+    start = 10 if frame[0] == 0xFD else 6
+    body = frame[start:start + frame[1]]
+    return body if len(body) >= size else body + bytes(size - len(body))
 
 
 @dataclass(frozen=True)
@@ -53,7 +72,8 @@ def _finite(*values: float) -> bool:
 
 
 def _unit_quaternion(w: float, x: float, y: float, z: float) -> np.ndarray | None:
-    if not _finite(w, x, y, z):
+    isfinite = math.isfinite
+    if not (isfinite(w) and isfinite(x) and isfinite(y) and isfinite(z)):
         return None
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if not 0.95 <= n <= 1.05:
@@ -89,11 +109,24 @@ class PoseAssembler:
 
     def attitude(self, msg: Any) -> None:
         """Take an ATTITUDE_QUATERNION (q1..q4 = w, x, y, z)."""
-        q = _unit_quaternion(msg.q1, msg.q2, msg.q3, msg.q4)
+        self._attitude(msg.time_boot_ms, msg.q1, msg.q2, msg.q3, msg.q4)
+
+    def attitude_frame(self, frame: bytes) -> None:
+        """Take an ATTITUDE_QUATERNION from its checked raw frame (no pymavlink object)."""
+        self._attitude(*_ATT_Q.unpack_from(_payload(frame, _ATT_Q.size)))
+
+    def local_position_frame(self, frame: bytes, now_monotonic: float) -> Pose | None:
+        """Take a LOCAL_POSITION_NED from its checked raw frame; the new Pose or None."""
+        if self.source != "local_position":
+            return None
+        return self._local_position(*_LPN.unpack_from(_payload(frame, _LPN.size)), now_monotonic)
+
+    def _attitude(self, time_ms: int, w: float, x: float, y: float, z: float) -> None:
+        q = _unit_quaternion(w, x, y, z)
         if q is None:
             self.dropped["invalid_attitude"] += 1
             return
-        t = msg.time_boot_ms / 1000.0
+        t = time_ms / 1000.0
         if t < self._q_time:
             self.dropped["attitude_out_of_order"] += 1
             return
@@ -115,18 +148,25 @@ class PoseAssembler:
         """Take a LOCAL_POSITION_NED; return the new Pose or None if refused."""
         if self.source != "local_position":
             return None
-        if not _finite(msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz):
+        return self._local_position(msg.time_boot_ms, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz,
+                                    now_monotonic)
+
+    def _local_position(self, time_ms: int, x: float, y: float, z: float, vx: float, vy: float,
+                        vz: float, now_monotonic: float) -> Pose | None:
+        isfinite = math.isfinite
+        if not (isfinite(x) and isfinite(y) and isfinite(z) and isfinite(vx) and isfinite(vy)
+                and isfinite(vz)):
             self.dropped["invalid_position"] += 1
             return None
         if self._q is None:
             self.dropped["no_attitude"] += 1
             return None
-        if not self._stamp_ok(msg.time_boot_ms):
+        if not self._stamp_ok(time_ms):
             return None
-        self._last_time_ms = msg.time_boot_ms
+        self._last_time_ms = time_ms
         self.accepted += 1
-        return Pose(msg.time_boot_ms / 1000.0, np.array((msg.x, msg.y, msg.z)),
-                    np.array((msg.vx, msg.vy, msg.vz)), self._q, self._q_time, now_monotonic)
+        return Pose(time_ms / 1000.0, np.array((x, y, z)), np.array((vx, vy, vz)), self._q,
+                    self._q_time, now_monotonic)
 
     def odometry(self, msg: Any, now_monotonic: float) -> Pose | None:
         """Take an ODOMETRY (time_usec); return the new Pose or None if refused."""

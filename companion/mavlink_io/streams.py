@@ -1,4 +1,5 @@
-"""What both backends share: pose fan-out to async streams, state waits, link-health ages.
+"""What both backends share: pose fan-out to async streams, state waits, link-health ages,
+the signing key named by the link config.
 
 A class using ``PoseStreams`` sets ``self._subs = []``, ``self._state_changed =
 asyncio.Event()``, ``self._closed``, ``self.pose``, ``self.last_heartbeat_monotonic`` and
@@ -19,10 +20,22 @@ from typing import Any, AsyncIterator, Callable, NamedTuple
 from companion.mavlink_io.errors import LinkError
 from companion.mavlink_io.pose import Pose
 from companion.mavlink_io.setpoint import SetpointLimits
+from companion.mavlink_io.signing import SigningConfig, load_key_env, load_key_file
 
-__all__ = ["PoseStreams", "AttitudeTarget"]
+__all__ = ["PoseStreams", "AttitudeTarget", "signing_from_config"]
 
 _TARGET_HISTORY = 64  # ATTITUDE_TARGETs kept: several seconds at PX4's 10 Hz or more
+
+
+def signing_from_config(config: Any) -> SigningConfig | None:
+    """The SigningConfig described by ``config`` (key file or env variable), or None."""
+    if config.signing_key_file:
+        key = load_key_file(config.signing_key_file)
+    elif config.signing_key_env:
+        key = load_key_env(config.signing_key_env)
+    else:
+        return None
+    return SigningConfig(key=key, link_id=config.signing_link_id)
 
 
 class AttitudeTarget(NamedTuple):

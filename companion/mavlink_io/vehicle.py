@@ -9,16 +9,17 @@ and ATTITUDE_QUATERNION (or ODOMETRY) at ``pose_rate_hz`` and EXTENDED_SYS_STATE
 HOME_POSITION at ``status_rate_hz`` with MAV_CMD_SET_MESSAGE_INTERVAL.
 
 Pose (see ``pose.py`` for assembly and validity): ``async for pose in vehicle.poses()``;
-``vehicle.pose`` is the latest one. Its ``received_monotonic_s`` is the kernel's receive stamp
-of the datagram that carried the position (``mavwire.rxtime``), so latency figures start at
-the socket, not at the read.
+``vehicle.pose`` is the latest one. Vehicle time (``Pose.time_s``) comes from the autopilot's
+``time_boot_ms``/``time_usec``; ``Pose.received_monotonic_s`` is the kernel receive stamp of
+its datagram (``mavwire.rxtime``: latency starts at the socket); the wall clock is otherwise
+only used for link health (``heartbeat_age()``, ``pose_age()``) and command timeouts.
 
-Decoding: only the ids the vehicle reads (``READ_IDS``: pose, heartbeat, acks, parameters,
-status, ATTITUDE_TARGET) are decoded; the codec's fast path checks every other frame (CRC,
-signature) and counts it in ``rx_unread`` without building a Python object (the ``.tlog``
-still gets it). ``add_message_listener(listener, ids)`` widens the set. Vehicle time (``Pose.time_s``) comes from the autopilot's
-``time_boot_ms``/``time_usec``; the wall clock (``time.monotonic``) is only used for link
-health (``heartbeat_age()``, ``pose_age()``) and command timeouts.
+Decoding: only ``READ_IDS`` are decoded; every other frame takes the codec's fast path
+(checked, counted in ``rx_unread``, no Python object; the ``.tlog`` still gets it). With
+``pose_source="local_position"`` LOCAL_POSITION_NED and ATTITUDE_QUATERNION take it too and
+are read from their checked frames with one ``struct`` unpack each; a listener of other ids
+(``add_message_listener(listener, ids)``) gets them decoded. Unsigned setpoints are packed
+straight from their values (``mavwire.packing``), signed ones by the codec.
 
 Commands (``arm``, ``disarm``, ``set_mode``, ``takeoff``, ``land``, ``hold``,
 ``command_long``) are awaitables that return on MAV_RESULT_ACCEPTED and raise ``CommandError``
@@ -41,13 +42,14 @@ from companion.mavlink_io.commands import CommandSender
 from companion.mavlink_io.errors import LinkError
 from companion.mavlink_io.discovery import Discovery
 from companion.mavlink_io.params import ParamClient
-from companion.mavlink_io.pose import Pose, PoseAssembler
+from companion.mavlink_io.pose import Pose, PoseAssembler, frame_source
 from companion.mavlink_io.autopilots import AutopilotFlavour, flavour_named
 from companion.mavlink_io.setpoint import SetpointLimits, check_attitude_setpoint
-from companion.mavlink_io.signing import SigningConfig, load_key_env, load_key_file
-from companion.mavlink_io.streams import _TARGET_HISTORY, PoseStreams
+from companion.mavlink_io.signing import SigningConfig
+from companion.mavlink_io.streams import _TARGET_HISTORY, PoseStreams, signing_from_config
 from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
 from companion.mavlink_io.urls import MavlinkUrl
+from mavwire.packing import FrameWriter
 
 __all__ = ["Vehicle", "signing_from_config", "LANDED_STATES", "READ_IDS"]
 
@@ -57,23 +59,12 @@ LANDED_STATES = {0: "UNDEFINED", 1: "ON_GROUND", 2: "IN_AIR", 3: "TAKEOFF", 4: "
 _MAV_AUTOPILOT_INVALID, _MAV_TYPE_GCS, _MAV_TYPE_ONBOARD_CONTROLLER = 8, 6, 18
 _ARMED_FLAG = 128
 # message ids (common.xml)
-_HEARTBEAT, _STATUSTEXT, _COMMAND_ACK, _LPN, _ATT_Q = 0, 253, 77, 32, 31
+_HEARTBEAT, _STATUSTEXT, _COMMAND_ACK, _LPN, _ATT_Q, _ATTITUDE_TARGET = 0, 253, 77, 32, 31, 83
 _ODOMETRY, _EXT_SYS_STATE, _HOME_POSITION, _GPI, _PARAM_VALUE = 331, 245, 242, 33, 22
-_ATTITUDE_TARGET = 83
-#: Message ids the vehicle decodes (everything else takes the codec's fast path).
-READ_IDS = frozenset({_HEARTBEAT, _STATUSTEXT, _COMMAND_ACK, _LPN, _ATT_Q, _ODOMETRY,
-                      _EXT_SYS_STATE, _HOME_POSITION, _GPI, _PARAM_VALUE, _ATTITUDE_TARGET})
-
-
-def signing_from_config(config: LinkConfig) -> SigningConfig | None:
-    """The SigningConfig described by ``config`` (key file or env variable), or None."""
-    if config.signing_key_file:
-        key = load_key_file(config.signing_key_file)
-    elif config.signing_key_env:
-        key = load_key_env(config.signing_key_env)
-    else:
-        return None
-    return SigningConfig(key=key, link_id=config.signing_link_id)
+_RAW_POSE_IDS = frozenset({_LPN, _ATT_Q})
+#: Message ids the vehicle reads (everything else takes the codec's fast path).
+READ_IDS = frozenset({_HEARTBEAT, _STATUSTEXT, _COMMAND_ACK, _EXT_SYS_STATE, _HOME_POSITION,
+                      _GPI, _PARAM_VALUE, _ATTITUDE_TARGET, _ODOMETRY}) | _RAW_POSE_IDS
 
 
 class Vehicle(PoseStreams):
@@ -113,12 +104,16 @@ class Vehicle(PoseStreams):
         self._t0 = time.monotonic()
         self._closed = False
         self._commands = CommandSender(
-            self.dialect, self._send, self._target, lambda: self.last_statustext,
+            self.dialect, transport.send, self._target, lambda: self.last_statustext,
             self.config.command_timeout_s, self.config.command_retries,
             self.config.command_in_progress_timeout_s)
-        self._param_client = ParamClient(self.dialect, self._send, self._target, self.config)
-        transport.codec.wanted = READ_IDS
+        self._param_client = ParamClient(self.dialect, transport.send, self._target, self.config)
+        self._raw_pose = self.config.pose_source == "local_position"
+        transport.codec.wanted = READ_IDS - _RAW_POSE_IDS if self._raw_pose else READ_IDS
         transport.set_message_handler(self._on_message)
+        transport.add_frame_observer(self._on_frame)
+        self._writer = FrameWriter(transport.codec.mav) if transport.codec.signing is None else None
+        self._sat = self.dialect.MAVLink_set_attitude_target_message
         self._heartbeat_task = asyncio.get_running_loop().create_task(self._heartbeat_loop())
 
     @classmethod
@@ -150,14 +145,12 @@ class Vehicle(PoseStreams):
         """``listener(msg)`` for every accepted message from the autopilot (pymavlink obj)
         whose id is decoded: ``READ_IDS`` plus ``ids`` (``None``: decode every id)."""
         codec = self.transport.codec
-        if ids is None:
-            codec.wanted = None
-        elif codec.wanted is not None:
-            codec.wanted = codec.wanted | frozenset(ids)
+        wanted = None if ids is None or codec.wanted is None else codec.wanted | frozenset(ids)
+        if wanted is None or wanted & _RAW_POSE_IDS:
+            self._raw_pose = False   # the pose ids are decoded again: _on_message takes them
+            wanted = None if wanted is None else wanted | _RAW_POSE_IDS
+        codec.wanted = wanted
         self._listeners.append(listener)
-
-    def _send(self, msg: Any) -> bool:
-        return self.transport.send(msg)
 
     def _target(self) -> tuple[int, int]:
         if self.autopilot is None:
@@ -215,9 +208,21 @@ class Vehicle(PoseStreams):
         await self.command_long(511, (msg_id, interval_us), f"SET_MESSAGE_INTERVAL {msg_id}")
 
     # ------------------------------------------------------------------ receiving
-    def _on_message(self, msg: Any) -> None:
-        mid = msg.get_msgId()  # not msg.id: STATUSTEXT has a field named "id"
-        src = (msg.get_srcSystem(), msg.get_srcComponent())
+    def _on_frame(self, direction: str, _wall_s: float, frame: bytes) -> None:
+        """LOCAL_POSITION_NED / ATTITUDE_QUATERNION from their checked, undecoded frames."""
+        if direction != "rx" or not self._raw_pose:
+            return
+        mid, src = frame_source(frame)
+        if (mid == _LPN or mid == _ATT_Q) and self._from_autopilot(mid, src, None):
+            if mid == _ATT_Q:
+                self._assembler.attitude_frame(frame)
+                return
+            pose = self._assembler.local_position_frame(frame, self.transport.rx_monotonic_s)
+            if pose is not None:
+                self._publish(pose)
+
+    def _from_autopilot(self, mid: int, src: tuple[int, int], msg: Any) -> bool:
+        """Discovery while the autopilot is unknown; True for what the autopilot sent."""
         if self.autopilot is None:
             if mid == _HEARTBEAT:
                 self._discover(msg, src)
@@ -225,9 +230,15 @@ class Vehicle(PoseStreams):
                 self._discovery.pose(src)
         if self.autopilot is None:
             self.dropped["before_discovery"] += 1
-            return
+            return False
         if src != self.autopilot:
             self.dropped["other_system"] += 1
+            return False
+        return True
+
+    def _on_message(self, msg: Any) -> None:
+        mid = msg.get_msgId()  # not msg.id: STATUSTEXT has a field named "id"
+        if not self._from_autopilot(mid, (msg.get_srcSystem(), msg.get_srcComponent()), msg):
             return
         if mid == _LPN or mid == _ODOMETRY:
             now = self.transport.rx_monotonic_s  # the datagram's kernel receive stamp
@@ -321,13 +332,10 @@ class Vehicle(PoseStreams):
         await self.command_long(21, (0.0, 0.0, 0.0, NAN, NAN, NAN, NAN), "land")
 
     async def takeoff(self, altitude_m: float) -> None:
-        """MAV_CMD_NAV_TAKEOFF (22) to ``altitude_m`` above home.
-
-        PX4 reads param7 as AMSL altitude: with a known home altitude (HOME_POSITION or
-        GLOBAL_POSITION_INT) we send home + altitude; otherwise we set the flavour's take-off
-        altitude parameter (PX4: MIS_TAKEOFF_ALT) and send NaN (the autopilot then climbs
-        that far above home).
-        """
+        """MAV_CMD_NAV_TAKEOFF (22) to ``altitude_m`` above home. PX4 reads param7 as AMSL:
+        with a known home altitude (HOME_POSITION or GLOBAL_POSITION_INT) we send home +
+        altitude, else set the flavour's take-off altitude parameter (PX4: MIS_TAKEOFF_ALT)
+        and send NaN (the autopilot then climbs that far above home)."""
         if not (isinstance(altitude_m, (int, float)) and math.isfinite(altitude_m)
                 and 0.0 < altitude_m <= 1000.0):
             raise ValueError(f"takeoff altitude {altitude_m!r} m must be in (0, 1000]")
@@ -362,10 +370,12 @@ class Vehicle(PoseStreams):
         t = time.monotonic() - self._t0 if time_s is None else time_s
         if not math.isfinite(t) or t < 0:
             raise ValueError(f"setpoint time {time_s!r} s must be finite and >= 0")
-        msg = self.dialect.MAVLink_set_attitude_target_message(
-            int(t * 1000.0) & 0xFFFFFFFF, self.autopilot[0], self.autopilot[1], 7,
-            q, 0.0, 0.0, 0.0, thrust)
-        return self.transport.send(msg)
+        ms, (sys_id, comp_id), tr = int(t * 1000.0) & 0xFFFFFFFF, self.autopilot, self.transport
+        if self._writer is None or tr.closed or tr.peer is None:  # signed: the codec signs
+            return tr.send(self._sat(ms, sys_id, comp_id, 7, q, 0.0, 0.0, 0.0, thrust))
+        tr.codec.tx_frames += 1
+        return tr.send_frame(self._writer.frame(self._sat, ms, q[0], q[1], q[2], q[3], 0.0, 0.0,
+                                                0.0, thrust, sys_id, comp_id, 7))
 
     # ------------------------------------------------------------------ closing
     async def close(self) -> None:

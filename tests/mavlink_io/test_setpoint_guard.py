@@ -28,8 +28,17 @@ class WireTap:
     def set_message_handler(self, handler) -> None:
         pass
 
+    closed, peer = False, ("tap", 0)
+
+    def add_frame_observer(self, observer) -> None:
+        pass
+
     def send(self, msg) -> bool:
         self.frames.append(self.codec.encode(msg))
+        return True
+
+    def send_frame(self, frame: bytes) -> bool:  # the vehicle's fast packer writes here
+        self.frames.append(frame)
         return True
 
     def close(self) -> None:

@@ -1,0 +1,115 @@
+"""The pieces of `companion bench latency`: CPU limits, /proc sampling, .tlog replay, goals."""
+
+from __future__ import annotations
+
+import math
+import struct
+import subprocess
+import sys
+import time
+
+import pytest
+from pymavlink.dialects.v20 import common as M
+
+from testkit.bench.latency import (CpuLimit, ProcSampler, _cpu_s, decode_us_per_pose, goal_lines,
+                                   tlog_frames)
+from companion.mavlink_io.vehicle import READ_IDS
+
+_BUSY = [sys.executable, "-c", "while True: pass"]
+
+
+def _state(pid: int) -> str:
+    text = open(f"/proc/{pid}/stat").read()
+    return text[text.rindex(")") + 2]
+
+
+def test_cgroup_v2_is_used_when_writable(tmp_path):
+    (tmp_path / "cgroup.controllers").write_text("cpuset cpu io memory\n")
+    proc = subprocess.Popen(["sleep", "5"])
+    try:
+        limit = CpuLimit(proc.pid, 0.1, cgroup_root=tmp_path)
+        group = tmp_path / f"bench-latency-{proc.pid}"
+        assert limit.method.startswith("cgroup v2")
+        assert (group / "cpu.max").read_text() == "10000 100000"
+        assert (group / "cgroup.procs").read_text() == str(proc.pid)
+        assert (tmp_path / "cgroup.subtree_control").read_text() == "+cpu"
+        limit.stop()
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def test_without_cgroup_v2_a_duty_cycle_limits_the_cpu_and_leaves_it_running(tmp_path):
+    proc = subprocess.Popen(_BUSY)
+    try:
+        limit = CpuLimit(proc.pid, 0.2, cgroup_root=tmp_path)  # no cgroup.controllers there
+        assert limit.method.startswith("SIGSTOP/SIGCONT")
+        c0, t0 = _cpu_s(f"/proc/{proc.pid}/stat"), time.monotonic()
+        time.sleep(1.5)
+        used = _cpu_s(f"/proc/{proc.pid}/stat") - c0
+        wall = time.monotonic() - t0
+        limit.stop()
+        assert used <= 0.2 * wall + 0.15            # never more than its share (+ tick slack)
+        time.sleep(0.05)
+        assert _state(proc.pid) != "T"              # continued, not left stopped
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def test_bad_fraction_is_refused():
+    from companion.errors import InputError
+    with pytest.raises(InputError, match="cpu-fraction"):
+        CpuLimit(1, 0.0)
+
+
+def test_sampler_reads_cpu_and_rss_of_a_child():
+    proc = subprocess.Popen(_BUSY)
+    try:
+        sampler = ProcSampler(proc.pid, period_s=0.01)
+        time.sleep(0.5)
+        rows = sampler.stop()
+    finally:
+        proc.kill()
+        proc.wait()
+    assert rows.shape[1] == 4 and len(rows) >= 5
+    assert (rows[:, 3] > 1e6).all()                 # a Python process holds megabytes
+    assert rows[-1, 1] >= rows[0, 1] and rows[-1, 2] >= rows[0, 2]
+    assert rows[-1, 1] > 0.0                        # a busy loop used some CPU
+
+
+def test_tlog_replay_keeps_autopilot_frames_and_counts_per_pose(tmp_path):
+    ap, comp = M.MAVLink(None, 1, 1), M.MAVLink(None, 1, 191)
+    msgs = []
+    for i in range(10):
+        msgs.append(M.MAVLink_attitude_quaternion_message(i * 20, 1, 0, 0, 0, 0, 0, 0).pack(ap))
+        msgs.append(M.MAVLink_local_position_ned_message(i * 20, 0, 0, -1, 0, 0, 0).pack(ap))
+        msgs.append(M.MAVLink_sys_status_message(0, 0, 0, 500, 12000, -1, 80, 0, 0, 0, 0, 0, 0).pack(ap))
+        msgs.append(M.MAVLink_set_attitude_target_message(i * 20, 1, 1, 7, [1, 0, 0, 0], 0, 0, 0, 0.5)
+                    .pack(comp))
+    path = tmp_path / "flight.tlog"
+    path.write_bytes(b"".join(struct.pack(">Q", 1_000_000 + i) + m for i, m in enumerate(msgs)))
+    frames = tlog_frames(path)
+    assert len(frames) == 30 and all(f[6] == 1 for f in frames)
+    for wanted in (None, READ_IDS):
+        us = decode_us_per_pose(frames, wanted, repeat=1)
+        assert math.isfinite(us) and us > 0.0
+    assert math.isnan(decode_us_per_pose(frames[:1], None))   # no pose in it
+
+
+def _row(case, backend, **kw):
+    return {"case": case, "backend": backend, **kw}
+
+
+def test_goal_lines_name_the_worst_row_and_say_met_or_missed():
+    rows = [_row("thesis", "pymavlink", gap_p99_9=1.0, gap_max=2.0, cpu_tick_us=80.0, rtf=120.0, rss_drift=0.02),
+            _row("thesis", "mavsdk", gap_p99_9=1.2, gap_max=4.0, cpu_tick_us=200.0, rtf=90.0, rss_drift=-0.15),
+            _row("cpu0.1", "pymavlink", gap_p99_9=2.5, gap_max=2.9, cpu_tick_us=500.0, rtf=1.0, rss_drift=0.0)]
+    lines = goal_lines(rows)
+    text = "\n".join(lines)
+    assert "p99.9, pose periods: 2.5 " in text and "[cpu0.1/pymavlink]" in lines[0] and "MISSED" in lines[0]
+    assert "max, pose periods: 4 " in lines[1] and "MISSED" in lines[1]
+    assert "pymavlink, us: 80 " in lines[2] and lines[2].endswith("[thesis/pymavlink]") and "met" in lines[2]
+    assert "MAVSDK / pymavlink: 2.5 " in lines[3] and "MISSED" in lines[3]
+    assert "thesis scenario: 90 " in lines[4] and "MISSED" in lines[4]
+    assert "0.15" in lines[5] and "[thesis/mavsdk]" in lines[5] and "MISSED" in lines[5]
