@@ -15,9 +15,9 @@ Cases: ``thesis`` (the default scenario, lockstep, a long survey), ``mixture1000
 1000-component random map) and ``grid5000`` (a 5000 x 5000 grid): maps the planner is genuinely
 slow on; ``cpu`` (the default scenario at real time, no lockstep, with the companion limited to
 ``--cpu-fraction`` of a core: cgroup v2 ``cpu.max`` when writable, else a SIGSTOP/SIGCONT duty
-cycle on its pid; the table says which). Before the flights, the decode CPU per pose of the
-codec with and without the vehicle's fast path (``READ_IDS``) is measured on the rx frames of
-the first flight's ``flight.tlog``.
+cycle on its pid; the table says which). After the first flight, the decode + pose assembly CPU
+per pose with every frame decoded and with the vehicle's fast path is measured on the autopilot
+frames of its ``flight.tlog``.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from companion.errors import InputError
+from companion.mavlink_io.pose import PoseAssembler, frame_source
 from companion.mavlink_io.vehicle import READ_IDS
 from companion.scenario import builtin_path
 from mavwire.codec import MavlinkCodec
@@ -47,7 +48,8 @@ CASES = ("thesis", "mixture1000", "grid5000", "cpu")
 GOALS = {"gap_p99_9": 1.5, "gap_max": 3.0, "cpu_tick_us": 100.0, "mavsdk_ratio": 2.0, "rtf": 100.0,
          "rss_drift": 0.10}
 _TCK = os.sysconf("SC_CLK_TCK")
-_LPN = 32
+_LPN, _ATT_Q = 32, 31
+_POSE_IDS = frozenset({_LPN, _ATT_Q})
 
 
 # ---------------------------------------------------------------------------------- measuring
@@ -167,17 +169,35 @@ def tlog_frames(path: Path, skip_component: int = 191) -> list[bytes]:
     return out
 
 
-def decode_us_per_pose(frames: list[bytes], wanted: frozenset[int] | None, repeat: int = 3) -> float:
-    """CPU µs the codec spends on the frames of one pose (frames / LOCAL_POSITION_NED count)."""
-    poses = sum(1 for f in frames if f[0] == 0xFD and f[7] | (f[8] << 8) | (f[9] << 16) == _LPN)
+def receive_us_per_pose(frames: list[bytes], fast: bool, repeat: int = 3) -> float:
+    """CPU µs per pose of the receive path over ``frames`` (best of ``repeat``): the codec and
+    the pose assembly. ``fast=False``: every frame decoded by pymavlink, the pose assembled from
+    the message objects (before issue 13); ``True``: the vehicle's path (``READ_IDS`` minus the
+    pose ids decoded, the pose ids read from their checked frames)."""
+    poses = sum(1 for f in frames if frame_source(f)[0] == _LPN)
     if not poses:
         return math.nan
     best = math.inf
     for _ in range(repeat):
-        codec = MavlinkCodec(200, 191, wanted=wanted)
+        codec = MavlinkCodec(200, 191, wanted=READ_IDS - _POSE_IDS if fast else None)
+        asm = PoseAssembler()
         t0 = time.process_time_ns()
         for f in frames:
-            codec.feed(f)
+            items = codec.feed(f)
+            if fast:
+                for raw in codec.unread:
+                    mid = frame_source(raw)[0]
+                    if mid == _ATT_Q:
+                        asm.attitude_frame(raw)
+                    elif mid == _LPN:
+                        asm.local_position_frame(raw, 0.0)
+            else:
+                for msg, _ in items:
+                    mid = msg.get_msgId()
+                    if mid == _ATT_Q:
+                        asm.attitude(msg)
+                    elif mid == _LPN:
+                        asm.local_position(msg, 0.0)
         best = min(best, time.process_time_ns() - t0)
     return best / 1000.0 / poses
 
@@ -357,9 +377,10 @@ def main(args: argparse.Namespace) -> int:
             tlog = Path(rows[-1]["log_dir"]) / "flight.tlog"
             if len(rows) == 1 and tlog.is_file():
                 frames = tlog_frames(tlog)
-                full, fast = decode_us_per_pose(frames, None), decode_us_per_pose(frames, READ_IDS)
-                print(f"decode CPU per pose ({len(frames)} autopilot frames of {rows[0]['case']}): "
-                      f"all decoded {full:.1f} us, fast path {fast:.1f} us ({full / fast:.1f}x less)", flush=True)
+                full, fast = receive_us_per_pose(frames, False), receive_us_per_pose(frames, True)
+                print(f"decode + pose assembly CPU per pose ({len(frames)} autopilot frames of "
+                      f"{rows[0]['case']}): all decoded {full:.1f} us, vehicle's fast path {fast:.1f} us "
+                      f"({full / fast:.1f}x less)", flush=True)
     print_table(rows)
     (out / "latency.json").write_text(json.dumps(rows, indent=1))
     lines = goal_lines(rows)

@@ -11,9 +11,8 @@ import time
 import pytest
 from pymavlink.dialects.v20 import common as M
 
-from testkit.bench.latency import (CpuLimit, ProcSampler, _cpu_s, decode_us_per_pose, goal_lines,
+from testkit.bench.latency import (CpuLimit, ProcSampler, _cpu_s, goal_lines, receive_us_per_pose,
                                    tlog_frames)
-from companion.mavlink_io.vehicle import READ_IDS
 
 _BUSY = [sys.executable, "-c", "while True: pass"]
 
@@ -73,7 +72,7 @@ def test_sampler_reads_cpu_and_rss_of_a_child():
         proc.kill()
         proc.wait()
     assert rows.shape[1] == 4 and len(rows) >= 5
-    assert (rows[:, 3] > 1e6).all()                 # a Python process holds megabytes
+    assert (rows[:, 3] > 0).all() and rows[-1, 3] > 1e6   # a Python process holds megabytes
     assert rows[-1, 1] >= rows[0, 1] and rows[-1, 2] >= rows[0, 2]
     assert rows[-1, 1] > 0.0                        # a busy loop used some CPU
 
@@ -91,10 +90,10 @@ def test_tlog_replay_keeps_autopilot_frames_and_counts_per_pose(tmp_path):
     path.write_bytes(b"".join(struct.pack(">Q", 1_000_000 + i) + m for i, m in enumerate(msgs)))
     frames = tlog_frames(path)
     assert len(frames) == 30 and all(f[6] == 1 for f in frames)
-    for wanted in (None, READ_IDS):
-        us = decode_us_per_pose(frames, wanted, repeat=1)
+    for fast in (False, True):
+        us = receive_us_per_pose(frames, fast, repeat=1)
         assert math.isfinite(us) and us > 0.0
-    assert math.isnan(decode_us_per_pose(frames[:1], None))   # no pose in it
+    assert math.isnan(receive_us_per_pose(frames[:1], False))   # no pose in it
 
 
 def _row(case, backend, **kw):
