@@ -60,10 +60,8 @@ def _cpu_s(stat_path: str) -> float:
 
 
 def _rss_bytes(pid: int) -> float:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return float(line.split()[1]) * 1024.0
-    return math.nan
+    rss = [ln for ln in Path(f"/proc/{pid}/status").read_text().splitlines() if ln.startswith("VmRSS:")]
+    return float(rss[0].split()[1]) * 1024.0 if rss else math.nan
 
 
 class ProcSampler:
@@ -283,7 +281,9 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> 
     if ticks_path.is_file():
         with np.load(ticks_path) as z:
             surv = (z["surveying"] > 0.5) & (z["streaming"] > 0.5) & (z["sent_wall_s"] > 0)
-            sent = z["sent_wall_s"][surv]
+            sent, t_surv = z["sent_wall_s"][surv], z["t"][surv]
+        if t_surv.size > 1 and period:   # the survey alone (the stream's start excluded)
+            row["survey_gap_max"] = float(np.diff(t_surv).max() / period)
         if sent.size > 1 and len(rows) > 1:
             a, b, n = float(sent[0]), float(sent[-1]), sent.size - 1
             row["cpu_tick_us"] = (_interp(rows, 1, b) - _interp(rows, 1, a)) / n * 1e6
@@ -299,7 +299,7 @@ def _f(v, spec: str, unit: str = "") -> str:
 
 
 def print_table(rows: list[dict]) -> None:
-    head = (f"{'case':<12}{'backend':<10}{'exit':>5}{'gap p50':>8}{'p99':>6}{'p99.9':>7}{'max':>6}"
+    head = (f"{'case':<12}{'backend':<10}{'exit':>5}{'gap p50':>8}{'p99':>6}{'p99.9':>7}{'max':>6}{'srv max':>8}"
             f"{'wall p99.9':>11}{'CPU/tick':>10}{'loop/tick':>10}{'RTF':>7}{'RSS10%':>8}{'RSS90%':>8}"
             f"{'drift':>7}  limit")
     print(head)
@@ -310,6 +310,7 @@ def print_table(rows: list[dict]) -> None:
         r["rss_drift"] = drift
         print(f"{r['case']:<12}{r['backend']:<10}{r.get('exit', 'n/a'):>5}{_f(r.get('gap_p50'), '.2f'):>8}"
               f"{_f(r.get('gap_p99'), '.2f'):>6}{_f(r.get('gap_p99_9'), '.2f'):>7}{_f(r.get('gap_max'), '.1f'):>6}"
+              f"{_f(r.get('survey_gap_max'), '.1f'):>8}"
               f"{_f(r.get('wall_gap_p99_9_ms'), '.1f', ' ms'):>11}{_f(r.get('cpu_tick_us'), '.0f', ' us'):>10}"
               f"{_f(r.get('cpu_main_us'), '.0f', ' us'):>10}{_f(r.get('rtf'), '.0f', 'x'):>7}"
               f"{_f(rss10 and rss10 / 2**20, '.0f', 'M'):>8}{_f(rss90 and rss90 / 2**20, '.0f', 'M'):>8}"
@@ -333,6 +334,8 @@ def goal_lines(rows: list[dict]) -> list[str]:
     out.append(line("setpoint gap p99.9, pose periods", v, GOALS["gap_p99_9"], r))
     v, r = worst("gap_max")
     out.append(line("setpoint gap max, pose periods", v, GOALS["gap_max"], r))
+    v, r = worst("survey_gap_max")
+    out.append(line("setpoint gap max over the survey, pose periods", v, GOALS["gap_max"], r))
     pym = lambda r: r["backend"] == "pymavlink" and r["case"] == "thesis"
     v, r = worst("cpu_tick_us", only=pym)
     out.append(line("CPU per survey tick, pymavlink, us", v, GOALS["cpu_tick_us"], r))

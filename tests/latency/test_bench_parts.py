@@ -101,14 +101,15 @@ def _row(case, backend, **kw):
 
 
 def test_goal_lines_name_the_worst_row_and_say_met_or_missed():
-    rows = [_row("thesis", "pymavlink", gap_p99_9=1.0, gap_max=2.0, cpu_tick_us=80.0, rtf=120.0, rss_drift=0.02),
-            _row("thesis", "mavsdk", gap_p99_9=1.2, gap_max=4.0, cpu_tick_us=200.0, rtf=90.0, rss_drift=-0.15),
+    rows = [_row("thesis", "pymavlink", gap_p99_9=1.0, gap_max=2.0, survey_gap_max=1.0, cpu_tick_us=80.0, rtf=120.0, rss_drift=0.02),
+            _row("thesis", "mavsdk", gap_p99_9=1.2, gap_max=4.0, survey_gap_max=1.5, cpu_tick_us=200.0, rtf=90.0, rss_drift=-0.15),
             _row("cpu0.1", "pymavlink", gap_p99_9=2.5, gap_max=2.9, cpu_tick_us=500.0, rtf=1.0, rss_drift=0.0)]
     lines = goal_lines(rows)
     text = "\n".join(lines)
     assert "p99.9, pose periods: 2.5 " in text and "[cpu0.1/pymavlink]" in lines[0] and "MISSED" in lines[0]
     assert "max, pose periods: 4 " in lines[1] and "MISSED" in lines[1]
-    assert "pymavlink, us: 80 " in lines[2] and lines[2].endswith("[thesis/pymavlink]") and "met" in lines[2]
-    assert "MAVSDK / pymavlink: 2.5 " in lines[3] and "MISSED" in lines[3]
-    assert "thesis scenario: 90 " in lines[4] and "MISSED" in lines[4]
-    assert "0.15" in lines[5] and "[thesis/mavsdk]" in lines[5] and "MISSED" in lines[5]
+    assert "over the survey, pose periods: 1.5 " in lines[2] and "met" in lines[2]
+    assert "pymavlink, us: 80 " in lines[3] and lines[3].endswith("[thesis/pymavlink]") and "met" in lines[3]
+    assert "MAVSDK / pymavlink: 2.5 " in lines[4] and "MISSED" in lines[4]
+    assert "thesis scenario: 90 " in lines[5] and "MISSED" in lines[5]
+    assert "0.15" in lines[6] and "[thesis/mavsdk]" in lines[6] and "MISSED" in lines[6]
