@@ -1,4 +1,5 @@
-"""What both backends share: pose fan-out to async streams, state waits, link-health ages.
+"""What both backends share: pose fan-out to async streams, state waits, link-health ages,
+the signing key named by the link config.
 
 A class using ``PoseStreams`` sets ``self._subs = []``, ``self._state_changed =
 asyncio.Event()``, ``self._closed``, ``self.pose``, ``self.last_heartbeat_monotonic`` and
@@ -19,10 +20,22 @@ from typing import Any, AsyncIterator, Callable, NamedTuple
 from companion.mavlink_io.errors import LinkError
 from companion.mavlink_io.pose import Pose
 from companion.mavlink_io.setpoint import SetpointLimits
+from companion.mavlink_io.signing import SigningConfig, load_key_env, load_key_file
 
-__all__ = ["PoseStreams", "AttitudeTarget"]
+__all__ = ["PoseStreams", "AttitudeTarget", "signing_from_config"]
 
 _TARGET_HISTORY = 64  # ATTITUDE_TARGETs kept: several seconds at PX4's 10 Hz or more
+
+
+def signing_from_config(config: Any) -> SigningConfig | None:
+    """The SigningConfig described by ``config`` (key file or env variable), or None."""
+    if config.signing_key_file:
+        key = load_key_file(config.signing_key_file)
+    elif config.signing_key_env:
+        key = load_key_env(config.signing_key_env)
+    else:
+        return None
+    return SigningConfig(key=key, link_id=config.signing_link_id)
 
 
 class AttitudeTarget(NamedTuple):
@@ -54,6 +67,9 @@ class PoseStreams:
 
     flavour: Any  # AutopilotFlavour
     attitude_targets: collections.deque
+    # when the latest pose was handed to the streams (its datagram may have waited in the
+    # socket; ``Pose.received_monotonic_s`` is the arrival, for latency figures)
+    _pose_read_monotonic_s: float | None = None
 
     @property
     def control_role(self) -> str:
@@ -94,6 +110,7 @@ class PoseStreams:
 
     def _publish(self, pose: Pose) -> None:
         self.pose = pose
+        self._pose_read_monotonic_s = time.monotonic()
         for sub in self._subs:
             if len(sub.items) == sub.items.maxlen:
                 self.dropped["pose_overrun"] += 1
@@ -111,8 +128,9 @@ class PoseStreams:
         return math.inf if t is None else time.monotonic() - t
 
     def pose_age(self) -> float:
-        """Wall seconds since the last accepted pose (inf if none yet)."""
-        return math.inf if self.pose is None else time.monotonic() - self.pose.received_monotonic_s
+        """Wall seconds since the last accepted pose was read (inf if none yet)."""
+        t = self._pose_read_monotonic_s
+        return math.inf if t is None else time.monotonic() - t
 
     def link_problem(self) -> str | None:
         """None while the link is healthy, else what is wrong: no/late HEARTBEAT beyond
