@@ -12,8 +12,11 @@ Matched PX4 behaviour (commander.cpp / navigator):
   on disarm the mode returns to the last user mode that allows arming (not Land/Takeoff);
 - OFFBOARD (and arming in it) only with an offboard signal: like PX4's ``offboardCheck``, one
   setpoint received within the last COM_OF_LOSS_T suffices; offboard loss after COM_OF_LOSS_T
-  without one: failsafe Hold, then Land after COM_FAIL_ACT_T;
+  without one: failsafe Hold, then after COM_FAIL_ACT_T the COM_OBL_RC_ACT action (Return,
+  Land, or disarm; the stick modes fall back to Land);
+- AUTO.MISSION and AUTO.RTL fly the navigator's targets (see ``navigator.py``);
 - NAV_TAKEOFF -> AUTO.TAKEOFF to MIS_TAKEOFF_ALT (param7 AMSL if given), then AUTO.LOITER;
+  a takeoff altitude below MIS_TAKEOFF_ALT is raised to it with a warning (takeoff.cpp);
   NAV_LAND -> AUTO.LAND at MPC_LAND_SPEED; POSCTL/ALTCTL hold position (no sticks).
 """
 
@@ -24,6 +27,8 @@ from dataclasses import dataclass
 
 from mavwire.px4_modes import encode_px4_mode, px4_custom_mode
 from sitl_stub.config import AutopilotParams
+from sitl_stub.navigator import Navigator
+from sitl_stub.params import PX4_PARAMS
 
 __all__ = ["Mode", "MODES_BY_CUSTOM", "Autopilot", "AttitudeSetpoint", "PositionSetpoint",
            "MAV_RESULT", "LANDED_STATE"]
@@ -40,9 +45,11 @@ class Mode:
     TAKEOFF = "AUTO.TAKEOFF"
     LOITER = "AUTO.LOITER"
     LAND = "AUTO.LAND"
+    MISSION = "AUTO.MISSION"
+    RTL = "AUTO.RTL"
     #: the modes the stub flies, (main, sub) from the shared PX4 tables
     CUSTOM = {name: encode_px4_mode(name) for name in (ALTCTL, POSCTL, OFFBOARD, TAKEOFF, LOITER,
-                                                       LAND)}
+                                                       LAND, MISSION, RTL)}
     custom_mode = staticmethod(px4_custom_mode)    # HEARTBEAT word: (main << 16) | (sub << 24)
 
 
@@ -101,6 +108,12 @@ class Autopilot:
         self.land_speed = params.land_speed
         self.loss_s = params.offboard_loss_s          # COM_OF_LOSS_T (PARAM_SET-able)
         self.disarm_land_s = params.disarm_land_s     # COM_DISARM_LAND (PARAM_SET-able)
+        self.nav = Navigator({n: d for n, (_, d) in PX4_PARAMS.items()})
+        self.nav_landing = False                      # AUTO.MISSION / AUTO.RTL descending
+
+    def use_params(self, values: dict) -> None:
+        """Read navigator and failsafe parameters from the live table ``values``."""
+        self.nav.params = values
 
     # -- offboard stream ----------------------------------------------------------------------
     def offboard_signal(self, now: float) -> bool:
@@ -161,6 +174,10 @@ class Autopilot:
         """Switch to a PX4 mode by name; OFFBOARD needs a live setpoint stream."""
         if name == Mode.OFFBOARD and not self.offboard_signal(now):
             return self._deny("Switching to Offboard denied: no setpoint stream")
+        if name == Mode.MISSION and not self.nav.items:
+            return self._deny("Mission rejected: no valid mission available")
+        if name == Mode.RTL and self.landed:
+            return self._deny("Return denied: vehicle landed")
         self._enter(name, state)
         self.failsafe = False
         if name not in (Mode.LAND, Mode.TAKEOFF):
@@ -171,13 +188,27 @@ class Autopilot:
         """MAV_CMD_NAV_TAKEOFF: param7 is AMSL altitude (NaN: MIS_TAKEOFF_ALT above home)."""
         if math.isfinite(alt_amsl):
             rel = alt_amsl - self.p.home_alt_m
-            if rel < 0.5:
-                return self._deny("Takeoff denied: target altitude below home")
+            if rel < self.takeoff_alt_param:   # PX4 takeoff.cpp: raised to MIS_TAKEOFF_ALT
+                self._say(4, f"Using minimum takeoff altitude: {self.takeoff_alt_param:.2f} m")
+                rel = self.takeoff_alt_param
             self.takeoff_alt_ned = -rel
         else:
             self.takeoff_alt_ned = -self.takeoff_alt_param
         self._enter(Mode.TAKEOFF, state)
         self.failsafe = False
+        return MAV_RESULT["ACCEPTED"]
+
+    def reposition(self, target_ned, yaw: float, now: float, state) -> int:
+        """MAV_CMD_DO_REPOSITION: Hold at a new position (None entries: keep the current)."""
+        if not self.armed or self.landed:
+            return self._deny("Reposition denied: vehicle not flying")
+        pos = state[0]
+        self._enter(Mode.LOITER, state)
+        self.failsafe = False
+        self.mode_after_disarm = Mode.LOITER
+        self.hold_position = tuple(t if t is not None else c for t, c in zip(target_ned, pos))
+        if math.isfinite(yaw):
+            self.hold_yaw = math.radians(yaw)
         return MAV_RESULT["ACCEPTED"]
 
     def _enter(self, name: str, state) -> None:
@@ -186,11 +217,15 @@ class Autopilot:
         if name != self.mode:
             self._say(6, f"Mode: {name}")
         self.mode = name
-        if name in (Mode.LOITER, Mode.POSCTL, Mode.ALTCTL, Mode.LAND):
+        if name in (Mode.LOITER, Mode.POSCTL, Mode.ALTCTL, Mode.LAND, Mode.MISSION):
             self.hold_position = (pos[0], pos[1], pos[2])
             self.hold_yaw = yaw
         if name == Mode.TAKEOFF:
             self._begin_takeoff(state)
+        self.nav_landing = False
+        if name == Mode.RTL:
+            self.nav.rtl_start(pos, 0.0)
+            self.hold_yaw = yaw
 
     def _begin_takeoff(self, state) -> None:
         pos = state[0]
@@ -225,21 +260,56 @@ class Autopilot:
             target = self.hold_position
             self._enter(Mode.LOITER, state)
             self.hold_position = target   # navigator loiters at the takeoff setpoint
+        if self.mode in (Mode.MISSION, Mode.RTL):
+            self._navigate(now, state)
+        if self.mode in (Mode.MISSION, Mode.RTL):
+            self._navigate(now, state)
         if self.mode == Mode.OFFBOARD and not self.offboard_signal(now):
             self._enter(Mode.LOITER, state)
             self.failsafe = True
             self._failsafe_at = now
             self._say(3, "Failsafe activated: no offboard signal, Hold")
         if self.failsafe and self.mode == Mode.LOITER and now - self._failsafe_at >= self.p.failsafe_hold_s:
-            self._enter(Mode.LAND, state)
-            self._say(3, "Failsafe: Land")
-            self.failsafe = True
-            self._failsafe_at = float("inf")
+            self._failsafe_action(state)
         if self.landed:
             if self.ever_in_air and now - self._landed_since >= self.disarm_land_s:
                 self._disarm("Disarmed by landing")
             elif not self.ever_in_air and now - self._armed_at >= self.p.disarm_preflight_s:
                 self._disarm("Disarmed by auto preflight disarming")
+
+    def _failsafe_action(self, state) -> None:
+        """After COM_FAIL_ACT_T of Hold: COM_OBL_RC_ACT 3 Return, 6/7 terminate/disarm, else
+        Land (0-2 need sticks the stub has not got, 4 Land, 5 Hold falls back to Land)."""
+        action = int(self.nav.params["COM_OBL_RC_ACT"])
+        self._failsafe_at = float("inf")
+        if action == 3 and not self.landed:
+            self._enter(Mode.RTL, state)
+            self._say(3, "Failsafe: Return")
+        elif action in (6, 7):
+            self._disarm("Failsafe: Disarm")
+            return
+        else:
+            self._enter(Mode.LAND, state)
+            self._say(3, "Failsafe: Land")
+        self.failsafe = True
+
+    def _navigate(self, now: float, state) -> None:
+        """AUTO.MISSION / AUTO.RTL: the navigator's target becomes the hold position."""
+        pos = state[0]
+        if self.mode == Mode.RTL:
+            self.hold_position, self.nav_landing = self.nav.rtl_step(pos)
+            return
+        if self.nav_landing and self.landed:
+            self.nav.landed_on_item()
+        target, action = self.nav.mission_step(now, pos)
+        if action == "rtl":
+            self._enter(Mode.RTL, state)
+        elif action == "done" and not self.landed:
+            self._say(6, "Mission finished, loitering")
+            self._enter(Mode.LOITER, state)
+        else:
+            self.hold_position = target
+            self.nav_landing = action in ("land", "done")
 
     def landed_state(self) -> int:
         """MAV_LANDED_STATE for EXTENDED_SYS_STATE."""
@@ -247,7 +317,7 @@ class Autopilot:
             return LANDED_STATE["ON_GROUND"]
         if self.mode == Mode.TAKEOFF:
             return LANDED_STATE["TAKEOFF"]
-        if self.mode == Mode.LAND:
+        if self.mode == Mode.LAND or self.nav_landing:
             return LANDED_STATE["LANDING"]
         return LANDED_STATE["IN_AIR"]
 

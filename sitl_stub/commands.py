@@ -13,7 +13,7 @@ import math
 from pymavlink.dialects.v20 import common as mavlink2
 
 from sitl_stub.autopilot import MAV_RESULT, MODES_BY_CUSTOM, Mode
-from sitl_stub.telemetry import PARAMS, STREAMS
+from sitl_stub.telemetry import STREAMS
 
 __all__ = ["CommandHandler"]
 
@@ -34,15 +34,17 @@ class CommandHandler:
         """One COMMAND_LONG / COMMAND_INT: act, then ACK."""
         self.count += 1
         cmd = msg.command
+        int_frame = None
         if msg.get_msgId() == M.MAVLINK_MSG_ID_COMMAND_INT:
             p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z)
+            int_frame = msg.frame
         else:
             p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6,
                  msg.param7)
         srv = self.server
         follow = None
         try:
-            result, follow = self._dispatch(cmd, p)
+            result, follow = self._dispatch(cmd, p, int_frame)
         except (ValueError, OverflowError, TypeError):
             result = MAV_RESULT["DENIED"]
             srv.say(4, f"Command {cmd} denied: invalid parameters")
@@ -56,7 +58,7 @@ class CommandHandler:
         if follow is not None and result == _ACCEPTED:
             follow()
 
-    def _dispatch(self, cmd: int, p):
+    def _dispatch(self, cmd: int, p, int_frame=None):
         srv = self.server
         sim = srv.sim
         ap = sim.autopilot
@@ -83,6 +85,15 @@ class CommandHandler:
             return ap.set_mode(name, now, state), None
         if cmd == M.MAV_CMD_NAV_TAKEOFF:
             return ap.takeoff(p[6], now, state), None
+        if cmd == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            return ap.set_mode(Mode.RTL, now, state), None
+        if cmd == M.MAV_CMD_MISSION_START:
+            return ap.set_mode(Mode.MISSION, now, state), None
+        if cmd == M.MAV_CMD_DO_SET_MISSION_CURRENT:
+            ok = srv.router.mission.set_current(int(p[0]))
+            return (_ACCEPTED if ok else MAV_RESULT["DENIED"]), None
+        if cmd == M.MAV_CMD_DO_REPOSITION:
+            return ap.reposition(self._global_target(p, int_frame), p[3], now, state), None
         if cmd == M.MAV_CMD_NAV_LAND:
             srv.say(6, "Landing at current position")
             return ap.set_mode(Mode.LAND, now, state), None
@@ -115,6 +126,23 @@ class CommandHandler:
             return self._request(M.MAVLINK_MSG_ID_HOME_POSITION)
         return MAV_RESULT["UNSUPPORTED"], None
 
+    def _global_target(self, p, int_frame):
+        """Local NED of a command's lat/lon/alt (COMMAND_INT: 1e7 ints and its frame; COMMAND_LONG:
+        degrees, altitude AMSL); NaN/0 entries keep the current value (None)."""
+        tel = self.server.telemetry
+        lat, lon, alt = p[4], p[5], p[6]
+        if int_frame is not None:
+            lat, lon = lat * 1e-7, lon * 1e-7
+        rel = int_frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+        n = e = d = None
+        if math.isfinite(lat) and math.isfinite(lon) and (lat, lon) != (0, 0):
+            if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+                raise ValueError("latitude/longitude out of range")
+            n, e = tel.local_from_global(lat, lon)
+        if math.isfinite(alt):
+            d = -(alt if rel else alt - tel.alt0)
+        return n, e, d
+
     def _request(self, msg_id: int):
         srv = self.server
         tel = srv.telemetry
@@ -137,22 +165,23 @@ class CommandHandler:
         mid = msg.get_msgId()
         if msg.target_system != srv.sysid and msg.target_system != 0:
             return
+        params = srv.params
         if mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST:
-            for name in PARAMS:
-                srv.send(tel.param_value(name))
+            for name in params.names():
+                srv.send(tel.param_value(params.wire(name)))
             return
         name = _param_name(msg.param_id)
         if mid == M.MAVLINK_MSG_ID_PARAM_REQUEST_READ:
             if msg.param_index >= 0 and not name:
-                if msg.param_index < len(PARAMS):
-                    srv.send(tel.param_value(PARAMS[msg.param_index]))
-                return
-            if name in PARAMS:
-                srv.send(tel.param_value(name))
+                name = params.name_at(msg.param_index)
+            if name is not None and params.get(name) is not None:
+                srv.send(tel.param_value(params.wire(name)))
             return
-        if name in PARAMS:  # PARAM_SET: echo the (possibly unchanged) value, like PX4
-            tel.param_set(name, float(msg.param_value))
-            srv.send(tel.param_value(name))
+        if params.get(name) is not None:
+            # PARAM_SET: PX4 stores and echoes the value now held (the new one if accepted)
+            if not params.set_wire(name, float(msg.param_value), int(msg.param_type)):
+                srv.say(4, f"Parameter {name}: value refused")
+            srv.send(tel.param_value(params.wire(name)))
 
 
 def _param_name(raw) -> str:

@@ -107,14 +107,35 @@ class Inbound:
         return True
 
     # -- setpoints ----------------------------------------------------------------------------
-    def setpoint_from(self, msg, last_thrust: float, local_from_global, home_alt_m: float):
-        """AttitudeSetpoint / PositionSetpoint from a setpoint message, or None (counted)."""
+    def setpoint_from(self, msg, last_thrust: float, local_from_global, home_alt_m: float,
+                      frame_reference=None):
+        """AttitudeSetpoint / PositionSetpoint from a setpoint message, or None (counted);
+        ``frame_reference()`` -> (position NED, yaw) for body and offset frames."""
         try:
-            sp = _setpoint(msg, last_thrust, local_from_global, home_alt_m)
+            sp = _setpoint(msg, last_thrust, local_from_global, home_alt_m, frame_reference)
         except _Refused as exc:
             self.drop(exc.reason)
             return None
         return sp
+
+
+_OFFSET_FRAMES = (M.MAV_FRAME_LOCAL_OFFSET_NED, M.MAV_FRAME_BODY_NED, M.MAV_FRAME_BODY_OFFSET_NED)
+
+
+def _from_body(sp, frame: int, pos, yaw: float):
+    """PX4 mavlink_receiver: BODY_NED / BODY_OFFSET_NED vectors are rotated by the vehicle's
+    yaw; positions of the offset and body frames are relative to the current position."""
+    c, s = (math.cos(yaw), math.sin(yaw)) if frame != M.MAV_FRAME_LOCAL_OFFSET_NED else (1.0, 0.0)
+
+    def rot(v):
+        if v[0] is None or v[1] is None:
+            return v
+        return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
+    p = rot(sp.position)
+    p = tuple(None if a is None else a + b for a, b in zip(p, pos))
+    yaw_sp = None if sp.yaw is None else sp.yaw + (yaw if frame != M.MAV_FRAME_LOCAL_OFFSET_NED
+                                                   else 0.0)
+    return PositionSetpoint(p, rot(sp.velocity), rot(sp.acceleration), yaw_sp, sp.yaw_rate)
 
 
 class _Refused(Exception):
@@ -126,7 +147,7 @@ def _finite(*xs) -> bool:
     return all(isinstance(x, (int, float)) and math.isfinite(x) for x in xs)
 
 
-def _setpoint(msg, last_thrust, local_from_global, home_alt_m):
+def _setpoint(msg, last_thrust, local_from_global, home_alt_m, frame_reference=None):
     mid = msg.get_msgId()
     if mid == M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET:
         mask = msg.type_mask
@@ -172,7 +193,8 @@ def _setpoint(msg, last_thrust, local_from_global, home_alt_m):
                 raise _Refused("bad_setpoint")
         return AttitudeSetpoint(q, rates, float(thrust))
     if mid == M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED:
-        if msg.coordinate_frame != M.MAV_FRAME_LOCAL_NED:
+        if msg.coordinate_frame != M.MAV_FRAME_LOCAL_NED and (
+                msg.coordinate_frame not in _OFFSET_FRAMES or frame_reference is None):
             raise _Refused("bad_setpoint")
         pos_raw = (msg.x, msg.y, msg.z)
     elif mid == M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT:
@@ -209,4 +231,7 @@ def _setpoint(msg, last_thrust, local_from_global, home_alt_m):
     for v in (yaw, yaw_rate):
         if v is not None and not _finite(v):
             raise _Refused("nan_setpoint")
-    return PositionSetpoint(vals[0], vals[1], vals[2], yaw, yaw_rate)
+    sp = PositionSetpoint(vals[0], vals[1], vals[2], yaw, yaw_rate)
+    if mid == M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED and msg.coordinate_frame in _OFFSET_FRAMES:
+        return _from_body(sp, msg.coordinate_frame, *frame_reference())
+    return sp

@@ -39,6 +39,8 @@ from sitl_stub.commands import CommandHandler
 from sitl_stub.config import SimConfig, load_sim_config
 from sitl_stub.groundtruth import LOG_RATE_HZ, GroundTruthLog
 from sitl_stub.inbound import Inbound
+from sitl_stub.params import ParamStore
+from sitl_stub.router import Router
 from sitl_stub.sim import Simulation
 from sitl_stub.streams import StreamSchedule
 from sitl_stub.telemetry import LOCKSTEP_STREAMS, NAMED_COUNTERS, POSE_STREAMS, STREAMS, Telemetry
@@ -105,6 +107,8 @@ class StubServer:
         self.lockstep = Lockstep(self.cfg.lockstep_timeout_s) if lockstep else None
         self._lockstep_engaged = False
         self.commands = CommandHandler(self)
+        self.params = ParamStore(self.sim, self.sysid)
+        self.router = Router(self)
         self.log = GroundTruthLog(log_path) if log_path is not None else None
         rates = self.cfg.telemetry
         self.streams = StreamSchedule({n: getattr(rates, n) for n in STREAMS})
@@ -299,41 +303,12 @@ class StubServer:
                                             or getattr(msg, "_authenticated", False)):
                     self.flush()
                     self.remote = (addr[0], addr[1])
-                self._handle(msg)
+                self.router.handle(msg)
         except Exception as exc:  # a bug must not kill the endpoint; count it, keep going
             self.inbound.counters["malformed"] += 1
             self.last_handler_error = exc
             self.say(3, f"stub: error handling frame: {type(exc).__name__}")
         self.flush()
-
-    def _handle(self, msg) -> None:
-        mid = msg.get_msgId()
-        sim = self.sim
-        if mid in (M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET,
-                   M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED,
-                   M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT):
-            last = sim.autopilot.setpoint
-            last_thrust = getattr(last, "thrust", sim.hover) if last is not None else sim.hover
-            sp = self.inbound.setpoint_from(msg, last_thrust, self.telemetry.local_from_global,
-                                            self.telemetry.alt0)
-            if sp is not None:
-                sim.autopilot.offer_setpoint(sp, sim.time_s)
-                self.setpoints_received += 1
-                if self.lockstep is not None:
-                    self._lockstep_engaged = True
-                    self.lockstep.notify(getattr(msg, "time_boot_ms", None))
-        elif mid in (M.MAVLINK_MSG_ID_COMMAND_LONG, M.MAVLINK_MSG_ID_COMMAND_INT):
-            self.commands.handle(msg)
-        elif mid == M.MAVLINK_MSG_ID_TIMESYNC:
-            if msg.tc1 == 0:
-                self.send(self.telemetry.timesync(msg.ts1, msg.get_srcSystem(),
-                                                  msg.get_srcComponent()))
-        elif mid in (M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST, M.MAVLINK_MSG_ID_PARAM_REQUEST_READ,
-                     M.MAVLINK_MSG_ID_PARAM_SET):
-            self.commands.handle_param(msg)
-        elif mid == M.MAVLINK_MSG_ID_MISSION_REQUEST_LIST:
-            self.send(self.telemetry.mission_count(msg.get_srcSystem(), msg.get_srcComponent(),
-                                                   getattr(msg, "mission_type", 0)))
 
     # -- the simulation task ----------------------------------------------------------------------
     async def _run(self) -> None:
@@ -376,6 +351,7 @@ class StubServer:
                 next_log += log_period
                 if next_log <= t:
                     next_log = t + log_period
+            self.router.mission.publish_progress(t)
             if ap.statustext:
                 for sev, text in ap.statustext:
                     self.say(sev, text)

@@ -154,7 +154,7 @@ class Simulation:
             self._position_control(state, sp.position, sp.velocity, sp.acceleration, yaw,
                                    self.cfg.control.vel_up_max, self.cfg.control.vel_down_max)
             return
-        idle = ap.landed and mode in _HOLD_MODES + (Mode.LAND,)
+        idle = ap.landed and (mode in _HOLD_MODES + (Mode.LAND,) or ap.nav_landing)
         if idle:
             self._pos_active = False
             self.position_target = None
@@ -168,7 +168,7 @@ class Simulation:
             self._position_control(state, hp, None, None, ap.hold_yaw,
                                    min(c.vel_up_max, self.cfg.autopilot.takeoff_speed),
                                    c.vel_down_max)
-        elif mode == Mode.LAND:
+        elif mode == Mode.LAND or ap.nav_landing:
             self._position_control(state, (hp[0], hp[1], None), (None, None, ap.land_speed),
                                    None, ap.hold_yaw, c.vel_up_max, ap.land_speed)
         else:  # hold-like modes in the air
@@ -191,6 +191,11 @@ class Simulation:
         self.rate.reset()
         self._pos_active = False
         self.position_target = None
+
+    def frame_reference(self) -> tuple:
+        """(position NED, yaw) now: the origin of body and offset setpoint frames."""
+        pos, _, q, _ = self.dyn.state()
+        return tuple(pos), _yaw(q)
 
     # -- inspection -----------------------------------------------------------------------------
     def truth(self) -> dict:

@@ -10,15 +10,13 @@ in the child frame (as PX4 sends it); GLOBAL_POSITION_INT from home by a flat-ea
 from __future__ import annotations
 
 import math
-import struct
 
 from pymavlink.dialects.v20 import common as mavlink2
 
 from sitl_stub.autopilot import Mode
 from sitl_stub.inner_loop import euler_from_quat
 
-__all__ = ["STREAMS", "POSE_STREAMS", "LOCKSTEP_STREAMS", "NAMED_COUNTERS", "Telemetry",
-           "PARAMS"]
+__all__ = ["STREAMS", "POSE_STREAMS", "LOCKSTEP_STREAMS", "NAMED_COUNTERS", "Telemetry"]
 
 M = mavlink2
 EARTH_RADIUS_M = 6371000.0
@@ -64,15 +62,6 @@ _CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABI
                  | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
 PX4_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255     # v1.15.0, FIRMWARE_VERSION_TYPE_OFFICIAL
 
-# PX4 parameter name -> (MAV_PARAM_TYPE, getter path) ; see Telemetry.param_value
-PARAMS = ("SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE", "COM_OF_LOSS_T", "COM_DISARM_LAND",
-          "COM_DISARM_PRFLT", "COM_FAIL_ACT_T", "MIS_TAKEOFF_ALT", "MPC_TKO_SPEED", "MPC_LAND_SPEED",
-          "MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P", "MC_ROLLRATE_P", "MC_ROLLRATE_I",
-          "MC_ROLLRATE_D", "MC_PITCHRATE_P", "MC_PITCHRATE_I", "MC_PITCHRATE_D", "SIH_MASS",
-          "SIH_T_MAX", "SIH_Q_MAX", "SIH_L_ROLL", "SIH_T_TAU", "SIH_KDV", "SIH_KDW", "MPC_USE_HTE",
-          "MC_AIRMODE")
-WRITABLE = {"COM_OF_LOSS_T", "COM_DISARM_LAND", "MIS_TAKEOFF_ALT", "MPC_LAND_SPEED"}
-INT_PARAMS = {"SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE", "MPC_USE_HTE", "MC_AIRMODE"}
 # POSITION_TARGET_LOCAL_NED type_mask bits of (x, y, z), (vx, vy, vz), (afx, afy, afz), yaw
 _POS_BITS, _VEL_BITS, _ACC_BITS = (1, 2, 4), (8, 16, 32), (64, 128, 256)
 _YAW_BIT, _YAW_RATE_BIT = 1024, 2048
@@ -256,59 +245,9 @@ class Telemetry:
         return M.MAVLink_command_ack_message(command, result, 255, 0, target_system,
                                              target_component)
 
-    # -- parameters ---------------------------------------------------------------------------
-    def param_get(self, name: str):
-        """Current value of a PX4 parameter this stub exposes (None if unknown)."""
-        sim = self.sim
-        ap = sim.autopilot
-        v, c = sim.cfg.vehicle, sim.cfg.control
-        table = {
-            "SYS_HITL": 0, "SYS_AUTOSTART": 10040, "MAV_SYS_ID": self.sysid, "MAV_TYPE": 2,
-            "COM_OF_LOSS_T": ap.loss_s,
-            "COM_DISARM_LAND": ap.disarm_land_s, "COM_DISARM_PRFLT": ap.p.disarm_preflight_s,
-            "COM_FAIL_ACT_T": ap.p.failsafe_hold_s, "MIS_TAKEOFF_ALT": ap.takeoff_alt_param,
-            "MPC_TKO_SPEED": ap.p.takeoff_speed, "MPC_LAND_SPEED": ap.land_speed,
-            "MPC_THR_HOVER": sim.hover, "MC_ROLL_P": c.roll_p, "MC_PITCH_P": c.pitch_p,
-            "MC_YAW_P": c.yaw_p, "MC_ROLLRATE_P": c.rate_p[0], "MC_ROLLRATE_I": c.rate_i[0],
-            "MC_ROLLRATE_D": c.rate_d[0], "MC_PITCHRATE_P": c.rate_p[1],
-            "MC_PITCHRATE_I": c.rate_i[1], "MC_PITCHRATE_D": c.rate_d[1], "SIH_MASS": v.mass_kg,
-            "SIH_T_MAX": v.max_thrust_n, "SIH_Q_MAX": v.max_torque_nm, "SIH_L_ROLL": v.arm_roll_m,
-            "SIH_T_TAU": v.motor_tau_s, "SIH_KDV": v.drag_linear, "SIH_KDW": v.drag_angular,
-            # the frame's hover thrust is known, not estimated (PX4: 0 = use MPC_THR_HOVER)
-            "MPC_USE_HTE": 0, "MC_AIRMODE": c.airmode,
-        }
-        return table.get(name)
-
-    def param_set(self, name: str, value: float) -> bool:
-        """Set a writable parameter; False if read-only, unknown or out of range."""
-        ap = self.sim.autopilot
-        if name not in WRITABLE or not math.isfinite(value):
-            return False
-        if name == "COM_OF_LOSS_T" and 0.0 < value <= 60.0:
-            ap.loss_s = value
-        elif name == "COM_DISARM_LAND" and 0.0 <= value <= 60.0:
-            ap.disarm_land_s = value
-        elif name == "MIS_TAKEOFF_ALT" and 0.1 <= value <= 1000.0:
-            ap.takeoff_alt_param = value
-        elif name == "MPC_LAND_SPEED" and 0.1 <= value <= 20.0:
-            ap.land_speed = value
-        else:
-            return False
-        return True
-
-    def param_value(self, name: str):
-        """PARAM_VALUE for ``name`` (ints bytewise-encoded like PX4), or None if unknown."""
-        value = self.param_get(name)
-        if value is None:
-            return None
-        index = PARAMS.index(name)
-        if name in INT_PARAMS:
-            fval = struct.unpack("<f", struct.pack("<i", int(value)))[0]
-            ptype = M.MAV_PARAM_TYPE_INT32
-        else:
-            fval = float(value)
-            ptype = M.MAV_PARAM_TYPE_REAL32
-        return M.MAVLink_param_value_message(name.encode(), fval, ptype, len(PARAMS), index)
+    def param_value(self, wire: tuple):
+        """PARAM_VALUE from ``ParamStore.wire`` (id, value, type, count, index)."""
+        return M.MAVLink_param_value_message(*wire)
 
     # -- helpers ------------------------------------------------------------------------------
     def ms(self) -> int:
