@@ -43,6 +43,7 @@ class Navigator:
         self.landing = False             # the target is a descent at its north/east
         self._arrived_at = None
         self._takeoff_xy = None
+        self._land_d = None
         self.rtl_phase = None            # "climb" | "return" | "land"
         self._rtl_alt = 0.0
 
@@ -59,6 +60,7 @@ class Navigator:
         self.current = seq
         self.finished = False
         self._arrived_at = None
+        self._takeoff_xy = self._land_d = None
         return True
 
     def mission_step(self, now: float, pos) -> tuple:
@@ -80,7 +82,14 @@ class Navigator:
                     self._advance()
                     continue
                 return (self._takeoff_xy[0], self._takeoff_xy[1], d), None
-            if item.command == NAV_LAND:
+            if item.command == NAV_LAND:     # fly over the land position, then descend
+                if self._arrived_at is None and math.hypot(pos[0] - n, pos[1] - e) > min(
+                        0.5, self.params["NAV_ACC_RAD"]):
+                    if self._land_d is None:
+                        self._land_d = pos[2]
+                    return (n, e, self._land_d), None
+                if self._arrived_at is None:
+                    self._arrived_at = now
                 self.landing = True
                 return (n, e, pos[2]), "land"
             radius = item.acceptance_m if item.acceptance_m > 0 else self.params["NAV_ACC_RAD"]
@@ -105,7 +114,7 @@ class Navigator:
         self.reached.append(self.items[self.current].seq)
         self.current += 1
         self._arrived_at = None
-        self._takeoff_xy = None
+        self._takeoff_xy = self._land_d = None
 
     # -- return to launch -------------------------------------------------------------------
     def rtl_start(self, pos, home_d: float) -> None:
