@@ -142,20 +142,22 @@ class MissionProtocol:
     def _nav_item(self, f) -> NavItem:
         seq, frame, cmd, p1, p2, p3, p4, x, y, z, _ = f
         tel = self.server.telemetry
+        if not math.isfinite(z):
+            z = math.nan
         if frame in _FRAMES_REL + _FRAMES_AMSL:
             if x == 0 and y == 0:
                 n = e = None                        # PX4: lat/lon 0 = here
             else:
                 n, e = tel.local_from_global(x * 1e-7, y * 1e-7)
-            d = -(z if frame in _FRAMES_REL else z - tel.alt0)
+            d = -(z if frame in _FRAMES_REL else z - tel.alt0) if math.isfinite(z) else None
         elif frame == M.MAV_FRAME_LOCAL_NED:
-            n, e, d = x * 1e-4, y * 1e-4, z         # MISSION_ITEM_INT local: x, y in 1e-4 m
+            n, e, d = x * 1e-4, y * 1e-4, z if math.isfinite(z) else None  # x, y: 1e-4 m
         else:
             n = e = d = None
         if cmd == M.MAV_CMD_NAV_LAND:
             d = None
-        return NavItem(seq, cmd, (n, e, d), max(p1, 0.0) if cmd == 16 else 0.0,
-                       max(p2, 0.0) if cmd == 16 else 0.0)
+        hold, radius = (v if cmd == 16 and math.isfinite(v) and v > 0 else 0.0 for v in (p1, p2))
+        return NavItem(seq, cmd, (n, e, d), hold, radius)
 
     def _request(self, seq: int, mtype: int, peer) -> None:
         self.server.send(M.MAVLink_mission_request_int_message(peer[0], peer[1], seq, mtype))
@@ -170,20 +172,16 @@ def _peer(msg) -> tuple:
 
 
 def _fields(msg):
-    """(seq, frame, command, p1..p4, x, y, z, autocontinue) with int x/y, or None if not finite."""
+    """(seq, frame, command, p1..p4, x, y, z, autocontinue) with int x/y, or None if a
+    coordinate is infinite (NaN stays: PX4 keeps "unused" fields as sent)."""
     p = (msg.param1, msg.param2, msg.param3, msg.param4)
-    p = tuple(0.0 if isinstance(v, float) and math.isnan(v) else v for v in p)  # NaN = unused
     x, y, z = msg.x, msg.y, msg.z
-    if msg.get_msgId() == M.MAVLINK_MSG_ID_MISSION_ITEM:
-        if not all(math.isfinite(v) for v in (x, y, z)):
+    frame = msg.frame
+    if msg.get_msgId() == M.MAVLINK_MSG_ID_MISSION_ITEM and frame in _FRAMES_REL + _FRAMES_AMSL:
+        if not (math.isfinite(x) and math.isfinite(y)):
             return None
-        frame = {M.MAV_FRAME_GLOBAL_RELATIVE_ALT: M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                 M.MAV_FRAME_GLOBAL: M.MAV_FRAME_GLOBAL_INT}.get(msg.frame, msg.frame)
-        if frame != msg.frame:
-            x, y = int(round(x * 1e7)), int(round(y * 1e7))
-    else:
-        frame = msg.frame
-    if not all(math.isfinite(v) for v in p + (z,)):
+        x, y = int(round(x * 1e7)), int(round(y * 1e7))
+    if any(math.isinf(v) for v in p + (z,)):
         return None
     return (msg.seq, frame, msg.command, *p, x, y, z, msg.autocontinue)
 
