@@ -35,9 +35,16 @@ STREAMS = {
     "battery_status": M.MAVLINK_MSG_ID_BATTERY_STATUS,
     "attitude_target": M.MAVLINK_MSG_ID_ATTITUDE_TARGET,
     "position_target_local_ned": M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED,
+    "gps_raw_int": M.MAVLINK_MSG_ID_GPS_RAW_INT,
+    "vfr_hud": M.MAVLINK_MSG_ID_VFR_HUD,
+    "altitude": M.MAVLINK_MSG_ID_ALTITUDE,
+    "system_time": M.MAVLINK_MSG_ID_SYSTEM_TIME,
+    "highres_imu": M.MAVLINK_MSG_ID_HIGHRES_IMU,
+    "estimator_status": M.MAVLINK_MSG_ID_ESTIMATOR_STATUS,
     "counters": M.MAVLINK_MSG_ID_NAMED_VALUE_INT,
 }
-POSE_STREAMS = ("attitude_quaternion", "local_position_ned", "odometry")
+POSE_STREAMS = ("attitude_quaternion", "local_position_ned", "odometry", "gps_raw_int",
+                "vfr_hud", "altitude", "highres_imu")
 LOCKSTEP_STREAMS = ("local_position_ned", "odometry")   # a companion ticks on these
 # drop counter -> NAMED_VALUE_INT name (10 chars max) of the "counters" stream
 NAMED_COUNTERS = {"malformed": "D_MALF", "foreign_target": "D_FOREIGN", "unsigned": "D_UNSIGN",
@@ -80,6 +87,7 @@ class Telemetry:
         self.alt0 = ap.home_alt_m
         self._coslat = math.cos(math.radians(self.lat0))
         self.pose = None      # (pos, vel, q, rates) published this tick (noise/latency applied)
+        self.boot_unix_us = 1_700_000_000_000_000   # SYSTEM_TIME epoch of sim time 0 (fixed)
 
     def sample_pose(self) -> None:
         """Freeze the estimate all pose messages of this tick report."""
@@ -213,6 +221,53 @@ class Telemetry:
         return M.MAVLink_position_target_local_ned_message(
             self.ms(), M.MAV_FRAME_LOCAL_NED, mask, *values, 0.0 if yaw is None else float(yaw),
             0.0)
+
+    def gps_raw_int(self):
+        """A 3D fix at the estimate's position (PX4 SITL's simulated GPS: 10 satellites)."""
+        p, v, _, _ = self.pose
+        lat, lon = self.latlon(p[0], p[1])
+        speed = math.hypot(v[0], v[1])
+        cog = int(round(math.degrees(math.atan2(v[1], v[0])) % 360.0 * 100)) % 36000
+        alt = int(round((self.alt0 - p[2]) * 1000))
+        return M.MAVLink_gps_raw_int_message(self.us(), M.GPS_FIX_TYPE_3D_FIX,
+                                             int(round(lat * 1e7)), int(round(lon * 1e7)), alt,
+                                             70, 100, int(round(speed * 100)), cog, 10, alt,
+                                             300, 500, 100, 0, 0)
+
+    def vfr_hud(self):
+        p, v, q, _ = self.pose
+        hdg = int(round(math.degrees(euler_from_quat(q)[2]))) % 360
+        speed = math.hypot(v[0], v[1])
+        throttle = int(round(100 * max(0.0, min(1.0, self.sim.thrust_sp))))
+        return M.MAVLink_vfr_hud_message(speed, speed, hdg, throttle, self.alt0 - p[2], -v[2])
+
+    def altitude(self):
+        p = self.pose[0]
+        amsl = self.alt0 - p[2]
+        return M.MAVLink_altitude_message(self.us(), amsl, amsl, -p[2], -p[2], -p[2] + 0.0,
+                                          math.nan)
+
+    def system_time(self):
+        """Unix time of the simulated clock (sim time since boot after the wall time at 0)."""
+        return M.MAVLink_system_time_message(self.boot_unix_us + self.us(), self.ms())
+
+    def highres_imu(self):
+        """Gyro = body rates; accelerometer = specific force of a hovering/level vehicle
+        rotated into FRD (gravity only: the stub has no accelerometer model)."""
+        p, _, q, r = self.pose
+        w, x, y, z = q
+        g = 9.80665   # R^T (0, 0, -g): specific force in body FRD
+        f = (-g * 2 * (x * z - w * y), -g * 2 * (y * z + w * x), -g * (1 - 2 * (x * x + y * y)))
+        return M.MAVLink_highres_imu_message(self.us(), f[0], f[1], f[2], r[0], r[1], r[2],
+                                             0.21, 0.0, 0.43, 1013.25, 0.0, self.alt0 - p[2],
+                                             25.0, 0x1FFF, 0)
+
+    def estimator_status(self):
+        flags = (M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_VELOCITY_VERT
+                 | M.ESTIMATOR_POS_HORIZ_REL | M.ESTIMATOR_POS_HORIZ_ABS | M.ESTIMATOR_POS_VERT_ABS
+                 | M.ESTIMATOR_PRED_POS_HORIZ_REL | M.ESTIMATOR_PRED_POS_HORIZ_ABS)
+        return M.MAVLink_estimator_status_message(self.us(), flags, 0.1, 0.1, 0.1, 0.1, 0.1,
+                                                  0.1, 0.3, 0.5)
 
     # -- on request ---------------------------------------------------------------------------
     def mission_count(self, target_system: int, target_component: int, mission_type: int):
