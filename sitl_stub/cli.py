@@ -3,6 +3,7 @@
     sitl-stub [--url URL] [--instance I] [--speed N] [--lockstep] [--config FILE]
               [--airframe NAME | --vehicle FILE] [--wind N,E[,D]] [--gusts SIGMA]
               [--log FILE] [--signing-key FILE] [--duration S] [--bench [--quick]]
+              [--px4-compat-report]
     sitl-stub --list-airframes
 
 Defaults are PX4 SITL instance I: bind UDP 14580+I, send to 127.0.0.1:14540+I, system id 1+I.
@@ -115,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_duration, help="stop after S simulated seconds")
     p.add_argument("--bench", action="store_true", help="run the benchmark and print figures")
     p.add_argument("--quick", action="store_true", help="shorter benchmark")
+    p.add_argument("--px4-compat-report", action="store_true",
+                   help="print the PX4 messages, streams, modes and parameters the stub has")
     return p
 
 
@@ -188,6 +191,10 @@ def main(argv=None) -> int:
         if args.log:
             from sitl_stub.groundtruth import GroundTruthLog
             GroundTruthLog(args.log)
+        if args.px4_compat_report:
+            from sitl_stub.compat_report import compat_rows, format_compat_report
+            print(format_compat_report(compat_rows(cfg)))
+            return 0
         if args.bench:
             from sitl_stub.bench import run_all
             run_all(quick=args.quick)

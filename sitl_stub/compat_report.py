@@ -1,0 +1,50 @@
+"""``sitl-stub --px4-compat-report``: the PX4 behaviour the stub has, from its own tables.
+
+Rows are computed from what the code dispatches on: the incoming-message table
+(``router.HANDLERS``), the stream table (``telemetry.STREAMS`` and the default rates), the
+modes it flies (``Mode.CUSTOM``) and the parameter table (``params.PX4_PARAMS``).
+"""
+
+from __future__ import annotations
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from sitl_stub.autopilot import Mode
+from sitl_stub.config import SimConfig
+from sitl_stub.params import INT32, LIVE, PX4_PARAMS
+from sitl_stub.router import HANDLERS
+from sitl_stub.telemetry import STREAMS
+
+__all__ = ["compat_rows", "format_compat_report"]
+
+
+def _msg_name(mid: int) -> str:
+    cls = mavlink2.mavlink_map.get(mid)
+    return cls.msgname if cls is not None else str(mid)
+
+
+def compat_rows(cfg: SimConfig | None = None) -> list:
+    """(section, item, detail) rows."""
+    cfg = cfg or SimConfig()
+    rows = []
+    for mid, handler in sorted(HANDLERS.items(), key=lambda kv: _msg_name(kv[0])):
+        rows.append(("handles", _msg_name(mid), handler.__name__.lstrip("_")))
+    for name, mid in STREAMS.items():
+        rate = getattr(cfg.telemetry, name)
+        rows.append(("streams", _msg_name(mid), f"{rate:g} Hz" if rate > 0 else "on request"))
+    for name, (main, sub) in Mode.CUSTOM.items():
+        rows.append(("modes", name, f"custom main {main} sub {sub}"))
+    n_int = sum(1 for t, _ in PX4_PARAMS.values() if t == INT32)
+    rows.append(("params", f"{len(PX4_PARAMS)} PX4 parameters",
+                 f"{n_int} INT32, {len(PX4_PARAMS) - n_int} REAL32; writes stick; "
+                 f"live: {', '.join(LIVE)} + navigator/failsafe ones"))
+    return rows
+
+
+def format_compat_report(rows: list) -> str:
+    """A plain-text table."""
+    w1 = max(len(r[0]) for r in rows)
+    w2 = max(len(r[1]) for r in rows)
+    lines = [f"{'what':<{w1}}  {'item':<{w2}}  detail", "-" * (w1 + w2 + 30)]
+    lines += [f"{a:<{w1}}  {b:<{w2}}  {c}" for a, b, c in rows]
+    return "\n".join(lines)
