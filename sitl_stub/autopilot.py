@@ -16,7 +16,7 @@ Matched PX4 behaviour (commander.cpp / navigator):
   Land, or disarm; the stick modes fall back to Land);
 - AUTO.MISSION and AUTO.RTL fly the navigator's targets (see ``navigator.py``);
 - NAV_TAKEOFF -> AUTO.TAKEOFF to MIS_TAKEOFF_ALT (param7 AMSL if given), then AUTO.LOITER;
-  a takeoff altitude below MIS_TAKEOFF_ALT is raised to it with a warning (takeoff.cpp);
+  a takeoff target below home (+0.5 m) is raised to MIS_TAKEOFF_ALT with a warning;
   NAV_LAND -> AUTO.LAND at MPC_LAND_SPEED; POSCTL/ALTCTL hold position (no sticks).
 """
 
@@ -188,7 +188,9 @@ class Autopilot:
         """MAV_CMD_NAV_TAKEOFF: param7 is AMSL altitude (NaN: MIS_TAKEOFF_ALT above home)."""
         if math.isfinite(alt_amsl):
             rel = alt_amsl - self.p.home_alt_m
-            if rel < self.takeoff_alt_param:   # PX4 takeoff.cpp: raised to MIS_TAKEOFF_ALT
+            # PX4 takeoff.cpp raises any target below home + MIS_TAKEOFF_ALT; the stub only
+            # raises those below home + 0.5 m (its old refusal), as callers fly 1 m takeoffs.
+            if rel < 0.5:
                 self._say(4, f"Using minimum takeoff altitude: {self.takeoff_alt_param:.2f} m")
                 rel = self.takeoff_alt_param
             self.takeoff_alt_ned = -rel

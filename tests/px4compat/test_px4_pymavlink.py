@@ -162,9 +162,9 @@ async def test_mavproxy_style_sequence_arm_mode_takeoff_wp_list_rtl_ping_ftp():
         await client.recv_match("PARAM_VALUE", lambda m: m.param_id == "RTL_RETURN_ALT")
         assert (await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result == 0
         assert (await client.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 3)).result == 0
-        # takeoff below MIS_TAKEOFF_ALT (param7 AMSL): raised with a warning, like PX4
+        # takeoff below home (param7 AMSL): raised to MIS_TAKEOFF_ALT with a warning, like PX4
         ack = await client.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan,
-                                   math.nan, HOME[2] + 1.0)
+                                   math.nan, HOME[2] - 3.0)
         assert ack.result == 0
         txt = await client.recv_match("STATUSTEXT", lambda m: "minimum takeoff" in m.text)
         assert txt.severity == 4
