@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 from mavwire.px4_modes import encode_px4_mode, px4_custom_mode
 from sitl_stub.config import AutopilotParams
+from sitl_stub.manual import stick_velocity
 from sitl_stub.navigator import Navigator
 from sitl_stub.params import PX4_PARAMS
 
@@ -34,6 +35,7 @@ __all__ = ["Mode", "MODES_BY_CUSTOM", "Autopilot", "AttitudeSetpoint", "Position
            "MAV_RESULT", "LANDED_STATE"]
 
 FORCE_MAGIC = 21196.0
+_TICK_S = 0.02            # ``tick`` runs at the position-loop rate (50 Hz)
 
 
 class Mode:
@@ -110,6 +112,9 @@ class Autopilot:
         self.disarm_land_s = params.disarm_land_s     # COM_DISARM_LAND (PARAM_SET-able)
         self.nav = Navigator({n: d for n, (_, d) in PX4_PARAMS.items()})
         self.nav_landing = False                      # AUTO.MISSION / AUTO.RTL descending
+        self.sticks = None                            # MANUAL_CONTROL, normalized (x, y, z, r)
+        self._sticks_at = -1e9
+        self.manual = None                            # (pos_sp, vel_sp) of POSCTL/ALTCTL sticks
 
     def use_params(self, values: dict) -> None:
         """Read navigator and failsafe parameters from the live table ``values``."""
@@ -125,6 +130,13 @@ class Autopilot:
         self.setpoint = sp
         self.setpoint_count += 1
         self.setpoint_times = [self.setpoint_times[1], now]
+
+    def offer_sticks(self, sticks: tuple, now: float) -> None:
+        """MANUAL_CONTROL arrived: normalized (x, y, z, r), see ``manual.py``."""
+        if self.sticks is None and self._sticks_at > -1e9:
+            self._say(6, "Manual control regained")
+        self.sticks = sticks
+        self._sticks_at = now
 
     # -- commands -----------------------------------------------------------------------------
     def _say(self, severity: int, text: str) -> None:
@@ -264,8 +276,10 @@ class Autopilot:
             self.hold_position = target   # navigator loiters at the takeoff setpoint
         if self.mode in (Mode.MISSION, Mode.RTL):
             self._navigate(now, state)
+        self._manual(now, state)
         if self.mode in (Mode.MISSION, Mode.RTL):
             self._navigate(now, state)
+        self._manual(now, state)
         if self.mode == Mode.OFFBOARD and not self.offboard_signal(now):
             self._enter(Mode.LOITER, state)
             self.failsafe = True
@@ -278,6 +292,42 @@ class Autopilot:
                 self._disarm("Disarmed by landing")
             elif not self.ever_in_air and now - self._armed_at >= self.p.disarm_preflight_s:
                 self._disarm("Disarmed by auto preflight disarming")
+
+    def _manual(self, now: float, state) -> None:
+        """POSCTL / ALTCTL sticks, and manual control loss (COM_RC_LOSS_T -> NAV_RCL_ACT)."""
+        self.manual = None
+        if self.sticks is None:
+            return
+        params = self.nav.params
+        if now - self._sticks_at > params["COM_RC_LOSS_T"]:
+            self.sticks = None
+            if self.mode in (Mode.POSCTL, Mode.ALTCTL) and not self.landed:
+                action = int(params["NAV_RCL_ACT"])
+                self._say(3, "Failsafe activated: manual control lost")
+                if action in (1, 2, 3):
+                    self._enter({1: Mode.LOITER, 2: Mode.RTL, 3: Mode.LAND}[action], state)
+                    self.failsafe = True
+                elif action in (5, 6):
+                    self._disarm("Failsafe: Disarm")
+            return
+        if self.mode not in (Mode.POSCTL, Mode.ALTCTL):
+            return
+        pos = state[0]
+        horizontal, vertical, yaw_rate = stick_velocity(self.sticks, self.hold_yaw, params)
+        self.hold_yaw += yaw_rate * _TICK_S
+        hp = self.hold_position or tuple(pos)
+        if self.landed and (vertical is None or vertical > 0):
+            return
+        if horizontal is not None or self.mode == Mode.ALTCTL:
+            hp = (pos[0], pos[1], hp[2])
+        if vertical is not None:
+            hp = (hp[0], hp[1], pos[2])
+        self.hold_position = hp
+        vel = (None, None, vertical) if horizontal is None else (*horizontal, vertical)
+        if self.mode == Mode.ALTCTL and horizontal is None:
+            vel = (0.0, 0.0, vertical)
+        p_sp = tuple(None if v is not None else h for v, h in zip(vel, hp))
+        self.manual = (p_sp, vel)
 
     def _failsafe_action(self, state) -> None:
         """After COM_FAIL_ACT_T of Hold: COM_OBL_RC_ACT 3 Return, 6/7 terminate/disarm, else

@@ -22,7 +22,7 @@ import mujoco
 
 from sitl_stub.autopilot import AttitudeSetpoint, Mode
 from sitl_stub.config import SimConfig, load_sim_config
-from sitl_stub.inner_loop import euler_from_quat, quat_from_euler
+from mavwire.frames import euler_from_quat, quat_from_euler
 from sitl_stub.sim import Simulation
 
 __all__ = ["roll_step_response", "hover_hold", "raw_step_rate", "stack_step_rate", "run_all",

@@ -15,9 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from mavwire.typed_config import ConfigError, from_dict
+from mavwire.typed_config import ConfigError, from_dict, load_config_file
+from mavwire.typed_config import value_range as _rng
 
 __all__ = [
     "ConfigError",
@@ -29,10 +28,6 @@ __all__ = [
     "SimConfig",
     "load_sim_config",
 ]
-
-
-def _rng(lo: float | None, hi: float | None) -> dict:
-    return {"range": (lo, hi)}
 
 
 @dataclass(frozen=True)
@@ -51,6 +46,9 @@ class VehicleParams:
     gravity: float = field(default=9.81, metadata=_rng(0.0, 100.0))
     leg_height_m: float = field(default=0.05, metadata=_rng(0.0, 5.0))       # body centre above ground
     physics_rate_hz: float = field(default=250.0, metadata=_rng(50.0, 10000.0))
+    battery_capacity_mah: float = field(default=5000.0, metadata=_rng(1.0, 1e6))  # BAT1_CAPACITY
+    battery_cells: int = field(default=4, metadata=_rng(1, 14))                 # BAT1_N_CELLS
+    battery_full_current_a: float = field(default=40.0, metadata=_rng(0.0, 1000.0))  # 4 motors at 1
 
 
 @dataclass(frozen=True)
@@ -120,7 +118,7 @@ class TelemetryRates:
     vfr_hud: float = field(default=4.0, metadata=_rng(0.0, 1000.0))
     altitude: float = field(default=10.0, metadata=_rng(0.0, 1000.0))
     system_time: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
-    highres_imu: float = field(default=50.0, metadata=_rng(0.0, 1000.0))
+    highres_imu: float = field(default=0.0, metadata=_rng(0.0, 1000.0))  # PX4: 50; on request
     estimator_status: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
     counters: float = field(default=0.2, metadata=_rng(0.0, 1000.0))  # NAMED_VALUE_INT drop counters
 
@@ -177,22 +175,6 @@ def sim_config_from_dict(data: dict[str, Any]) -> SimConfig:
     return cfg
 
 
-def _read_yaml(path: Path) -> dict:
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read config ({exc.strerror or exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not a text file ({exc.reason})") from exc
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
-    return data
-
-
 def _merge(base: dict, top: dict) -> dict:
     """``top`` over ``base``, section by section (a section's keys merge, values replace)."""
     out = dict(base)
@@ -222,7 +204,7 @@ def load_sim_config(path: str | Path | None = None, *, airframe: str | None = No
         where = str(vehicle)
     if path is not None:
         path = Path(path)
-        data = _merge(data, _read_yaml(path))
+        data = _merge(data, load_config_file(path, dict))
         where = str(path)
     if overrides:
         data = _merge(data, overrides)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+from mavwire.frames import euler_from_quat, quat_from_euler
 from sitl_stub.config import ControlParams
 from sitl_stub.model import ROTORS_FRD
 
@@ -49,28 +50,6 @@ def qmul(a, b):
 def qconj(q):
     """Inverse of a unit quaternion."""
     return (q[0], -q[1], -q[2], -q[3])
-
-
-def quat_from_euler(roll: float, pitch: float, yaw: float):
-    """Quaternion of ZYX Euler angles (rad), FRD -> NED."""
-    cr, sr = math.cos(roll * 0.5), math.sin(roll * 0.5)
-    cp, sp = math.cos(pitch * 0.5), math.sin(pitch * 0.5)
-    cy, sy = math.cos(yaw * 0.5), math.sin(yaw * 0.5)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
-
-
-def euler_from_quat(q):
-    """ZYX Euler angles (roll, pitch, yaw) in rad of an FRD -> NED quaternion."""
-    w, x, y, z = q
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 def _dcm_z(q):

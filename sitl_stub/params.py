@@ -46,6 +46,7 @@ PX4_PARAMS = {
     "MPC_ACC_UP_MAX": (REAL32, 4.0), "MPC_ACC_DOWN_MAX": (REAL32, 3.0),
     "MPC_TILTMAX_AIR": (REAL32, 45.0), "MPC_TILTMAX_LND": (REAL32, 12.0),
     "MPC_MAN_TILT_MAX": (REAL32, 35.0), "MPC_MAN_Y_MAX": (REAL32, 150.0),
+    "MPC_VEL_MANUAL": (REAL32, 10.0), "MPC_HOLD_DZ": (REAL32, 0.1),
     "MPC_TKO_SPEED": (REAL32, 1.5), "MPC_LAND_SPEED": (REAL32, 0.7),
     "MPC_LAND_ALT1": (REAL32, 10.0), "MPC_LAND_ALT2": (REAL32, 5.0),
     "MPC_THR_HOVER": (REAL32, 0.5), "MPC_THR_MIN": (REAL32, 0.12), "MPC_THR_MAX": (REAL32, 1.0),
@@ -110,7 +111,8 @@ class ParamStore:
             "MC_YAWRATE_MAX": c.yaw_rate_max_deg, "MC_AIRMODE": c.airmode,
             "SIH_MASS": v.mass_kg, "SIH_T_MAX": v.max_thrust_n, "SIH_Q_MAX": v.max_torque_nm,
             "SIH_L_ROLL": v.arm_roll_m, "SIH_T_TAU": v.motor_tau_s, "SIH_KDV": v.drag_linear,
-            "SIH_KDW": v.drag_angular,
+            "SIH_KDW": v.drag_angular, "BAT1_CAPACITY": v.battery_capacity_mah,
+            "BAT1_N_CELLS": v.battery_cells,
             # the frame's hover thrust is known, not estimated (PX4: 0 = use MPC_THR_HOVER)
             "MPC_USE_HTE": 0,
         })

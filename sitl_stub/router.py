@@ -81,6 +81,15 @@ class Router:
     def _mission_set_current(self, msg) -> None:
         self.mission.set_current(msg.seq)
 
+    def _manual_control(self, msg) -> None:
+        """PX4: x, y, r in -1000..1000, z throttle 0..1000 (500 = hold altitude)."""
+        if msg.target not in (0, self.server.sysid):
+            return
+        sticks = tuple(max(-1.0, min(1.0, v / 1000.0)) for v in (msg.x, msg.y, msg.z, msg.r))
+        sticks = (sticks[0], sticks[1], max(0.0, sticks[2]), sticks[3])
+        sim = self.server.sim
+        sim.autopilot.offer_sticks(sticks, sim.time_s)
+
     def _ignore(self, msg) -> None:
         return None
 
@@ -129,5 +138,6 @@ HANDLERS = {
     M.MAVLINK_MSG_ID_MISSION_SET_CURRENT: Router._mission_set_current,
     M.MAVLINK_MSG_ID_MISSION_ACK: Router._ignore,
     M.MAVLINK_MSG_ID_PING: Router._ping,
+    M.MAVLINK_MSG_ID_MANUAL_CONTROL: Router._manual_control,
     M.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL: Router._ftp,
 }

@@ -13,6 +13,7 @@ import math
 
 import mujoco
 
+from sitl_stub.battery import Battery
 from sitl_stub.autopilot import AttitudeSetpoint, Autopilot, Mode, PositionSetpoint
 from sitl_stub.config import SimConfig
 from sitl_stub.dynamics import Dynamics
@@ -42,6 +43,8 @@ class Simulation:
         self.mixer = Mixer(c.airmode)
         self.pos = PositionController(c, self.hover, cfg.vehicle.gravity, self.dt * self.pos_div)
         self.autopilot = Autopilot(cfg.autopilot, self.hover)
+        v = cfg.vehicle
+        self.battery = Battery(v.battery_capacity_mah, v.battery_cells, v.battery_full_current_a)
         self.step_count = 0
         self.q_sp = (1.0, 0.0, 0.0, 0.0)
         self.thrust_sp = 0.0
@@ -121,6 +124,7 @@ class Simulation:
         dyn.update_wind()
         self.on_ground = dyn.on_ground() or (-state[0][2] - dyn.rest_height_m) < 0.02
         was_armed = ap.armed
+        self.battery.update(self.dt * self.pos_div, self.motor_cmd, was_armed)
         ap.tick(self.time_s, state, self.on_ground, self.thrust_sp)
         if not ap.armed:
             if was_armed or self.motors_on:
@@ -154,7 +158,8 @@ class Simulation:
             self._position_control(state, sp.position, sp.velocity, sp.acceleration, yaw,
                                    self.cfg.control.vel_up_max, self.cfg.control.vel_down_max)
             return
-        idle = ap.landed and (mode in _HOLD_MODES + (Mode.LAND,) or ap.nav_landing)
+        idle = ap.landed and ap.manual is None and (mode in _HOLD_MODES + (Mode.LAND,)
+                                                    or ap.nav_landing)
         if idle:
             self._pos_active = False
             self.position_target = None
@@ -171,6 +176,9 @@ class Simulation:
         elif mode == Mode.LAND or ap.nav_landing:
             self._position_control(state, (hp[0], hp[1], None), (None, None, ap.land_speed),
                                    None, ap.hold_yaw, c.vel_up_max, ap.land_speed)
+        elif ap.manual is not None:   # POSCTL / ALTCTL sticks
+            self._position_control(state, ap.manual[0], ap.manual[1], None, ap.hold_yaw,
+                                   c.vel_up_max, c.vel_down_max)
         else:  # hold-like modes in the air
             self._position_control(state, hp, None, None, ap.hold_yaw, c.vel_up_max,
                                    c.vel_down_max)

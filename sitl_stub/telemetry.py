@@ -14,7 +14,7 @@ import math
 from pymavlink.dialects.v20 import common as mavlink2
 
 from sitl_stub.autopilot import Mode
-from sitl_stub.inner_loop import euler_from_quat
+from mavwire.frames import euler_from_quat
 
 __all__ = ["STREAMS", "POSE_STREAMS", "LOCKSTEP_STREAMS", "NAMED_COUNTERS", "Telemetry"]
 
@@ -131,8 +131,15 @@ class Telemetry:
             roll, pitch, yaw = euler_from_quat(q)
             return writer.frame(att, self.ms(), roll, pitch, yaw, r[0], r[1], r[2])
 
-        return {"local_position_ned": local_position_ned,
-                "attitude_quaternion": attitude_quaternion, "attitude": attitude}
+        out = {"local_position_ned": local_position_ned,
+               "attitude_quaternion": attitude_quaternion, "attitude": attitude}
+        for name, cls, values in (
+                ("highres_imu", M.MAVLink_highres_imu_message, self.highres_imu_values),
+                ("altitude", M.MAVLink_altitude_message, self.altitude_values),
+                ("gps_raw_int", M.MAVLink_gps_raw_int_message, self.gps_raw_int_values),
+                ("vfr_hud", M.MAVLink_vfr_hud_message, self.vfr_hud_values)):
+            out[name] = _wire_ordered(writer, cls, values)
+        return out
 
     def attitude(self):
         _, _, q, r = self.pose
@@ -178,19 +185,27 @@ class Telemetry:
             0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.us())
 
     def sys_status(self):
-        return M.MAVLink_sys_status_message(_SENSORS, _SENSORS, _SENSORS, 100, 16200, 100, 95,
-                                            0, 0, 0, 0, 0, 0)
+        b = self.sim.battery
+        mv = int(round(b.cell_voltage() * b.cells * 1000))
+        return M.MAVLink_sys_status_message(_SENSORS, _SENSORS, _SENSORS, 100, mv,
+                                            int(round(b.current_a * 100)),
+                                            int(round(b.remaining * 100)), 0, 0, 0, 0, 0, 0)
 
     def extended_sys_state(self):
         return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED,
                                                     self.sim.autopilot.landed_state())
 
     def battery_status(self):
-        cells = [4050] * 4 + [65535] * 6
+        """BATTERY_STATUS of the drained pack (``battery.py``): cells, current, mAh used."""
+        b = self.sim.battery
+        cell_mv = int(round(b.cell_voltage() * 1000))
+        cells = [cell_mv] * min(b.cells, 10) + [65535] * (10 - min(b.cells, 10))
         return M.MAVLink_battery_status_message(0, M.MAV_BATTERY_FUNCTION_ALL,
-                                                M.MAV_BATTERY_TYPE_LIPO, 2500, cells, 100, -1, -1,
-                                                95, 0, M.MAV_BATTERY_CHARGE_STATE_OK, [0, 0, 0, 0],
-                                                0, 0)
+                                                M.MAV_BATTERY_TYPE_LIPO, 2500, cells,
+                                                int(round(b.current_a * 100)),
+                                                int(round(b.consumed_mah)), -1,
+                                                int(round(b.remaining * 100)), 0,
+                                                _charge_state(b.remaining), [0, 0, 0, 0], 0, 0)
 
     def attitude_target(self):
         """What the stub's own controllers command (PX4's vehicle_attitude_setpoint): in hold
@@ -223,44 +238,52 @@ class Telemetry:
             0.0)
 
     def gps_raw_int(self):
+        return M.MAVLink_gps_raw_int_message(*self.gps_raw_int_values())
+
+    def gps_raw_int_values(self) -> tuple:
         """A 3D fix at the estimate's position (PX4 SITL's simulated GPS: 10 satellites)."""
         p, v, _, _ = self.pose
         lat, lon = self.latlon(p[0], p[1])
         speed = math.hypot(v[0], v[1])
         cog = int(round(math.degrees(math.atan2(v[1], v[0])) % 360.0 * 100)) % 36000
         alt = int(round((self.alt0 - p[2]) * 1000))
-        return M.MAVLink_gps_raw_int_message(self.us(), M.GPS_FIX_TYPE_3D_FIX,
-                                             int(round(lat * 1e7)), int(round(lon * 1e7)), alt,
-                                             70, 100, int(round(speed * 100)), cog, 10, alt,
-                                             300, 500, 100, 0, 0)
+        return (self.us(), M.GPS_FIX_TYPE_3D_FIX, int(round(lat * 1e7)), int(round(lon * 1e7)),
+                alt, 70, 100, int(round(speed * 100)), cog, 10, alt, 300, 500, 100, 0, 0)
 
     def vfr_hud(self):
+        return M.MAVLink_vfr_hud_message(*self.vfr_hud_values())
+
+    def vfr_hud_values(self) -> tuple:
         p, v, q, _ = self.pose
         hdg = int(round(math.degrees(euler_from_quat(q)[2]))) % 360
         speed = math.hypot(v[0], v[1])
         throttle = int(round(100 * max(0.0, min(1.0, self.sim.thrust_sp))))
-        return M.MAVLink_vfr_hud_message(speed, speed, hdg, throttle, self.alt0 - p[2], -v[2])
+        return (speed, speed, hdg, throttle, self.alt0 - p[2], -v[2])
 
     def altitude(self):
+        return M.MAVLink_altitude_message(*self.altitude_values())
+
+    def altitude_values(self) -> tuple:
         p = self.pose[0]
         amsl = self.alt0 - p[2]
-        return M.MAVLink_altitude_message(self.us(), amsl, amsl, -p[2], -p[2], -p[2] + 0.0,
-                                          math.nan)
+        return (self.us(), amsl, amsl, -p[2], -p[2], -p[2], math.nan)
 
     def system_time(self):
         """Unix time of the simulated clock (sim time since boot after the wall time at 0)."""
         return M.MAVLink_system_time_message(self.boot_unix_us + self.us(), self.ms())
 
     def highres_imu(self):
+        return M.MAVLink_highres_imu_message(*self.highres_imu_values())
+
+    def highres_imu_values(self) -> tuple:
         """Gyro = body rates; accelerometer = specific force of a hovering/level vehicle
         rotated into FRD (gravity only: the stub has no accelerometer model)."""
         p, _, q, r = self.pose
         w, x, y, z = q
         g = 9.80665   # R^T (0, 0, -g): specific force in body FRD
         f = (-g * 2 * (x * z - w * y), -g * 2 * (y * z + w * x), -g * (1 - 2 * (x * x + y * y)))
-        return M.MAVLink_highres_imu_message(self.us(), f[0], f[1], f[2], r[0], r[1], r[2],
-                                             0.21, 0.0, 0.43, 1013.25, 0.0, self.alt0 - p[2],
-                                             25.0, 0x1FFF, 0)
+        return (self.us(), f[0], f[1], f[2], r[0], r[1], r[2], 0.21, 0.0, 0.43, 1013.25, 0.0,
+                self.alt0 - p[2], 25.0, 0x1FFF, 0)
 
     def estimator_status(self):
         flags = (M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_VELOCITY_VERT
@@ -320,6 +343,27 @@ class Telemetry:
         north = math.radians(lat_deg - self.lat0) * EARTH_RADIUS_M
         east = math.radians(lon_deg - self.lon0) * EARTH_RADIUS_M * self._coslat
         return north, east
+
+
+def _wire_ordered(writer, cls, values):
+    """Fast frame of ``cls`` from ``values()`` in declaration order (no array fields)."""
+    order = [cls.fieldnames.index(n) for n in cls.ordered_fieldnames]
+
+    def frame():
+        v = values()
+        return writer.frame(cls, *[v[i] for i in order])
+    return frame
+
+
+def _charge_state(remaining: float) -> int:
+    """PX4's BAT_LOW_THR / BAT_CRIT_THR / BAT_EMERGEN_THR defaults (0.15, 0.07, 0.05)."""
+    if remaining > 0.15:
+        return M.MAV_BATTERY_CHARGE_STATE_OK
+    if remaining > 0.07:
+        return M.MAV_BATTERY_CHARGE_STATE_LOW
+    if remaining > 0.05:
+        return M.MAV_BATTERY_CHARGE_STATE_CRITICAL
+    return M.MAV_BATTERY_CHARGE_STATE_EMERGENCY
 
 
 def _i16(x: float) -> int:

@@ -31,6 +31,7 @@ async def test_every_px4_fed_mavsdk_telemetry_stream_gets_data():
             await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
             system = await mavsdk.first_autopilot(timeout_s=10.0)
             tel = TelemetryAsync(system)
+            await tel.set_rate_imu(50.0)      # HIGHRES_IMU is on request in the stub
             await asyncio.sleep(3.0)
             fed, missing = [], []
             for name in STREAMS:
