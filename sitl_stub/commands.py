@@ -20,6 +20,8 @@ __all__ = ["CommandHandler"]
 M = mavlink2
 _BY_ID = {mid: name for name, mid in STREAMS.items()}
 _ACCEPTED = MAV_RESULT["ACCEPTED"]
+# FAILURE_UNIT the stub can switch off -> name
+_INJECTABLE = {M.FAILURE_UNIT_SENSOR_GPS: "GPS", M.FAILURE_UNIT_SYSTEM_RC_SIGNAL: "RC signal"}
 
 
 class CommandHandler:
@@ -94,6 +96,8 @@ class CommandHandler:
             return (_ACCEPTED if ok else MAV_RESULT["DENIED"]), None
         if cmd == M.MAV_CMD_DO_REPOSITION:
             return ap.reposition(self._global_target(p, int_frame), p[3], now, state), None
+        if cmd == M.MAV_CMD_INJECT_FAILURE:
+            return self._inject_failure(int(p[0]), int(p[1])), None
         if cmd == M.MAV_CMD_NAV_LAND:
             srv.say(6, "Landing at current position")
             return ap.set_mode(Mode.LAND, now, state), None
@@ -125,6 +129,23 @@ class CommandHandler:
         if cmd == M.MAV_CMD_GET_HOME_POSITION:
             return self._request(M.MAVLINK_MSG_ID_HOME_POSITION)
         return MAV_RESULT["UNSUPPORTED"], None
+
+    def _inject_failure(self, unit: int, kind: int) -> int:
+        """MAV_CMD_INJECT_FAILURE (PX4: only with SYS_FAILURE_EN = 1); the stub injects GPS
+        and RC signal off (FAILURE_TYPE_OFF = 1) and their recovery (OK = 0)."""
+        srv = self.server
+        if srv.params.get("SYS_FAILURE_EN") != 1:
+            srv.say(4, "Failure injection disabled")
+            return MAV_RESULT["DENIED"]
+        if unit not in _INJECTABLE or kind not in (0, 1):
+            return MAV_RESULT["UNSUPPORTED"]
+        failures = srv.telemetry.failures
+        if kind == 1:
+            failures.add(unit)
+            srv.say(4, f"Failure injected: {_INJECTABLE[unit]} off")
+        else:
+            failures.discard(unit)
+        return _ACCEPTED
 
     def _global_target(self, p, int_frame):
         """Local NED of a command's lat/lon/alt (COMMAND_INT: 1e7 ints and its frame; COMMAND_LONG:

@@ -83,7 +83,8 @@ class Router:
 
     def _manual_control(self, msg) -> None:
         """PX4: x, y, r in -1000..1000, z throttle 0..1000 (500 = hold altitude)."""
-        if msg.target not in (0, self.server.sysid):
+        if msg.target not in (0, self.server.sysid) or (
+                M.FAILURE_UNIT_SYSTEM_RC_SIGNAL in self.server.telemetry.failures):
             return
         sticks = tuple(max(-1.0, min(1.0, v / 1000.0)) for v in (msg.x, msg.y, msg.z, msg.r))
         sticks = (sticks[0], sticks[1], max(0.0, sticks[2]), sticks[3])

@@ -88,6 +88,7 @@ class Telemetry:
         self._coslat = math.cos(math.radians(self.lat0))
         self.pose = None      # (pos, vel, q, rates) published this tick (noise/latency applied)
         self.boot_unix_us = 1_700_000_000_000_000   # SYSTEM_TIME epoch of sim time 0 (fixed)
+        self.failures: set = set()     # injected FAILURE_UNITs (MAV_CMD_INJECT_FAILURE)
 
     def sample_pose(self) -> None:
         """Freeze the estimate all pose messages of this tick report."""
@@ -247,6 +248,9 @@ class Telemetry:
         speed = math.hypot(v[0], v[1])
         cog = int(round(math.degrees(math.atan2(v[1], v[0])) % 360.0 * 100)) % 36000
         alt = int(round((self.alt0 - p[2]) * 1000))
+        if M.FAILURE_UNIT_SENSOR_GPS in self.failures:     # injected: no fix, no satellites
+            return (self.us(), M.GPS_FIX_TYPE_NO_FIX, 0, 0, 0, 65535, 65535, 65535, 65535, 0, 0,
+                    0, 0, 0, 0, 0)
         return (self.us(), M.GPS_FIX_TYPE_3D_FIX, int(round(lat * 1e7)), int(round(lon * 1e7)),
                 alt, 70, 100, int(round(speed * 100)), cog, 10, alt, 300, 500, 100, 0, 0)
 

@@ -54,6 +54,7 @@ class _Session:
         await self.mavsdk.__aenter__()
         await self.mavsdk.add_any_connection(f"udpin://127.0.0.1:{self.port}")
         system = await self.mavsdk.first_autopilot(timeout_s=10.0)
+        self.mavsdk_system = system
         self.tel, self.action = TelemetryAsync(system), ActionAsync(system)
         self.offboard, self.param = OffboardAsync(system), ParamAsync(system)
         self.mission = MissionAsync(system)
@@ -184,3 +185,24 @@ async def test_mavsdk_offboard_started_100_times_without_a_refusal():
 def _yaw(q) -> float:
     w, x, y, z = q
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+async def test_mavsdk_failure_injection_gps_off_needs_sys_failure_en():
+    from mavsdk.asyncio.plugins.failure import FailureAsync
+    from mavsdk.plugins.failure import FailureError, FailureType, FailureUnit
+    from mavsdk.plugins.telemetry import FixType
+    async with _Session(speed=2.0) as s:
+        failure = FailureAsync(s.mavsdk_system)
+        await _eventually(s.tel.gps_info, lambda g: g.fix_type == FixType.FIX_3D)
+        with pytest.raises(FailureError, match="DISABLED"):    # MAVSDK read SYS_FAILURE_EN = 0
+            await failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+        await s.param.set_param_int("SYS_FAILURE_EN", 1)
+        failure = FailureAsync(s.mavsdk_system)
+        await asyncio.sleep(0.5)
+        await failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+        info = await _eventually(s.tel.gps_info, lambda g: g.fix_type == FixType.NO_FIX)
+        assert info.num_satellites == 0
+        await failure.inject(FailureUnit.SENSOR_GPS, FailureType.OK, 0)
+        await _eventually(s.tel.gps_info, lambda g: g.fix_type == FixType.FIX_3D)
+        with pytest.raises(FailureError):                      # not modelled: unsupported
+            await failure.inject(FailureUnit.SENSOR_BARO, FailureType.OFF, 0)

@@ -184,6 +184,9 @@ async def test_mavproxy_style_sequence_arm_mode_takeoff_wp_list_rtl_ping_ftp():
         ftp = await client.recv_match("FILE_TRANSFER_PROTOCOL", timeout=1.0)
         opcode, size, req = bytes(ftp.payload)[3], bytes(ftp.payload)[4], bytes(ftp.payload)[5]
         assert (opcode, size, req, bytes(ftp.payload)[12]) == (129, 1, 4, 10)
+        # failure injection is refused unless SYS_FAILURE_EN = 1 (PX4)
+        ack = await client.command(M.MAV_CMD_INJECT_FAILURE, M.FAILURE_UNIT_SENSOR_GPS, 1, 0)
+        assert ack.result == M.MAV_RESULT_DENIED
         # "rtl": climb to RTL_RETURN_ALT, return, land
         assert (await client.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH)).result == 0
         assert await stub.wait_until(
