@@ -2,7 +2,7 @@
 
     sitl-stub [--url URL] [--instance I] [--speed N] [--lockstep] [--config FILE]
               [--airframe NAME | --vehicle FILE] [--wind N,E[,D]] [--gusts SIGMA]
-              [--log FILE] [--signing-key FILE] [--duration S] [--bench [--quick]]
+              [--log FILE] [--tlog FILE] [--signing-key FILE] [--duration S] [--bench [--quick]]
               [--px4-compat-report]
     sitl-stub --list-airframes
 
@@ -112,6 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wind", type=_wind, help="steady wind N,E[,D] in m/s (NED)")
     p.add_argument("--gusts", type=_gusts, help="Dryden-like gusts, sigma in m/s per axis")
     p.add_argument("--log", help="ground truth at 100 Hz to FILE (.npz or .csv)")
+    p.add_argument("--tlog", help="record every frame sent and accepted to FILE (.tlog, "
+                                   "stamped in simulated time)")
     p.add_argument("--signing-key", help="32-byte MAVLink 2 signing key file (hex or raw)")
     p.add_argument("--duration", type=_duration, help="stop after S simulated seconds")
     p.add_argument("--bench", action="store_true", help="run the benchmark and print figures")
@@ -132,6 +134,7 @@ async def _serve(args, cfg, key) -> int:
     from sitl_stub.server import StubServer
     stub = StubServer(cfg, url=args.url, instance=args.instance, speed=args.speed,
                       lockstep=args.lockstep, signing_key=key, log_path=args.log,
+                      tlog_path=args.tlog,
                       duration_s=args.duration)
     await stub.start()
     stop = asyncio.Event()

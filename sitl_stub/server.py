@@ -43,6 +43,7 @@ from sitl_stub.params import ParamStore
 from sitl_stub.router import Router
 from sitl_stub.sim import Simulation
 from sitl_stub.streams import StreamSchedule
+from sitl_stub.tlog import TlogWriter
 from sitl_stub.telemetry import LOCKSTEP_STREAMS, NAMED_COUNTERS, POSE_STREAMS, STREAMS, Telemetry
 from sitl_stub.urls import resolve_endpoint
 
@@ -74,11 +75,13 @@ class StubServer:
     def __init__(self, config: SimConfig | str | None = None, url: str | None = None,
                  instance: int = 0, speed: float = 1.0, lockstep: bool = False,
                  signing_key: bytes | str | SigningConfig | None = None, *, log_path=None,
+                 tlog_path=None,
                  bind_port: int | None = None, remote: tuple | None = None,
                  bind_host: str | None = None, duration_s: float | None = None,
                  signing_clock=time.time):
         """``signing_key``: key bytes, a key file (state kept in ``<file>.state``) or a
-        ``SigningConfig``; ``signing_clock``: Unix seconds for signing stamps (tests)."""
+        ``SigningConfig``; ``signing_clock``: Unix seconds for signing stamps (tests);
+        ``tlog_path``: record every frame sent and accepted, stamped in sim time."""
         if not 0 <= instance <= 200:
             raise InputError(f"instance must be within 0..200, got {instance}")
         if not (speed > 0.0):
@@ -110,6 +113,8 @@ class StubServer:
         self.params = ParamStore(self.sim, self.sysid)
         self.router = Router(self)
         self.log = GroundTruthLog(log_path) if log_path is not None else None
+        self.tlog = (TlogWriter(tlog_path, self.telemetry.boot_unix_us)
+                     if tlog_path is not None else None)
         rates = self.cfg.telemetry
         self.streams = StreamSchedule({n: getattr(rates, n) for n in STREAMS})
         self.setpoints_received = self.tx_errors = self.pose_ticks = 0
@@ -159,6 +164,8 @@ class StubServer:
         self.codec.close()
         if self.log is not None:
             self.log.save(self.counters)
+        if self.tlog is not None:
+            self.tlog.close()
 
     async def __aenter__(self) -> "StubServer":
         return await self.start()
@@ -236,6 +243,8 @@ class StubServer:
         """Frames are bundled into datagrams of up to ~1.4 kB, as PX4's UDP link does."""
         self._tx.append(frame)
         self._tx_len += len(frame)
+        if self.tlog is not None:
+            self.tlog.write(frame, self.sim.time_s)
         if self._tx_len > _DATAGRAM_BYTES:
             self.flush()
 
@@ -303,6 +312,8 @@ class StubServer:
                                             or getattr(msg, "_authenticated", False)):
                     self.flush()
                     self.remote = (addr[0], addr[1])
+                if self.tlog is not None:
+                    self.tlog.write(msg.get_msgbuf(), self.sim.time_s)
                 self.router.handle(msg)
         except Exception as exc:  # a bug must not kill the endpoint; count it, keep going
             self.inbound.counters["malformed"] += 1
