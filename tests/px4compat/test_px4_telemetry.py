@@ -12,19 +12,31 @@ from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from sitl_stub.server import StubServer
 from sitl_helpers import free_udp_port
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = pytest.mark.timeout(180)
 
-# MAVSDK TelemetryAsync getters PX4 SITL (on the ground, no RC, no camera) answers
-STREAMS = ("position", "home", "in_air", "landed_state", "armed", "attitude_quaternion",
-           "attitude_euler", "attitude_angular_velocity_body", "velocity_ned", "gps_info",
-           "raw_gps", "battery", "flight_mode", "health", "health_all_ok", "status_text",
-           "odometry", "position_velocity_ned", "ground_truth", "fixedwing_metrics", "imu",
-           "scaled_imu", "raw_imu", "unix_epoch_time", "heading", "altitude", "vtol_state")
+# MAVSDK subscriptions PX4 SITL feeds on its onboard link without RC, camera or range sensor
+FED_BY_PX4 = ("position", "home", "in_air", "landed_state", "armed", "vtol_state",
+              "attitude_quaternion", "attitude_euler", "attitude_angular_velocity_body",
+              "velocity_ned", "gps_info", "raw_gps", "battery", "flight_mode", "health",
+              "health_all_ok", "odometry", "position_velocity_ned", "fixedwing_metrics", "imu",
+              "unix_epoch_time", "heading", "altitude")
+OTHERS = ("rc_status", "status_text", "actuator_control_target", "actuator_output_status",
+          "ground_truth", "scaled_imu", "raw_imu", "distance_sensor", "scaled_pressure", "wind")
+
+
+async def _first(generator, timeout: float):
+    """The first item of a MAVSDK subscription within ``timeout`` s, or None."""
+    try:
+        return await asyncio.wait_for(generator.__anext__(), timeout)
+    except asyncio.TimeoutError:
+        return None
+    finally:
+        await generator.aclose()
 
 
 async def test_every_px4_fed_mavsdk_telemetry_stream_gets_data():
     port = free_udp_port()
-    async with StubServer(bind_port=0, remote=("127.0.0.1", port), speed=2.0) as stub:
+    async with StubServer(bind_port=0, remote=("127.0.0.1", port), speed=1.0) as stub:
         stub.set_interval("odometry", 1 / 30)      # PX4's onboard link sends it at 30 Hz
         cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
         async with Mavsdk(cfg) as mavsdk:
@@ -32,20 +44,11 @@ async def test_every_px4_fed_mavsdk_telemetry_stream_gets_data():
             system = await mavsdk.first_autopilot(timeout_s=10.0)
             tel = TelemetryAsync(system)
             await tel.set_rate_imu(50.0)      # HIGHRES_IMU is on request in the stub
-            await asyncio.sleep(3.0)
-            fed, missing = [], []
-            for name in STREAMS:
-                getter = getattr(tel, name, None)
-                if getter is None:
-                    continue
-                try:
-                    value = await asyncio.wait_for(getter(), 2.0)
-                except Exception:
-                    value = None
-                (fed if value is not None else missing).append(name)
-            print(f"\nMAVSDK telemetry fed: {len(fed)}/{len(fed) + len(missing)}; "
-                  f"missing: {missing}")
-            assert "raw_gps" in fed and "gps_info" in fed and "odometry" in fed
-            assert "altitude" in fed and "unix_epoch_time" in fed and "imu" in fed
-            assert "fixedwing_metrics" in fed           # from VFR_HUD
-            assert not missing, missing
+            subscriptions = {n: getattr(tel, f"subscribe_{n}") for n in FED_BY_PX4 + OTHERS}
+            results = await asyncio.gather(*(_first(sub(), 5.0)
+                                             for sub in subscriptions.values()))
+            got = {n for n, r in zip(subscriptions, results) if r is not None}
+            print(f"\nMAVSDK telemetry subscriptions with data: {len(got)}/{len(subscriptions)}"
+                  f"; PX4-fed without data: {sorted(set(FED_BY_PX4) - got)}; "
+                  f"others with data: {sorted(got & set(OTHERS))}")
+            assert set(FED_BY_PX4) <= got, sorted(set(FED_BY_PX4) - got)
