@@ -110,7 +110,9 @@ class Autopilot:
         self.land_speed = params.land_speed
         self.loss_s = params.offboard_loss_s          # COM_OF_LOSS_T (PARAM_SET-able)
         self.disarm_land_s = params.disarm_land_s     # COM_DISARM_LAND (PARAM_SET-able)
-        self.nav = Navigator({n: d for n, (_, d) in PX4_PARAMS.items()})
+        defaults = {n: d for n, (_, d) in PX4_PARAMS.items()}
+        defaults["COM_FAIL_ACT_T"] = params.failsafe_hold_s
+        self.nav = Navigator(defaults)
         self.nav_landing = False                      # AUTO.MISSION / AUTO.RTL descending
         self.sticks = None                            # MANUAL_CONTROL, normalized (x, y, z, r)
         self._sticks_at = -1e9
@@ -285,7 +287,8 @@ class Autopilot:
             self.failsafe = True
             self._failsafe_at = now
             self._say(3, "Failsafe activated: no offboard signal, Hold")
-        if self.failsafe and self.mode == Mode.LOITER and now - self._failsafe_at >= self.p.failsafe_hold_s:
+        hold_s = self.nav.params["COM_FAIL_ACT_T"]
+        if self.failsafe and self.mode == Mode.LOITER and now - self._failsafe_at >= hold_s:
             self._failsafe_action(state)
         if self.landed:
             if self.ever_in_air and now - self._landed_since >= self.disarm_land_s:

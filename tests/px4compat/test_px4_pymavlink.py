@@ -197,3 +197,37 @@ async def test_mavproxy_style_sequence_arm_mode_takeoff_wp_list_rtl_ping_ftp():
     finally:
         await stub.stop()
         client.close()
+
+
+async def test_offboard_loss_holds_then_runs_com_obl_rc_act_return():
+    stub, client = await _pair(speed=10.0)
+    try:
+        for name, value in (("COM_FAIL_ACT_T", 1.0), ("RTL_RETURN_ALT", 4.0)):
+            client.send(M.MAVLink_param_set_message(1, 1, name.encode(), value,
+                                                    M.MAV_PARAM_TYPE_REAL32))
+            await client.recv_match("PARAM_VALUE", lambda m, n=name: m.param_id == n)
+        raw = struct.unpack("<f", struct.pack("<i", 3))[0]          # 3 = Return
+        client.send(M.MAVLink_param_set_message(1, 1, b"COM_OBL_RC_ACT", raw,
+                                                M.MAV_PARAM_TYPE_INT32))
+        await client.recv_match("PARAM_VALUE", lambda m: m.param_id == "COM_OBL_RC_ACT")
+        assert (await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result == 0
+        assert (await client.command(M.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7)).result == 0
+        assert await stub.wait_until(lambda s: s.mode == "AUTO.LOITER" and not s.landed, 20)
+        # one position setpoint 3 m north, OFFBOARD, then silence
+        client.send(M.MAVLink_set_position_target_local_ned_message(
+            0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0b110111111000, 3.0, 0.0, -2.5, 0, 0, 0, 0, 0, 0,
+            0, 0))
+        assert (await client.command(M.MAV_CMD_DO_SET_MODE, 1, 6, 0)).result == 0
+        t_off = stub.time_s
+        assert await stub.wait_until(lambda s: s.mode == "AUTO.LOITER", 5)
+        assert stub.time_s - t_off == pytest.approx(1.0, abs=0.3)       # COM_OF_LOSS_T
+        t_hold = stub.time_s
+        assert await stub.wait_until(lambda s: s.mode == "AUTO.RTL", 5)
+        assert stub.time_s - t_hold == pytest.approx(1.0, abs=0.2)      # COM_FAIL_ACT_T
+        await client.recv_match("STATUSTEXT", lambda m: "Failsafe: Return" in m.text)
+        assert await stub.wait_until(lambda s: s.landed, 30)
+        p = stub.ground_truth()["position_ned"]
+        assert math.hypot(p[0], p[1]) < 1.0
+    finally:
+        await stub.stop()
+        client.close()
