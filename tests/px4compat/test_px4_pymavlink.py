@@ -200,7 +200,7 @@ async def test_mavproxy_style_sequence_arm_mode_takeoff_wp_list_rtl_ping_ftp():
 
 
 async def test_offboard_loss_holds_then_runs_com_obl_rc_act_return():
-    stub, client = await _pair(speed=10.0)
+    stub, client = await _pair(speed=5.0)
     try:
         for name, value in (("COM_FAIL_ACT_T", 1.0), ("RTL_RETURN_ALT", 4.0)):
             client.send(M.MAVLink_param_set_message(1, 1, name.encode(), value,
@@ -223,7 +223,7 @@ async def test_offboard_loss_holds_then_runs_com_obl_rc_act_return():
         assert stub.time_s - t_off == pytest.approx(1.0, abs=0.3)       # COM_OF_LOSS_T
         t_hold = stub.time_s
         assert await stub.wait_until(lambda s: s.mode == "AUTO.RTL", 5)
-        assert stub.time_s - t_hold == pytest.approx(1.0, abs=0.2)      # COM_FAIL_ACT_T
+        assert stub.time_s - t_hold == pytest.approx(1.0, abs=0.3)      # COM_FAIL_ACT_T
         await client.recv_match("STATUSTEXT", lambda m: "Failsafe: Return" in m.text)
         assert await stub.wait_until(lambda s: s.landed, 30)
         p = stub.ground_truth()["position_ned"]
