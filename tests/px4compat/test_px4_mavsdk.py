@@ -15,7 +15,8 @@ from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 from mavsdk.plugins.mission import MissionItem, MissionPlan
-from mavsdk.plugins.offboard import PositionNedYaw, VelocityBodyYawspeed, VelocityNedYaw
+from mavsdk.plugins.offboard import (Attitude, PositionNedYaw, VelocityBodyYawspeed,
+                                      VelocityNedYaw)
 
 from sitl_stub.server import StubServer
 from sitl_helpers import free_udp_port
@@ -169,15 +170,23 @@ async def test_mavsdk_offboard_velocity_body_ned_and_position():
 
 
 async def test_mavsdk_offboard_started_100_times_without_a_refusal():
+    """The MAVSDK pattern (one setpoint, then start) for each setpoint kind, 25 times each."""
+    kinds = (
+        lambda o: o.set_velocity_ned(VelocityNedYaw(0.0, 0.0, 0.0, 0.0)),
+        lambda o: o.set_position_ned(PositionNedYaw(0.0, 0.0, -2.0, 0.0)),
+        lambda o: o.set_attitude(Attitude(0.0, 0.0, 0.0, 0.0)),
+        lambda o: o.set_velocity_body(VelocityBodyYawspeed(0.0, 0.0, 0.0, 0.0)),
+    )
     async with _Session(speed=5.0) as s:
         refusals = 0
-        for _ in range(100):
-            await s.offboard.set_velocity_ned(VelocityNedYaw(0.0, 0.0, 0.0, 0.0))
+        for i in range(100):
+            await kinds[i % 4](s.offboard)
             try:
                 await s.offboard.start()
             except Exception:  # OffboardError: the vehicle refused the mode
                 refusals += 1
-            assert s.stub.mode == "OFFBOARD" or refusals
+            else:
+                assert s.stub.mode == "OFFBOARD"
             await s.offboard.stop()
         assert refusals == 0
 
