@@ -15,7 +15,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from sitl_stub.autopilot import MAV_RESULT, MODES_BY_CUSTOM, Mode
 from sitl_stub.telemetry import STREAMS
 
-__all__ = ["CommandHandler"]
+__all__ = ["CommandHandler", "COMMANDS"]
 
 M = mavlink2
 _BY_ID = {mid: name for name, mid in STREAMS.items()}
@@ -61,74 +61,92 @@ class CommandHandler:
             follow()
 
     def _dispatch(self, cmd: int, p, int_frame=None):
+        """(MAV_RESULT, follow-up or None) of the handler in ``COMMANDS``."""
+        handler = COMMANDS.get(cmd)
+        if handler is None:
+            return MAV_RESULT["UNSUPPORTED"], None
+        sim = self.server.sim
+        return handler(self, p, int_frame, sim.autopilot, sim.time_s, sim.dyn.state())
+
+    # -- one method per command: (self, params, COMMAND_INT frame, autopilot, now, state) -----
+    def _arm_disarm(self, p, int_frame, ap, now, state):
+        action = round(p[0]) if math.isfinite(p[0]) else -1
+        if action not in (0, 1):
+            self.server.say(3, f"Unsupported ARM_DISARM param: {p[0]:.3f}")
+            return MAV_RESULT["UNSUPPORTED"], None
+        forced = math.isfinite(p[1]) and round(p[1]) == 21196
+        return ap.arm(action == 1, forced, now, state), None
+
+    def _set_mode(self, p, int_frame, ap, now, state):
         srv = self.server
-        sim = srv.sim
-        ap = sim.autopilot
-        now = sim.time_s
-        state = sim.dyn.state()
-        if cmd == M.MAV_CMD_COMPONENT_ARM_DISARM:
-            action = round(p[0]) if math.isfinite(p[0]) else -1
-            if action not in (0, 1):
-                srv.say(3, f"Unsupported ARM_DISARM param: {p[0]:.3f}")
-                return MAV_RESULT["UNSUPPORTED"], None
-            forced = math.isfinite(p[1]) and round(p[1]) == 21196
-            return ap.arm(action == 1, forced, now, state), None
-        if cmd == M.MAV_CMD_DO_SET_MODE:
-            if not (int(p[0]) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED):
-                srv.say(4, "Mode change denied: only PX4 custom modes")
-                return MAV_RESULT["DENIED"], None
-            main, sub = int(p[1]), int(p[2]) if math.isfinite(p[2]) else 0
-            if main != 4:
-                sub = 0
-            name = MODES_BY_CUSTOM.get((main, sub))
-            if name is None:  # PX4 would switch; the stub has no such mode: transition denied
-                srv.say(4, f"Mode {main}/{sub} not supported by the SITL stub")
-                return MAV_RESULT["TEMPORARILY_REJECTED"], None
-            return ap.set_mode(name, now, state), None
-        if cmd == M.MAV_CMD_NAV_TAKEOFF:
-            return ap.takeoff(p[6], now, state), None
-        if cmd == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            return ap.set_mode(Mode.RTL, now, state), None
-        if cmd == M.MAV_CMD_MISSION_START:
-            return ap.set_mode(Mode.MISSION, now, state), None
-        if cmd == M.MAV_CMD_DO_SET_MISSION_CURRENT:
-            ok = srv.router.mission.set_current(int(p[0]))
-            return (_ACCEPTED if ok else MAV_RESULT["DENIED"]), None
-        if cmd == M.MAV_CMD_DO_REPOSITION:
-            return ap.reposition(self._global_target(p, int_frame), p[3], now, state), None
-        if cmd == M.MAV_CMD_INJECT_FAILURE:
-            return self._inject_failure(int(p[0]), int(p[1])), None
-        if cmd == M.MAV_CMD_NAV_LAND:
-            srv.say(6, "Landing at current position")
-            return ap.set_mode(Mode.LAND, now, state), None
-        if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
-            name = _BY_ID.get(int(p[0]))
-            if name is None or name == "counters":
-                return MAV_RESULT["DENIED"], None
-            us = p[1]
-            if us == -1:
-                srv.set_interval(name, 0.0)
-            elif us == 0:
-                srv.set_interval(name, srv.streams.default[name])
-            elif us > 0:
-                srv.set_interval(name, max(us * 1e-6, 1e-3))
-            else:
-                return MAV_RESULT["DENIED"], None
-            return _ACCEPTED, None
-        if cmd == M.MAV_CMD_GET_MESSAGE_INTERVAL:
-            name = _BY_ID.get(int(p[0]))
-            if name is None:
-                return MAV_RESULT["DENIED"], None
-            interval = srv.streams.interval[name]
-            us = int(interval * 1e6) if interval > 0 else -1
-            return _ACCEPTED, lambda: srv.send(M.MAVLink_message_interval_message(int(p[0]), us))
-        if cmd == M.MAV_CMD_REQUEST_MESSAGE:
-            return self._request(int(p[0]))
-        if cmd == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-            return self._request(M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
-        if cmd == M.MAV_CMD_GET_HOME_POSITION:
-            return self._request(M.MAVLINK_MSG_ID_HOME_POSITION)
-        return MAV_RESULT["UNSUPPORTED"], None
+        if not (int(p[0]) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED):
+            srv.say(4, "Mode change denied: only PX4 custom modes")
+            return MAV_RESULT["DENIED"], None
+        main, sub = int(p[1]), int(p[2]) if math.isfinite(p[2]) else 0
+        if main != 4:
+            sub = 0
+        name = MODES_BY_CUSTOM.get((main, sub))
+        if name is None:  # PX4 would switch; the stub has no such mode: transition denied
+            srv.say(4, f"Mode {main}/{sub} not supported by the SITL stub")
+            return MAV_RESULT["TEMPORARILY_REJECTED"], None
+        return ap.set_mode(name, now, state), None
+
+    def _takeoff(self, p, int_frame, ap, now, state):
+        return ap.takeoff(p[6], now, state), None
+
+    def _land(self, p, int_frame, ap, now, state):
+        self.server.say(6, "Landing at current position")
+        return ap.set_mode(Mode.LAND, now, state), None
+
+    def _return_to_launch(self, p, int_frame, ap, now, state):
+        return ap.set_mode(Mode.RTL, now, state), None
+
+    def _mission_start(self, p, int_frame, ap, now, state):
+        return ap.set_mode(Mode.MISSION, now, state), None
+
+    def _set_mission_current(self, p, int_frame, ap, now, state):
+        ok = self.server.router.mission.set_current(int(p[0]))
+        return (_ACCEPTED if ok else MAV_RESULT["DENIED"]), None
+
+    def _reposition(self, p, int_frame, ap, now, state):
+        return ap.reposition(self._global_target(p, int_frame), p[3], now, state), None
+
+    def _failure(self, p, int_frame, ap, now, state):
+        return self._inject_failure(int(p[0]), int(p[1])), None
+
+    def _set_message_interval(self, p, int_frame, ap, now, state):
+        srv = self.server
+        name = _BY_ID.get(int(p[0]))
+        if name is None or name == "counters":
+            return MAV_RESULT["DENIED"], None
+        us = p[1]
+        if us == -1:
+            srv.set_interval(name, 0.0)
+        elif us == 0:
+            srv.set_interval(name, srv.streams.default[name])
+        elif us > 0:
+            srv.set_interval(name, max(us * 1e-6, 1e-3))
+        else:
+            return MAV_RESULT["DENIED"], None
+        return _ACCEPTED, None
+
+    def _get_message_interval(self, p, int_frame, ap, now, state):
+        srv = self.server
+        name = _BY_ID.get(int(p[0]))
+        if name is None:
+            return MAV_RESULT["DENIED"], None
+        interval = srv.streams.interval[name]
+        us = int(interval * 1e6) if interval > 0 else -1
+        return _ACCEPTED, lambda: srv.send(M.MAVLink_message_interval_message(int(p[0]), us))
+
+    def _request_message(self, p, int_frame, ap, now, state):
+        return self._request(int(p[0]))
+
+    def _request_capabilities(self, p, int_frame, ap, now, state):
+        return self._request(M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+
+    def _get_home_position(self, p, int_frame, ap, now, state):
+        return self._request(M.MAVLINK_MSG_ID_HOME_POSITION)
 
     def _inject_failure(self, unit: int, kind: int) -> int:
         """MAV_CMD_INJECT_FAILURE (PX4: only with SYS_FAILURE_EN = 1); the stub injects GPS
@@ -209,3 +227,22 @@ def _param_name(raw) -> str:
     if isinstance(raw, bytes):
         raw = raw.decode("ascii", errors="replace")
     return raw.split("\x00", 1)[0]
+
+
+# MAV_CMD -> handler (what the stub answers; read by --px4-compat-report)
+COMMANDS = {
+    M.MAV_CMD_COMPONENT_ARM_DISARM: CommandHandler._arm_disarm,
+    M.MAV_CMD_DO_SET_MODE: CommandHandler._set_mode,
+    M.MAV_CMD_NAV_TAKEOFF: CommandHandler._takeoff,
+    M.MAV_CMD_NAV_LAND: CommandHandler._land,
+    M.MAV_CMD_NAV_RETURN_TO_LAUNCH: CommandHandler._return_to_launch,
+    M.MAV_CMD_MISSION_START: CommandHandler._mission_start,
+    M.MAV_CMD_DO_SET_MISSION_CURRENT: CommandHandler._set_mission_current,
+    M.MAV_CMD_DO_REPOSITION: CommandHandler._reposition,
+    M.MAV_CMD_INJECT_FAILURE: CommandHandler._failure,
+    M.MAV_CMD_SET_MESSAGE_INTERVAL: CommandHandler._set_message_interval,
+    M.MAV_CMD_GET_MESSAGE_INTERVAL: CommandHandler._get_message_interval,
+    M.MAV_CMD_REQUEST_MESSAGE: CommandHandler._request_message,
+    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: CommandHandler._request_capabilities,
+    M.MAV_CMD_GET_HOME_POSITION: CommandHandler._get_home_position,
+}

@@ -1,7 +1,7 @@
 """``sitl-stub --px4-compat-report``: the PX4 behaviour the stub has, from its own tables.
 
 Rows are computed from what the code dispatches on: the incoming-message table
-(``router.HANDLERS``), the stream table (``telemetry.STREAMS`` and the default rates), the
+(``router.HANDLERS``), the command table (``commands.COMMANDS``), the stream table (``telemetry.STREAMS`` and the default rates), the
 modes it flies (``Mode.CUSTOM``) and the parameter table (``params.PX4_PARAMS``).
 """
 
@@ -10,6 +10,7 @@ from __future__ import annotations
 from pymavlink.dialects.v20 import common as mavlink2
 
 from sitl_stub.autopilot import Mode
+from sitl_stub.commands import COMMANDS
 from sitl_stub.config import SimConfig
 from sitl_stub.params import INT32, LIVE, PX4_PARAMS
 from sitl_stub.router import HANDLERS
@@ -23,12 +24,19 @@ def _msg_name(mid: int) -> str:
     return cls.msgname if cls is not None else str(mid)
 
 
+def _cmd_name(cmd: int) -> str:
+    entry = mavlink2.enums["MAV_CMD"].get(cmd)
+    return entry.name if entry is not None else str(cmd)
+
+
 def compat_rows(cfg: SimConfig | None = None) -> list:
     """(section, item, detail) rows."""
     cfg = cfg or SimConfig()
     rows = []
     for mid, handler in sorted(HANDLERS.items(), key=lambda kv: _msg_name(kv[0])):
         rows.append(("handles", _msg_name(mid), handler.__name__.lstrip("_")))
+    for cmd, handler in sorted(COMMANDS.items()):
+        rows.append(("commands", _cmd_name(cmd), handler.__name__.lstrip("_")))
     for name, mid in STREAMS.items():
         rate = getattr(cfg.telemetry, name)
         rows.append(("streams", _msg_name(mid), f"{rate:g} Hz" if rate > 0 else "on request"))

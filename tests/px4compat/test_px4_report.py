@@ -5,17 +5,21 @@ from __future__ import annotations
 from pymavlink.dialects.v20 import common as M
 
 from sitl_stub.cli import main
+from sitl_stub.commands import COMMANDS
 from sitl_stub.params import PX4_PARAMS
 from sitl_stub.router import HANDLERS
 from sitl_stub.telemetry import STREAMS
 
 
-def test_report_has_a_row_per_handled_message_stream_and_mode(capsys):
+def test_report_has_a_row_per_handled_message_command_stream_and_mode(capsys):
     assert main(["--px4-compat-report"]) == 0
     out = capsys.readouterr().out.splitlines()
     handled = {line.split()[1] for line in out if line.startswith("handles")}
     assert handled == {M.mavlink_map[mid].msgname for mid in HANDLERS}
     assert {"MISSION_ITEM_INT", "PING", "FILE_TRANSFER_PROTOCOL"} <= handled
+    commands = {line.split()[1] for line in out if line.startswith("commands")}
+    assert commands == {M.enums["MAV_CMD"][c].name for c in COMMANDS}
+    assert {"MAV_CMD_NAV_RETURN_TO_LAUNCH", "MAV_CMD_DO_REPOSITION"} <= commands
     streams = {line.split()[1] for line in out if line.startswith("streams")}
     assert len(streams) == len(STREAMS) and "GPS_RAW_INT" in streams
     modes = {line.split()[1] for line in out if line.startswith("modes")}
