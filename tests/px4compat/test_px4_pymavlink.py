@@ -231,3 +231,25 @@ async def test_offboard_loss_holds_then_runs_com_obl_rc_act_return():
     finally:
         await stub.stop()
         client.close()
+
+
+async def test_mission_return_to_launch_item_hands_over_to_rtl():
+    stub, client = await _pair(speed=60.0)
+    try:
+        client.send(M.MAVLink_param_set_message(1, 1, b"RTL_RETURN_ALT", 6.0,
+                                                M.MAV_PARAM_TYPE_REAL32))
+        await client.recv_match("PARAM_VALUE", lambda m: m.param_id == "RTL_RETURN_ALT")
+        items = [_wp(0, 0, 0, 3.0, M.MAV_CMD_NAV_TAKEOFF), _wp(1, 10, 5, 3.0),
+                 _wp(2, 0, 0, 0.0, M.MAV_CMD_NAV_RETURN_TO_LAUNCH)]
+        assert (await _upload(client, items)).type == M.MAV_MISSION_ACCEPTED
+        assert (await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result == 0
+        assert (await client.command(M.MAV_CMD_MISSION_START, 0, 0)).result == 0
+        await client.recv_match("MISSION_ITEM_REACHED", lambda m: m.seq == 1, timeout=20.0)
+        assert await stub.wait_until(lambda s: s.mode == "AUTO.RTL", 10)
+        assert await stub.wait_until(lambda s: -s.ground_truth()["position_ned"][2] > 5.5, 10)
+        assert await stub.wait_until(lambda s: s.landed, 30)
+        p = stub.ground_truth()["position_ned"]
+        assert math.hypot(p[0], p[1]) < 1.0
+    finally:
+        await stub.stop()
+        client.close()
