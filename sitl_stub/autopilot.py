@@ -117,6 +117,26 @@ class Autopilot:
         self.sticks = None                            # MANUAL_CONTROL, normalized (x, y, z, r)
         self._sticks_at = -1e9
         self.manual = None                            # (pos_sp, vel_sp) of POSCTL/ALTCTL sticks
+        self.speed_override = None                    # DO_CHANGE_SPEED ground speed (m/s)
+
+    def cruise_speed(self) -> float | None:
+        """Horizontal speed limit of AUTO.MISSION / AUTO.RTL (PX4: MPC_XY_CRUISE unless
+        DO_CHANGE_SPEED set one); None in the other modes (MPC_XY_VEL_MAX)."""
+        if self.mode not in (Mode.MISSION, Mode.RTL):
+            return None
+        if self.speed_override is not None:
+            return self.speed_override
+        return self.nav.params["MPC_XY_CRUISE"]
+
+    def change_speed(self, speed: float) -> int:
+        """MAV_CMD_DO_CHANGE_SPEED ground speed (param2; -1 = back to the default)."""
+        if speed == -1.0:
+            self.speed_override = None
+        elif math.isfinite(speed) and 0.1 <= speed <= 100.0:
+            self.speed_override = speed
+        else:
+            return MAV_RESULT["DENIED"]
+        return MAV_RESULT["ACCEPTED"]
 
     def use_params(self, values: dict) -> None:
         """Read navigator and failsafe parameters from the live table ``values``."""
@@ -239,6 +259,8 @@ class Autopilot:
         if name == Mode.TAKEOFF:
             self._begin_takeoff(state)
         self.nav_landing = False
+        if name != Mode.MISSION:
+            self.speed_override = None
         if name == Mode.RTL:
             self.nav.rtl_start(pos, 0.0)
             self.hold_yaw = yaw
@@ -357,6 +379,9 @@ class Autopilot:
         if self.nav_landing and self.landed:
             self.nav.landed_on_item()
         target, action = self.nav.mission_step(now, pos)
+        if self.nav.speed_change is not None:
+            self.change_speed(self.nav.speed_change)
+            self.nav.speed_change = None
         if action == "rtl":
             self._enter(Mode.RTL, state)
         elif action == "done" and not self.landed:

@@ -111,6 +111,9 @@ class CommandHandler:
     def _reposition(self, p, int_frame, ap, now, state):
         return ap.reposition(self._global_target(p, int_frame), p[3], now, state), None
 
+    def _change_speed(self, p, int_frame, ap, now, state):
+        return ap.change_speed(p[1]), None
+
     def _failure(self, p, int_frame, ap, now, state):
         return self._inject_failure(int(p[0]), int(p[1])), None
 
@@ -239,6 +242,7 @@ COMMANDS = {
     M.MAV_CMD_MISSION_START: CommandHandler._mission_start,
     M.MAV_CMD_DO_SET_MISSION_CURRENT: CommandHandler._set_mission_current,
     M.MAV_CMD_DO_REPOSITION: CommandHandler._reposition,
+    M.MAV_CMD_DO_CHANGE_SPEED: CommandHandler._change_speed,
     M.MAV_CMD_INJECT_FAILURE: CommandHandler._failure,
     M.MAV_CMD_SET_MESSAGE_INTERVAL: CommandHandler._set_message_interval,
     M.MAV_CMD_GET_MESSAGE_INTERVAL: CommandHandler._get_message_interval,

@@ -282,8 +282,9 @@ class PositionController:
         self.vel_dot = [0.0, 0.0, 0.0]
 
     def update(self, pos, vel, pos_sp, vel_sp, yaw_sp: float, vel_up_max: float,
-               vel_down_max: float, acc_ff=None):
-        """Attitude setpoint and collective thrust (0..1) for NED pos/vel (m, m/s)."""
+               vel_down_max: float, acc_ff=None, vel_xy_max: float | None = None):
+        """Attitude setpoint and collective thrust (0..1) for NED pos/vel (m, m/s);
+        ``vel_xy_max`` overrides MPC_XY_VEL_MAX (auto modes fly at their cruise speed)."""
         p = self.p
         kpos = (p.pos_p[0], p.pos_p[0], p.pos_p[1])
         kv = (p.vel_p[0], p.vel_p[0], p.vel_p[1])
@@ -296,9 +297,10 @@ class PositionController:
                 ff += kpos[i] * (pos_sp[i] - pos[i])
             v_sp[i] = ff
         vxy = math.hypot(v_sp[0], v_sp[1])
-        if vxy > p.vel_xy_max:
-            v_sp[0] *= p.vel_xy_max / vxy
-            v_sp[1] *= p.vel_xy_max / vxy
+        xy_max = p.vel_xy_max if vel_xy_max is None else vel_xy_max
+        if vxy > xy_max:
+            v_sp[0] *= xy_max / vxy
+            v_sp[1] *= xy_max / vxy
         v_sp[2] = min(vel_down_max, max(-vel_up_max, v_sp[2]))
         prev = self.prev_vel if self.prev_vel is not None else vel
         acc = [0.0, 0.0, 0.0]

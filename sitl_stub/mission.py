@@ -157,7 +157,8 @@ class MissionProtocol:
         if cmd == M.MAV_CMD_NAV_LAND:
             d = None
         hold, radius = (v if cmd == 16 and math.isfinite(v) and v > 0 else 0.0 for v in (p1, p2))
-        return NavItem(seq, cmd, (n, e, d), hold, radius)
+        speed = p2 if cmd == M.MAV_CMD_DO_CHANGE_SPEED and math.isfinite(p2) else -1.0
+        return NavItem(seq, cmd, (n, e, d), hold, radius, speed)
 
     def _request(self, seq: int, mtype: int, peer) -> None:
         self.server.send(M.MAVLink_mission_request_int_message(peer[0], peer[1], seq, mtype))

@@ -5,7 +5,7 @@ position target of AUTO.MISSION, like PX4's ``Mission`` / ``MissionBlock``: NAV_
 at the current position until within NAV_MC_ALT_RAD of its altitude; NAV_WAYPOINT is reached
 inside its acceptance radius (param2, or NAV_ACC_RAD if 0) and NAV_MC_ALT_RAD vertically, then
 held for param1 s; NAV_LAND descends at its position; NAV_RETURN_TO_LAUNCH hands over to RTL;
-items that are not navigation commands are passed. ``Navigator.rtl_step``: climb to
+DO_CHANGE_SPEED sets the cruise speed; other items that are not navigation commands are passed. ``Navigator.rtl_step``: climb to
 RTL_RETURN_ALT (if lower) at the current position, fly home at that altitude, land (SPEC §9).
 """
 
@@ -17,6 +17,7 @@ from dataclasses import dataclass
 __all__ = ["NavItem", "Navigator", "NAV_TAKEOFF", "NAV_WAYPOINT", "NAV_LAND", "NAV_RTL"]
 
 NAV_WAYPOINT, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 20, 21, 22
+DO_CHANGE_SPEED = 178
 _NAV = (NAV_WAYPOINT, NAV_RTL, NAV_LAND, NAV_TAKEOFF)
 
 
@@ -29,6 +30,7 @@ class NavItem:
     ned: tuple
     hold_s: float = 0.0
     acceptance_m: float = 0.0
+    speed_mps: float = -1.0        # DO_CHANGE_SPEED ground speed (-1: default)
 
 
 class Navigator:
@@ -39,6 +41,7 @@ class Navigator:
         self.items: list = []
         self.current = 0
         self.reached: list = []          # seq of items reached since last drained
+        self.speed_change = None         # a DO_CHANGE_SPEED item's speed, for the autopilot
         self.finished = False
         self.landing = False             # the target is a descent at its north/east
         self._arrived_at = None
@@ -69,6 +72,8 @@ class Navigator:
         while self.current < len(self.items):
             item = self.items[self.current]
             if item.command not in _NAV:
+                if item.command == DO_CHANGE_SPEED:
+                    self.speed_change = item.speed_mps
                 self._advance()
                 continue
             if item.command == NAV_RTL:

@@ -253,3 +253,30 @@ async def test_mission_return_to_launch_item_hands_over_to_rtl():
     finally:
         await stub.stop()
         client.close()
+
+
+async def test_mission_flies_at_mpc_xy_cruise_and_do_change_speed():
+    stub, client = await _pair(speed=60.0)
+    try:
+        speed_item = M.MAVLink_mission_item_int_message(
+            1, 1, 2, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED, 0, 1, 1.0, 2.0, -1.0, 0.0,
+            0, 0, math.nan, 0)
+        items = [_wp(0, 0, 0, 3.0, M.MAV_CMD_NAV_TAKEOFF), _wp(1, 30, 0, 3.0), speed_item,
+                 _wp(3, 30, 20, 3.0)]
+        assert (await _upload(client, items)).type == M.MAV_MISSION_ACCEPTED
+        assert (await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result == 0
+        assert (await client.command(M.MAV_CMD_MISSION_START, 0, 0)).result == 0
+        assert await stub.wait_until(lambda s: s.ground_truth()["position_ned"][0] > 10, 20)
+        fast = [], []
+        while stub.sim.autopilot.nav.current < 4:
+            v = stub.ground_truth()["velocity_ned"]
+            leg = 0 if stub.sim.autopilot.nav.current <= 1 else 1
+            fast[leg].append(math.hypot(v[0], v[1]))
+            await asyncio.sleep(0.002)
+        # limited to MPC_XY_CRUISE (5), then to 2 m/s (the stub's velocity loop runs ~10 % slow
+        # under its 1 N/(m/s) drag, so the lower bounds are loose)
+        assert 3.8 < max(fast[0]) <= 5.2
+        assert 1.5 < max(fast[1][len(fast[1]) // 2:]) <= 2.2
+    finally:
+        await stub.stop()
+        client.close()
