@@ -114,12 +114,14 @@ class TelemetryRates:
     battery_status: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
     attitude_target: float = field(default=10.0, metadata=_rng(0.0, 1000.0))  # PX4 onboard: 10
     position_target_local_ned: float = field(default=10.0, metadata=_rng(0.0, 1000.0))
-    gps_raw_int: float = field(default=5.0, metadata=_rng(0.0, 1000.0))     # PX4 onboard
+    # PX4 normal-link rates (the onboard link sends these faster; raise them with
+    # SET_MESSAGE_INTERVAL): more messages per pose would slow lockstep
+    gps_raw_int: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
     vfr_hud: float = field(default=4.0, metadata=_rng(0.0, 1000.0))
-    altitude: float = field(default=10.0, metadata=_rng(0.0, 1000.0))
+    altitude: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
     system_time: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
     highres_imu: float = field(default=0.0, metadata=_rng(0.0, 1000.0))  # PX4: 50; on request
-    estimator_status: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
+    estimator_status: float = field(default=0.5, metadata=_rng(0.0, 1000.0))
     counters: float = field(default=0.2, metadata=_rng(0.0, 1000.0))  # NAMED_VALUE_INT drop counters
 
 
