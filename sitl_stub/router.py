@@ -27,14 +27,14 @@ class Router:
     def __init__(self, server):
         self.server = server
         self.mission = MissionProtocol(server)
-        self.handled = {}                  # handler name -> messages handled
+        self.handled = {}                  # handler (a HANDLERS value) -> messages handled
 
     def handle(self, msg) -> None:
-        handler = HANDLERS.get(msg.get_msgId())
+        handler = HANDLERS.get(msg._header.msgId)
         if handler is None:
             return
-        name = handler.__name__[1:]
-        self.handled[name] = self.handled.get(name, 0) + 1
+        handled = self.handled
+        handled[handler] = handled.get(handler, 0) + 1
         handler(self, msg)
 
     # -- handlers -----------------------------------------------------------------------------

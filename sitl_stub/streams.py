@@ -22,19 +22,22 @@ class StreamSchedule:
         self.interval = dict(self.default)
         self.next_due = {n: 0.0 for n in rates_hz}
         self.sent = {n: 0 for n in rates_hz}
+        self._order = list(rates_hz)
+        self._active = [(n, self.interval[n]) for n in self._order if self.interval[n] > 0.0]
 
     def set_interval(self, name: str, interval_s: float, now: float) -> None:
         """New period for ``name`` (0 = off), next message on the period's grid after ``now``."""
         self.interval[name] = interval_s
         if interval_s > 0:
             self.next_due[name] = (math.floor(now / interval_s + 1e-9) + 1) * interval_s
+        self._active = [(n, self.interval[n]) for n in self._order if self.interval[n] > 0.0]
 
     def next_time(self, horizon: float) -> float:
         """Earliest due time of an active stream, or ``horizon`` if later."""
         t = horizon
         nd = self.next_due
-        for name, interval in self.interval.items():
-            if interval > 0.0 and nd[name] < t:
+        for name, _ in self._active:
+            if nd[name] < t:
                 t = nd[name]
         return t
 
@@ -42,8 +45,8 @@ class StreamSchedule:
         """Names due at ``t`` (in declaration order); advances their next due time."""
         out = []
         nd = self.next_due
-        for name, interval in self.interval.items():
-            if interval <= 0.0 or nd[name] > t + 1e-9:
+        for name, interval in self._active:
+            if nd[name] > t + 1e-9:
                 continue
             due = nd[name] + interval
             nd[name] = due if due > t else t + interval
