@@ -12,8 +12,11 @@ Matched PX4 behaviour (commander.cpp / navigator):
   on disarm the mode returns to the last user mode that allows arming (not Land/Takeoff);
 - OFFBOARD (and arming in it) only with an offboard signal: like PX4's ``offboardCheck``, one
   setpoint received within the last COM_OF_LOSS_T suffices; offboard loss after COM_OF_LOSS_T
-  without one: failsafe Hold, then Land after COM_FAIL_ACT_T;
+  without one: failsafe Hold, then after COM_FAIL_ACT_T the COM_OBL_RC_ACT action (Return,
+  Land, or disarm; the stick modes fall back to Land);
+- AUTO.MISSION and AUTO.RTL fly the navigator's targets (see ``navigator.py``);
 - NAV_TAKEOFF -> AUTO.TAKEOFF to MIS_TAKEOFF_ALT (param7 AMSL if given), then AUTO.LOITER;
+  a takeoff target below home (+0.5 m) is raised to MIS_TAKEOFF_ALT with a warning;
   NAV_LAND -> AUTO.LAND at MPC_LAND_SPEED; POSCTL/ALTCTL hold position (no sticks).
 """
 
@@ -24,11 +27,15 @@ from dataclasses import dataclass
 
 from mavwire.px4_modes import encode_px4_mode, px4_custom_mode
 from sitl_stub.config import AutopilotParams
+from sitl_stub.manual import stick_velocity
+from sitl_stub.navigator import Navigator
+from sitl_stub.params import PX4_PARAMS
 
 __all__ = ["Mode", "MODES_BY_CUSTOM", "Autopilot", "AttitudeSetpoint", "PositionSetpoint",
            "MAV_RESULT", "LANDED_STATE"]
 
 FORCE_MAGIC = 21196.0
+_TICK_S = 0.02            # ``tick`` runs at the position-loop rate (50 Hz)
 
 
 class Mode:
@@ -40,9 +47,11 @@ class Mode:
     TAKEOFF = "AUTO.TAKEOFF"
     LOITER = "AUTO.LOITER"
     LAND = "AUTO.LAND"
+    MISSION = "AUTO.MISSION"
+    RTL = "AUTO.RTL"
     #: the modes the stub flies, (main, sub) from the shared PX4 tables
     CUSTOM = {name: encode_px4_mode(name) for name in (ALTCTL, POSCTL, OFFBOARD, TAKEOFF, LOITER,
-                                                       LAND)}
+                                                       LAND, MISSION, RTL)}
     custom_mode = staticmethod(px4_custom_mode)    # HEARTBEAT word: (main << 16) | (sub << 24)
 
 
@@ -101,6 +110,37 @@ class Autopilot:
         self.land_speed = params.land_speed
         self.loss_s = params.offboard_loss_s          # COM_OF_LOSS_T (PARAM_SET-able)
         self.disarm_land_s = params.disarm_land_s     # COM_DISARM_LAND (PARAM_SET-able)
+        defaults = {n: d for n, (_, d) in PX4_PARAMS.items()}
+        defaults["COM_FAIL_ACT_T"] = params.failsafe_hold_s
+        self.nav = Navigator(defaults)
+        self.nav_landing = False                      # AUTO.MISSION / AUTO.RTL descending
+        self.sticks = None                            # MANUAL_CONTROL, normalized (x, y, z, r)
+        self._sticks_at = -1e9
+        self.manual = None                            # (pos_sp, vel_sp) of POSCTL/ALTCTL sticks
+        self.speed_override = None                    # DO_CHANGE_SPEED ground speed (m/s)
+
+    def cruise_speed(self) -> float | None:
+        """Horizontal speed limit of AUTO.MISSION / AUTO.RTL (PX4: MPC_XY_CRUISE unless
+        DO_CHANGE_SPEED set one); None in the other modes (MPC_XY_VEL_MAX)."""
+        if self.mode not in (Mode.MISSION, Mode.RTL):
+            return None
+        if self.speed_override is not None:
+            return self.speed_override
+        return self.nav.params["MPC_XY_CRUISE"]
+
+    def change_speed(self, speed: float) -> int:
+        """MAV_CMD_DO_CHANGE_SPEED ground speed (param2; -1 = back to the default)."""
+        if speed == -1.0:
+            self.speed_override = None
+        elif math.isfinite(speed) and 0.1 <= speed <= 100.0:
+            self.speed_override = speed
+        else:
+            return MAV_RESULT["DENIED"]
+        return MAV_RESULT["ACCEPTED"]
+
+    def use_params(self, values: dict) -> None:
+        """Read navigator and failsafe parameters from the live table ``values``."""
+        self.nav.params = values
 
     # -- offboard stream ----------------------------------------------------------------------
     def offboard_signal(self, now: float) -> bool:
@@ -112,6 +152,13 @@ class Autopilot:
         self.setpoint = sp
         self.setpoint_count += 1
         self.setpoint_times = [self.setpoint_times[1], now]
+
+    def offer_sticks(self, sticks: tuple, now: float) -> None:
+        """MANUAL_CONTROL arrived: normalized (x, y, z, r), see ``manual.py``."""
+        if self.sticks is None and self._sticks_at > -1e9:
+            self._say(6, "Manual control regained")
+        self.sticks = sticks
+        self._sticks_at = now
 
     # -- commands -----------------------------------------------------------------------------
     def _say(self, severity: int, text: str) -> None:
@@ -161,6 +208,10 @@ class Autopilot:
         """Switch to a PX4 mode by name; OFFBOARD needs a live setpoint stream."""
         if name == Mode.OFFBOARD and not self.offboard_signal(now):
             return self._deny("Switching to Offboard denied: no setpoint stream")
+        if name == Mode.MISSION and not self.nav.items:
+            return self._deny("Mission rejected: no valid mission available")
+        if name == Mode.RTL and self.landed:
+            return self._deny("Return denied: vehicle landed")
         self._enter(name, state)
         self.failsafe = False
         if name not in (Mode.LAND, Mode.TAKEOFF):
@@ -171,13 +222,29 @@ class Autopilot:
         """MAV_CMD_NAV_TAKEOFF: param7 is AMSL altitude (NaN: MIS_TAKEOFF_ALT above home)."""
         if math.isfinite(alt_amsl):
             rel = alt_amsl - self.p.home_alt_m
+            # PX4 takeoff.cpp raises any target below home + MIS_TAKEOFF_ALT; the stub only
+            # raises those below home + 0.5 m (its old refusal), as callers fly 1 m takeoffs.
             if rel < 0.5:
-                return self._deny("Takeoff denied: target altitude below home")
+                self._say(4, f"Using minimum takeoff altitude: {self.takeoff_alt_param:.2f} m")
+                rel = self.takeoff_alt_param
             self.takeoff_alt_ned = -rel
         else:
             self.takeoff_alt_ned = -self.takeoff_alt_param
         self._enter(Mode.TAKEOFF, state)
         self.failsafe = False
+        return MAV_RESULT["ACCEPTED"]
+
+    def reposition(self, target_ned, yaw: float, now: float, state) -> int:
+        """MAV_CMD_DO_REPOSITION: Hold at a new position (None entries: keep the current)."""
+        if not self.armed or self.landed:
+            return self._deny("Reposition denied: vehicle not flying")
+        pos = state[0]
+        self._enter(Mode.LOITER, state)
+        self.failsafe = False
+        self.mode_after_disarm = Mode.LOITER
+        self.hold_position = tuple(t if t is not None else c for t, c in zip(target_ned, pos))
+        if math.isfinite(yaw):
+            self.hold_yaw = math.radians(yaw)
         return MAV_RESULT["ACCEPTED"]
 
     def _enter(self, name: str, state) -> None:
@@ -186,11 +253,17 @@ class Autopilot:
         if name != self.mode:
             self._say(6, f"Mode: {name}")
         self.mode = name
-        if name in (Mode.LOITER, Mode.POSCTL, Mode.ALTCTL, Mode.LAND):
+        if name in (Mode.LOITER, Mode.POSCTL, Mode.ALTCTL, Mode.LAND, Mode.MISSION):
             self.hold_position = (pos[0], pos[1], pos[2])
             self.hold_yaw = yaw
         if name == Mode.TAKEOFF:
             self._begin_takeoff(state)
+        self.nav_landing = False
+        if name != Mode.MISSION:
+            self.speed_override = None
+        if name == Mode.RTL:
+            self.nav.rtl_start(pos, 0.0)
+            self.hold_yaw = yaw
 
     def _begin_takeoff(self, state) -> None:
         pos = state[0]
@@ -225,21 +298,98 @@ class Autopilot:
             target = self.hold_position
             self._enter(Mode.LOITER, state)
             self.hold_position = target   # navigator loiters at the takeoff setpoint
+        if self.mode in (Mode.MISSION, Mode.RTL):
+            self._navigate(now, state)
+        self._manual(now, state)
+        if self.mode in (Mode.MISSION, Mode.RTL):
+            self._navigate(now, state)
+        self._manual(now, state)
         if self.mode == Mode.OFFBOARD and not self.offboard_signal(now):
             self._enter(Mode.LOITER, state)
             self.failsafe = True
             self._failsafe_at = now
             self._say(3, "Failsafe activated: no offboard signal, Hold")
-        if self.failsafe and self.mode == Mode.LOITER and now - self._failsafe_at >= self.p.failsafe_hold_s:
-            self._enter(Mode.LAND, state)
-            self._say(3, "Failsafe: Land")
-            self.failsafe = True
-            self._failsafe_at = float("inf")
+        hold_s = self.nav.params["COM_FAIL_ACT_T"]
+        if self.failsafe and self.mode == Mode.LOITER and now - self._failsafe_at >= hold_s:
+            self._failsafe_action(state)
         if self.landed:
             if self.ever_in_air and now - self._landed_since >= self.disarm_land_s:
                 self._disarm("Disarmed by landing")
             elif not self.ever_in_air and now - self._armed_at >= self.p.disarm_preflight_s:
                 self._disarm("Disarmed by auto preflight disarming")
+
+    def _manual(self, now: float, state) -> None:
+        """POSCTL / ALTCTL sticks, and manual control loss (COM_RC_LOSS_T -> NAV_RCL_ACT)."""
+        self.manual = None
+        if self.sticks is None:
+            return
+        params = self.nav.params
+        if now - self._sticks_at > params["COM_RC_LOSS_T"]:
+            self.sticks = None
+            if self.mode in (Mode.POSCTL, Mode.ALTCTL) and not self.landed:
+                action = int(params["NAV_RCL_ACT"])
+                self._say(3, "Failsafe activated: manual control lost")
+                if action in (1, 2, 3):
+                    self._enter({1: Mode.LOITER, 2: Mode.RTL, 3: Mode.LAND}[action], state)
+                    self.failsafe = True
+                elif action in (5, 6):
+                    self._disarm("Failsafe: Disarm")
+            return
+        if self.mode not in (Mode.POSCTL, Mode.ALTCTL):
+            return
+        pos = state[0]
+        horizontal, vertical, yaw_rate = stick_velocity(self.sticks, self.hold_yaw, params)
+        self.hold_yaw += yaw_rate * _TICK_S
+        hp = self.hold_position or tuple(pos)
+        if self.landed and (vertical is None or vertical > 0):
+            return
+        if horizontal is not None or self.mode == Mode.ALTCTL:
+            hp = (pos[0], pos[1], hp[2])
+        if vertical is not None:
+            hp = (hp[0], hp[1], pos[2])
+        self.hold_position = hp
+        vel = (None, None, vertical) if horizontal is None else (*horizontal, vertical)
+        if self.mode == Mode.ALTCTL and horizontal is None:
+            vel = (0.0, 0.0, vertical)
+        p_sp = tuple(None if v is not None else h for v, h in zip(vel, hp))
+        self.manual = (p_sp, vel)
+
+    def _failsafe_action(self, state) -> None:
+        """After COM_FAIL_ACT_T of Hold: COM_OBL_RC_ACT 3 Return, 6/7 terminate/disarm, else
+        Land (0-2 need sticks the stub has not got, 4 Land, 5 Hold falls back to Land)."""
+        action = int(self.nav.params["COM_OBL_RC_ACT"])
+        self._failsafe_at = float("inf")
+        if action == 3 and not self.landed:
+            self._enter(Mode.RTL, state)
+            self._say(3, "Failsafe: Return")
+        elif action in (6, 7):
+            self._disarm("Failsafe: Disarm")
+            return
+        else:
+            self._enter(Mode.LAND, state)
+            self._say(3, "Failsafe: Land")
+        self.failsafe = True
+
+    def _navigate(self, now: float, state) -> None:
+        """AUTO.MISSION / AUTO.RTL: the navigator's target becomes the hold position."""
+        pos = state[0]
+        if self.mode == Mode.RTL:
+            self.hold_position, self.nav_landing = self.nav.rtl_step(pos)
+            return
+        if self.nav_landing and self.landed:
+            self.nav.landed_on_item()
+        target, action = self.nav.mission_step(now, pos)
+        if self.nav.speed_change is not None:
+            self.change_speed(self.nav.speed_change)
+            self.nav.speed_change = None
+        if action == "rtl":
+            self._enter(Mode.RTL, state)
+        elif action == "done" and not self.landed:
+            self._say(6, "Mission finished, loitering")
+            self._enter(Mode.LOITER, state)
+        else:
+            self.hold_position = target
+            self.nav_landing = action in ("land", "done")
 
     def landed_state(self) -> int:
         """MAV_LANDED_STATE for EXTENDED_SYS_STATE."""
@@ -247,7 +397,7 @@ class Autopilot:
             return LANDED_STATE["ON_GROUND"]
         if self.mode == Mode.TAKEOFF:
             return LANDED_STATE["TAKEOFF"]
-        if self.mode == Mode.LAND:
+        if self.mode == Mode.LAND or self.nav_landing:
             return LANDED_STATE["LANDING"]
         return LANDED_STATE["IN_AIR"]
 

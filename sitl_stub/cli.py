@@ -2,7 +2,8 @@
 
     sitl-stub [--url URL] [--instance I] [--speed N] [--lockstep] [--config FILE]
               [--airframe NAME | --vehicle FILE] [--wind N,E[,D]] [--gusts SIGMA]
-              [--log FILE] [--signing-key FILE] [--duration S] [--bench [--quick]]
+              [--log FILE] [--tlog FILE] [--signing-key FILE] [--duration S] [--bench [--quick]]
+              [--px4-compat-report]
     sitl-stub --list-airframes
 
 Defaults are PX4 SITL instance I: bind UDP 14580+I, send to 127.0.0.1:14540+I, system id 1+I.
@@ -111,10 +112,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wind", type=_wind, help="steady wind N,E[,D] in m/s (NED)")
     p.add_argument("--gusts", type=_gusts, help="Dryden-like gusts, sigma in m/s per axis")
     p.add_argument("--log", help="ground truth at 100 Hz to FILE (.npz or .csv)")
+    p.add_argument("--tlog", help="record every frame sent and accepted to FILE (.tlog, "
+                                   "stamped in simulated time)")
     p.add_argument("--signing-key", help="32-byte MAVLink 2 signing key file (hex or raw)")
     p.add_argument("--duration", type=_duration, help="stop after S simulated seconds")
     p.add_argument("--bench", action="store_true", help="run the benchmark and print figures")
     p.add_argument("--quick", action="store_true", help="shorter benchmark")
+    p.add_argument("--px4-compat-report", action="store_true",
+                   help="print the PX4 messages, streams, modes and parameters the stub has")
     return p
 
 
@@ -129,6 +134,7 @@ async def _serve(args, cfg, key) -> int:
     from sitl_stub.server import StubServer
     stub = StubServer(cfg, url=args.url, instance=args.instance, speed=args.speed,
                       lockstep=args.lockstep, signing_key=key, log_path=args.log,
+                      tlog_path=args.tlog,
                       duration_s=args.duration)
     await stub.start()
     stop = asyncio.Event()
@@ -188,6 +194,10 @@ def main(argv=None) -> int:
         if args.log:
             from sitl_stub.groundtruth import GroundTruthLog
             GroundTruthLog(args.log)
+        if args.px4_compat_report:
+            from sitl_stub.compat_report import compat_rows, format_compat_report
+            print(format_compat_report(compat_rows(cfg)))
+            return 0
         if args.bench:
             from sitl_stub.bench import run_all
             run_all(quick=args.quick)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+from mavwire.frames import euler_from_quat, quat_from_euler
 from sitl_stub.config import ControlParams
 from sitl_stub.model import ROTORS_FRD
 
@@ -49,28 +50,6 @@ def qmul(a, b):
 def qconj(q):
     """Inverse of a unit quaternion."""
     return (q[0], -q[1], -q[2], -q[3])
-
-
-def quat_from_euler(roll: float, pitch: float, yaw: float):
-    """Quaternion of ZYX Euler angles (rad), FRD -> NED."""
-    cr, sr = math.cos(roll * 0.5), math.sin(roll * 0.5)
-    cp, sp = math.cos(pitch * 0.5), math.sin(pitch * 0.5)
-    cy, sy = math.cos(yaw * 0.5), math.sin(yaw * 0.5)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
-
-
-def euler_from_quat(q):
-    """ZYX Euler angles (roll, pitch, yaw) in rad of an FRD -> NED quaternion."""
-    w, x, y, z = q
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 def _dcm_z(q):
@@ -303,8 +282,9 @@ class PositionController:
         self.vel_dot = [0.0, 0.0, 0.0]
 
     def update(self, pos, vel, pos_sp, vel_sp, yaw_sp: float, vel_up_max: float,
-               vel_down_max: float, acc_ff=None):
-        """Attitude setpoint and collective thrust (0..1) for NED pos/vel (m, m/s)."""
+               vel_down_max: float, acc_ff=None, vel_xy_max: float | None = None):
+        """Attitude setpoint and collective thrust (0..1) for NED pos/vel (m, m/s);
+        ``vel_xy_max`` overrides MPC_XY_VEL_MAX (auto modes fly at their cruise speed)."""
         p = self.p
         kpos = (p.pos_p[0], p.pos_p[0], p.pos_p[1])
         kv = (p.vel_p[0], p.vel_p[0], p.vel_p[1])
@@ -317,9 +297,10 @@ class PositionController:
                 ff += kpos[i] * (pos_sp[i] - pos[i])
             v_sp[i] = ff
         vxy = math.hypot(v_sp[0], v_sp[1])
-        if vxy > p.vel_xy_max:
-            v_sp[0] *= p.vel_xy_max / vxy
-            v_sp[1] *= p.vel_xy_max / vxy
+        xy_max = p.vel_xy_max if vel_xy_max is None else vel_xy_max
+        if vxy > xy_max:
+            v_sp[0] *= xy_max / vxy
+            v_sp[1] *= xy_max / vxy
         v_sp[2] = min(vel_down_max, max(-vel_up_max, v_sp[2]))
         prev = self.prev_vel if self.prev_vel is not None else vel
         acc = [0.0, 0.0, 0.0]

@@ -39,8 +39,11 @@ from sitl_stub.commands import CommandHandler
 from sitl_stub.config import SimConfig, load_sim_config
 from sitl_stub.groundtruth import LOG_RATE_HZ, GroundTruthLog
 from sitl_stub.inbound import Inbound
+from sitl_stub.params import ParamStore
+from sitl_stub.router import Router
 from sitl_stub.sim import Simulation
 from sitl_stub.streams import StreamSchedule
+from sitl_stub.tlog import TlogWriter
 from sitl_stub.telemetry import LOCKSTEP_STREAMS, NAMED_COUNTERS, POSE_STREAMS, STREAMS, Telemetry
 from sitl_stub.urls import resolve_endpoint
 
@@ -72,11 +75,13 @@ class StubServer:
     def __init__(self, config: SimConfig | str | None = None, url: str | None = None,
                  instance: int = 0, speed: float = 1.0, lockstep: bool = False,
                  signing_key: bytes | str | SigningConfig | None = None, *, log_path=None,
+                 tlog_path=None,
                  bind_port: int | None = None, remote: tuple | None = None,
                  bind_host: str | None = None, duration_s: float | None = None,
                  signing_clock=time.time):
         """``signing_key``: key bytes, a key file (state kept in ``<file>.state``) or a
-        ``SigningConfig``; ``signing_clock``: Unix seconds for signing stamps (tests)."""
+        ``SigningConfig``; ``signing_clock``: Unix seconds for signing stamps (tests);
+        ``tlog_path``: record every frame sent and accepted, stamped in sim time."""
         if not 0 <= instance <= 200:
             raise InputError(f"instance must be within 0..200, got {instance}")
         if not (speed > 0.0):
@@ -105,7 +110,11 @@ class StubServer:
         self.lockstep = Lockstep(self.cfg.lockstep_timeout_s) if lockstep else None
         self._lockstep_engaged = False
         self.commands = CommandHandler(self)
+        self.params = ParamStore(self.sim, self.sysid)
+        self.router = Router(self)
         self.log = GroundTruthLog(log_path) if log_path is not None else None
+        self.tlog = (TlogWriter(tlog_path, self.telemetry.boot_unix_us)
+                     if tlog_path is not None else None)
         rates = self.cfg.telemetry
         self.streams = StreamSchedule({n: getattr(rates, n) for n in STREAMS})
         self.setpoints_received = self.tx_errors = self.pose_ticks = 0
@@ -155,6 +164,8 @@ class StubServer:
         self.codec.close()
         if self.log is not None:
             self.log.save(self.counters)
+        if self.tlog is not None:
+            self.tlog.close()
 
     async def __aenter__(self) -> "StubServer":
         return await self.start()
@@ -231,6 +242,8 @@ class StubServer:
         """Frames are bundled into datagrams of up to ~1.4 kB, as PX4's UDP link does."""
         self._tx.append(frame)
         self._tx_len += len(frame)
+        if self.tlog is not None:
+            self.tlog.write(frame, self.sim.time_s)
         if self._tx_len > _DATAGRAM_BYTES:
             self.flush()
 
@@ -298,41 +311,14 @@ class StubServer:
                                             or getattr(msg, "_authenticated", False)):
                     self.flush()
                     self.remote = (addr[0], addr[1])
-                self._handle(msg)
+                if self.tlog is not None:
+                    self.tlog.write(msg.get_msgbuf(), self.sim.time_s)
+                self.router.handle(msg)
         except Exception as exc:  # a bug must not kill the endpoint; count it, keep going
             self.inbound.counters["malformed"] += 1
             self.last_handler_error = exc
             self.say(3, f"stub: error handling frame: {type(exc).__name__}")
         self.flush()
-
-    def _handle(self, msg) -> None:
-        mid = msg.get_msgId()
-        sim = self.sim
-        if mid in (M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET,
-                   M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED,
-                   M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT):
-            last = sim.autopilot.setpoint
-            last_thrust = getattr(last, "thrust", sim.hover) if last is not None else sim.hover
-            sp = self.inbound.setpoint_from(msg, last_thrust, self.telemetry.local_from_global,
-                                            self.telemetry.alt0)
-            if sp is not None:
-                sim.autopilot.offer_setpoint(sp, sim.time_s)
-                self.setpoints_received += 1
-                if self.lockstep is not None:
-                    self._lockstep_engaged = True
-                    self.lockstep.notify(getattr(msg, "time_boot_ms", None))
-        elif mid in (M.MAVLINK_MSG_ID_COMMAND_LONG, M.MAVLINK_MSG_ID_COMMAND_INT):
-            self.commands.handle(msg)
-        elif mid == M.MAVLINK_MSG_ID_TIMESYNC:
-            if msg.tc1 == 0:
-                self.send(self.telemetry.timesync(msg.ts1, msg.get_srcSystem(),
-                                                  msg.get_srcComponent()))
-        elif mid in (M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST, M.MAVLINK_MSG_ID_PARAM_REQUEST_READ,
-                     M.MAVLINK_MSG_ID_PARAM_SET):
-            self.commands.handle_param(msg)
-        elif mid == M.MAVLINK_MSG_ID_MISSION_REQUEST_LIST:
-            self.send(self.telemetry.mission_count(msg.get_srcSystem(), msg.get_srcComponent(),
-                                                   getattr(msg, "mission_type", 0)))
 
     # -- the simulation task ----------------------------------------------------------------------
     async def _run(self) -> None:
@@ -375,6 +361,7 @@ class StubServer:
                 next_log += log_period
                 if next_log <= t:
                     next_log = t + log_period
+            self.router.mission.publish_progress(t)
             if ap.statustext:
                 for sev, text in ap.statustext:
                     self.say(sev, text)

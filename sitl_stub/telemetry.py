@@ -10,15 +10,13 @@ in the child frame (as PX4 sends it); GLOBAL_POSITION_INT from home by a flat-ea
 from __future__ import annotations
 
 import math
-import struct
 
 from pymavlink.dialects.v20 import common as mavlink2
 
 from sitl_stub.autopilot import Mode
-from sitl_stub.inner_loop import euler_from_quat
+from mavwire.frames import euler_from_quat
 
-__all__ = ["STREAMS", "POSE_STREAMS", "LOCKSTEP_STREAMS", "NAMED_COUNTERS", "Telemetry",
-           "PARAMS"]
+__all__ = ["STREAMS", "POSE_STREAMS", "LOCKSTEP_STREAMS", "NAMED_COUNTERS", "Telemetry"]
 
 M = mavlink2
 EARTH_RADIUS_M = 6371000.0
@@ -37,9 +35,16 @@ STREAMS = {
     "battery_status": M.MAVLINK_MSG_ID_BATTERY_STATUS,
     "attitude_target": M.MAVLINK_MSG_ID_ATTITUDE_TARGET,
     "position_target_local_ned": M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED,
+    "gps_raw_int": M.MAVLINK_MSG_ID_GPS_RAW_INT,
+    "vfr_hud": M.MAVLINK_MSG_ID_VFR_HUD,
+    "altitude": M.MAVLINK_MSG_ID_ALTITUDE,
+    "system_time": M.MAVLINK_MSG_ID_SYSTEM_TIME,
+    "highres_imu": M.MAVLINK_MSG_ID_HIGHRES_IMU,
+    "estimator_status": M.MAVLINK_MSG_ID_ESTIMATOR_STATUS,
     "counters": M.MAVLINK_MSG_ID_NAMED_VALUE_INT,
 }
-POSE_STREAMS = ("attitude_quaternion", "local_position_ned", "odometry")
+POSE_STREAMS = ("attitude_quaternion", "local_position_ned", "odometry", "gps_raw_int",
+                "vfr_hud", "altitude", "highres_imu")
 LOCKSTEP_STREAMS = ("local_position_ned", "odometry")   # a companion ticks on these
 # drop counter -> NAMED_VALUE_INT name (10 chars max) of the "counters" stream
 NAMED_COUNTERS = {"malformed": "D_MALF", "foreign_target": "D_FOREIGN", "unsigned": "D_UNSIGN",
@@ -64,15 +69,6 @@ _CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABI
                  | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
 PX4_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255     # v1.15.0, FIRMWARE_VERSION_TYPE_OFFICIAL
 
-# PX4 parameter name -> (MAV_PARAM_TYPE, getter path) ; see Telemetry.param_value
-PARAMS = ("SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE", "COM_OF_LOSS_T", "COM_DISARM_LAND",
-          "COM_DISARM_PRFLT", "COM_FAIL_ACT_T", "MIS_TAKEOFF_ALT", "MPC_TKO_SPEED", "MPC_LAND_SPEED",
-          "MPC_THR_HOVER", "MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P", "MC_ROLLRATE_P", "MC_ROLLRATE_I",
-          "MC_ROLLRATE_D", "MC_PITCHRATE_P", "MC_PITCHRATE_I", "MC_PITCHRATE_D", "SIH_MASS",
-          "SIH_T_MAX", "SIH_Q_MAX", "SIH_L_ROLL", "SIH_T_TAU", "SIH_KDV", "SIH_KDW", "MPC_USE_HTE",
-          "MC_AIRMODE")
-WRITABLE = {"COM_OF_LOSS_T", "COM_DISARM_LAND", "MIS_TAKEOFF_ALT", "MPC_LAND_SPEED"}
-INT_PARAMS = {"SYS_HITL", "SYS_AUTOSTART", "MAV_SYS_ID", "MAV_TYPE", "MPC_USE_HTE", "MC_AIRMODE"}
 # POSITION_TARGET_LOCAL_NED type_mask bits of (x, y, z), (vx, vy, vz), (afx, afy, afz), yaw
 _POS_BITS, _VEL_BITS, _ACC_BITS = (1, 2, 4), (8, 16, 32), (64, 128, 256)
 _YAW_BIT, _YAW_RATE_BIT = 1024, 2048
@@ -91,6 +87,8 @@ class Telemetry:
         self.alt0 = ap.home_alt_m
         self._coslat = math.cos(math.radians(self.lat0))
         self.pose = None      # (pos, vel, q, rates) published this tick (noise/latency applied)
+        self.boot_unix_us = 1_700_000_000_000_000   # SYSTEM_TIME epoch of sim time 0 (fixed)
+        self.failures: set = set()     # injected FAILURE_UNITs (MAV_CMD_INJECT_FAILURE)
 
     def sample_pose(self) -> None:
         """Freeze the estimate all pose messages of this tick report."""
@@ -134,8 +132,15 @@ class Telemetry:
             roll, pitch, yaw = euler_from_quat(q)
             return writer.frame(att, self.ms(), roll, pitch, yaw, r[0], r[1], r[2])
 
-        return {"local_position_ned": local_position_ned,
-                "attitude_quaternion": attitude_quaternion, "attitude": attitude}
+        out = {"local_position_ned": local_position_ned,
+               "attitude_quaternion": attitude_quaternion, "attitude": attitude}
+        for name, cls, values in (
+                ("highres_imu", M.MAVLink_highres_imu_message, self.highres_imu_values),
+                ("altitude", M.MAVLink_altitude_message, self.altitude_values),
+                ("gps_raw_int", M.MAVLink_gps_raw_int_message, self.gps_raw_int_values),
+                ("vfr_hud", M.MAVLink_vfr_hud_message, self.vfr_hud_values)):
+            out[name] = _wire_ordered(writer, cls, values)
+        return out
 
     def attitude(self):
         _, _, q, r = self.pose
@@ -181,19 +186,27 @@ class Telemetry:
             0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, self.us())
 
     def sys_status(self):
-        return M.MAVLink_sys_status_message(_SENSORS, _SENSORS, _SENSORS, 100, 16200, 100, 95,
-                                            0, 0, 0, 0, 0, 0)
+        b = self.sim.battery
+        mv = int(round(b.cell_voltage() * b.cells * 1000))
+        return M.MAVLink_sys_status_message(_SENSORS, _SENSORS, _SENSORS, 100, mv,
+                                            int(round(b.current_a * 100)),
+                                            int(round(b.remaining * 100)), 0, 0, 0, 0, 0, 0)
 
     def extended_sys_state(self):
         return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED,
                                                     self.sim.autopilot.landed_state())
 
     def battery_status(self):
-        cells = [4050] * 4 + [65535] * 6
+        """BATTERY_STATUS of the drained pack (``battery.py``): cells, current, mAh used."""
+        b = self.sim.battery
+        cell_mv = int(round(b.cell_voltage() * 1000))
+        cells = [cell_mv] * min(b.cells, 10) + [65535] * (10 - min(b.cells, 10))
         return M.MAVLink_battery_status_message(0, M.MAV_BATTERY_FUNCTION_ALL,
-                                                M.MAV_BATTERY_TYPE_LIPO, 2500, cells, 100, -1, -1,
-                                                95, 0, M.MAV_BATTERY_CHARGE_STATE_OK, [0, 0, 0, 0],
-                                                0, 0)
+                                                M.MAV_BATTERY_TYPE_LIPO, 2500, cells,
+                                                int(round(b.current_a * 100)),
+                                                int(round(b.consumed_mah)), -1,
+                                                int(round(b.remaining * 100)), 0,
+                                                _charge_state(b.remaining), [0, 0, 0, 0], 0, 0)
 
     def attitude_target(self):
         """What the stub's own controllers command (PX4's vehicle_attitude_setpoint): in hold
@@ -224,6 +237,64 @@ class Telemetry:
         return M.MAVLink_position_target_local_ned_message(
             self.ms(), M.MAV_FRAME_LOCAL_NED, mask, *values, 0.0 if yaw is None else float(yaw),
             0.0)
+
+    def gps_raw_int(self):
+        return M.MAVLink_gps_raw_int_message(*self.gps_raw_int_values())
+
+    def gps_raw_int_values(self) -> tuple:
+        """A 3D fix at the estimate's position (PX4 SITL's simulated GPS: 10 satellites)."""
+        p, v, _, _ = self.pose
+        lat, lon = self.latlon(p[0], p[1])
+        speed = math.hypot(v[0], v[1])
+        cog = int(round(math.degrees(math.atan2(v[1], v[0])) % 360.0 * 100)) % 36000
+        alt = int(round((self.alt0 - p[2]) * 1000))
+        if M.FAILURE_UNIT_SENSOR_GPS in self.failures:     # injected: no fix, no satellites
+            return (self.us(), M.GPS_FIX_TYPE_NO_FIX, 0, 0, 0, 65535, 65535, 65535, 65535, 0, 0,
+                    0, 0, 0, 0, 0)
+        return (self.us(), M.GPS_FIX_TYPE_3D_FIX, int(round(lat * 1e7)), int(round(lon * 1e7)),
+                alt, 70, 100, int(round(speed * 100)), cog, 10, alt, 300, 500, 100, 0, 0)
+
+    def vfr_hud(self):
+        return M.MAVLink_vfr_hud_message(*self.vfr_hud_values())
+
+    def vfr_hud_values(self) -> tuple:
+        p, v, q, _ = self.pose
+        hdg = int(round(math.degrees(euler_from_quat(q)[2]))) % 360
+        speed = math.hypot(v[0], v[1])
+        throttle = int(round(100 * max(0.0, min(1.0, self.sim.thrust_sp))))
+        return (speed, speed, hdg, throttle, self.alt0 - p[2], -v[2])
+
+    def altitude(self):
+        return M.MAVLink_altitude_message(*self.altitude_values())
+
+    def altitude_values(self) -> tuple:
+        p = self.pose[0]
+        amsl = self.alt0 - p[2]
+        return (self.us(), amsl, amsl, -p[2], -p[2], -p[2], math.nan)
+
+    def system_time(self):
+        """Unix time of the simulated clock (sim time since boot after the wall time at 0)."""
+        return M.MAVLink_system_time_message(self.boot_unix_us + self.us(), self.ms())
+
+    def highres_imu(self):
+        return M.MAVLink_highres_imu_message(*self.highres_imu_values())
+
+    def highres_imu_values(self) -> tuple:
+        """Gyro = body rates; accelerometer = specific force of a hovering/level vehicle
+        rotated into FRD (gravity only: the stub has no accelerometer model)."""
+        p, _, q, r = self.pose
+        w, x, y, z = q
+        g = 9.80665   # R^T (0, 0, -g): specific force in body FRD
+        f = (-g * 2 * (x * z - w * y), -g * 2 * (y * z + w * x), -g * (1 - 2 * (x * x + y * y)))
+        return (self.us(), f[0], f[1], f[2], r[0], r[1], r[2], 0.21, 0.0, 0.43, 1013.25, 0.0,
+                self.alt0 - p[2], 25.0, 0x1FFF, 0)
+
+    def estimator_status(self):
+        flags = (M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_VELOCITY_VERT
+                 | M.ESTIMATOR_POS_HORIZ_REL | M.ESTIMATOR_POS_HORIZ_ABS | M.ESTIMATOR_POS_VERT_ABS
+                 | M.ESTIMATOR_PRED_POS_HORIZ_REL | M.ESTIMATOR_PRED_POS_HORIZ_ABS)
+        return M.MAVLink_estimator_status_message(self.us(), flags, 0.1, 0.1, 0.1, 0.1, 0.1,
+                                                  0.1, 0.3, 0.5)
 
     # -- on request ---------------------------------------------------------------------------
     def mission_count(self, target_system: int, target_component: int, mission_type: int):
@@ -256,59 +327,9 @@ class Telemetry:
         return M.MAVLink_command_ack_message(command, result, 255, 0, target_system,
                                              target_component)
 
-    # -- parameters ---------------------------------------------------------------------------
-    def param_get(self, name: str):
-        """Current value of a PX4 parameter this stub exposes (None if unknown)."""
-        sim = self.sim
-        ap = sim.autopilot
-        v, c = sim.cfg.vehicle, sim.cfg.control
-        table = {
-            "SYS_HITL": 0, "SYS_AUTOSTART": 10040, "MAV_SYS_ID": self.sysid, "MAV_TYPE": 2,
-            "COM_OF_LOSS_T": ap.loss_s,
-            "COM_DISARM_LAND": ap.disarm_land_s, "COM_DISARM_PRFLT": ap.p.disarm_preflight_s,
-            "COM_FAIL_ACT_T": ap.p.failsafe_hold_s, "MIS_TAKEOFF_ALT": ap.takeoff_alt_param,
-            "MPC_TKO_SPEED": ap.p.takeoff_speed, "MPC_LAND_SPEED": ap.land_speed,
-            "MPC_THR_HOVER": sim.hover, "MC_ROLL_P": c.roll_p, "MC_PITCH_P": c.pitch_p,
-            "MC_YAW_P": c.yaw_p, "MC_ROLLRATE_P": c.rate_p[0], "MC_ROLLRATE_I": c.rate_i[0],
-            "MC_ROLLRATE_D": c.rate_d[0], "MC_PITCHRATE_P": c.rate_p[1],
-            "MC_PITCHRATE_I": c.rate_i[1], "MC_PITCHRATE_D": c.rate_d[1], "SIH_MASS": v.mass_kg,
-            "SIH_T_MAX": v.max_thrust_n, "SIH_Q_MAX": v.max_torque_nm, "SIH_L_ROLL": v.arm_roll_m,
-            "SIH_T_TAU": v.motor_tau_s, "SIH_KDV": v.drag_linear, "SIH_KDW": v.drag_angular,
-            # the frame's hover thrust is known, not estimated (PX4: 0 = use MPC_THR_HOVER)
-            "MPC_USE_HTE": 0, "MC_AIRMODE": c.airmode,
-        }
-        return table.get(name)
-
-    def param_set(self, name: str, value: float) -> bool:
-        """Set a writable parameter; False if read-only, unknown or out of range."""
-        ap = self.sim.autopilot
-        if name not in WRITABLE or not math.isfinite(value):
-            return False
-        if name == "COM_OF_LOSS_T" and 0.0 < value <= 60.0:
-            ap.loss_s = value
-        elif name == "COM_DISARM_LAND" and 0.0 <= value <= 60.0:
-            ap.disarm_land_s = value
-        elif name == "MIS_TAKEOFF_ALT" and 0.1 <= value <= 1000.0:
-            ap.takeoff_alt_param = value
-        elif name == "MPC_LAND_SPEED" and 0.1 <= value <= 20.0:
-            ap.land_speed = value
-        else:
-            return False
-        return True
-
-    def param_value(self, name: str):
-        """PARAM_VALUE for ``name`` (ints bytewise-encoded like PX4), or None if unknown."""
-        value = self.param_get(name)
-        if value is None:
-            return None
-        index = PARAMS.index(name)
-        if name in INT_PARAMS:
-            fval = struct.unpack("<f", struct.pack("<i", int(value)))[0]
-            ptype = M.MAV_PARAM_TYPE_INT32
-        else:
-            fval = float(value)
-            ptype = M.MAV_PARAM_TYPE_REAL32
-        return M.MAVLink_param_value_message(name.encode(), fval, ptype, len(PARAMS), index)
+    def param_value(self, wire: tuple):
+        """PARAM_VALUE from ``ParamStore.wire`` (id, value, type, count, index)."""
+        return M.MAVLink_param_value_message(*wire)
 
     # -- helpers ------------------------------------------------------------------------------
     def ms(self) -> int:
@@ -326,6 +347,27 @@ class Telemetry:
         north = math.radians(lat_deg - self.lat0) * EARTH_RADIUS_M
         east = math.radians(lon_deg - self.lon0) * EARTH_RADIUS_M * self._coslat
         return north, east
+
+
+def _wire_ordered(writer, cls, values):
+    """Fast frame of ``cls`` from ``values()`` in declaration order (no array fields)."""
+    order = [cls.fieldnames.index(n) for n in cls.ordered_fieldnames]
+
+    def frame():
+        v = values()
+        return writer.frame(cls, *[v[i] for i in order])
+    return frame
+
+
+def _charge_state(remaining: float) -> int:
+    """PX4's BAT_LOW_THR / BAT_CRIT_THR / BAT_EMERGEN_THR defaults (0.15, 0.07, 0.05)."""
+    if remaining > 0.15:
+        return M.MAV_BATTERY_CHARGE_STATE_OK
+    if remaining > 0.07:
+        return M.MAV_BATTERY_CHARGE_STATE_LOW
+    if remaining > 0.05:
+        return M.MAV_BATTERY_CHARGE_STATE_CRITICAL
+    return M.MAV_BATTERY_CHARGE_STATE_EMERGENCY
 
 
 def _i16(x: float) -> int:
