@@ -14,9 +14,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from mavwire.typed_config import ConfigError
+from mavwire.typed_config import CONFIG_YAML_LIMITS, ConfigError
+from mavwire.yamlsafe import load_yaml_file, load_yaml_text
 
 __all__ = ["DEFAULT_AIRFRAME", "Airframe", "airframe_names", "load_airframe", "read_vehicle_file"]
 
@@ -55,20 +54,16 @@ def load_airframe(name: str) -> Airframe:
 def read_vehicle_file(path: str | Path) -> Airframe:
     """An airframe written by hand (same format as the shipped ones)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read vehicle file ({exc.strerror or exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not a text file ({exc.reason})") from exc
-    return _parse(text, str(path), path.stem)
+    data, _ = load_yaml_file(path, str(path), CONFIG_YAML_LIMITS, ConfigError, kind="vehicle")
+    return _check(data, str(path), path.stem)
 
 
 def _parse(text: str, where: str, default_name: str) -> Airframe:
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{where}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+    return _check(load_yaml_text(text, where, CONFIG_YAML_LIMITS, ConfigError), where, default_name)
+
+
+def _check(data, where: str, default_name: str) -> Airframe:
+    """The airframe of a parsed YAML document (bounded reads: ``mavwire.yamlsafe``)."""
     if data is None:
         data = {}
     if not isinstance(data, dict):
