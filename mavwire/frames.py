@@ -44,3 +44,9 @@ def unit_quaternion(q: Sequence[float], tolerance: float = 1e-3
         return None
     w, x, y, z = q
     return (w / n, x / n, y / n, z / n)
+
+
+def yaw_from_quat(q) -> float:
+    """The yaw (rad, about NED down) of the Hamilton quaternion ``q`` = (w, x, y, z)."""
+    w, x, y, z = q
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

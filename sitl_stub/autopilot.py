@@ -1,9 +1,8 @@
 """PX4 commander/navigator semantics: arming, custom modes, offboard entry and loss, landing.
 
-Pure logic on simulation time (seconds); no I/O.  The server calls ``handle_command`` for
-COMMAND_LONG/COMMAND_INT and ``offer_*_setpoint`` for validated offboard setpoints, and
-``Simulation`` calls ``tick`` at the position-loop rate with the true state.  What PX4 would say
-on its MAVLink console is queued in ``statustext`` as ``(severity, text)``.
+Pure logic on simulation time (s), no I/O: the server hands it commands and validated offboard
+setpoints, ``Simulation`` calls ``tick`` at the position-loop rate with the true state; what PX4
+would say on its console is queued in ``statustext`` as ``(severity, text)``.
 
 Matched PX4 behaviour (commander.cpp / navigator):
 - arming refused in the air, in OFFBOARD without a setpoint stream, in Land; disarming refused
@@ -16,8 +15,8 @@ Matched PX4 behaviour (commander.cpp / navigator):
   Land, or disarm; the stick modes fall back to Land);
 - AUTO.MISSION and AUTO.RTL fly the navigator's targets (see ``navigator.py``);
 - NAV_TAKEOFF -> AUTO.TAKEOFF to MIS_TAKEOFF_ALT (param7 AMSL if given), then AUTO.LOITER;
-  a takeoff target below home (+0.5 m) is raised to MIS_TAKEOFF_ALT with a warning;
-  NAV_LAND -> AUTO.LAND at MPC_LAND_SPEED; POSCTL/ALTCTL hold position (no sticks).
+  a target below home (+0.5 m) is raised to MIS_TAKEOFF_ALT with a warning; NAV_LAND ->
+  AUTO.LAND at MPC_LAND_SPEED; POSCTL/ALTCTL hold position (no sticks).
 """
 
 from __future__ import annotations
@@ -25,6 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from mavwire.frames import yaw_from_quat
 from mavwire.px4_modes import encode_px4_mode, px4_custom_mode
 from sitl_stub.config import AutopilotParams
 from sitl_stub.manual import stick_velocity
@@ -56,15 +56,13 @@ class Mode:
 
 
 MODES_BY_CUSTOM = {v: k for k, v in Mode.CUSTOM.items()}
-MAV_RESULT = {"ACCEPTED": 0, "TEMPORARILY_REJECTED": 1, "DENIED": 2, "UNSUPPORTED": 3,
-              "FAILED": 4}
+MAV_RESULT = {"ACCEPTED": 0, "TEMPORARILY_REJECTED": 1, "DENIED": 2, "UNSUPPORTED": 3, "FAILED": 4}
 LANDED_STATE = {"UNDEFINED": 0, "ON_GROUND": 1, "IN_AIR": 2, "TAKEOFF": 3, "LANDING": 4}
 
 
 @dataclass(frozen=True)
 class AttitudeSetpoint:
-    """Offboard attitude/rate setpoint: q (FRD->NED) or None, body rates (rad/s) or None,
-    normalized thrust 0..1."""
+    """Offboard attitude/rate setpoint: q (FRD->NED) or None, body rates (rad/s) or None, thrust 0..1."""
 
     q: tuple | None
     rates: tuple | None
@@ -249,7 +247,7 @@ class Autopilot:
 
     def _enter(self, name: str, state) -> None:
         pos = state[0]
-        yaw = _yaw(state[2])
+        yaw = yaw_from_quat(state[2])
         if name != self.mode:
             self._say(6, f"Mode: {name}")
         self.mode = name
@@ -268,7 +266,7 @@ class Autopilot:
     def _begin_takeoff(self, state) -> None:
         pos = state[0]
         self.hold_position = (pos[0], pos[1], self.takeoff_alt_ned)
-        self.hold_yaw = _yaw(state[2])
+        self.hold_yaw = yaw_from_quat(state[2])
 
     # -- periodic -----------------------------------------------------------------------------
     def tick(self, now: float, state, on_ground: bool, thrust_sp: float) -> None:
@@ -400,8 +398,3 @@ class Autopilot:
         if self.mode == Mode.LAND or self.nav_landing:
             return LANDED_STATE["LANDING"]
         return LANDED_STATE["IN_AIR"]
-
-
-def _yaw(q) -> float:
-    w, x, y, z = q
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

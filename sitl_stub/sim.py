@@ -13,6 +13,7 @@ import math
 
 import mujoco
 
+from mavwire.frames import yaw_from_quat
 from sitl_stub.battery import Battery
 from sitl_stub.autopilot import AttitudeSetpoint, Autopilot, Mode, PositionSetpoint
 from sitl_stub.config import SimConfig
@@ -148,7 +149,7 @@ class Simulation:
                 else:
                     self.direct_rates = list(sp.rates)
                 return
-            yaw = sp.yaw if sp.yaw is not None else _yaw(state[2])
+            yaw = sp.yaw if sp.yaw is not None else yaw_from_quat(state[2])
             if all(v is None for v in sp.position + sp.velocity):
                 acc = [a if a is not None else 0.0 for a in sp.acceleration]
                 self._pos_active = False
@@ -204,7 +205,7 @@ class Simulation:
     def frame_reference(self) -> tuple:
         """(position NED, yaw) now: the origin of body and offset setpoint frames."""
         pos, _, q, _ = self.dyn.state()
-        return tuple(pos), _yaw(q)
+        return tuple(pos), yaw_from_quat(q)
 
     # -- inspection -----------------------------------------------------------------------------
     def truth(self) -> dict:
@@ -215,11 +216,6 @@ class Simulation:
                 "rates_frd": rates, "motors": tuple(self.dyn.motor_outputs()),
                 "armed": ap.armed, "mode": ap.mode, "landed": ap.landed,
                 "thrust_sp": self.thrust_sp, "q_sp": self.q_sp}
-
-
-def _yaw(q) -> float:
-    w, x, y, z = q
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 # Offboard setpoints are constructed by the server from MAVLink; re-exported for its use.

@@ -50,11 +50,11 @@ def _check_hover_and_handover(run):
     first external setpoints continue the autopilot's command: no thrust step at the switch."""
     meta = json.loads((run.log_dir / "meta.json").read_text())
     assert meta["hover_source"] in ("attitude_target", "parameter"), meta["hover_source"]
-    assert abs(meta["hover_thrust"] - 0.49) < 0.05, meta["hover_thrust"]
+    assert abs(meta["hover_thrust_initial"] - 0.49) < 0.05, meta["hover_thrust_initial"]
     ticks = np.load(run.log_dir / "ticks.npz")
     streamed = np.flatnonzero(ticks["streaming"] > 0)
     first = ticks["thrust"][streamed[:10]]
-    assert np.all(np.abs(first - meta["hover_thrust"]) < 0.02), first
+    assert np.all(np.abs(first - meta["hover_thrust_initial"]) < 0.02), first
     sent = ticks["sent_wall_s"][streamed]
     assert np.all(np.diff(sent) >= 0.0) and sent[0] > 0.0
 

@@ -22,7 +22,7 @@ def _run(*args, timeout=30):
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--config", "/no/such.yaml"], "cannot read config"),
+    (["--config", "/no/such.yaml"], "no such config file"),
     (["--speed", "0"], "--speed must be positive"),
     (["--instance", "x"], "--instance must be an integer"),
     (["--url", "tcp://1.2.3.4:5"], "unsupported URL"),
