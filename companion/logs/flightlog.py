@@ -22,7 +22,9 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import time
+import zipfile
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import Any
@@ -37,7 +39,8 @@ from companion.logs.record import FlightRecord, read_flight_log
 
 __all__ = ["TICK_COLUMNS", "STATE_CODES", "FlightLog", "check_log_dir", "read_flight_log", "FlightRecord", "SPOOL_NAME", "map_raster"]
 
-SPOOL_NAME = "ticks.spool"  # raw float64 rows of ROW_WIDTH, removed once ticks.npz is written
+SPOOL_NAME = "ticks.spool"
+MAPS_SPOOL = "maps.spool"  # one .npz per map used, gathered into map.npz by save()  # raw float64 rows of ROW_WIDTH, removed once ticks.npz is written
 
 
 def jsonable(obj: Any) -> Any:
@@ -77,7 +80,8 @@ class FlightLog:
         self.log_errors: list[str] = []
         self.events: list[dict[str, Any]] = []
         self.waypoints: list[tuple[float, float, float, str, float]] = []
-        self.maps: list[tuple[float, Any]] = []
+        self.maps: list[tuple[float, Path]] = []  # (from vehicle time, spooled raster)
+        self._maps_saved = False
 
     @property
     def dropped_ticks(self) -> int:
@@ -138,7 +142,23 @@ class FlightLog:
 
     def map_used(self, vehicle_time_s: float, umap) -> None:
         """Remember a map flown over (from ``vehicle_time_s`` on) for the report."""
-        self.maps.append((float(vehicle_time_s), umap))
+        # Rasterized and spooled to disk by the writer thread: the log keeps no map in memory
+        # (a simulated estimator publishing a 1001^2 grid every few seconds would otherwise grow
+        # it by gigabytes an hour); only (time, spool file) stays here.
+        n = len(self.maps)
+        spooled = self.dir / MAPS_SPOOL / f"map_{n:05d}.npz"
+        self.maps.append((float(vehicle_time_s), spooled))
+        self._rows.submit(lambda: self._spool_map(spooled, umap))
+
+    def _spool_map(self, path: Path, umap) -> None:
+        """Writer thread: one map as a raster (plus the mixture's means) in the spool folder."""
+        try:
+            path.parent.mkdir(exist_ok=True)
+            grid = map_raster(umap)
+            extra = {"means": umap.means} if hasattr(umap, "means") else {}
+            np.savez(path, values=grid.values, bounds=np.array(grid.bounds), **extra)
+        except OSError as exc:
+            self.log_errors.append(f"{path}: map not spooled ({exc.strerror or exc})")
 
     def _all_rows(self) -> np.ndarray:
         """Every recorded row so far (the spool read back, then the current chunk)."""
@@ -201,17 +221,27 @@ class FlightLog:
             w.writerows(self.waypoints)
 
     def _save_maps(self, path: Path) -> None:
-        if not self.maps:
+        """``map.npz`` (``count``, ``values_n``, ``bounds_n``, ``t_n``, ``means_n``) written one
+        spooled map at a time, so saving needs no more memory than the largest map."""
+        if not self.maps or self._maps_saved:  # saved once already: the spool is gone
             return
-        arrays = {}
-        for n, (t, umap) in enumerate(self.maps):
-            grid = map_raster(umap)
-            arrays[f"values_{n}"] = grid.values
-            arrays[f"bounds_{n}"] = np.array(grid.bounds)
-            arrays[f"t_{n}"] = np.array(t)
-            if hasattr(umap, "means"):
-                arrays[f"means_{n}"] = umap.means
-        np.savez_compressed(path, count=np.array(len(self.maps)), **arrays)
+        self._maps_saved = True
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+            def put(name: str, arr) -> None:
+                with zf.open(name + ".npy", "w", force_zip64=True) as f:
+                    np.lib.format.write_array(f, np.asanyarray(arr), allow_pickle=False)
+
+            put("count", np.array(len(self.maps)))
+            for n, (t, spooled) in enumerate(self.maps):
+                if not spooled.is_file():  # its spooling failed (reported in log_errors)
+                    continue
+                with np.load(spooled) as z:
+                    put(f"values_{n}", z["values"])
+                    put(f"bounds_{n}", z["bounds"])
+                    put(f"t_{n}", np.array(t))
+                    if "means" in z.files:
+                        put(f"means_{n}", z["means"])
+        shutil.rmtree(self.dir / MAPS_SPOOL, ignore_errors=True)
 
 
 def map_raster(umap):
