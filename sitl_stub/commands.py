@@ -4,6 +4,8 @@ Every command gets exactly one COMMAND_ACK (to the sender's system/component).  
 messages (MAV_CMD_REQUEST_MESSAGE, REQUEST_AUTOPILOT_CAPABILITIES, GET_HOME_POSITION, ...) are
 sent right after an ACCEPTED ack.  MAV_CMD_SET_MESSAGE_INTERVAL: param2 > 0 interval in us,
 0 default rate, -1 off.  Denials carry a STATUSTEXT reason (queued by the autopilot).
+While armed, state-changing commands from a source other than the controlling one are DENIED
+(see ``ownership``).
 """
 
 from __future__ import annotations
@@ -46,10 +48,14 @@ class CommandHandler:
         srv = self.server
         follow = None
         try:
-            result, follow = self._dispatch(cmd, p, int_frame)
+            result = srv.ownership.refuse_command(msg, cmd, p)
+            if result is None:
+                result, follow = self._dispatch(cmd, p, int_frame)
         except (ValueError, OverflowError, TypeError):
             result = MAV_RESULT["DENIED"]
             srv.say(4, f"Command {cmd} denied: invalid parameters")
+        if result == _ACCEPTED:
+            srv.ownership.accepted(msg, cmd)
         self.results[(cmd, result)] = self.results.get((cmd, result), 0) + 1
         srv.send(srv.telemetry.command_ack(cmd, result, msg.get_srcSystem(),
                                            msg.get_srcComponent()))

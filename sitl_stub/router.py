@@ -40,6 +40,8 @@ class Router:
     # -- handlers -----------------------------------------------------------------------------
     def _setpoint(self, msg) -> None:
         srv = self.server
+        if not srv.ownership.allow_setpoint(msg):
+            return                          # another source controls the vehicle
         sim = srv.sim
         last = sim.autopilot.setpoint
         last_thrust = getattr(last, "thrust", sim.hover) if last is not None else sim.hover

@@ -39,6 +39,7 @@ from sitl_stub.commands import CommandHandler
 from sitl_stub.config import SimConfig, load_sim_config
 from sitl_stub.groundtruth import LOG_RATE_HZ, GroundTruthLog
 from sitl_stub.inbound import Inbound
+from sitl_stub.ownership import Ownership
 from sitl_stub.params import ParamStore
 from sitl_stub.router import Router
 from sitl_stub.sim import Simulation
@@ -110,6 +111,8 @@ class StubServer:
         self.lockstep = Lockstep(self.cfg.lockstep_timeout_s) if lockstep else None
         self._lockstep_engaged = False
         self.commands = CommandHandler(self)
+        self.ownership = Ownership(self)      # who may command the armed vehicle
+        self.rx_addr = None                   # where the frame being handled came from
         self.params = ParamStore(self.sim, self.sysid)
         self.router = Router(self)
         self.log = GroundTruthLog(log_path) if log_path is not None else None
@@ -211,6 +214,8 @@ class StubServer:
         c = dict(self.inbound.counters)
         c["setpoints"] = self.setpoints_received
         c["commands"] = self.commands.count
+        c["other_controller"] = self.ownership.refused_setpoints
+        c["other_controller_commands"] = self.ownership.refused_commands
         c["tx_errors"] = self.tx_errors
         c["pose_ticks"] = self.pose_ticks
         if self.lockstep is not None:
@@ -302,6 +307,7 @@ class StubServer:
 
     # -- input ----------------------------------------------------------------------------------
     def _on_datagram(self, data: bytes, addr) -> None:
+        self.rx_addr = (addr[0], addr[1])
         try:
             for msg in self.inbound.frames(data):
                 # Like PX4, replies go where the last frame came from; with a signing key only a
