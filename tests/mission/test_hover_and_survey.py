@@ -71,7 +71,10 @@ def test_the_survey_is_the_maps_one_route_in(tmp_path):
     cfg = CompanionConfig()
     umap = _map()
     survey = Survey(log, cfg.planner, umap=umap, start_xy=(0.0, 0.0), target_score=0.5)
-    assert [m for _, m in log.maps] == [umap]  # logged once, at construction
+    assert [t for t, _ in log.maps] == [0.0]  # logged once, at construction (spooled to disk)
+    log._rows.join()
+    with np.load(log.maps[0][1]) as z:
+        assert np.allclose(z["means"], umap.means)
     survey.prepare((9.0, 9.0))  # the start given wins over where the vehicle is
     try:
         assert tuple(survey.start) == (0.0, 0.0)
