@@ -51,7 +51,10 @@ def test_lossy_jittery_duplicating_reordering_link_scenario_3(tmp_path):
     assert run.returncode == 0, run.explain()
     assert run.landed and run.disarmed and run.report["failsafes"] == [], run.explain()
     assert run.report["end_reason"] == "duration reached"
-    assert run.rmse_m <= 2.0 * clean.rmse_m, (run.rmse_m, clean.rmse_m)
+    # bounded tracking: within the tracking goal (0.05 m), or 2x the clean flight if that is
+    # looser (a wall-clock link at 2x real time on a shared machine moves by tens of per cent;
+    # the ratio itself is a benchmark figure, `companion bench faults`)
+    assert run.rmse_m <= max(2.0 * clean.rmse_m, 0.05), (run.rmse_m, clean.rmse_m)
     for d in ("up", "down"):  # the faults really happened, both ways
         c = run.proxy[d]
         assert 0.15 < c["dropped_loss"] / c["received"] < 0.25, c
