@@ -149,6 +149,12 @@ class MissionConfig:
     transit_timeout_s: float = field(default=120.0, metadata=_pos(86_400.0))  # vehicle seconds
     # Phase timeouts, wall seconds.
     takeoff_timeout_s: float = field(default=30.0, metadata=_pos(3600.0))
+    # A georeferenced map without --home is placed from the vehicle's HOME_POSITION (or
+    # GLOBAL_POSITION_INT) in the connect phase; none within this many seconds stops the mission.
+    home_timeout_s: float = field(default=10.0, metadata=_pos(3600.0))
+    # The vehicle's limits (PX4 MPC_XY_VEL_MAX, MPC_ACC_HOR, MPC_TILTMAX_AIR, MPC_Z_VEL_MAX_*)
+    # are read at connect and cap the follower's settings (false: the config's values stand).
+    read_vehicle_limits: bool = True
     land_timeout_s: float = field(default=60.0, metadata=_pos(3600.0))
     disarm_timeout_s: float = field(default=5.0, metadata=_pos(3600.0))
     # After a failsafe hold, how long to wait for the link before giving up on landing.

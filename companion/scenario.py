@@ -32,7 +32,8 @@ __all__ = ["Scenario", "load_scenario", "builtin_path", "merge"]
 
 MAX_WAYPOINTS = 100_000
 SCENARIO_YAML_LIMITS = YamlLimits(max_bytes=4 * 1024 * 1024)
-_KEYS = {"name", "description", "start", "map", "random_map", "waypoints", "companion"}
+# "stub": the SITL stub's side of the scenario (airframe, wind, home), read by testkit, not here
+_KEYS = {"name", "description", "start", "map", "random_map", "waypoints", "companion", "stub"}
 
 
 def builtin_path(*parts: str) -> Path:
@@ -48,6 +49,7 @@ class Scenario:
     waypoints: np.ndarray | None  # (N, 2) fixed path, or None for the planner
     config: CompanionConfig
     source: str
+    pending_map: Any = None  # a georeferenced map placed from the vehicle's home (geo.PendingMap)
 
 
 def merge(base: dict, override: dict) -> dict:
@@ -116,12 +118,19 @@ def load_scenario(path, base_config: dict | None = None) -> Scenario:
     except ConfigError as exc:
         raise InputError(f"{where}: companion.{exc}") from exc
     start = _pair(data["start"], f"{where}: start") if "start" in data else None
-    umap = waypoints = None
+    umap = waypoints = pending = None
     if "map" in data:
         if not isinstance(data["map"], str):
             raise InputError(f"{where}: map: expected a file name")
         try:
-            umap = load_map(path.parent / data["map"], config.maps)
+            map_path = path.parent / data["map"]
+            if map_path.suffix.lower() in (".tif", ".tiff", ".geojson", ".json"):
+                from companion.geo.vehicle_home import PendingMap
+
+                pending = PendingMap(map_path)
+                pending.check()  # read and checked now; placed from the vehicle's home at connect
+            else:
+                umap = load_map(map_path, config.maps)
         except InputError as exc:
             raise InputError(f"{where}: map: {exc}") from exc
     elif "random_map" in data:
@@ -140,4 +149,4 @@ def load_scenario(path, base_config: dict | None = None) -> Scenario:
         b = umap.bounds
         if not (b[0] <= start[0] <= b[1] and b[2] <= start[1] <= b[3]):
             raise InputError(f"{where}: start {start.tolist()} is outside the map bounds {list(b)}")
-    return Scenario(name, start, umap, waypoints, config, where)
+    return Scenario(name, start, umap, waypoints, config, where, pending)

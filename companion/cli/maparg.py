@@ -15,7 +15,7 @@ from pathlib import Path
 from companion.errors import InputError
 from companion.maps import MapLimits, load_map
 
-__all__ = ["add_home_argument", "parse_home", "read_map", "is_georeferenced"]
+__all__ = ["add_home_argument", "parse_home", "read_map", "is_georeferenced", "pending_map"]
 
 
 def add_home_argument(parser: argparse.ArgumentParser) -> None:
@@ -50,7 +50,7 @@ def read_map(path, limits: MapLimits | None, home_text: str | None, say=None):
             raise InputError(f"--home: {path} is in local metres already; --home places GeoTIFF/GeoJSON maps only")
         return load_map(path, limits)
     if home_text is None:
-        raise InputError(f"--map {path}: a georeferenced map needs --home LAT,LON[,ALT] (the vehicle's home)")
+        raise InputError(f"--map {path}: a georeferenced map needs --home LAT,LON[,ALT] here (the vehicle's home)")
     from companion.geo import load_georeferenced
 
     if not Path(path).is_file():
@@ -59,3 +59,15 @@ def read_map(path, limits: MapLimits | None, home_text: str | None, say=None):
     if say is not None:
         say(f"map placed: {placement.summary()}")
     return umap
+
+
+def pending_map(path):
+    """A georeferenced ``--map`` without ``--home``: read and checked now (``InputError``), placed
+    from the vehicle's home in the connect phase (``companion.geo.PendingMap``)."""
+    from companion.geo.vehicle_home import PendingMap
+
+    if not Path(path).is_file():
+        raise InputError(f"--map {path}: no such file (or not a regular file)")
+    pending = PendingMap(Path(path))
+    pending.check()
+    return pending

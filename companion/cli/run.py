@@ -29,7 +29,7 @@ import numpy as np
 from companion.config import CompanionConfig, from_dict, load_config_dict
 from companion.errors import InputError
 from companion.logs.flightlog import FlightLog, check_log_dir
-from companion.cli.maparg import add_home_argument, is_georeferenced, read_map
+from companion.cli.maparg import add_home_argument, is_georeferenced, pending_map, read_map
 from companion.scenario import builtin_path, load_scenario
 
 MAX_DURATION_S = 86_400.0  # the range of mission.duration_s
@@ -69,6 +69,7 @@ class Prepared:
     quiet: bool
     take_over: bool = False
     mcap: bool = True
+    pending_map: Any = None  # a georeferenced --map without --home: placed from the vehicle's home
 
 
 def _parse_start(text: str) -> np.ndarray:
@@ -93,16 +94,20 @@ def prepare(args: argparse.Namespace) -> Prepared:
     parse_url(args.url)  # UrlError (an InputError) names the URL and the problem
     base = _config_dict(args.config)
     umap = waypoints = start = None
-    map_path = None
+    map_path = pending = None
     try:
         if args.scenario:
             sc = load_scenario(args.scenario, base)
             config, umap, waypoints, start, name = sc.config, sc.umap, sc.waypoints, sc.start, sc.name
+            pending = sc.pending_map
         else:
             config = from_dict(CompanionConfig, base)
             map_path = Path(args.map) if args.map else builtin_path("maps", "default.yaml")
-            umap = read_map(map_path, config.maps, args.home, say=None if args.quiet else print)
             name = map_path.stem
+            if is_georeferenced(map_path) and args.home is None:
+                pending = pending_map(map_path)  # read and checked now, placed at connect
+            else:
+                umap = read_map(map_path, config.maps, args.home, say=None if args.quiet else print)
             if is_georeferenced(map_path):
                 map_path = None  # placed once from --home; not watched for updates
     except MemoryError:  # e.g. a .npy header claiming a huge array: refuse, never a traceback
@@ -124,13 +129,16 @@ def prepare(args: argparse.Namespace) -> Prepared:
 
         load_key_file(args.signing_key)  # SigningKeyError names the file and the problem
         config = dataclasses.replace(config, link=dataclasses.replace(config.link, signing_key_file=args.signing_key))
+    if pending is not None and config.link.backend != "pymavlink":
+        raise InputError("--map: placing a georeferenced map from the vehicle's home needs --backend pymavlink;"
+                         " give --home LAT,LON[,ALT] with mavsdk")
     if args.estimator and umap is None:
         raise InputError("--estimator needs a map (a scenario with fixed waypoints has none)")
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
     check_log_dir(log_dir)  # under a file, a link loop, unwritable, no room: one line, exit 2
     return Prepared(args.url, config, umap, map_path, waypoints, start, log_dir, name, args.estimator, args.quiet,
-                    args.take_over, not args.no_mcap)
+                    args.take_over, not args.no_mcap, pending)
 
 
 def _survey(prep: Prepared, log: FlightLog):
@@ -152,7 +160,7 @@ def _survey(prep: Prepared, log: FlightLog):
     return Survey(log, prep.config.planner, umap=prep.umap, waypoints=prep.waypoints,
                   start_xy=prep.start, map_source=map_source, estimator=estimator,
                   target_score=m.target_score, buffer=m.planner_buffer,
-                  poll_period_s=m.map_poll_period_s)
+                  poll_period_s=m.map_poll_period_s, pending_map=prep.pending_map)
 
 
 async def _open_vehicle(prep: Prepared, observer):

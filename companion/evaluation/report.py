@@ -194,6 +194,8 @@ def build_report(record: FlightRecord, sensor_radius_m: float | None = None) -> 
         "hover_thrust_final": float(t["hover_thrust"][on[-1]]) if on.size else None,
         "hover_thrust_initial": meta.get("hover_thrust_initial"),
         "hover_source": meta.get("hover_source"),
+        "map_placement": outcome.get("map_placement"),
+        "vehicle_limits": outcome.get("vehicle_limits"),
         "log_errors": _log_errors(record),
         "link": meta.get("link_stats"),
         "wall_time_s": meta.get("wall_time_s"),

@@ -19,6 +19,7 @@ import numpy as np
 
 from companion.follower import Follower
 from companion.mavlink_io.errors import CommandError, LinkError
+from companion.mission.connect_reads import place_from_home, read_limits
 from companion.mission.envelope import Envelope
 from companion.mission.observers import SurveyFeed, WaypointFeed
 from companion.mission.state import MissionState
@@ -72,6 +73,10 @@ class Connect:
                 f"the vehicle is {'armed' if v.armed else 'disarmed'} and "
                 f"{v.landed_state.lower()}: refusing to take it over without --take-over")
         m.hover_parameter = await self._hover_parameter(m)
+        if m.config.mission.read_vehicle_limits:
+            await read_limits(m)
+        if m.survey.pending_map is not None:
+            await place_from_home(m)
         m.survey.prepare(p[:2])  # the planner, built and checked on the ground
         m.event("phase", f"survey planned from N {m.survey.start[0]:.2f} E {m.survey.start[1]:.2f}")
         return MissionState.TAKEOFF

@@ -38,6 +38,8 @@ class MissionOutcome:
     hover_source: str | None = None
     hover_thrust: float | None = None
     planner_late: int = 0  # times the control tick found the waypoint buffer empty
+    map_placement: dict | None = None  # a georeferenced map placed from the vehicle's home
+    vehicle_limits: dict | None = None  # the limits read from the autopilot (None: not read)
 
     @property
     def ok(self) -> bool:

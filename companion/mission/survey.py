@@ -35,8 +35,9 @@ class Survey:
     def __init__(self, log: FlightLog, planner: PlannerConfig, *, umap=None, waypoints=None,
                  start_xy=None, map_source=None, estimator=None, target_score: float = 0.0,
                  buffer: int = 2, poll_period_s: float = 0.5,
-                 make_source: Callable[[np.ndarray], WaypointSource] | None = None) -> None:
-        if umap is None and waypoints is None and make_source is None:
+                 make_source: Callable[[np.ndarray], WaypointSource] | None = None,
+                 pending_map=None) -> None:
+        if umap is None and waypoints is None and make_source is None and pending_map is None:
             raise ValueError("a survey needs a map or a waypoint list")
         self.log = log
         self.planner_config = planner
@@ -53,10 +54,18 @@ class Survey:
         self.start: np.ndarray | None = None
         self.coverage = None
         self._last_xy: tuple[float, float] | None = None
+        #: a georeferenced map placed from the vehicle's home in the connect phase (``place_map``)
+        self.pending_map = pending_map
         if umap is not None:
-            log.map_used(0.0, umap)
-            if self.target_score > 0:
-                self.coverage = CoverageRaster(umap, planner.sensor_radius_m)
+            self.place_map(umap)
+
+    def place_map(self, umap) -> None:
+        """The first map (at construction, or placed in the connect phase before ``prepare``)."""
+        self.umap = umap
+        self.pending_map = None
+        self.log.map_used(0.0, umap)
+        if self.target_score > 0:
+            self.coverage = CoverageRaster(umap, self.planner_config.sensor_radius_m)
 
     def prepare(self, here_xy) -> None:
         """Build the waypoint source at the start (``start_xy``, else ``here_xy``), compute its

@@ -29,6 +29,9 @@ class AutopilotFlavour(Protocol):
     hover_thrust_param: str
     #: the parameter a take-off without an AMSL target climbs to (metres above home)
     takeoff_altitude_param: str
+    #: parameters holding the vehicle's limits: ``VehicleLimits`` field name -> parameter name
+    #: (an empty mapping: the autopilot publishes none; the config's values stand)
+    limit_params: dict[str, str]
 
     def encode_mode(self, mode: str) -> tuple[int, int]:
         """(main, sub) custom mode numbers of a mode name for MAV_CMD_DO_SET_MODE."""

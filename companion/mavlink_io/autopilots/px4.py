@@ -23,6 +23,10 @@ class Px4:
     name = "px4"
     hover_thrust_param = "MPC_THR_HOVER"
     takeoff_altitude_param = "MIS_TAKEOFF_ALT"
+    #: the vehicle's limits (``companion.follower.limits.VehicleLimits`` field -> parameter)
+    limit_params = {"xy_speed_max": "MPC_XY_VEL_MAX", "horizontal_acceleration": "MPC_ACC_HOR",
+                    "tilt_max_deg": "MPC_TILTMAX_AIR", "up_speed_max": "MPC_Z_VEL_MAX_UP",
+                    "down_speed_max": "MPC_Z_VEL_MAX_DN"}
 
     def encode_mode(self, mode: str) -> tuple[int, int]:
         return encode_px4_mode(mode)

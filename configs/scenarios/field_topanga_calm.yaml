@@ -1,0 +1,17 @@
+# Field scale (issue 19): the shipped Topanga Canyon risk raster (1 km x 1 km, UTM 11N GeoTIFF,
+# configs/geo/) placed from the vehicle's own HOME_POSITION at connect (no --home), surveyed at
+# 60 m with a 40 m footprint at 8 m/s in still air (the reference for the windy flight).
+# `companion bench field` flies it through the stub in lockstep; `stub:` is the stub's side.
+name: field_topanga_calm
+description: Topanga Canyon 1 km2, 60 m, 40 m footprint, 8 m/s, still air
+map: ../geo/topanga_canyon_risk.tif
+companion:
+  mission: {altitude_m: 60.0, duration_s: 120.0, takeoff_timeout_s: 120.0, transit_timeout_s: 300.0,
+            start_tolerance_m: 1.0}
+  planner: {sensor_radius_m: 20.0}
+  follower: {v_des: 8.0}
+  vehicle: {mass_kg: 2.0, hover_thrust: 0.6}
+stub:
+  airframe: x500_field
+  config:
+    autopilot: {home_lat_deg: 34.0936, home_lon_deg: -118.6017, home_alt_m: 310.0}
