@@ -33,6 +33,7 @@ BENCHMARKS = (
     ("hostile", "testkit.bench.hostile", "hostile-input corpus: tried, refused cleanly, worst time to refuse"),
     ("vehicles", "testkit.bench.vehicles", "every stub airframe x the thesis flights, default config"),
     ("updates", "testkit.bench.updates", "map updates in flight: once per change, tracking and scores through replans"),
+    ("field", "testkit.bench.field", "field scale: 1 km2 georeferenced map, 8 m/s in wind, plan/report time, coverage"),
     ("latency", "testkit.bench.latency", "setpoint gaps, CPU per tick, real-time factor, RSS; slow maps, a slow CPU"),
 )
 

@@ -11,9 +11,11 @@ import math
 
 from companion.follower.bspline import SplinePoint
 
-__all__ = ["speed_profile", "TINY"]
+__all__ = ["speed_profile", "TINY", "LATERAL_SHARPNESS"]
 
 TINY = 1e-9
+#: the exponent ``n`` of the lateral-acceleration factor (the code writes ``x ** 4`` out)
+LATERAL_SHARPNESS = 4
 
 
 def _dot(a, b) -> float:
@@ -31,8 +33,11 @@ def speed_profile(
     Returns ``(v_d, dv_d/dgamma, ||p'||)``; the arc speed is ``v_d ||p'||`` (``V_des`` where
     ``||p'||`` vanishes). The derivative uses the spline's third derivative
     (exact for a cubic). With ``max_lateral_acceleration > 0`` (SPEC §7 choice, ours) the arc
-    speed is multiplied by ``(1 + (V^2 kappa / a_lat)^2)^(-1/4)``. A vanishing ``||p'||`` is
-    floored (the caller caps the ``gamma`` step), so nothing here is ever NaN.
+    speed is multiplied by ``(1 + x^n)^(-1/(2n))``, ``x = V^2 kappa / a_lat``, ``n =
+    LATERAL_SHARPNESS``: a smooth ``min(V, sqrt(a_lat / kappa))`` that flies ``V`` wherever the
+    curve allows it (98 % of ``V`` at ``x = 1/2``) and slows only where ``V^2 kappa``
+    approaches ``a_lat`` (issue 19; the earlier ``n = 2`` gave 89 % at ``x = 1/2``). A vanishing
+    ``||p'||`` is floored (the caller caps the ``gamma`` step), so nothing here is ever NaN.
     """
     d1, d2, d3 = pt.d1, pt.d2, pt.d3
     ax, ay, az = d1
@@ -64,7 +69,9 @@ def speed_profile(
         dkappa = dcn / q3 - 3.0 * cn * dq / (q3 * q)
         k = v_des * v_des / max_lateral_acceleration
         x = k * kappa
-        scale *= (1.0 + x * x) ** -0.25
-        log_rate -= 0.5 * x / (1.0 + x * x) * k * dkappa
+        x3 = x * x * x
+        xn = x3 * x  # x ** LATERAL_SHARPNESS, written out (hot path)
+        scale *= (1.0 + xn) ** (-0.5 / LATERAL_SHARPNESS)
+        log_rate -= 0.5 * x3 / (1.0 + xn) * k * dkappa
     v_d = v_des * scale / q
     return v_d, v_d * log_rate, q

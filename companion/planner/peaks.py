@@ -12,7 +12,18 @@ import numpy as np
 
 from companion.maps import GaussianMixture, GridMap
 
-__all__ = ["local_maxima", "candidate_points", "Candidates"]
+__all__ = ["local_maxima", "candidate_points", "Candidates", "REFERENCE_EXTENT_M", "length_scale"]
+
+#: The map extent the peak search's metre lengths are tuned for (the thesis's 30 m arena maps).
+REFERENCE_EXTENT_M = 30.0
+
+
+def length_scale(umap) -> float:
+    """Issue 19: the peak search's lengths (trust radius 0.5 m, at most 8 m, merge distance
+    0.1 m) times the map's larger side over ``REFERENCE_EXTENT_M``, never below 1 (arena maps
+    keep the metre values). The candidate grid is ``samples`` points a side: it scales already."""
+    b = umap.bounds
+    return max(1.0, max(float(b[1] - b[0]), float(b[3] - b[2])) / REFERENCE_EXTENT_M)
 
 
 def _clip(umap, pts: np.ndarray) -> np.ndarray:
@@ -29,12 +40,13 @@ def _dedupe(pts: np.ndarray, vals: np.ndarray, radius: float) -> tuple[np.ndarra
     return pts[keep], vals[keep]
 
 
-def climb_all(umap, starts: np.ndarray, tol: float = 1e-6, max_iter: int = 200, radius0: float = 0.5) -> np.ndarray:
+def climb_all(umap, starts: np.ndarray, tol: float = 1e-6, max_iter: int = 200, radius0: float = 0.5,
+              radius_max: float = 8.0) -> np.ndarray:
     """Trust-region Newton ascent (``methods.newton``'s rule) from every start at once, on a
     map with vectorized ``value``/``gradient``/``hessian``: per point, Newton components where
     the map curves down and radius-long normalized-gradient ones elsewhere, clipped to the trust
     radius, halved until ``h`` increases, radius halved (``rho < 1/4``) or doubled (``rho >
-    3/4`` and clipped, at most 8 m). A point stops once its step is at most ``tol``."""
+    3/4`` and clipped, at most ``radius_max``). A point stops once its step is at most ``tol``."""
     X = np.array(starts, dtype=float).reshape(-1, 2)
     r = np.full(len(X), float(radius0))
     live = np.ones(len(X), dtype=bool)
@@ -69,7 +81,7 @@ def climb_all(umap, starts: np.ndarray, tol: float = 1e-6, max_iter: int = 200, 
             p = np.where(todo[:, None], 0.5 * p, p)
             clipped &= ~todo
         rho = np.where(pred > 0, gain / np.where(pred > 0, pred, 1.0), 0.0)
-        r[idx] = np.where(rho < 0.25, np.maximum(0.5 * r[idx], 1e-6), np.where((rho > 0.75) & clipped, np.minimum(2.0 * r[idx], 8.0), r[idx]))
+        r[idx] = np.where(rho < 0.25, np.maximum(0.5 * r[idx], 1e-6), np.where((rho > 0.75) & clipped, np.minimum(2.0 * r[idx], radius_max), r[idx]))
         flat = (g[:, 0] == 0.0) & (g[:, 1] == 0.0)
         p[flat] = 0.0
         X[idx] = x + p
@@ -86,13 +98,15 @@ def local_maxima(umap, max_points: int = 64, max_components: int = 200) -> tuple
     """Local maxima of ``umap`` inside its bounds, highest first: ``(points (n, 2), values (n,))``.
 
     A mixture (up to ``max_components``): climb from every mean at once (``climb_all``) and
-    merge results closer than 0.1 m. A raster: its strict interior peaks (4-neighbourhood). Other
+    merge results closer than 0.1 m (lengths times ``length_scale``). A raster: its strict interior peaks (4-neighbourhood). Other
     maps: the peaks of a 64x64 sampling of the bounds.
     """
     if _climbable(umap, max_components):
-        pts = _clip(umap, climb_all(umap, _clip(umap, np.asarray(umap.means, dtype=float))))
+        k = length_scale(umap)
+        pts = _clip(umap, climb_all(umap, _clip(umap, np.asarray(umap.means, dtype=float)),
+                                    tol=1e-6 * k, radius0=0.5 * k, radius_max=8.0 * k))
         vals = np.asarray(umap.value(pts), dtype=float)
-        pts, vals = _dedupe(pts, vals, 0.1)
+        pts, vals = _dedupe(pts, vals, 0.1 * k)
         return pts[:max_points], vals[:max_points]
     if isinstance(umap, GridMap):
         v = umap.values

@@ -8,12 +8,22 @@ and an unknown one is refused when the config is loaded, naming the key and the 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
 from companion.planner.methods import hybrid_methods
 
-__all__ = ["PLANNER_METHODS", "PlannerConfig"]
+__all__ = ["PLANNER_METHODS", "PlannerConfig", "REFERENCE_SWATH_M", "SCALED_LENGTHS", "scale_lengths"]
+
+#: The swath the metre defaults below are tuned for: the thesis's 1 m sensor radius (2 m wide).
+REFERENCE_SWATH_M = 2.0
+#: The planner's fixed lengths (m) that scale with the sensor's swath (issue 19).
+SCALED_LENGTHS = (
+    "tol", "adaptive_a0", "second_difference_step", "stall_distance_m", "fit_cell_m", "spiral_speed",
+    "spiral_radius_step_m", "waypoint_spacing_m", "max_step_m",
+    "coverage_stadium_max_half_length_m", "coverage_transit_horizon_m",
+)
 
 PLANNER_METHODS = hybrid_methods()
 
@@ -87,8 +97,23 @@ class PlannerConfig:
     # waypoint in the direction of travel; each new segment turns by at most this much from the
     # previous one until the path heads for the new plan (180 = no limit).
     replan_max_turn_deg: float = field(default=45.0, metadata=_rng(1.0, 180.0))
+    # Issue 19: "swath" (default) multiplies every length of ``SCALED_LENGTHS`` by the sensor's
+    # swath over ``REFERENCE_SWATH_M`` (so they read "for a 2 m wide footprint"; a 40 m footprint
+    # flies 20 m waypoint spacing, 20 m spiral point steps, an 80 m jump cap); "fixed": metres.
+    length_scale: Literal["swath", "fixed"] = "swath"
 
     def __post_init__(self) -> None:
         for key, value in (("method", self.method), ("coverage_method", self.coverage_method)):
             if value not in PLANNER_METHODS:
                 raise ValueError(f"planner.{key}: expected one of {', '.join(PLANNER_METHODS)}, got {value!r}")
+
+
+def scale_lengths(config: PlannerConfig, swath_m: float) -> PlannerConfig:
+    """``config`` with ``SCALED_LENGTHS`` times ``swath_m / REFERENCE_SWATH_M`` (issue 19;
+    unchanged for ``length_scale: fixed`` or the reference swath)."""
+    if not (swath_m > 0 and swath_m < float("inf")):
+        raise ValueError(f"sensor swath must be a positive length, got {swath_m!r}")
+    k = swath_m / REFERENCE_SWATH_M
+    if config.length_scale == "fixed" or k == 1.0:
+        return config
+    return dataclasses.replace(config, **{key: getattr(config, key) * k for key in SCALED_LENGTHS})

@@ -44,7 +44,7 @@ from companion.planner.lead_in import LeadIn, committed_points, travel_direction
 from companion.planner.oracle import map_oracle
 from companion.planner.plan_record import PlanRecord
 from companion.planner.residual import CoverageField
-from companion.planner.settings import PlannerConfig
+from companion.planner.settings import PlannerConfig, scale_lengths
 from companion.planner.spiral import ClvSpiral, StadiumSpiral, fit_cell, fit_quadratic
 from companion.planner.stop_policy import Finish, Jump, StopPolicy
 from companion.planner.thesis_policy import ThesisPolicy
@@ -86,8 +86,8 @@ class WaypointGenerator:
 
     def __init__(self, umap, config: PlannerConfig | None = None, start=(0.0, 0.0),
                  footprint: Footprint | float | None = None, policy: StopPolicy | None = None):
-        self.config = config if config is not None else PlannerConfig()
-        self.footprint = as_footprint(self.config.sensor_radius_m if footprint is None else footprint)
+        self.footprint = as_footprint((config or PlannerConfig()).sensor_radius_m if footprint is None else footprint)
+        self.config = scale_lengths(config or PlannerConfig(), self.footprint.swath)  # lengths per swath (issue 19)
         self.policy = policy if policy is not None else policy_for(self.config.mode)
         self.record = PlanRecord()
         self._queue: deque[tuple[np.ndarray, str]] = deque()

@@ -9,7 +9,9 @@ companion:
   mission: {altitude_m: 60.0, duration_s: 120.0, takeoff_timeout_s: 120.0, transit_timeout_s: 300.0,
             start_tolerance_m: 1.0}
   planner: {sensor_radius_m: 20.0}
-  follower: {v_des: 8.0}
+  # the speed profile's accelerations at the vehicle's MPC_ACC_HOR (3 m/s^2, read at connect)
+  follower: {v_des: 8.0, max_lateral_acceleration: 3.0, start_acceleration: 3.0,
+             braking_deceleration: 2.5, max_acceleration: 5.0}
   vehicle: {mass_kg: 2.0, hover_thrust: 0.6}
 stub:
   airframe: x500_field
