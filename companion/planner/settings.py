@@ -18,9 +18,11 @@ __all__ = ["PLANNER_METHODS", "PlannerConfig", "REFERENCE_SWATH_M", "SCALED_LENG
 
 #: The swath the metre defaults below are tuned for: the thesis's 1 m sensor radius (2 m wide).
 REFERENCE_SWATH_M = 2.0
-#: The planner's fixed lengths (m) that scale with the sensor's swath (issue 19).
+#: The planner's fixed lengths (m) that scale with the sensor's swath (issue 19). Not
+#: ``adaptive_a0``: eq. 2.13's first step adapts itself (x1.05 per agreeing step), and started
+#: 20x larger on the 1 km Topanga raster it oscillated (14 562 waypoints, score stuck at 0.37).
 SCALED_LENGTHS = (
-    "tol", "adaptive_a0", "second_difference_step", "stall_distance_m", "fit_cell_m", "spiral_speed",
+    "tol", "second_difference_step", "stall_distance_m", "fit_cell_m", "spiral_speed",
     "spiral_radius_step_m", "waypoint_spacing_m", "max_step_m",
     "coverage_stadium_max_half_length_m", "coverage_transit_horizon_m",
 )
