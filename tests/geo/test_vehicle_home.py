@@ -115,3 +115,30 @@ def test_connect_fails_clearly_without_a_home():
     with pytest.raises(LinkError, match="no home position .* within 0.3 s"):
         asyncio.run(go())
     assert placed == []
+
+
+def test_a_field_scenario_holds_its_georeferenced_map_until_connect(configs_dir):
+    from companion.scenario import load_scenario
+
+    sc = load_scenario(configs_dir / "scenarios" / "field_topanga_wind.yaml")
+    assert sc.umap is None and sc.pending_map is not None
+    assert sc.pending_map.path.name == "topanga_canyon_risk.tif"
+    assert sc.config.follower.v_des == 8.0 and sc.config.planner.sensor_radius_m == 20.0
+
+
+def test_run_refuses_home_from_the_vehicle_with_mavsdk(capsys, tmp_path):
+    from companion.cli.main import main
+
+    code = main(["run", "--url", "udp://:14540", "--map", str(builtin_path("geo", "topanga_canyon_risk.tif")),
+                 "--backend", "mavsdk", "--log-dir", str(tmp_path / "log")])
+    assert code == 2
+    assert "needs --backend pymavlink" in capsys.readouterr().err
+
+
+def test_run_refuses_a_missing_georeferenced_map(capsys, tmp_path):
+    from companion.cli.main import main
+
+    code = main(["run", "--url", "udp://:14540", "--map", str(tmp_path / "nowhere.tif"),
+                 "--log-dir", str(tmp_path / "log")])
+    assert code == 2
+    assert "no such file" in capsys.readouterr().err
