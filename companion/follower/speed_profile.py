@@ -68,7 +68,7 @@ def speed_profile(
             dcn = 0.0
         dkappa = dcn / q3 - 3.0 * cn * dq / (q3 * q)
         k = v_des * v_des / max_lateral_acceleration
-        x = min(k * kappa, 1e12)  # x^4 stays finite (the factor is 1e-3 there already)
+        x = min(k * kappa, 1e12)  # x^4 stays finite (the factor is 1e-6 there)
         x3 = x * x * x
         xn = x3 * x  # x ** LATERAL_SHARPNESS, written out (hot path)
         scale *= (1.0 + xn) ** (-0.5 / LATERAL_SHARPNESS)
