@@ -50,7 +50,8 @@ def limit_follower(cfg, limits: VehicleLimits):
     """``(cfg', notes)``: the follower config ``cfg`` with every setting above the vehicle's
     limit lowered to it, and one note per lowered setting ("key wanted X, vehicle allows Y").
 
-    ``v_des`` and ``approach_speed`` are capped by the horizontal speed limit; the speed
+    ``v_des`` is capped by the horizontal speed limit, ``approach_speed`` (the closing speed
+    back to the path, any direction) by it and by the vertical ones; the speed
     profile's lateral, start and braking accelerations by ``MPC_ACC_HOR`` (and the tilt);
     ``max_tilt_deg`` by the tilt limit; ``max_acceleration`` (the path law's command) by the
     acceleration the tilt limit gives. A limit switched off in the config (0: the thesis's
@@ -61,13 +62,15 @@ def limit_follower(cfg, limits: VehicleLimits):
     def cap(key: str, bound: float | None, what: str) -> None:
         if bound is None:
             return
-        value = getattr(cfg, key)
+        value = changes.get(key, getattr(cfg, key))
         if value > bound:
             changes[key] = float(bound)
             notes.append(f"follower.{key} {value:.3g} is above the vehicle's {what} {bound:.3g}: capped")
 
     cap("v_des", limits.xy_speed_max, "horizontal speed limit")
     cap("approach_speed", limits.xy_speed_max, "horizontal speed limit")
+    vertical = [x for x in (limits.up_speed_max, limits.down_speed_max) if x is not None]
+    cap("approach_speed", min(vertical) if vertical else None, "vertical speed limit")
     lateral = limits.lateral_acceleration_max()
     cap("max_lateral_acceleration", lateral, "horizontal acceleration limit")
     cap("start_acceleration", limits.horizontal_acceleration, "horizontal acceleration limit")

@@ -44,3 +44,10 @@ def test_a_limit_switched_off_stays_off():
 def test_implausible_limits_are_refused(bad):
     with pytest.raises(ValueError, match="xy_speed_max"):
         VehicleLimits(xy_speed_max=bad)
+
+
+def test_the_vertical_limits_cap_the_closing_speed():
+    cfg = FollowerConfig(approach_speed=2.0)
+    out, notes = limit_follower(cfg, VehicleLimits(xy_speed_max=1.8, up_speed_max=3.0, down_speed_max=1.2))
+    assert out.approach_speed == 1.2  # the lowest of 1.8 (horizontal) and 1.2 (down)
+    assert len(notes) == 2
