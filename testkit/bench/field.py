@@ -1,7 +1,8 @@
 """`companion bench field`: field scale (issue 19), measured against the issue's goals.
 
 1. **Flights**: each ``configs/scenarios/field_*.yaml`` (the Topanga Canyon GeoTIFF, 1 km x
-   1 km, placed from the vehicle's own HOME_POSITION at connect; 60 m, 40 m footprint, 8 m/s;
+   1 km, or its hot spots as a GeoJSON mixture, placed from the vehicle's own HOME_POSITION at
+   connect; 60 m, 40 m footprint, 8 m/s;
    wind and airframe from the scenario's ``stub:`` section) is flown by ``companion run``
    against ``sitl-stub --lockstep`` in separate processes. Printed: tracking RMSE and max error,
    mean survey speed, each as a ratio to its goal (speed / (0.9 v_des), RMSE / 0.5 m, max / 2 m;
@@ -29,7 +30,7 @@ from companion.errors import InputError
 from companion.scenario import builtin_path
 from mavwire.yamlsafe import load_yaml_file
 
-SCENARIOS = ("field_topanga_wind", "field_topanga_calm")
+SCENARIOS = ("field_topanga_wind", "field_topanga_calm", "field_topanga_hotspots")
 GOALS = {"speed_share": 0.9, "rmse_m": 0.5, "max_m": 2.0, "plan_s": 5.0, "report_s": 10.0}
 FRACTIONS = (0.25, 0.50, 1.00)
 
