@@ -74,7 +74,7 @@ def _fmt(v, spec: str) -> str:
 def flights(names, out: Path, duration: float, speed: float) -> tuple[bool, list]:
     from testkit.launch import fly_scenario
 
-    head = (f"{'scenario':<20}{'exit':>5}{'RMSE m':>8}{'/0.5':>6}{'max m':>7}{'/2':>6}{'speed':>7}"
+    head = (f"{'scenario':<24}{'exit':>5}{'RMSE m':>8}{'/0.5':>6}{'max m':>7}{'/2':>6}{'speed':>7}"
             f"{'/0.9v':>7}{'home from':>15}{'proj err m':>12}{'RTF':>6}")
     print(head)
     print("-" * len(head))
@@ -95,7 +95,7 @@ def flights(names, out: Path, duration: float, speed: float) -> tuple[bool, list
         ok = (run.returncode == 0 and rmse is not None and rmse <= GOALS["rmse_m"]
               and mx is not None and mx <= GOALS["max_m"] and share is not None and share >= 1.0)
         ok_all &= ok
-        print(f"{name:<20}{run.returncode:>5}{_fmt(rmse, '.3f'):>8}{_fmt(rmse and rmse / GOALS['rmse_m'], '.2f'):>6}"
+        print(f"{name:<24}{run.returncode:>5}{_fmt(rmse, '.3f'):>8}{_fmt(rmse and rmse / GOALS['rmse_m'], '.2f'):>6}"
               f"{_fmt(mx, '.3f'):>7}{_fmt(mx and mx / GOALS['max_m'], '.2f'):>6}{_fmt(spd, '.2f'):>7}"
               f"{_fmt(share, '.2f'):>7}{str((place.get('home') or {}).get('source')):>15}"
               f"{_fmt(place.get('max_projection_error_m'), '.1e'):>12}{_fmt(r.get('real_time_factor'), '.0f') + 'x':>6}"
