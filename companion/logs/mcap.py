@@ -1,11 +1,16 @@
-"""MCAP flight log (``flight.mcap``) with Foxglove's own schemas, written beside FlightLog.
+"""MCAP flight log (``flight.mcap``) and the live view's feed, with Foxglove's own schemas.
 
 ``McapLog`` is an observer with FlightLog's methods (``tick(**fields)``, ``event``,
 ``waypoint``, ``map_used``, ``save``/``close``); the mission calls both. ``tick`` only writes a
-row into a preallocated chunk (as FlightLog does); a consumer thread turns rows into messages,
+row into a preallocated chunk (as FlightLog does); a consumer thread turns rows into messages on
+the channels of ``companion.logs.channels`` (one ``foxglove.Context``: the ``flight.mcap`` writer
+and, with ``companion run --live``, the WebSocket server on ``context`` get the same channels),
 releasing the interpreter every ``HOLD_S`` of work so the control loop is never held up longer.
-Log times are vehicle times (ns). Channels (topic: schema, when):
+With ``flush_period_s`` (live) the rows are also handed over every that many wall seconds, so
+the view lags the flight by at most about that. Log times are vehicle times (ns). Channels
+(topic: schema, when):
 
+* ``/tf``                  foxglove.FrameTransforms, ``world`` -> ``ned``, every ``TF_PERIOD_S``
 * ``/vehicle/pose``        foxglove.PoseInFrame, every tick (frame ``ned``: x north, y east, z down)
 * ``/setpoint/attitude``   foxglove.PoseInFrame, commanded attitude at the vehicle, streaming ticks
 * ``/setpoint``            JSON ``companion.Setpoint``: roll, pitch, yaw (rad), thrust, hover_thrust, u_des
@@ -13,7 +18,12 @@ Log times are vehicle times (ns). Channels (topic: schema, when):
 * ``/companion/tick``      JSON ``companion.Tick``: every column of ``TICK_COLUMNS``, every tick
 * ``/vehicle/path``        foxglove.SceneUpdate, a LinePrimitive segment of the flown path per 0.5 s
 * ``/planner/waypoints``   foxglove.SceneUpdate, the waypoints so far as a line strip, per waypoint
+* ``/planner/spline``      foxglove.SceneUpdate, the B-spline through them (the follower's path), per waypoint
+* ``/sensor/footprint``    foxglove.SceneUpdate, the footprint disc under the vehicle, per ``FOOTPRINT_PERIOD_S``
 * ``/map``                 foxglove.Grid, the uncertainty map (float32 ``value``), per map used
+* ``/map/residual``        foxglove.Grid, ``h (1 - c)`` of what was surveyed, per ``RESIDUAL_PERIOD_S`` of survey
+* ``/score``               JSON ``companion.Score``: score, RMSE so far, error now, survey time, per ``SCORE_PERIOD_S``
+* ``/mission/phase``       JSON ``companion.Phase``: the phase the ticks show, at each change and phase event
 * ``/events``              foxglove.Log, every event (phase, link, guard, failsafe, log_error)
 * ``/failsafes``           foxglove.Log, failsafe events only
 """
@@ -26,52 +36,28 @@ from pathlib import Path
 
 import foxglove
 import numpy as np
-from foxglove import channels as fc
 from foxglove import messages as fm
 
 from companion.errors import InputError
 from companion.follower.attitude import quaternion_from_euler
+from companion.follower.bspline import StreamingBSpline
+from companion.logs.channels import FRAME, TOPICS, FlightChannels, grid_msg, line_entity, pose_msg, stamp, to_ns
 from companion.logs.chunks import RowChunks
 from companion.logs.columns import TICK_COLUMNS
 from companion.logs.flightlog import jsonable, map_raster
+from companion.logs.live_state import FlightTracker, LiveState, tick_phase
 
-__all__ = ["McapLog", "MCAP_NAME", "TOPICS", "PATH_PERIOD_S"]
+__all__ = ["McapLog", "MCAP_NAME", "TOPICS", "PATH_PERIOD_S", "FOOTPRINT_PERIOD_S", "SCORE_PERIOD_S",
+           "RESIDUAL_PERIOD_S", "TF_PERIOD_S"]
 
 MCAP_NAME = "flight.mcap"
-FRAME = "ned"
 PATH_PERIOD_S = 0.5
+FOOTPRINT_PERIOD_S = 0.2
+SCORE_PERIOD_S = 0.5
+RESIDUAL_PERIOD_S = 2.0
+TF_PERIOD_S = 1.0
+SPLINE_SAMPLES = 8  # points per B-spline segment drawn
 HOLD_S = 100e-6  # longest run of message encoding between two releases of the interpreter
-TOPICS = {
-    "/vehicle/pose": "foxglove.PoseInFrame",
-    "/setpoint/attitude": "foxglove.PoseInFrame",
-    "/setpoint": "companion.Setpoint",
-    "/tracking/error": "companion.TrackingError",
-    "/companion/tick": "companion.Tick",
-    "/vehicle/path": "foxglove.SceneUpdate",
-    "/planner/waypoints": "foxglove.SceneUpdate",
-    "/map": "foxglove.Grid",
-    "/events": "foxglove.Log",
-    "/failsafes": "foxglove.Log",
-}
-_LEVELS = {"failsafe": fm.LogLevel.Error, "log_error": fm.LogLevel.Error, "guard": fm.LogLevel.Warning,
-           "link": fm.LogLevel.Warning}
-
-
-def _num(desc: str) -> dict:
-    return {"type": "number", "description": desc}
-
-
-def _vec(n: int, desc: str) -> dict:
-    return {"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n, "description": desc}
-
-
-def _json_schema(name: str, props: dict) -> foxglove.Schema:
-    body = {"title": name, "type": "object", "properties": props}
-    return foxglove.Schema(name=name, encoding="jsonschema", data=json.dumps(body).encode())
-
-
-def _tick_props() -> dict:
-    return {k: (_num(k) if w == 1 else _vec(w, k)) for k, w in TICK_COLUMNS.items()}
 
 
 def _layout() -> list[tuple[str, int, int]]:
@@ -83,55 +69,59 @@ def _layout() -> list[tuple[str, int, int]]:
     return out
 
 
-def _stamp(ns: int) -> fm.Timestamp:
-    return fm.Timestamp(ns // 1_000_000_000, ns % 1_000_000_000)
+class _Every:
+    """True once per ``period`` of the times it is given (the first time included)."""
 
+    def __init__(self, period: float) -> None:
+        self.period, self.next = period, None
 
-def _ns(t: float) -> int:
-    return max(0, int(round(t * 1e9)))
-
-
-def _pose(p, q_wxyz) -> fm.Pose:
-    return fm.Pose(position=fm.Vector3(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-                   orientation=fm.Quaternion(w=float(q_wxyz[0]), x=float(q_wxyz[1]), y=float(q_wxyz[2]), z=float(q_wxyz[3])))
+    def __call__(self, t: float) -> bool:
+        if self.next is None or t >= self.next:
+            self.next = t + self.period
+            return True
+        return False
 
 
 class McapLog:
-    """Writes ``flight.mcap`` into ``directory`` (or to ``path``); see the module docstring."""
+    """Writes ``flight.mcap`` into ``directory`` (or to ``path``; nothing with ``write_file=False``:
+    channels only, for the live view); see the module docstring. ``sensor_radius_m`` (the disc the
+    score counts, as ``Survey``'s) and ``duration_s`` (planned survey) feed the score, residual and
+    status."""
 
-    def __init__(self, directory: str | Path, chunk_ticks: int = 64, path: str | Path | None = None):
+    def __init__(self, directory: str | Path, chunk_ticks: int = 64, path: str | Path | None = None, *,
+                 write_file: bool = True, sensor_radius_m: float = 1.0, duration_s: float | None = None, flush_period_s: float | None = None):
         self.path = Path(path) if path is not None else Path(directory) / MCAP_NAME
-        self._ctx = foxglove.Context()
-        try:
-            self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._ctx)
-        except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types
-            raise InputError(f"{self.path}: cannot create the MCAP log ({exc})") from None
-        c = self._ctx
-        self._pose = fc.PoseInFrameChannel("/vehicle/pose", context=c)
-        self._att = fc.PoseInFrameChannel("/setpoint/attitude", context=c)
-        self._setpoint = foxglove.Channel("/setpoint", context=c, message_encoding="json", schema=_json_schema(
-            "companion.Setpoint", {"roll": _num("rad"), "pitch": _num("rad"), "yaw": _num("rad"),
-                                   "thrust": _num("0..1"), "hover_thrust": _num("0..1"), "u_des": _vec(3, "m/s^2 NED")}))
-        self._error = foxglove.Channel("/tracking/error", context=c, message_encoding="json", schema=_json_schema(
-            "companion.TrackingError", {"position_error": _num("m"), "target_position": _vec(3, "NED m"),
-                                        "gamma": _num("path parameter"), "gamma_max": _num("path parameter")}))
-        self._tick = foxglove.Channel("/companion/tick", context=c, message_encoding="json",
-                                      schema=_json_schema("companion.Tick", _tick_props()))
-        self._path = fc.SceneUpdateChannel("/vehicle/path", context=c)
-        self._wps = fc.SceneUpdateChannel("/planner/waypoints", context=c)
-        self._map = fc.GridChannel("/map", context=c)
-        self._events = fc.LogChannel("/events", context=c)
-        self._failsafes = fc.LogChannel("/failsafes", context=c)
+        self.context = foxglove.Context()
+        self._writer = None
+        if write_file:
+            try:
+                self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self.context)
+            except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types
+                raise InputError(f"{self.path}: cannot create the MCAP log ({exc})") from None
+        self.ch = FlightChannels(self.context)
+        self.tracker = FlightTracker(sensor_radius_m, duration_s)
+        self._radius = float(sensor_radius_m)
         self._layout = _layout()
         self._path_points: list = []
         self._path_t0: float | None = None
         self._segments = 0
         self._waypoints: list = []
+        self._spline = StreamingBSpline()
+        self._every = {k: _Every(v) for k, v in (("tf", TF_PERIOD_S), ("footprint", FOOTPRINT_PERIOD_S),
+                                                  ("score", SCORE_PERIOD_S), ("residual", RESIDUAL_PERIOD_S))}
+        self._phase = None
+        self._phase_event = ""
         self._rows = RowChunks(chunk_ticks, self._emit_rows, "mcap-writer")
         self.errors: list[str] = []
         self._behind = False
         self._closed = False
         self._last_t: float | None = None
+        self._flush_period = flush_period_s
+        self._next_flush = 0.0
+
+    def state(self) -> LiveState:
+        """The flight so far as the consumer thread last saw it (any thread may call it)."""
+        return self.tracker.snapshot()
 
     # -- the observer interface (control thread) -------------------------------------------
     def tick(self, **values) -> None:
@@ -140,6 +130,11 @@ class McapLog:
         if self._rows.failure is None and not self._rows.put(values) and not self._behind:
             self._behind = True
             self.errors.append(f"{self.path}: the MCAP writer fell behind; ticks were dropped")
+        if self._flush_period is not None:
+            now = time.monotonic()
+            if now >= self._next_flush:
+                self._next_flush = now + self._flush_period
+                self._rows.hand_over()
 
     def event(self, kind: str, message: str, vehicle_time_s: float | None = None, **extra) -> dict:
         """Log a phase change, failsafe or link problem (at the last tick's time when not given)."""
@@ -150,9 +145,11 @@ class McapLog:
 
     def waypoint(self, ned, state: str, vehicle_time_s: float) -> None:
         wp = (float(ned[0]), float(ned[1]), float(ned[2]), str(state))
+        self._rows.hand_over()
         self._rows.submit(lambda: self._emit_waypoint(wp, float(vehicle_time_s)))
 
     def map_used(self, vehicle_time_s: float, umap) -> None:
+        self._rows.hand_over()
         self._rows.submit(lambda: self._emit_map(float(vehicle_time_s), umap))
 
     def save(self, meta: dict | None = None) -> list[str]:
@@ -171,86 +168,121 @@ class McapLog:
             self.errors.append(f"{self.path}: MCAP log stopped ({self._rows.failure})")
         try:
             self._flush_path(force=True)
-            if meta is not None:
-                record = {"json": json.dumps(jsonable(meta))}
-                record.update({k: str(meta[k]) for k in ("scenario", "hover_source") if meta.get(k) is not None})
-                self._writer.write_metadata("companion", record)
-            self._writer.close()
+            self._emit_residual(self._last_t)
+            if self._writer is not None:
+                if meta is not None:
+                    record = {"json": json.dumps(jsonable(meta))}
+                    record.update({k: str(meta[k]) for k in ("scenario", "hover_source") if meta.get(k) is not None})
+                    self._writer.write_metadata("companion", record)
+                self._writer.close()
         except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types
             self.errors.append(f"{self.path}: MCAP log not finished ({exc})")
 
     # -- the consumer thread ---------------------------------------------------------------
     def _emit_rows(self, rows: np.ndarray) -> None:
         layout = self._layout
+        ch = self.ch
         clock = time.perf_counter
         last_yield = clock()
+        every = self._every
         for row in rows.tolist():
             values = {k: (row[a] if w == 1 else row[a : a + w]) for k, a, w in layout}
             t = values["t"]
-            ns = _ns(t)
-            stamp = _stamp(ns)
+            ns = to_ns(t)
+            st = stamp(ns)
             p = values["position"]
-            self._pose.log(fm.PoseInFrame(timestamp=stamp, frame_id=FRAME, pose=_pose(p, values["q"])), log_time=ns)
-            self._tick.log(values, log_time=ns)
+            if every["tf"](t):
+                ch.log_tf(ns)
+            ch.pose.log(foxglove_pose(st, p, values["q"]), log_time=ns)
+            ch.tick.log(values, log_time=ns)
             if values["streaming"] > 0.5:
                 roll, pitch, yaw = values["rpy"]
-                q = quaternion_from_euler(roll, pitch, yaw)
-                self._att.log(fm.PoseInFrame(timestamp=stamp, frame_id=FRAME, pose=_pose(p, q)), log_time=ns)
-                self._setpoint.log({"roll": roll, "pitch": pitch, "yaw": yaw, "thrust": values["thrust"],
-                                    "hover_thrust": values["hover_thrust"], "u_des": values["u_des"]}, log_time=ns)
-                self._error.log({"position_error": values["position_error"], "target_position": values["target_position"],
-                                 "gamma": values["gamma"], "gamma_max": values["gamma_max"]}, log_time=ns)
+                ch.attitude.log(foxglove_pose(st, p, quaternion_from_euler(roll, pitch, yaw)), log_time=ns)
+                ch.setpoint.log({"roll": roll, "pitch": pitch, "yaw": yaw, "thrust": values["thrust"],
+                                 "hover_thrust": values["hover_thrust"], "u_des": values["u_des"]}, log_time=ns)
+                ch.error.log({"position_error": values["position_error"], "target_position": values["target_position"],
+                              "gamma": values["gamma"], "gamma_max": values["gamma_max"]}, log_time=ns)
+            phase = tick_phase(values["airborne"], values["streaming"], values["surveying"])
+            if phase != self._phase:
+                self._phase = phase
+                ch.phase.log({"phase": phase, "event": self._phase_event}, log_time=ns)
+            if values["airborne"] > 0.5 and every["footprint"](t):
+                ch.log_footprint(ns, p, self._radius)
             if self._path_t0 is None:
                 self._path_t0 = t
-            self._path_points.append((t, values["position"]))
+            self._path_points.append((t, p))
             if t - self._path_t0 >= PATH_PERIOD_S:
                 self._flush_path()
             if clock() - last_yield >= HOLD_S:
                 time.sleep(0)  # release the interpreter: the control thread waits at most ~HOLD_S
                 last_yield = clock()
+        self._track(rows)
+
+    def _track(self, rows: np.ndarray) -> None:
+        """The flight so far (score, RMSE, residual) from a chunk of rows, and its messages."""
+        col = {k: rows[:, a] if w == 1 else rows[:, a : a + w] for k, a, w in self._layout}
+        self.tracker.rows(col["t"], col["position"], col["airborne"], col["streaming"], col["surveying"],
+                          col["position_error"])
+        s = self.tracker.snapshot()
+        if s.t is None:
+            return
+        ns = to_ns(s.t)
+        if s.phase == "survey" and self._every["score"](s.t):
+            self.ch.score.log(_known(score=s.score, score_total=s.score_total, rmse_m=s.rmse_m, error_m=s.error_m,
+                                     survey_time_s=s.survey_time_s, survey_left_s=s.survey_left_s,
+                                     waypoints=s.waypoints), log_time=ns)
+        if s.phase == "survey" and self._every["residual"](s.t):
+            self._emit_residual(s.t)
+
+    def _emit_residual(self, t: float | None) -> None:
+        res = self.tracker.residual()
+        if res is not None and t is not None:
+            self.ch.residual.log(grid_msg(to_ns(t), *res), log_time=to_ns(t))
 
     def _flush_path(self, force: bool = False) -> None:
         pts = self._path_points
         if len(pts) < 2 and not (force and pts):
             return
         t = pts[-1][0]
-        ns = _ns(t)
-        line = fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineStrip, thickness=0.05,
-                                points=[fm.Point3(x=p[0], y=p[1], z=p[2]) for _, p in pts],
-                                color=fm.Color(r=1.0, g=0.2, b=0.2, a=1.0))
-        entity = fm.SceneEntity(timestamp=_stamp(ns), frame_id=FRAME, id=f"path-{self._segments}", lines=[line])
-        self._path.log(fm.SceneUpdate(entities=[entity]), log_time=ns)
+        ns = to_ns(t)
+        self.ch.path.log(line_entity(ns, f"path-{self._segments}", [p for _, p in pts], (1.0, 0.2, 0.2, 1.0), 0.05),
+                         log_time=ns)
         self._segments += 1
         self._path_points = [pts[-1]]  # the next segment starts where this one ends
         self._path_t0 = t
 
     def _emit_event(self, kind: str, message: str, t: float | None, extra: dict) -> None:
-        ns = _ns(t or 0.0)
-        text = message if not extra else f"{message} {json.dumps(extra, default=str)}"
-        log = fm.Log(timestamp=_stamp(ns), level=_LEVELS.get(kind, fm.LogLevel.Info), message=text, name=kind)
-        self._events.log(log, log_time=ns)
-        if kind == "failsafe":
-            self._failsafes.log(log, log_time=ns)
+        ns = to_ns(t)
+        self.ch.log_event(ns, kind, message if not extra else f"{message} {json.dumps(extra, default=str)}")
+        self.tracker.event(kind, message)
+        if kind == "phase":
+            self._phase_event = message
+            self.ch.phase.log({"phase": self._phase or "ground", "event": message}, log_time=ns)
 
     def _emit_waypoint(self, wp, t: float) -> None:
         self._waypoints.append(wp)
-        ns = _ns(t)
-        line = fm.LinePrimitive(type=fm.LinePrimitiveLineType.LineStrip, thickness=0.03,
-                                points=[fm.Point3(x=w[0], y=w[1], z=w[2]) for w in self._waypoints],
-                                color=fm.Color(r=1.0, g=1.0, b=1.0, a=1.0))
-        entity = fm.SceneEntity(timestamp=_stamp(ns), frame_id=FRAME, id="waypoints", lines=[line],
-                                metadata=[fm.KeyValuePair(key="state", value=wp[3])])
-        self._wps.log(fm.SceneUpdate(entities=[entity]), log_time=ns)
+        self.tracker.waypoint()
+        ns = to_ns(t)
+        self.ch.waypoints.log(line_entity(ns, "waypoints", self._waypoints, (1.0, 1.0, 1.0, 1.0), 0.03,
+                                          {"state": wp[3], "count": len(self._waypoints)}), log_time=ns)
+        self._spline.append(wp[:3])
+        g = self._spline.gamma_max
+        if g > 0:
+            pts = [self._spline.position(x) for x in np.linspace(0.0, g, int(g * SPLINE_SAMPLES) + 1)]
+            self.ch.spline.log(line_entity(ns, "spline", pts, (0.3, 1.0, 0.3, 1.0), 0.04), log_time=ns)
 
     def _emit_map(self, t: float, umap) -> None:
         grid = map_raster(umap)
-        v = np.ascontiguousarray(np.asarray(grid.values, dtype=np.float32).T)  # rows along east (y)
-        ny, nx = v.shape
         b = grid.bounds
-        ns = _ns(t)
-        msg = fm.Grid(timestamp=_stamp(ns), frame_id=FRAME, pose=_pose((b[0], b[2], 0.0), (1.0, 0.0, 0.0, 0.0)),
-                      column_count=nx, cell_size=fm.Vector2(x=grid.resolution, y=grid.resolution),
-                      row_stride=4 * nx, cell_stride=4,
-                      fields=[fm.PackedElementField(name="value", offset=0, type=fm.PackedElementFieldNumericType.Float32)],
-                      data=v.tobytes())
-        self._map.log(msg, log_time=ns)
+        ns = to_ns(t)
+        self.ch.map.log(grid_msg(ns, grid.values, (b[0], b[2]), (grid.resolution, grid.resolution)), log_time=ns)
+        self.tracker.new_map(umap)
+
+
+def foxglove_pose(st, p, q) -> fm.PoseInFrame:
+    return fm.PoseInFrame(timestamp=st, frame_id=FRAME, pose=pose_msg(p, q))
+
+
+def _known(**values) -> dict:
+    """The values that are known (JSON has no NaN: an unknown one is left out)."""
+    return {k: float(v) for k, v in values.items() if v is not None}

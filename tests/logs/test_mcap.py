@@ -13,7 +13,8 @@ from companion.cli import main
 from companion.errors import InputError
 from companion.evaluation.report import build_report
 from companion.logs.flightlog import FlightLog
-from companion.logs.mcap import MCAP_NAME, PATH_PERIOD_S, TOPICS, McapLog
+from companion.logs.mcap import (FOOTPRINT_PERIOD_S, MCAP_NAME, PATH_PERIOD_S, RESIDUAL_PERIOD_S, SCORE_PERIOD_S,
+                                 TF_PERIOD_S, TOPICS, McapLog)
 from companion.logs.mcap_read import read_mcap_ticks
 from companion.logs.record import read_flight_log
 from companion.maps import GridMap
@@ -93,6 +94,17 @@ def test_counts_and_time_range_match_ticks(flown):
     assert counts["/events"] == 3 and counts["/failsafes"] == 1
     duration = ticks["t"][-1] - ticks["t"][0]
     assert abs(counts["/vehicle/path"] - duration / PATH_PERIOD_S) <= 2
+    airborne = ticks["t"][ticks["airborne"] > 0.5]
+    assert abs(counts["/sensor/footprint"] - (airborne[-1] - airborne[0]) / FOOTPRINT_PERIOD_S) <= 2
+    assert abs(counts["/tf"] - duration / TF_PERIOD_S) <= 2
+    assert counts["/planner/spline"] == 6 - 1  # a spline needs two waypoints (3 copies of the first + 1)
+    survey = ticks["t"][ticks["surveying"] > 0.5]
+    span = survey[-1] - survey[0]
+    # score and residual: at most one per period of survey (one per chunk of rows handed over)
+    assert span / (SCORE_PERIOD_S + 32 * DT) - 1 <= counts["/score"] <= span / SCORE_PERIOD_S + 1
+    assert 1 <= counts["/map/residual"] <= span / RESIDUAL_PERIOD_S + 2
+    # phase: one per phase event (2) and per change the ticks show (airborne, then survey)
+    assert counts["/mission/phase"] == 2 + 2
     with open(flown / MCAP_NAME, "rb") as f:
         times = [m.log_time for _s, _c, m in make_reader(f).iter_messages(topics=["/vehicle/pose"])]
     np.testing.assert_array_equal(times, np.round(ticks["t"] * 1e9).astype(np.int64))  # one per tick, in order
@@ -149,3 +161,21 @@ def test_metadata_and_events_at_the_last_tick_time(flown, tmp_path):
     with open(tmp_path / MCAP_NAME, "rb") as f:
         times = [m.log_time for _s, _c, m in make_reader(f).iter_messages(topics=["/events"])]
     assert times == [3_500_000_000]
+
+
+def test_score_and_residual_follow_the_flown_survey(flown):
+    """The live score is the covered share of the current map (resets with a new map, the
+    total keeps the sum), the RMSE is the survey's since convergence."""
+    with open(flown / MCAP_NAME, "rb") as f:
+        msgs = [(c.topic, m) for _s, c, m in make_reader(f).iter_messages(topics=["/score", "/map/residual"],
+                                                                           log_time_order=True)]
+    scores = [json.loads(m.data) for t, m in msgs if t == "/score"]
+    last_t = [m.log_time for t, m in msgs if t == "/score"][-1] / 1e9
+    ticks = read_flight_log(flown).ticks
+    err = ticks["position_error"][(ticks["surveying"] > 0.5) & (ticks["t"] <= last_t + 1e-9)]
+    assert scores[-1]["rmse_m"] == pytest.approx(float(np.sqrt(np.mean(err**2))), rel=1e-9)
+    totals = [s["score_total"] for s in scores]
+    assert all(b >= a - 1e-12 for a, b in zip(totals, totals[1:]))  # never falls
+    drops = [k for k in range(1, len(scores)) if scores[k]["score"] < scores[k - 1]["score"]]
+    assert len(drops) == 1  # the second map (t = 7.0) starts a new union
+    assert 0 < scores[-1]["score"] < scores[-1]["score_total"] <= 2.0
