@@ -33,6 +33,7 @@ from companion.cli.maparg import add_home_argument, is_georeferenced, read_map
 from companion.scenario import builtin_path, load_scenario
 
 MAX_DURATION_S = 86_400.0  # the range of mission.duration_s
+LIVE_FLUSH_S = 0.1  # with --live, ticks reach the viewer at most this much wall time late
 
 __all__ = ["add_arguments", "main", "prepare", "fly", "Prepared"]
 
@@ -53,6 +54,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="print only the summary")
     add_home_argument(parser)
     parser.add_argument("--no-mcap", action="store_true", help="do not write flight.mcap (Foxglove) beside ticks.npz")
+    add_live_arguments(parser)
+
+
+def add_live_arguments(parser: argparse.ArgumentParser) -> None:
+    from companion.live.server import DEFAULT_HOST, DEFAULT_PORT
+
+    parser.add_argument("--live", action="store_true", help="serve the flight to Foxglove (WebSocket, the flight.mcap channels) while it flies")
+    parser.add_argument("--live-host", default=DEFAULT_HOST, metavar="IP", help=f"address the live server binds (default {DEFAULT_HOST})")
+    parser.add_argument("--live-port", type=int, default=DEFAULT_PORT, metavar="PORT", help=f"live server port (default {DEFAULT_PORT}, Foxglove's)")
 
 
 @dataclass
@@ -69,6 +79,7 @@ class Prepared:
     quiet: bool
     take_over: bool = False
     mcap: bool = True
+    live: tuple[str, int] | None = None  # (host, port) of the live Foxglove server
 
 
 def _parse_start(text: str) -> np.ndarray:
@@ -129,8 +140,13 @@ def prepare(args: argparse.Namespace) -> Prepared:
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
     check_log_dir(log_dir)  # under a file, a link loop, unwritable, no room: one line, exit 2
+    live = None
+    if args.live:
+        from companion.live.server import check_bind
+
+        live = check_bind(args.live_host, args.live_port)
     return Prepared(args.url, config, umap, map_path, waypoints, start, log_dir, name, args.estimator, args.quiet,
-                    args.take_over, not args.no_mcap)
+                    args.take_over, not args.no_mcap, live)
 
 
 def _survey(prep: Prepared, log: FlightLog):
@@ -179,8 +195,16 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     if say is None:
         say = (lambda _msg: None) if prep.quiet else (lambda msg: print(msg, flush=True))
     log = FlightLog(prep.log_dir)
-    if prep.mcap:
-        log = LogSinks(log, McapLog(prep.log_dir))
+    view = server = status = None
+    if prep.mcap or prep.live or not prep.quiet:  # the file, the live view, the status line
+        view = McapLog(prep.log_dir, write_file=prep.mcap, sensor_radius_m=prep.config.planner.sensor_radius_m,
+                       duration_s=prep.config.mission.duration_s, flush_period_s=LIVE_FLUSH_S if prep.live else None)
+        log = LogSinks(log, view)
+    if prep.live:
+        from companion.live.server import LiveServer
+
+        server = LiveServer(view.context, *prep.live, on_subscribe=view.repeat_latched)
+        say(f"companion: live view on {server.url} (Foxglove: open connection, Foxglove WebSocket; layout: companion layout)")
     tlog = TlogWriter(prep.log_dir / "flight.tlog")
     wall0 = time.monotonic()
     vehicle = await _open_vehicle(prep, tlog.observe)
@@ -199,10 +223,16 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
             say(f"companion: {prep.name} via {prep.url} ({prep.config.link.backend}), log in {prep.log_dir}")
             mission = Mission(vehicle, prep.config, _survey(prep, log), log, say=say,
                               take_over=prep.take_over)
+            if view is not None and not prep.quiet:
+                status = _status_line(view, mission, vehicle).start()
             outcome = await mission.run()
         except VehicleNotOurs as exc:
             raise InputError(str(exc)) from None
         finally:
+            if status is not None:
+                status.stop()
+            if server is not None:
+                server.stop()
             stats = vehicle.stats()
             await vehicle.close()
             tlog.close()
@@ -234,6 +264,17 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     print(f"log and report in {prep.log_dir}", flush=True)
     # The exit status follows the report's verdict: landed, disarmed, no failsafe, no error.
     return (0 if outcome.ok and verdict(report) == "pass" else 1), report
+
+
+def _status_line(view, mission, vehicle):
+    """The status line: reads the log's flight-so-far, the mission's state and the link ages."""
+    from companion.live.status import LinkHealth, StatusLine, status_text
+
+    def read() -> str:
+        return status_text(view.state(), mission.state.value,
+                           LinkHealth(vehicle.pose_age(), vehicle.heartbeat_age()))
+
+    return StatusLine(read)
 
 
 def main(args: argparse.Namespace) -> int:

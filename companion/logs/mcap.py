@@ -56,6 +56,7 @@ FOOTPRINT_PERIOD_S = 0.2
 SCORE_PERIOD_S = 0.5
 RESIDUAL_PERIOD_S = 2.0
 TF_PERIOD_S = 1.0
+LATCHED = ("/map", "/map/residual", "/planner/waypoints", "/planner/spline")
 SPLINE_SAMPLES = 8  # points per B-spline segment drawn
 HOLD_S = 100e-6  # longest run of message encoding between two releases of the interpreter
 
@@ -111,6 +112,7 @@ class McapLog:
                                                   ("score", SCORE_PERIOD_S), ("residual", RESIDUAL_PERIOD_S))}
         self._phase = None
         self._phase_event = ""
+        self._latched: dict[str, tuple] = {}  # topic -> (channel, message): the last of each LATCHED
         self._rows = RowChunks(chunk_ticks, self._emit_rows, "mcap-writer")
         self.errors: list[str] = []
         self._behind = False
@@ -118,6 +120,13 @@ class McapLog:
         self._last_t: float | None = None
         self._flush_period = flush_period_s
         self._next_flush = 0.0
+
+    def repeat_latched(self, topic: str | None = None) -> None:
+        """Log again the last message of the channels that change rarely (map, residual,
+        waypoints, spline, tf), or of ``topic`` only: a viewer that subscribes late sees them.
+        Thread-safe (the live server's listener calls it); the consumer thread does the work."""
+        if topic is None or topic in LATCHED:
+            self._rows.submit(lambda: self._emit_latched(topic))
 
     def state(self) -> LiveState:
         """The flight so far as the consumer thread last saw it (any thread may call it)."""
@@ -237,7 +246,7 @@ class McapLog:
     def _emit_residual(self, t: float | None) -> None:
         res = self.tracker.residual()
         if res is not None and t is not None:
-            self.ch.residual.log(grid_msg(to_ns(t), *res), log_time=to_ns(t))
+            self._log_latched("/map/residual", self.ch.residual, grid_msg(to_ns(t), *res), to_ns(t))
 
     def _flush_path(self, force: bool = False) -> None:
         pts = self._path_points
@@ -263,20 +272,31 @@ class McapLog:
         self._waypoints.append(wp)
         self.tracker.waypoint()
         ns = to_ns(t)
-        self.ch.waypoints.log(line_entity(ns, "waypoints", self._waypoints, (1.0, 1.0, 1.0, 1.0), 0.03,
-                                          {"state": wp[3], "count": len(self._waypoints)}), log_time=ns)
+        self._log_latched("/planner/waypoints", self.ch.waypoints, line_entity(
+            ns, "waypoints", self._waypoints, (1.0, 1.0, 1.0, 1.0), 0.03, {"state": wp[3], "count": len(self._waypoints)}), ns)
         self._spline.append(wp[:3])
         g = self._spline.gamma_max
         if g > 0:
             pts = [self._spline.position(x) for x in np.linspace(0.0, g, int(g * SPLINE_SAMPLES) + 1)]
-            self.ch.spline.log(line_entity(ns, "spline", pts, (0.3, 1.0, 0.3, 1.0), 0.04), log_time=ns)
+            self._log_latched("/planner/spline", self.ch.spline, line_entity(ns, "spline", pts, (0.3, 1.0, 0.3, 1.0), 0.04), ns)
 
     def _emit_map(self, t: float, umap) -> None:
         grid = map_raster(umap)
         b = grid.bounds
         ns = to_ns(t)
-        self.ch.map.log(grid_msg(ns, grid.values, (b[0], b[2]), (grid.resolution, grid.resolution)), log_time=ns)
+        self._log_latched("/map", self.ch.map, grid_msg(ns, grid.values, (b[0], b[2]), (grid.resolution, grid.resolution)), ns)
         self.tracker.new_map(umap)
+
+    def _log_latched(self, topic: str, channel, msg, ns: int) -> None:
+        self._latched[topic] = (channel, msg, ns)
+        channel.log(msg, log_time=ns)
+
+    def _emit_latched(self, topic: str | None) -> None:
+        ns = to_ns(self._last_t)
+        self.ch.log_tf(ns)
+        for name, (channel, msg, _ns) in list(self._latched.items()):
+            if topic is None or name == topic:
+                channel.log(msg, log_time=max(ns, _ns))
 
 
 def foxglove_pose(st, p, q) -> fm.PoseInFrame:

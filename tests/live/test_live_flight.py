@@ -1,0 +1,53 @@
+"""A Foxglove WebSocket client on a live flight (issue 16): ``companion run --live`` against the
+stub; the client subscribes to the pose and map channels and receives them while it flies."""
+
+from __future__ import annotations
+
+import json
+import socket
+
+import pytest
+from mcap.reader import make_reader
+
+from companion.logs.mcap import MCAP_NAME, TOPICS
+from testkit.launch import CompanionProcess, StubProcess
+from tests.live.wsclient import SUBPROTOCOLS, FoxgloveClient
+
+
+def _free_tcp_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.timeout(240)
+def test_a_foxglove_client_sees_the_pose_and_the_map_while_the_stub_flies(tmp_path):
+    port = _free_tcp_port()
+    log_dir = tmp_path / "live"
+    with StubProcess(speed=2.0, lockstep=True) as stub:
+        with CompanionProcess(["--url", stub.companion_url, "--log-dir", str(log_dir), "--duration", "8",
+                               "--live", "--live-port", str(port)]) as comp:
+            assert comp.wait_for_line(f"live view on ws://127.0.0.1:{port}", 60) is not None, comp.stderr
+            client = FoxgloveClient(f"ws://127.0.0.1:{port}")
+            assert client.subprotocol in SUBPROTOCOLS
+            assert client.wait_for(lambda: set(client.topics()) >= set(TOPICS), 10)
+            assert {t: c["schemaName"] for t, c in client.topics().items()} == TOPICS  # Foxglove's schemas
+            client.subscribe(["/vehicle/pose", "/map", "/score"])
+            # the map was published before we subscribed: it is repeated for a late subscriber
+            got = client.wait_for(lambda: len(client.messages.get("/vehicle/pose", [])) >= 50
+                                  and client.messages.get("/map"), 60)
+            assert got, {k: len(v) for k, v in client.messages.items()}
+            surveying = comp.wait_for_line("[phase] survey for up to", 60) is not None
+            client.wait_for(lambda: client.messages.get("/score"), 30)
+            client.close()
+            assert comp.wait(120) == 0, comp.stdout + comp.stderr
+    assert surveying
+    poses = client.messages["/vehicle/pose"]
+    times = [t for t, _ in poses]
+    assert times == sorted(times) and times[-1] > times[0]  # vehicle time moves on while we watch
+    score = json.loads(client.messages["/score"][-1][1])
+    assert 0.0 <= score["score"] <= 1.0 and score["survey_left_s"] >= 0.0
+    # what the viewer saw live is in the log: the same poses, stamped the same
+    with open(log_dir / MCAP_NAME, "rb") as f:
+        logged = {m.log_time for _s, _c, m in make_reader(f).iter_messages(topics=["/vehicle/pose"])}
+    assert set(times) <= logged
