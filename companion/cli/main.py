@@ -1,4 +1,4 @@
-"""`companion` command line: run | plan | demo | report | bench.
+"""`companion` command line: run | plan | demo | report | map-publish | layout | bench.
 
 Each sub-command lives in its own module of this package exposing
 ``add_arguments(parser)`` and ``main(args) -> int``; benchmarks live in the shipped test kit,
@@ -23,6 +23,7 @@ COMMANDS = (
     ("demo", "companion.cli.demo", "start the SITL stub and fly the default scenario"),
     ("report", "companion.cli.report", "write report.json and figures from a flight log"),
     ("map-publish", "companion.cli.map_publish", "publish a map atomically where `companion run --map` watches it"),
+    ("layout", "companion.cli.layout", "print the Foxglove layout for live flights and flight.mcap (> survey.json)"),
 )
 BENCHMARKS = (
     ("planner", "testkit.bench.planner", "Chapter 2 protocol: iterations, convergence, cost"),
