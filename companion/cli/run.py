@@ -198,12 +198,13 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     view = server = status = None
     if prep.mcap or prep.live or not prep.quiet:  # the file, the live view, the status line
         view = McapLog(prep.log_dir, write_file=prep.mcap, sensor_radius_m=prep.config.planner.sensor_radius_m,
-                       duration_s=prep.config.mission.duration_s, flush_period_s=LIVE_FLUSH_S if prep.live else None)
+                       duration_s=prep.config.mission.duration_s, flush_period_s=LIVE_FLUSH_S if prep.live else None,
+                       live=prep.live is not None)
         log = LogSinks(log, view)
     if prep.live:
         from companion.live.server import LiveServer
 
-        server = LiveServer(view.context, *prep.live, on_subscribe=view.repeat_latched)
+        server = LiveServer(view.live_context, *prep.live, on_subscribe=view.repeat_latched)
         say(f"companion: live view on {server.url} (Foxglove: open connection, Foxglove WebSocket; layout: companion layout)")
     tlog = TlogWriter(prep.log_dir / "flight.tlog")
     wall0 = time.monotonic()

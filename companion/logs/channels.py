@@ -5,12 +5,15 @@ the context has (the ``flight.mcap`` writer, the live WebSocket server, both) re
 channels with the same schemas. Message builders turn numpy/plain values into Foxglove's own
 messages. Frames: ``ned`` (x north, y east, z down, local NED metres) under ``world`` (z up:
 x east, y north), published on ``/tf`` so the 3D panel shows the vehicle above the ground.
+The live view has its own context (the WebSocket server's) with the same channels, so the
+per-tick ones can reach it at a limited rate while the log keeps every message.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import time
 
 import foxglove
 import numpy as np
@@ -19,7 +22,7 @@ from foxglove import messages as fm
 
 from companion.logs.columns import TICK_COLUMNS
 
-__all__ = ["FlightChannels", "TOPICS", "FRAME", "WORLD", "stamp", "to_ns", "pose_msg", "grid_msg", "line_entity",
+__all__ = ["FlightChannels", "TOPICS", "RATE_LIMITED", "LIVE_RATE_HZ", "FRAME", "WORLD", "stamp", "to_ns", "pose_msg", "grid_msg", "line_entity",
            "log_level"]
 
 FRAME = "ned"
@@ -42,6 +45,9 @@ TOPICS = {
     "/events": "foxglove.Log",
     "/failsafes": "foxglove.Log",
 }
+#: what every tick (or more) publishes: to the live view at most LIVE_RATE_HZ each (the log gets all)
+RATE_LIMITED = ("pose", "attitude", "setpoint", "error", "tick", "footprint")
+LIVE_RATE_HZ = 30.0
 _S = math.sqrt(0.5)
 NED_IN_WORLD = (0.0, _S, _S, 0.0)  # [w, x, y, z]: 180 deg about (1, 1, 0)/sqrt 2 (N->y, E->x, D->-z)
 _LEVELS = {"failsafe": fm.LogLevel.Error, "log_error": fm.LogLevel.Error, "error": fm.LogLevel.Error,
@@ -99,39 +105,72 @@ def line_entity(ns: int, entity_id: str, points, rgba, thickness: float, metadat
                                                    metadata=kv)])
 
 
-class FlightChannels:
-    """Every channel of ``TOPICS`` on ``context`` (attributes named after the topics)."""
+class _Both:
+    """One topic on the log's context and, rate-limited, on the live context (or not live)."""
 
-    def __init__(self, context: foxglove.Context) -> None:
-        c = self.context = context
-        self.tf = fc.FrameTransformsChannel("/tf", context=c)
-        self.pose = fc.PoseInFrameChannel("/vehicle/pose", context=c)
-        self.attitude = fc.PoseInFrameChannel("/setpoint/attitude", context=c)
-        self.setpoint = foxglove.Channel("/setpoint", context=c, message_encoding="json", schema=_json_schema(
+    __slots__ = ("log_channel", "live_channel", "period_s", "next_s")
+
+    def __init__(self, log_channel, live_channel, period_s: float) -> None:
+        self.log_channel, self.live_channel, self.period_s, self.next_s = log_channel, live_channel, period_s, 0.0
+
+    def log(self, msg, log_time: int) -> None:
+        self.log_channel.log(msg, log_time=log_time)
+        if self.live_channel is None:
+            return
+        if self.period_s > 0.0:
+            now = time.monotonic()
+            if now < self.next_s:
+                return
+            self.next_s = now + self.period_s
+        self.live_channel.log(msg, log_time=log_time)
+
+
+def _declare(c: foxglove.Context) -> dict:
+    return {
+        "tf": fc.FrameTransformsChannel("/tf", context=c),
+        "pose": fc.PoseInFrameChannel("/vehicle/pose", context=c),
+        "attitude": fc.PoseInFrameChannel("/setpoint/attitude", context=c),
+        "setpoint": foxglove.Channel("/setpoint", context=c, message_encoding="json", schema=_json_schema(
             "companion.Setpoint", {"roll": _num("rad"), "pitch": _num("rad"), "yaw": _num("rad"),
-                                   "thrust": _num("0..1"), "hover_thrust": _num("0..1"), "u_des": _vec(3, "m/s^2 NED")}))
-        self.error = foxglove.Channel("/tracking/error", context=c, message_encoding="json", schema=_json_schema(
+                                   "thrust": _num("0..1"), "hover_thrust": _num("0..1"), "u_des": _vec(3, "m/s^2 NED")})),
+        "error": foxglove.Channel("/tracking/error", context=c, message_encoding="json", schema=_json_schema(
             "companion.TrackingError", {"position_error": _num("m"), "target_position": _vec(3, "NED m"),
-                                        "gamma": _num("path parameter"), "gamma_max": _num("path parameter")}))
-        self.tick = foxglove.Channel("/companion/tick", context=c, message_encoding="json", schema=_json_schema(
-            "companion.Tick", {k: (_num(k) if w == 1 else _vec(w, k)) for k, w in TICK_COLUMNS.items()}))
-        self.path = fc.SceneUpdateChannel("/vehicle/path", context=c)
-        self.waypoints = fc.SceneUpdateChannel("/planner/waypoints", context=c)
-        self.spline = fc.SceneUpdateChannel("/planner/spline", context=c)
-        self.footprint = fc.SceneUpdateChannel("/sensor/footprint", context=c)
-        self.map = fc.GridChannel("/map", context=c)
-        self.residual = fc.GridChannel("/map/residual", context=c)
-        self.score = foxglove.Channel("/score", context=c, message_encoding="json", schema=_json_schema(
+                                        "gamma": _num("path parameter"), "gamma_max": _num("path parameter")})),
+        "tick": foxglove.Channel("/companion/tick", context=c, message_encoding="json", schema=_json_schema(
+            "companion.Tick", {k: (_num(k) if w == 1 else _vec(w, k)) for k, w in TICK_COLUMNS.items()})),
+        "path": fc.SceneUpdateChannel("/vehicle/path", context=c),
+        "waypoints": fc.SceneUpdateChannel("/planner/waypoints", context=c),
+        "spline": fc.SceneUpdateChannel("/planner/spline", context=c),
+        "footprint": fc.SceneUpdateChannel("/sensor/footprint", context=c),
+        "map": fc.GridChannel("/map", context=c),
+        "residual": fc.GridChannel("/map/residual", context=c),
+        "score": foxglove.Channel("/score", context=c, message_encoding="json", schema=_json_schema(
             "companion.Score", {"score": _num("covered share of the current map's mass (SPEC 1)"),
                                 "score_total": _num("sum of the per-map scores so far (eq. 1.2)"),
                                 "rmse_m": _num("tracking RMSE over the survey since the first convergence"),
                                 "error_m": _num("tracking error now"), "survey_time_s": _num("s of survey so far"),
-                                "survey_left_s": _num("s of survey left"), "waypoints": _num("waypoints so far")}))
-        self.phase = foxglove.Channel("/mission/phase", context=c, message_encoding="json", schema=_json_schema(
+                                "survey_left_s": _num("s of survey left"), "waypoints": _num("waypoints so far")})),
+        "phase": foxglove.Channel("/mission/phase", context=c, message_encoding="json", schema=_json_schema(
             "companion.Phase", {"phase": {"type": "string", "description": "ground | airborne | handover | survey"},
-                                "event": {"type": "string", "description": "the last phase event"}}))
-        self.events = fc.LogChannel("/events", context=c)
-        self.failsafes = fc.LogChannel("/failsafes", context=c)
+                                "event": {"type": "string", "description": "the last phase event"}})),
+        "events": fc.LogChannel("/events", context=c),
+        "failsafes": fc.LogChannel("/failsafes", context=c),
+    }
+
+
+class FlightChannels:
+    """Every channel of ``TOPICS`` on ``context`` (attributes named after the topics) and, with
+    ``live_context``, the same channels there: the ones of ``RATE_LIMITED`` at most
+    ``live_rate_hz`` messages a second (wall clock) each, the others all."""
+
+    def __init__(self, context: foxglove.Context, live_context: foxglove.Context | None = None,
+                 live_rate_hz: float = LIVE_RATE_HZ) -> None:
+        self.context, self.live_context = context, live_context
+        log = _declare(context)
+        live = _declare(live_context) if live_context is not None else {}
+        for name, channel in log.items():
+            period = 1.0 / live_rate_hz if name in RATE_LIMITED and live_rate_hz > 0 else 0.0
+            setattr(self, name, _Both(channel, live.get(name), period))
 
     def log_tf(self, ns: int) -> None:
         q = NED_IN_WORLD

@@ -3,9 +3,9 @@
 ``McapLog`` is an observer with FlightLog's methods (``tick(**fields)``, ``event``,
 ``waypoint``, ``map_used``, ``save``/``close``); the mission calls both. ``tick`` only writes a
 row into a preallocated chunk (as FlightLog does); a consumer thread turns rows into messages on
-the channels of ``companion.logs.channels`` (one ``foxglove.Context``: the ``flight.mcap`` writer
-and, with ``companion run --live``, the WebSocket server on ``context`` get the same channels),
-releasing the interpreter every ``HOLD_S`` of work so the control loop is never held up longer.
+the channels of ``companion.logs.channels``: ``context`` feeds the ``flight.mcap`` writer; with
+``live`` the same channels are declared on ``live_context`` too (the WebSocket server's, ``companion
+run --live``), the per-tick ones at most ``live_rate_hz`` each, everything else as logged; releasing the interpreter every ``HOLD_S`` of work so the control loop is never held up longer.
 With ``flush_period_s`` (live) the rows are also handed over every that many wall seconds, so
 the view lags the flight by at most about that. Log times are vehicle times (ns). Channels
 (topic: schema, when):
@@ -41,7 +41,7 @@ from foxglove import messages as fm
 from companion.errors import InputError
 from companion.follower.attitude import quaternion_from_euler
 from companion.follower.bspline import StreamingBSpline
-from companion.logs.channels import FRAME, TOPICS, FlightChannels, grid_msg, line_entity, pose_msg, stamp, to_ns
+from companion.logs.channels import FRAME, LIVE_RATE_HZ, TOPICS, FlightChannels, grid_msg, line_entity, pose_msg, stamp, to_ns
 from companion.logs.chunks import RowChunks
 from companion.logs.columns import TICK_COLUMNS
 from companion.logs.flightlog import jsonable, map_raster
@@ -90,7 +90,8 @@ class McapLog:
     status."""
 
     def __init__(self, directory: str | Path, chunk_ticks: int = 64, path: str | Path | None = None, *,
-                 write_file: bool = True, sensor_radius_m: float = 1.0, duration_s: float | None = None, flush_period_s: float | None = None):
+                 write_file: bool = True, sensor_radius_m: float = 1.0, duration_s: float | None = None,
+                 flush_period_s: float | None = None, live: bool = False, live_rate_hz: float = LIVE_RATE_HZ):
         self.path = Path(path) if path is not None else Path(directory) / MCAP_NAME
         self.context = foxglove.Context()
         self._writer = None
@@ -99,7 +100,8 @@ class McapLog:
                 self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self.context)
             except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types
                 raise InputError(f"{self.path}: cannot create the MCAP log ({exc})") from None
-        self.ch = FlightChannels(self.context)
+        self.live_context = foxglove.Context() if live else None  # the live server's
+        self.ch = FlightChannels(self.context, self.live_context, live_rate_hz)
         self.tracker = FlightTracker(sensor_radius_m, duration_s)
         self._radius = float(sensor_radius_m)
         self._layout = _layout()
@@ -122,10 +124,10 @@ class McapLog:
         self._next_flush = 0.0
 
     def repeat_latched(self, topic: str | None = None) -> None:
-        """Log again the last message of the channels that change rarely (map, residual,
-        waypoints, spline, tf), or of ``topic`` only: a viewer that subscribes late sees them.
+        """Send the live view again the last message of the channels that change rarely (map,
+        residual, waypoints, spline), or of ``topic`` only: a viewer that subscribes late sees them.
         Thread-safe (the live server's listener calls it); the consumer thread does the work."""
-        if topic is None or topic in LATCHED:
+        if self.live_context is not None and (topic is None or topic in LATCHED):
             self._rows.submit(lambda: self._emit_latched(topic))
 
     def state(self) -> LiveState:
@@ -292,11 +294,10 @@ class McapLog:
         channel.log(msg, log_time=ns)
 
     def _emit_latched(self, topic: str | None) -> None:
-        ns = to_ns(self._last_t)
-        self.ch.log_tf(ns)
-        for name, (channel, msg, _ns) in list(self._latched.items()):
-            if topic is None or name == topic:
-                channel.log(msg, log_time=max(ns, _ns))
+        """To the live view only (the log has them already)."""
+        for name, (channel, msg, ns) in list(self._latched.items()):
+            if (topic is None or name == topic) and channel.live_channel is not None:
+                channel.live_channel.log(msg, log_time=ns)
 
 
 def foxglove_pose(st, p, q) -> fm.PoseInFrame:

@@ -17,7 +17,7 @@ slow on; ``cpu`` (the default scenario at real time, no lockstep, with the compa
 ``--cpu-fraction`` of a core: cgroup v2 ``cpu.max`` when writable, else a SIGSTOP/SIGCONT duty
 cycle on its pid; the table says which). After the first flight, the decode + pose assembly CPU
 per pose with every frame decoded and with the vehicle's fast path is measured on the autopilot
-frames of its ``flight.tlog``.
+frames of its ``flight.tlog``. ``live``: the thesis case with ``--live`` and a viewer (``live_view``).
 """
 
 from __future__ import annotations
@@ -42,9 +42,10 @@ from companion.mavlink_io.pose import PoseAssembler, frame_source
 from companion.mavlink_io.vehicle import READ_IDS
 from companion.scenario import builtin_path
 from mavwire.codec import MavlinkCodec
+from testkit.bench.live_view import live_case, live_goal_lines
 from testkit.launch import StubProcess, script
 
-CASES = ("thesis", "mixture1000", "grid5000", "cpu")
+CASES = ("thesis", "mixture1000", "grid5000", "cpu", "live")
 GOALS = {"gap_p99_9": 1.5, "gap_max": 3.0, "cpu_tick_us": 100.0, "mavsdk_ratio": 2.0, "rtf": 100.0,
          "rss_drift": 0.10}
 _TCK = os.sysconf("SC_CLK_TCK")
@@ -234,6 +235,7 @@ def build_cases(names: list[str], out: Path, survey_s: float, short_s: float, fr
         "grid5000": lambda: Case("grid5000", scen("grid5000", short_s, map=str(_grid_map(out / "grid5000.npz")))),
         "cpu": lambda: Case(f"cpu{fraction:g}", scen("cpu", short_s, map=default_map), lockstep=False,
                             cpu_fraction=fraction),
+        "live": lambda: live_case(Case, scen("live", survey_s, map=default_map)),
     }
     return [made[n]() for n in names]
 
@@ -253,10 +255,11 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> 
     with StubProcess(stub_speed, case.lockstep, log_file=log_dir / "ground_truth.npz",
                      output=log_dir / "stub.out") as stub:
         cmd = script("companion") + ["run", "--url", stub.companion_url, "--scenario", str(scen_path),
-                                     "--log-dir", str(log_dir), "--backend", backend]
+                                     "--log-dir", str(log_dir), "--backend", backend] + case.extra.get("args", [])
         with open(log_dir / "companion.out", "w") as sink:
             proc = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
             sampler = ProcSampler(proc.pid)
+            viewer = case.extra["viewer"]() if "viewer" in case.extra else None
             limit = CpuLimit(proc.pid, case.cpu_fraction) if case.cpu_fraction else None
             try:
                 row["exit"] = proc.wait(timeout=timeout_s)
@@ -268,6 +271,8 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> 
                     limit.stop()
                     row["limit"] = limit.method
                 rows = sampler.stop()
+                if viewer is not None:
+                    row["viewer_msgs"] = viewer.close()
     report_path = log_dir / "report.json"
     report = json.loads(report_path.read_text()) if report_path.is_file() else {}
     row.update(log_dir=str(log_dir), rtf=report.get("real_time_factor"),
@@ -386,15 +391,9 @@ def main(args: argparse.Namespace) -> int:
                       f"({full / fast:.1f}x less)", flush=True)
     print_table(rows)
     (out / "latency.json").write_text(json.dumps(rows, indent=1))
-    lines = goal_lines(rows)
+    lines = goal_lines(rows) + live_goal_lines(rows)
     for line in lines:
         print(line)
     print("failsafes / non-zero exits: " + (", ".join(f"{r['case']}/{r['backend']}: exit {r.get('exit')}, "
           f"{r['failsafes']} failsafe(s)" for r in rows if r.get("exit") != 0 or r["failsafes"]) or "none"))
     return 0 if all("MISSED" not in line and "n/a" not in line for line in lines) else 1
-
-
-if __name__ == "__main__":  # pragma: no cover
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_arguments(p)
-    raise SystemExit(main(p.parse_args()))

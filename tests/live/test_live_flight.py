@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 
 from companion.logs.mcap import MCAP_NAME, TOPICS
 from testkit.launch import CompanionProcess, StubProcess
-from tests.live.wsclient import SUBPROTOCOLS, FoxgloveClient
+from testkit.foxglove_client import SUBPROTOCOLS, FoxgloveClient
 
 
 def _free_tcp_port() -> int:

@@ -1,5 +1,5 @@
 """A small client of Foxglove's WebSocket protocol (``foxglove.websocket.v1``, called
-``foxglove.sdk.v1`` by foxglove-sdk 0.30) for the tests.
+``foxglove.sdk.v1`` by foxglove-sdk 0.30) for tests and benches.
 
 Text frames are JSON ops (``serverInfo``, ``advertise``, ``unadvertise``, ...); binary frames
 from the server start with an opcode byte: 1 = message data (uint32 subscription id, uint64
@@ -80,6 +80,12 @@ class FoxgloveClient:
             topic = self._subs.get(sid)
             if topic is not None:
                 self.messages.setdefault(topic, []).append((log_time, bytes(frame[13:])))
+
+    def subscribe_all(self) -> None:
+        self.subscribe(sorted(self.topics()))
+
+    def count(self) -> int:
+        return sum(len(v) for v in self.messages.values())
 
     def close(self) -> None:
         self.ws.close()
