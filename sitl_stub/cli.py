@@ -116,6 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "stamped in simulated time)")
     p.add_argument("--signing-key", help="32-byte MAVLink 2 signing key file (hex or raw)")
     p.add_argument("--duration", type=_duration, help="stop after S simulated seconds")
+    p.add_argument("--live", action="store_true", help="serve the true pose, attitude, motors and mode to Foxglove (WebSocket)")
+    p.add_argument("--live-host", default="127.0.0.1", help="address the live server binds (default 127.0.0.1)")
+    p.add_argument("--live-port", type=int, default=8766, help="live server port (default 8766; the companion's is 8765)")
     p.add_argument("--bench", action="store_true", help="run the benchmark and print figures")
     p.add_argument("--quick", action="store_true", help="shorter benchmark")
     p.add_argument("--px4-compat-report", action="store_true",
@@ -136,6 +139,12 @@ async def _serve(args, cfg, key) -> int:
                       lockstep=args.lockstep, signing_key=key, log_path=args.log,
                       tlog_path=args.tlog,
                       duration_s=args.duration)
+    live = None
+    if args.live:
+        from sitl_stub.live import LiveSampler, sample_forever
+        live = LiveSampler(args.live_host, args.live_port)
+        live_task = asyncio.get_running_loop().create_task(sample_forever(live, stub.sim))
+        print(f"sitl-stub: live view on ws://{live.host}:{live.port} (Foxglove WebSocket)", flush=True)
     await stub.start()
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
@@ -159,6 +168,9 @@ async def _serve(args, cfg, key) -> int:
             except asyncio.TimeoutError:
                 pass
     finally:
+        if live is not None:
+            live_task.cancel()
+            live.stop()
         await stub.stop()
     c = stub.counters
     drops = {k: v for k, v in c.items() if k in (
@@ -191,6 +203,9 @@ def main(argv=None) -> int:
                               overrides={"disturbances": overrides} if overrides else None)
         key = load_signing_key(args.signing_key) if args.signing_key else None
         resolve_endpoint(args.url, args.instance)
+        if args.live:
+            from sitl_stub.live import check_bind
+            check_bind(args.live_host, args.live_port)
         if args.log:
             from sitl_stub.groundtruth import GroundTruthLog
             GroundTruthLog(args.log)

@@ -28,6 +28,18 @@ class FoxgloveClient:
         self._subs: dict[int, str] = {}  # subscription id -> topic
         self.messages: dict[str, list[tuple[int, bytes]]] = {}
 
+    @classmethod
+    def when_up(cls, url: str, timeout_s: float = 30.0) -> "FoxgloveClient":
+        """Connect once the server serves (retrying a refused connection up to ``timeout_s``)."""
+        end = time.monotonic() + timeout_s
+        while True:
+            try:
+                return cls(url, timeout_s=max(1.0, end - time.monotonic()))
+            except OSError:
+                if time.monotonic() > end:
+                    raise
+                time.sleep(0.1)
+
     @property
     def subprotocol(self) -> str | None:
         return self.ws.subprotocol
