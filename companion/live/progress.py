@@ -3,7 +3,8 @@
 ``track(items, description, total=None)`` yields the items of ``items``; when standard error
 is a terminal it draws a ``rich.progress`` bar there (count, elapsed, time left), otherwise it
 draws nothing, so piped output and the benches' tables on stdout are unchanged.
-``steps(description, total)`` is the same for work that is not a loop (``advance()`` per step).
+``steps(description, total)`` is the same for work that is not a loop (``advance()`` per step),
+``bar(description, total)`` the same without a ``with`` block.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Iterable, Iterator, TextIO, TypeVar
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-__all__ = ["track", "steps", "is_terminal"]
+__all__ = ["track", "steps", "bar", "is_terminal"]
 
 T = TypeVar("T")
 
@@ -54,14 +55,32 @@ def track(items: Iterable[T], description: str, total: int | None = None, *, str
 
 
 class _Steps:
-    def __init__(self, progress: Progress | None, task) -> None:
-        self._p, self._task = progress, task
+    def __init__(self, progress: Progress | None, task, total: int | None = None, own: bool = False) -> None:
+        self._p, self._task, self.total, self._own = progress, task, total, own
         self.done = 0
 
     def advance(self, n: int = 1, description: str | None = None) -> None:
         self.done += n
         if self._p is not None:
             self._p.update(self._task, advance=n, **({"description": description} if description else {}))
+            if self._own and self.total is not None and self.done >= self.total:
+                self.close()
+
+    def close(self) -> None:
+        if self._own and self._p is not None:
+            self._p.stop()
+            self._p = None
+
+
+def bar(description: str, total: int, *, stream: TextIO | None = None, tty: bool | None = None) -> _Steps:
+    """``steps`` without a ``with`` block, for work spread over a function (``advance()`` per
+    step; the bar goes when ``total`` steps are done, or at ``close()``)."""
+    s = sys.stderr if stream is None else stream
+    if not (is_terminal(s) if tty is None else tty):
+        return _Steps(None, None, total)
+    p = _progress(s)
+    p.start()
+    return _Steps(p, p.add_task(description, total=total), total, own=True)
 
 
 @contextmanager

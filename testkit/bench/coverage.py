@@ -40,6 +40,7 @@ from companion.config import PlannerConfig
 from companion.maps import load_map
 from companion.maps import GaussianMixture
 from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
+from companion.live.progress import track
 
 FRACTIONS = (0.10, 0.25, 0.50, 1.00)
 METHODS = ("thesis", "coverage", "lawnmower", "greedy", "ergodic")
@@ -164,7 +165,7 @@ def run(cases, radius: float, cap: int, log=None) -> list[dict]:
     records = []
     n_runs = sum(len(s) for _, _, s in cases)
     done = 0
-    for name, umap, starts in cases:
+    for name, umap, starts in track(cases, "maps"):
         for start in starts:
             t0 = time.perf_counter()
             full = lawnmower_length(umap.bounds, start, radius)

@@ -17,6 +17,7 @@ from pathlib import Path
 from companion.errors import InputError
 from testkit.launch import fly_scenario
 from companion.scenario import builtin_path
+from companion.live.progress import track
 
 SCENARIOS = ("test1_circle", "test2_spiral", "test3_six_near_a", "test3_six_near_b", "test4_random15")
 GOALS = {"rmse": 0.05, "speed_share": 0.9, "tick_p99_us": 1000.0, "latency_p99_us": 2000.0, "rtf": 20.0}
@@ -44,7 +45,7 @@ def main(args: argparse.Namespace) -> int:
     print(head)
     print("-" * len(head))
     all_ok = True
-    for name in names:
+    for name in track(names, "e2e flights"):
         print(f"  flying {name} ...", file=sys.stderr, flush=True)
         run = fly_scenario(builtin_path("scenarios", f"{name}.yaml"), out / name, backend=args.backend, speed=args.speed)
         r = run.report or {}

@@ -30,6 +30,7 @@ import tempfile
 from pathlib import Path
 
 from companion.errors import InputError
+from companion.live.progress import bar
 from testkit.bench.fault_flights import (COMPANION_DROPS, FUZZ_SPEED, FUZZ_STUB, HOLD_STUB, LOSSY_COMPANION,
                                          LOSSY_LOCKSTEP, LOSSY_SPEED, LOSSY_STUB, PATIENT_STUB, STUB_DROPS,
                                          FaultRun, Flight, VehicleWatch, fly, lockstep_lag, lossy_link,
@@ -42,6 +43,9 @@ __all__ = ["add_arguments", "main", "fly", "Flight", "FaultRun", "VehicleWatch",
 
 
 # ---------------------------------------------------------------------------- the faults
+FAULT_FLIGHTS = 11  # the flights run_all makes (its progress bar's total)
+
+
 def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, duration3_s: float = 15.0,
             fuzz_count: int = 100_000, say=print) -> list[FaultRun]:
     """Every fault of the table, one flight each (test1_circle unless said); returns the runs."""
@@ -51,8 +55,11 @@ def run_all(out_dir: Path, speed: float = 20.0, duration_s: float = 40.0, durati
     runs: list[FaultRun] = []
     key = os.urandom(32)
 
+    flights = bar("fault flights", FAULT_FLIGHTS)
+
     def done(run: FaultRun) -> FaultRun:
         runs.append(run)
+        flights.advance()
         say(f"  {run.name}: exit {run.returncode}, {run.wall_time_s:.1f} s wall")
         return run
 

@@ -26,6 +26,7 @@ from companion.config import FollowerConfig
 from companion.errors import InputError
 from testkit.closed_loop import fly, thesis_test1_waypoints, thesis_test2_waypoints
 from testkit.point_mass import LaggedPointMass
+from companion.live.progress import track
 
 SHAPES = {"test1": thesis_test1_waypoints, "test2": thesis_test2_waypoints}
 LAWS = ("thesis", "ours")
@@ -107,7 +108,7 @@ def _table(args, shapes, speeds, laws, vehicle_kw, noise_kw, assumed, title):
     print("-" * len(header))
     all_ticks = {law: [] for law in laws}
     failures = []
-    for shape in shapes:
+    for shape in track(shapes, "shapes"):
         start, wps = SHAPES[shape]()
         for v in speeds:
             for law in laws:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from testkit.hostile_cases import corpus, judge, run_case
 from testkit.hostile_generated import generated_cases
+from companion.live.progress import track
 
 __all__ = ["add_arguments", "main", "run_corpus", "closed_udp_url"]
 
@@ -41,7 +42,7 @@ def closed_udp_url() -> str:
 def run_corpus(cases, folder: Path, url: str):
     """[(case, outcome, verdict)]: verdict None when the case was handled cleanly."""
     rows = []
-    for i, case in enumerate(cases):
+    for i, case in track(list(enumerate(cases)), "hostile cases"):
         where = folder / f"case{i:04d}"
         outcome = run_case(case, where, url)
         rows.append((case, outcome, judge(case, outcome, where)))

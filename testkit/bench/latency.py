@@ -44,6 +44,7 @@ from companion.scenario import builtin_path
 from mavwire.codec import MavlinkCodec
 from testkit.bench.live_view import live_case, live_goal_lines
 from testkit.launch import StubProcess, script
+from companion.live.progress import track
 
 CASES = ("thesis", "mixture1000", "grid5000", "cpu", "live")
 GOALS = {"gap_p99_9": 1.5, "gap_max": 3.0, "cpu_tick_us": 100.0, "mavsdk_ratio": 2.0, "rtf": 100.0,
@@ -378,7 +379,7 @@ def main(args: argparse.Namespace) -> int:
     cases = build_cases(args.case or list(CASES), out, args.survey_s, args.short_survey_s, args.cpu_fraction)
     print(f"latency: {len(cases)} case(s) x {len(backends)} backend(s), logs in {out}", file=sys.stderr)
     rows = []
-    for case in cases:
+    for case in track(cases, "latency cases"):
         for backend in backends:
             print(f"  flying {case.name} with {backend} ...", file=sys.stderr, flush=True)
             rows.append(fly(case, backend, out, args.speed, args.timeout_s))

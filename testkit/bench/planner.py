@@ -21,6 +21,7 @@ from companion.maps import GaussianMixture, GridMap, random_mixture
 from companion.planner.hybrid import HybridOptimizer, maximize
 from companion.planner.methods import hybrid_methods
 from companion.planner.verify import check_local_maximum
+from companion.live.progress import track
 
 # (label, method, adaptive_local, thesis figure, SPEC independent figure)
 ROWS = (
@@ -78,7 +79,7 @@ def run_table(maps, starts, kind: str, out=print) -> dict:
     head = f"{'method':<22}{'mean it':>9}{'max it':>8}{'verified':>10}{'us/it':>8}{'thesis':>8}{'SPEC':>7}"
     out(head)
     out("-" * len(head))
-    for label, method, adaptive_local, thesis, spec in ROWS:
+    for label, method, adaptive_local, thesis, spec in track(ROWS, "methods"):
         iters, ok, cost = [], 0, []
         for gm, surface, xs in zip(maps, surfaces, starts):
             for x0 in xs:

@@ -24,6 +24,7 @@ import numpy as np
 from companion.maps import GaussianMixture, random_mixture
 from companion.planner import WaypointGenerator
 from companion.planner.settings import PlannerConfig
+from companion.live.progress import track
 
 BOUNDS = (-15.0, 15.0, -15.0, 15.0)
 
@@ -69,7 +70,7 @@ def main(args: argparse.Namespace) -> int:
     print(f"replan = update_map(new map, committed=last 3) + next_waypoint(); {args.replans} replans per row")
     print(f"{'mode':9s} {'map flown':26s} {'p50 ms':>7s} {'p99 ms':>7s} {'max ms':>7s}   next 50 calls: {'p99 ms':>7s} {'max ms':>7s}")
     worst = 0.0
-    for mode in ("thesis", "coverage"):
+    for mode in track(("thesis", "coverage"), "planner modes"):
         cfg = replace(PlannerConfig(), mode=mode)
         for name, umap in cases:
             others = [m for _, m in cases if m is not umap] + randoms[1:]

@@ -31,6 +31,7 @@ from companion.config import PlannerConfig
 from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower_length
 from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
 from companion.sensor import Camera, Detection, Disc, PoseSensor, RangeSensor, best_altitude, equal_area_disc
+from companion.live.progress import track
 
 __all__ = ["SENSORS", "sensor_model", "run_sensor", "main_sensor"]
 
@@ -100,7 +101,7 @@ def run_sensor(cases, sensor, speed: float, cap: int, log=None) -> list[dict]:
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     out = []
     n_runs = sum(len(s) for _, _, s in cases)
-    for name, umap, starts in cases:
+    for name, umap, starts in track(cases, "maps"):
         for start in starts:
             t0 = time.perf_counter()
             full = lawnmower_length(umap.bounds, start, sensor)

@@ -31,6 +31,7 @@ from companion.maps import GaussianMixture, random_mixture
 from companion.maps.publish import write_atomically
 from companion.scenario import builtin_path, load_scenario
 from testkit.launch import CompanionProcess, StubProcess
+from companion.live.progress import track
 
 SCENARIOS = ("test3_six_near_a", "test4_random15")
 COUNTS = (1, 3, 10)
@@ -155,7 +156,7 @@ def main(args: argparse.Namespace) -> int:
     print(head)
     print("-" * len(head))
     all_ok = True
-    for i, (scenario, kind, count) in enumerate(plan, 1):
+    for i, (scenario, kind, count) in track(list(enumerate(plan, 1)), "update flights"):
         label = "estimator" if kind == "estimator" else f"{kind} x{count}"
         print(f"  [{i}/{len(plan)}] {scenario} {label} ...", file=sys.stderr, flush=True)
         res = fly_with_updates(scenario, kind, count, out / f"{scenario}-{kind}-{count}", args.speed, rng)

@@ -25,6 +25,7 @@ from companion.errors import InputError
 from companion.scenario import builtin_path, load_scenario
 from sitl_stub.airframes import airframe_names
 from testkit.launch import fly_scenario
+from companion.live.progress import track
 
 SCENARIOS = ("test1_circle", "test2_spiral", "test3_six_near_a", "test4_random15")
 GOALS = {"rmse": 0.05, "max": 0.25, "climb": 0.3}
@@ -89,7 +90,7 @@ def main(args: argparse.Namespace) -> int:
     print("-" * len(head))
     worst = {m: {"rmse": 0.0, "max": 0.0, "climb": -np.inf, "ok": 0} for m in modes}
     k = 0
-    for frame in frames:
+    for frame in track(frames, "airframes"):
         for name in scenarios:
             path = builtin_path("scenarios", f"{name}.yaml")
             altitude = load_scenario(path).config.mission.altitude_m
