@@ -23,6 +23,7 @@ import numpy as np
 
 from companion.config import PlannerConfig, load_config
 from companion.errors import InputError
+from companion.live.progress import bar
 from companion.cli.maparg import add_home_argument, read_map
 from companion.maps import load_map
 
@@ -155,12 +156,17 @@ def main(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise InputError(f"--out: cannot create {out} ({exc.strerror or exc})") from exc
 
+    budget_bar = bar("plan: metres of the budget", int(math.ceil(args.budget)), tty=False if args.quiet else None)
+
     def progress(n, length):
-        if not args.quiet:
+        if budget_bar.live:
+            budget_bar.set(min(length, args.budget), f"plan: {n} waypoints")
+        elif not args.quiet:
             print(f"plan: {n} waypoints, {length:.1f} / {args.budget:g} m", file=sys.stderr, flush=True)
 
     sensor = _sensor(args, cfg)
     pts, states, gen = plan_waypoints(umap, cfg, start, args.budget, progress, sensor)
+    budget_bar.close()
     with open(out / "waypoints.csv", "w", encoding="utf-8") as f:
         f.write("x,y,state\n")
         for (x, y), s in zip(pts, states):

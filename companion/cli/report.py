@@ -45,7 +45,14 @@ def summary_lines(report: dict) -> list[str]:
 
 
 def main(args: argparse.Namespace) -> int:
-    report = write_report(args.log_dir, plots=not args.no_plots)
+    from companion.live.progress import steps
+    from companion.logs.record import read_flight_log
+
+    with steps(f"report: reading {args.log_dir}", 2) as st:
+        record = read_flight_log(args.log_dir)
+        st.advance(description="report: metrics" + ("" if args.no_plots else " and figures"))
+        report = write_report(args.log_dir, plots=not args.no_plots, record=record)
+        st.advance()
     for line in summary_lines(report):
         print(line)
     print(f"wrote {args.log_dir}/report.json")

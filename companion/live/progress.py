@@ -59,12 +59,21 @@ class _Steps:
         self._p, self._task, self.total, self._own = progress, task, total, own
         self.done = 0
 
+    @property
+    def live(self) -> bool:
+        """True while a bar is drawn."""
+        return self._p is not None
+
     def advance(self, n: int = 1, description: str | None = None) -> None:
         self.done += n
         if self._p is not None:
             self._p.update(self._task, advance=n, **({"description": description} if description else {}))
             if self._own and self.total is not None and self.done >= self.total:
                 self.close()
+
+    def set(self, done: int, description: str | None = None) -> None:
+        """Jump to ``done`` steps (a measure that grows, e.g. metres planned)."""
+        self.advance(max(0, int(done) - self.done), description)
 
     def close(self) -> None:
         if self._own and self._p is not None:
