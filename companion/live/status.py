@@ -45,8 +45,11 @@ def _age(v: float) -> str:
 
 
 def status_text(s: LiveState, phase: str | None = None, link: LinkHealth | None = None) -> str:
-    """One line: ``phase | survey left | wp | err now / RMSE | score | link | failsafe``."""
+    """One line: ``phase | [FAILSAFE] | survey left | wp | err now / RMSE | score | link | no failsafe``
+    (a failsafe comes second, so a narrow terminal still shows it)."""
     parts = [f"{phase or s.phase}"]
+    if s.failsafes:
+        parts.append(f"FAILSAFE x{s.failsafes}: {s.last_failsafe}")
     if s.survey_left_s is not None:
         parts.append(f"survey {s.survey_time_s:.0f}s, {s.survey_left_s:.0f}s left")
     parts.append(f"wp {s.waypoints}")
@@ -54,8 +57,9 @@ def status_text(s: LiveState, phase: str | None = None, link: LinkHealth | None 
     parts.append(f"score {_f(s.score_total, '.3f')}")
     if link is not None:
         ok = link.pose_age_s <= STALE_S and link.heartbeat_age_s <= 2 * STALE_S + 1.0
-        parts.append(f"link {'ok' if ok else 'STALE'} (pose {_age(link.pose_age_s)}, hb {_age(link.heartbeat_age_s)})")
-    parts.append(f"FAILSAFE x{s.failsafes}: {s.last_failsafe}" if s.failsafes else "no failsafe")
+        parts.append("link ok" if ok else f"link STALE (pose {_age(link.pose_age_s)}, hb {_age(link.heartbeat_age_s)})")
+    if not s.failsafes:
+        parts.append("no failsafe")
     return " | ".join(parts)
 
 

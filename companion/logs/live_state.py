@@ -61,6 +61,7 @@ class FlightTracker:
         self._n = 0
         self._converged = False
         self._survey_t0: float | None = None
+        self._survey_t1 = 0.0  # the last survey tick's time
         self._last_xy = None
         self._state = LiveState()
 
@@ -99,6 +100,7 @@ class FlightTracker:
         if surv.any():
             if self._survey_t0 is None:
                 self._survey_t0 = float(t[surv][0])
+            self._survey_t1 = float(t[surv][-1])
             e = err[surv]
             if not self._converged:
                 ok = np.flatnonzero(e <= CONVERGED_M)
@@ -114,7 +116,7 @@ class FlightTracker:
                 self._last_xy = xy[-1]
         else:
             self._last_xy = None
-        survey_t = 0.0 if self._survey_t0 is None else float(t[-1]) - self._survey_t0
+        survey_t = 0.0 if self._survey_t0 is None else self._survey_t1 - self._survey_t0
         left = None if self.duration_s is None or self._survey_t0 is None else max(0.0, self.duration_s - survey_t)
         score = None if self.raster is None else self.raster.covered_fraction()
         self._set(t=float(t[-1]), phase=tick_phase(float(np.asarray(airborne)[-1]), float(np.asarray(streaming)[-1]),

@@ -179,7 +179,10 @@ class McapLog:
             self.errors.append(f"{self.path}: MCAP log stopped ({self._rows.failure})")
         try:
             self._flush_path(force=True)
-            self._emit_residual(self._last_t)
+            final = self.tracker.snapshot()
+            if final.t is not None and final.survey_time_s > 0:  # the flight's last word: score and residual
+                self._emit_score(final, to_ns(final.t))
+                self._emit_residual(final.t)
             if self._writer is not None:
                 if meta is not None:
                     record = {"json": json.dumps(jsonable(meta))}
@@ -239,11 +242,14 @@ class McapLog:
             return
         ns = to_ns(s.t)
         if s.phase == "survey" and self._every["score"](s.t):
-            self.ch.score.log(_known(score=s.score, score_total=s.score_total, rmse_m=s.rmse_m, error_m=s.error_m,
-                                     survey_time_s=s.survey_time_s, survey_left_s=s.survey_left_s,
-                                     waypoints=s.waypoints), log_time=ns)
+            self._emit_score(s, ns)
         if s.phase == "survey" and self._every["residual"](s.t):
             self._emit_residual(s.t)
+
+    def _emit_score(self, s: LiveState, ns: int) -> None:
+        self.ch.score.log(_known(score=s.score, score_total=s.score_total, rmse_m=s.rmse_m, error_m=s.error_m,
+                                 survey_time_s=s.survey_time_s, survey_left_s=s.survey_left_s,
+                                 waypoints=s.waypoints), log_time=ns)
 
     def _emit_residual(self, t: float | None) -> None:
         res = self.tracker.residual()

@@ -51,3 +51,9 @@ def test_a_foxglove_client_sees_the_pose_and_the_map_while_the_stub_flies(tmp_pa
     with open(log_dir / MCAP_NAME, "rb") as f:
         logged = {m.log_time for _s, _c, m in make_reader(f).iter_messages(topics=["/vehicle/pose"])}
     assert set(times) <= logged
+    # the score and RMSE shown live end where the report ends (same rule: survey, from convergence)
+    report = json.loads((log_dir / "report.json").read_text())
+    with open(log_dir / MCAP_NAME, "rb") as f:
+        last = [json.loads(m.data) for _s, _c, m in make_reader(f).iter_messages(topics=["/score"])][-1]
+    assert last["rmse_m"] == pytest.approx(report["tracking_rmse_m"], rel=0.1)
+    assert last["score_total"] == pytest.approx(report["surveillance_score"]["trajectory"], abs=0.01)
