@@ -179,3 +179,21 @@ def test_score_and_residual_follow_the_flown_survey(flown):
     drops = [k for k in range(1, len(scores)) if scores[k]["score"] < scores[k - 1]["score"]]
     assert len(drops) == 1  # the second map (t = 7.0) starts a new union
     assert 0 < scores[-1]["score"] < scores[-1]["score_total"] <= 2.0
+
+
+def test_map_and_residual_grids_decode_to_the_map_and_what_is_left_of_it(flown):
+    """Foxglove's Grid as written: the map's raster (rows along east), and a residual that is
+    never above the map's density and loses mass as the survey covers it."""
+    from testkit.protobuf_wire import grid
+
+    with open(flown / MCAP_NAME, "rb") as f:
+        msgs = [(c.topic, grid(m.data)) for _s, c, m in make_reader(f).iter_messages(topics=["/map", "/map/residual"],
+                                                                                      log_time_order=True)]
+    maps = [g for t, g in msgs if t == "/map"]
+    np.testing.assert_allclose(maps[0]["values"], np.ones((21, 21)), rtol=1e-6)
+    np.testing.assert_allclose(maps[1]["values"], 2.0 * np.ones((21, 21)), rtol=1e-6)
+    assert maps[0]["origin"] == (-5.0, -5.0) and maps[0]["cell"] == (0.5, 0.5) and maps[0]["frame_id"] == "ned"
+    residual = [g for t, g in msgs if t == "/map/residual"]
+    first_map = [g["values"].sum() for g in residual if g["values"].max() <= 1.0 + 1e-6]
+    assert len(first_map) >= 2 and first_map[-1] < first_map[0]  # covered mass leaves the residual
+    assert all(g["values"].min() >= 0.0 and g["values"].max() <= 2.0 + 1e-6 for g in residual)
