@@ -194,6 +194,9 @@ class McapLog:
 
     # -- the consumer thread ---------------------------------------------------------------
     def _emit_rows(self, rows: np.ndarray) -> None:
+        if self._writer is None and self.live_context is None:  # nobody reads the messages: the state only
+            self._track(rows)
+            return
         layout = self._layout
         ch = self.ch
         clock = time.perf_counter

@@ -85,9 +85,9 @@ def live_goal_lines(rows: list[dict]) -> list[str]:
         out.append(f"live view CPU per survey tick, {backend}: {live['cpu_tick_us']:.0f} us vs {base['cpu_tick_us']:.0f} us "
                    f"without: {extra * 100:+.1f} % (goal <= {CPU_GOAL * 100:.0f} %) {'met' if extra <= CPU_GOAL else 'MISSED'}"
                    f"; viewer received {msgs} messages")
-        for k in ("gap_p99_9", "survey_gap_max"):
+        for k, label in (("gap_p99_9", "gap p99.9"), ("survey_gap_max", "gap max over the survey")):
             a, b = live.get(k), base.get(k)
             if a is not None and b is not None:
-                out.append(f"live view setpoint {k.replace('_', ' ')}, {backend}: {a:.2f} vs {b:.2f} pose periods "
+                out.append(f"live view setpoint {label}, {backend}: {a:.2f} vs {b:.2f} pose periods "
                            f"without {'met' if a <= b + 1.0 else 'MISSED'} (goal: within one pose period)")
     return out

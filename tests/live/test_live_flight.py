@@ -1,5 +1,6 @@
 """A Foxglove WebSocket client on a live flight (issue 16): ``companion run --live`` against the
-stub; the client subscribes to the pose and map channels and receives them while it flies."""
+stub; the client subscribes to the pose and map channels and receives them while it flies (and
+a second viewer that subscribes to everything and then never reads holds nothing up)."""
 
 from __future__ import annotations
 
@@ -33,6 +34,9 @@ def test_a_foxglove_client_sees_the_pose_and_the_map_while_the_stub_flies(tmp_pa
             assert client.wait_for(lambda: set(client.topics()) >= set(TOPICS), 10)
             assert {t: c["schemaName"] for t, c in client.topics().items()} == TOPICS  # Foxglove's schemas
             client.subscribe(["/vehicle/pose", "/map", "/score"])
+            stalled = FoxgloveClient(f"ws://127.0.0.1:{port}")  # subscribes to everything, never reads again
+            stalled.wait_for(lambda: set(stalled.topics()) >= set(TOPICS), 10)
+            stalled.subscribe_all()
             # the map was published before we subscribed: it is repeated for a late subscriber
             got = client.wait_for(lambda: len(client.messages.get("/vehicle/pose", [])) >= 50
                                   and client.messages.get("/map"), 60)
@@ -40,7 +44,8 @@ def test_a_foxglove_client_sees_the_pose_and_the_map_while_the_stub_flies(tmp_pa
             surveying = comp.wait_for_line("[phase] survey for up to", 60) is not None
             client.wait_for(lambda: client.messages.get("/score"), 30)
             client.close()
-            assert comp.wait(120) == 0, comp.stdout + comp.stderr
+            assert comp.wait(120) == 0, comp.stdout + comp.stderr  # a viewer that stalls holds nothing up
+            stalled.close()
     assert surveying
     poses = client.messages["/vehicle/pose"]
     times = [t for t, _ in poses]
@@ -51,9 +56,36 @@ def test_a_foxglove_client_sees_the_pose_and_the_map_while_the_stub_flies(tmp_pa
     with open(log_dir / MCAP_NAME, "rb") as f:
         logged = {m.log_time for _s, _c, m in make_reader(f).iter_messages(topics=["/vehicle/pose"])}
     assert set(times) <= logged
+    _log_agrees_with_ticks_and_tlog(log_dir)
     # the score and RMSE shown live end where the report ends (same rule: survey, from convergence)
     report = json.loads((log_dir / "report.json").read_text())
     with open(log_dir / MCAP_NAME, "rb") as f:
         last = [json.loads(m.data) for _s, _c, m in make_reader(f).iter_messages(topics=["/score"])][-1]
     assert last["rmse_m"] == pytest.approx(report["tracking_rmse_m"], rel=0.1)
     assert last["score_total"] == pytest.approx(report["surveillance_score"]["trajectory"], abs=0.01)
+
+
+def _log_agrees_with_ticks_and_tlog(log_dir):
+    """flight.mcap of a real flight: one pose per tick of ticks.npz (same times), one setpoint
+    per streaming tick = per SET_ATTITUDE_TARGET in flight.tlog, poses inside the tlog's span."""
+    import numpy as np
+    from pymavlink import mavutil
+
+    with np.load(log_dir / "ticks.npz") as z:
+        t, streaming = z["t"], int((z["streaming"] > 0.5).sum())
+    with open(log_dir / MCAP_NAME, "rb") as f:
+        reader = make_reader(f)
+        s = reader.get_summary()
+        counts = {c.topic: s.statistics.channel_message_counts.get(cid, 0) for cid, c in s.channels.items()}
+        pose_ns = [m.log_time for _s, _c, m in reader.iter_messages(topics=["/vehicle/pose"], log_time_order=True)]
+    assert counts["/vehicle/pose"] == counts["/companion/tick"] == len(t)
+    np.testing.assert_array_equal(pose_ns, np.round(t * 1e9).astype(np.int64))
+    tlog = mavutil.mavlink_connection(str(log_dir / "flight.tlog"), dialect="common")
+    sent, lpn_ms = 0, []
+    while (msg := tlog.recv_match(blocking=False)) is not None:
+        if msg.get_type() == "SET_ATTITUDE_TARGET":
+            sent += 1
+        elif msg.get_type() == "LOCAL_POSITION_NED":
+            lpn_ms.append(msg.time_boot_ms)
+    assert counts["/setpoint"] == counts["/setpoint/attitude"] == counts["/tracking/error"] == streaming == sent
+    assert lpn_ms[0] / 1e3 - 1e-6 <= t[0] and t[-1] <= lpn_ms[-1] / 1e3 + 1e-6

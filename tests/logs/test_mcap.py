@@ -197,3 +197,23 @@ def test_map_and_residual_grids_decode_to_the_map_and_what_is_left_of_it(flown):
     first_map = [g["values"].sum() for g in residual if g["values"].max() <= 1.0 + 1e-6]
     assert len(first_map) >= 2 and first_map[-1] < first_map[0]  # covered mass leaves the residual
     assert all(g["values"].min() >= 0.0 and g["values"].max() <= 2.0 + 1e-6 for g in residual)
+
+
+def test_without_a_file_the_flight_so_far_is_still_kept(tmp_path):
+    """``write_file=False`` (``--no-mcap`` with the status line): no file, the state only."""
+    log = McapLog(tmp_path, write_file=False, chunk_ticks=16, sensor_radius_m=1.0, duration_s=10.0)
+    log.map_used(0.0, GridMap(np.ones((21, 21)), (-5.0, -5.0), 0.5))
+    for k in range(100):
+        t = 1.0 + DT * k
+        log.tick(t=t, position=(0.02 * k - 1.0, 0.0, -1.0), airborne=1.0, streaming=1.0, surveying=1.0,
+                 position_error=0.02)
+        if k % 25 == 0:
+            log.waypoint((0.02 * k - 1.0, 0.0, -1.0), "GLOBAL", t)
+    log.event("failsafe", "geofence left", 2.0)
+    assert log.save() == []
+    assert not (tmp_path / MCAP_NAME).exists()
+    s = log.state()
+    assert s.phase == "survey" and s.waypoints == 4 and s.maps == 1
+    assert s.survey_time_s == pytest.approx(99 * DT) and s.survey_left_s == pytest.approx(10.0 - 99 * DT)
+    assert s.rmse_m == pytest.approx(0.02) and s.error_m == pytest.approx(0.02)
+    assert 0.0 < s.score <= 1.0 and s.failsafes == 1 and s.last_failsafe == "geofence left"
