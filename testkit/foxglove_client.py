@@ -12,6 +12,7 @@ import json
 import struct
 import time
 
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 # The protocol's first name and the name foxglove-sdk >= 0.30 answers to (same ops and frames);
@@ -27,6 +28,7 @@ class FoxgloveClient:
         self.channels: dict[int, dict] = {}  # channel id -> advertised channel
         self._subs: dict[int, str] = {}  # subscription id -> topic
         self.messages: dict[str, list[tuple[int, bytes]]] = {}
+        self.closed = False
 
     @classmethod
     def when_up(cls, url: str, timeout_s: float = 30.0) -> "FoxgloveClient":
@@ -51,16 +53,21 @@ class FoxgloveClient:
         """Read frames for up to ``timeout_s``."""
         end = time.monotonic() + timeout_s
         while (left := end - time.monotonic()) > 0:
+            if self.closed:
+                return
             try:
                 frame = self.ws.recv(timeout=left)
             except TimeoutError:
+                return
+            except ConnectionClosed:  # the server stopped (the flight ended)
+                self.closed = True
                 return
             self._take(frame)
 
     def wait_for(self, pred, timeout_s: float) -> bool:
         end = time.monotonic() + timeout_s
         while not pred():
-            if time.monotonic() > end:
+            if time.monotonic() > end or self.closed:
                 return False
             self.pump(0.1)
         return True

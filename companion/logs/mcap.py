@@ -18,7 +18,7 @@ the view lags the flight by at most about that. Log times are vehicle times (ns)
 * ``/companion/tick``      JSON ``companion.Tick``: every column of ``TICK_COLUMNS``, every tick
 * ``/vehicle/path``        foxglove.SceneUpdate, a LinePrimitive segment of the flown path per 0.5 s
 * ``/planner/waypoints``   foxglove.SceneUpdate, the waypoints so far as a line strip, per waypoint
-* ``/planner/spline``      foxglove.SceneUpdate, the B-spline through them (the follower's path), per waypoint
+* ``/planner/spline``      foxglove.SceneUpdate, the B-spline through them (the follower's path; its last ``SPLINE_SEGMENTS``), per waypoint
 * ``/sensor/footprint``    foxglove.SceneUpdate, the footprint disc under the vehicle, per ``FOOTPRINT_PERIOD_S``
 * ``/map``                 foxglove.Grid, the uncertainty map (float32 ``value``), per map used
 * ``/map/residual``        foxglove.Grid, ``h (1 - c)`` of what was surveyed, per ``RESIDUAL_PERIOD_S`` of survey
@@ -40,7 +40,7 @@ from foxglove import messages as fm
 
 from companion.errors import InputError
 from companion.follower.attitude import quaternion_from_euler
-from companion.follower.bspline import StreamingBSpline
+from companion.follower.bspline import BASIS_MATRIX, StreamingBSpline
 from companion.logs.channels import FRAME, LIVE_RATE_HZ, TOPICS, FlightChannels, grid_msg, line_entity, pose_msg, stamp, to_ns
 from companion.logs.chunks import RowChunks
 from companion.logs.columns import TICK_COLUMNS
@@ -58,6 +58,7 @@ RESIDUAL_PERIOD_S = 2.0
 TF_PERIOD_S = 1.0
 LATCHED = ("/map", "/map/residual", "/planner/waypoints", "/planner/spline")
 SPLINE_SAMPLES = 8  # points per B-spline segment drawn
+SPLINE_SEGMENTS = 64  # the last segments drawn (the plan near the vehicle; bounded work per waypoint)
 HOLD_S = 100e-6  # longest run of message encoding between two releases of the interpreter
 
 
@@ -286,9 +287,8 @@ class McapLog:
         self._log_latched("/planner/waypoints", self.ch.waypoints, line_entity(
             ns, "waypoints", self._waypoints, (1.0, 1.0, 1.0, 1.0), 0.03, {"state": wp[3], "count": len(self._waypoints)}), ns)
         self._spline.append(wp[:3])
-        g = self._spline.gamma_max
-        if g > 0:
-            pts = [self._spline.position(x) for x in np.linspace(0.0, g, int(g * SPLINE_SAMPLES) + 1)]
+        pts = spline_points(self._spline.control_points, SPLINE_SAMPLES, SPLINE_SEGMENTS)
+        if len(pts):
             self._log_latched("/planner/spline", self.ch.spline, line_entity(ns, "spline", pts, (0.3, 1.0, 0.3, 1.0), 0.04), ns)
 
     def _emit_map(self, t: float, umap) -> None:
@@ -307,6 +307,21 @@ class McapLog:
         for name, (channel, msg, ns) in list(self._latched.items()):
             if (topic is None or name == topic) and channel.live_channel is not None:
                 channel.live_channel.log(msg, log_time=ns)
+
+
+def spline_points(control: np.ndarray, samples: int, segments: int) -> np.ndarray:
+    """Eq. 3.12: the uniform cubic B-spline of ``control`` (N, 3) over its last ``segments``
+    complete segments, ``samples`` points each (and the end), vectorized; (M, 3)."""
+    n = len(control) - 3
+    if n < 1:
+        return np.zeros((0, 3))
+    first = max(0, n - segments)
+    t = np.linspace(0.0, 1.0, samples, endpoint=False)
+    T = np.stack([t**3, t**2, t, np.ones_like(t)], axis=1) @ BASIS_MATRIX / 6.0  # (samples, 4)
+    idx = np.arange(first, n)[:, None] + np.arange(4)[None, :]  # (segments, 4)
+    pts = np.einsum("sk,gkd->gsd", T, control[idx]).reshape(-1, 3)
+    end = (np.array([1.0, 1.0, 1.0, 1.0]) @ BASIS_MATRIX / 6.0) @ control[n - 1 : n + 3]
+    return np.vstack([pts, end])
 
 
 def foxglove_pose(st, p, q) -> fm.PoseInFrame:

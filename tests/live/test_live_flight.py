@@ -26,8 +26,8 @@ def test_a_foxglove_client_sees_the_pose_and_the_map_while_the_stub_flies(tmp_pa
     port = _free_tcp_port()
     log_dir = tmp_path / "live"
     with StubProcess(speed=2.0, lockstep=True) as stub:
-        with CompanionProcess(["--url", stub.companion_url, "--log-dir", str(log_dir), "--duration", "8",
-                               "--live", "--live-port", str(port)]) as comp:
+        with CompanionProcess(["--url", stub.companion_url, "--log-dir", str(log_dir), "--duration", "12",
+                               "--estimator", "--live", "--live-port", str(port)]) as comp:
             assert comp.wait_for_line(f"live view on ws://127.0.0.1:{port}", 60) is not None, comp.stderr
             client = FoxgloveClient(f"ws://127.0.0.1:{port}")
             assert client.subprotocol in SUBPROTOCOLS
@@ -43,6 +43,7 @@ def test_a_foxglove_client_sees_the_pose_and_the_map_while_the_stub_flies(tmp_pa
             assert got, {k: len(v) for k, v in client.messages.items()}
             surveying = comp.wait_for_line("[phase] survey for up to", 60) is not None
             client.wait_for(lambda: client.messages.get("/score"), 30)
+            client.wait_for(lambda: comp.proc.poll() is not None, 120)  # watch until the flight ends
             client.close()
             assert comp.wait(120) == 0, comp.stdout + comp.stderr  # a viewer that stalls holds nothing up
             stalled.close()
@@ -50,6 +51,13 @@ def test_a_foxglove_client_sees_the_pose_and_the_map_while_the_stub_flies(tmp_pa
     poses = client.messages["/vehicle/pose"]
     times = [t for t, _ in poses]
     assert times == sorted(times) and times[-1] > times[0]  # vehicle time moves on while we watch
+    # the simulated estimator's maps reach the viewer as they are made, after the first (sent
+    # again, at its own time, to every subscriber when one subscribes late)
+    maps = client.messages["/map"]
+    first = maps[0][1]
+    updates = [t for t, data in maps if data != first]
+    assert maps[0][0] == 0 and all(data == first for t, data in maps if t == 0)
+    assert len(updates) >= 1 and all(t > 0 for t in updates) and updates == sorted(updates)
     score = json.loads(client.messages["/score"][-1][1])
     assert 0.0 <= score["score"] <= 1.0 and score["survey_left_s"] >= 0.0
     # what the viewer saw live is in the log: the same poses, stamped the same

@@ -217,3 +217,18 @@ def test_without_a_file_the_flight_so_far_is_still_kept(tmp_path):
     assert s.survey_time_s == pytest.approx(99 * DT) and s.survey_left_s == pytest.approx(10.0 - 99 * DT)
     assert s.rmse_m == pytest.approx(0.02) and s.error_m == pytest.approx(0.02)
     assert 0.0 < s.score <= 1.0 and s.failsafes == 1 and s.last_failsafe == "geofence left"
+
+
+def test_the_spline_drawn_is_the_followers_path_over_its_last_segments():
+    from companion.follower.bspline import StreamingBSpline
+    from companion.logs.mcap import spline_points
+
+    sp = StreamingBSpline()
+    rng = np.random.default_rng(3)
+    for _ in range(12):
+        sp.append(tuple(rng.normal(size=3)))
+    g = sp.gamma_max
+    ref = np.array([sp.position(x) for x in np.linspace(0.0, g, int(g * 8) + 1)])
+    np.testing.assert_allclose(spline_points(sp.control_points, 8, 100), ref, atol=1e-12)
+    np.testing.assert_allclose(spline_points(sp.control_points, 8, 3), ref[-25:], atol=1e-12)  # 3 segments + end
+    assert spline_points(sp.control_points[:3], 8, 10).shape == (0, 3)
