@@ -208,7 +208,12 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
         say(f"companion: live view on {server.url} (Foxglove: open connection, Foxglove WebSocket; layout: companion layout)")
     tlog = TlogWriter(prep.log_dir / "flight.tlog")
     wall0 = time.monotonic()
-    vehicle = await _open_vehicle(prep, tlog.observe)
+    try:
+        vehicle = await _open_vehicle(prep, tlog.observe)
+    except BaseException:
+        if server is not None:
+            server.stop()
+        raise
     mission = None
     loop = asyncio.get_running_loop()
     # Ctrl-C / SIGTERM land the vehicle; the handlers stay until the report is written, so
@@ -232,8 +237,6 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
         finally:
             if status is not None:
                 status.stop()
-            if server is not None:
-                server.stop()
             stats = vehicle.stats()
             await vehicle.close()
             tlog.close()
@@ -255,6 +258,8 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
         log.save(meta)
         report = write_report(prep.log_dir)
     finally:
+        if server is not None:  # after the log is finished: a viewer sees the flight's last score
+            server.stop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             try:
                 loop.remove_signal_handler(sig)
