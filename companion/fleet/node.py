@@ -1,0 +1,230 @@
+"""``FleetNode``: one vehicle's member of the fleet (issue 18).
+
+Driven by ``step(now_s)`` (a clock of the caller's: vehicle or monotonic seconds; the bench's
+simulated time), it reads the bus, refuses malformed messages at the edge (counted), keeps
+the peers' last state (position, plan, bundle, acks; when last heard), notices members lost
+(nothing for ``loss_timeout_s``) and joined, merges the others' segments through
+``FleetCoverage`` into a queue the planner takes (``take_segments``), runs a round of the
+bundle auction, and publishes once per ``1 / publish_rate_hz``. Thread-safe: ``observe``
+(the survey), ``take_segments`` and the snapshots (the planner's thread), ``nearest`` (the
+control tick) and ``step`` (the fleet's own thread) may come from different threads.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from companion.fleet.allocation import BundleAuction, disc_samples, task_worth
+from companion.fleet.bus import FleetBus
+from companion.fleet.ledger import FleetCoverage
+from companion.fleet.messages import FLAG_DONE, FleetMessage, FleetMessageError, decode, encode
+from companion.fleet.settings import FleetConfig
+from companion.planner.peaks import local_maxima
+
+__all__ = ["FleetNode", "Peer"]
+
+
+@dataclass
+class Peer:
+    """What this member knows of another one."""
+
+    vehicle_id: int
+    last_heard_s: float
+    position_ned: tuple[float, float, float]
+    plan: np.ndarray
+    claims: tuple[tuple[int, float], ...]
+    ack_of_me: int = 0
+    ack_since_s: float = 0.0
+    flags: int = 0
+    live: bool = True
+    map_version: int = 0
+    seqs: set = field(default_factory=set)
+
+
+class FleetNode:
+    """One member (module docstring). ``umap``: the map (its peaks are the tasks);
+    ``altitude_m``: this member's layer altitude (positive up)."""
+
+    def __init__(self, cfg: FleetConfig, bus: FleetBus, umap, *, altitude_m: float = 1.0, map_version: int = 0) -> None:
+        if cfg.vehicle_id < 1:
+            raise ValueError("fleet.vehicle_id: a fleet member needs an id >= 1")
+        self.cfg = cfg
+        self.vehicle_id = cfg.vehicle_id
+        self.bus = bus
+        self.altitude_m = float(altitude_m)
+        self.min_separation_m = cfg.min_separation_m
+        self._lock = threading.RLock()
+        self._incoming: list[tuple[np.ndarray, np.ndarray]] = []
+        self.coverage = FleetCoverage(self.vehicle_id, self._queue_segment, bounds=umap.bounds,
+                                      map_version=map_version)
+        self.peers: dict[int, Peer] = {}
+        self.events: list[tuple[float, str, int]] = []  # (time, "joined" | "lost", vehicle id)
+        self.refused = 0
+        self.received = 0
+        self.seq = 0
+        self.position_xy: np.ndarray | None = None
+        self.plan: np.ndarray = np.zeros((0, 2))
+        self.done = False
+        self._sent_upto = 0
+        self._next_publish = -math.inf
+        self._coverage_at = None  # points (..., 2) -> c, the planner's fleet coverage field
+        self.set_map(umap, map_version)
+
+    # -- wiring ----------------------------------------------------------------------------
+    def set_map(self, umap, version: int) -> None:
+        """A new map (version): its peaks are the new tasks; the auction starts afresh."""
+        with self._lock:
+            self.umap = umap
+            self.map_version = int(version)
+            self.coverage.set_map_version(version)
+            pts, _ = local_maxima(umap)
+            self.tasks = np.asarray(pts, dtype=float).reshape(-1, 2)
+            self._samples = disc_samples(self.tasks, self.cfg.claim_radius_m)
+            self._base = np.asarray(umap.value(self._samples), dtype=float) if len(self.tasks) else np.zeros((0, 1))
+            self.auction = BundleAuction(self.vehicle_id, self.tasks, bundle_size=self.cfg.bundle_size,
+                                         transit_horizon_m=self.cfg.transit_horizon_m)
+            self.assignment_version = 0
+
+    def bind_coverage(self, coverage_at) -> None:
+        """``coverage_at(points (..., 2)) -> c``: the fleet's coverage as the planner sees it."""
+        self._coverage_at = coverage_at
+
+    # -- the survey's side -------------------------------------------------------------------
+    def observe(self, xy, t: float | None = None) -> None:
+        """The own sensor was at ``xy`` (north, east)."""
+        p = np.asarray(xy, dtype=float).reshape(2)
+        if not np.all(np.isfinite(p)):
+            return
+        with self._lock:
+            self.position_xy = p
+            self.coverage.observe_own(p)
+
+    def set_plan(self, waypoints, done: bool = False) -> None:
+        with self._lock:
+            self.plan = np.asarray(waypoints, dtype=float).reshape(-1, 2)[-4:]
+            self.done = bool(done)
+
+    def _queue_segment(self, p, q) -> None:
+        self._incoming.append((np.array(p, dtype=float), np.array(q, dtype=float)))
+
+    def take_segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The others' segments merged since the last call (each once)."""
+        with self._lock:
+            out, self._incoming = self._incoming, []
+        return out
+
+    # -- snapshots ---------------------------------------------------------------------------
+    def live_peers(self) -> list[Peer]:
+        with self._lock:
+            return [p for p in self.peers.values() if p.live]
+
+    def others_claims(self) -> dict[int, tuple[tuple[int, float], ...]]:
+        return {p.vehicle_id: p.claims for p in self.live_peers()}
+
+    def blocked_tasks(self) -> set[int]:
+        """Tasks another live member wins now."""
+        with self._lock:
+            w = self.auction.winners(self.others_claims())
+        return {t for t, v in w.items() if v != self.vehicle_id}
+
+    def target(self) -> int | None:
+        with self._lock:
+            return self.auction.target()
+
+    def others_points(self) -> np.ndarray:
+        """The other live members' last positions and announced next waypoints (m, 2)."""
+        pts = [np.asarray(p.position_ned[:2], dtype=float).reshape(1, 2) for p in self.live_peers()]
+        pts += [p.plan.reshape(-1, 2) for p in self.live_peers()]
+        return np.concatenate(pts) if pts else np.zeros((0, 2))
+
+    def nearest(self, position_ned) -> tuple[float, int] | None:
+        """``separation.SeparationSource``: the nearest live member (3-D distance, id)."""
+        best = None
+        x = np.asarray(position_ned, dtype=float).reshape(3)
+        for p in self.live_peers():
+            d = float(np.linalg.norm(x - np.asarray(p.position_ned, dtype=float)))
+            if best is None or d < best[0]:
+                best = (d, p.vehicle_id)
+        return best
+
+    # -- the fleet's side --------------------------------------------------------------------
+    def step(self, now_s: float) -> bool:
+        """Read, merge, check membership, auction, and publish when due. True if it published."""
+        with self._lock:
+            for data in self.bus.receive():
+                try:
+                    m = decode(data)
+                except FleetMessageError:
+                    self.refused += 1
+                    continue
+                self._take(m, now_s)
+            for p in self.peers.values():
+                if p.live and now_s - p.last_heard_s > self.cfg.loss_timeout_s:
+                    p.live = False
+                    self.events.append((now_s, "lost", p.vehicle_id))
+            self._auction()
+            if now_s < self._next_publish:
+                return False
+            self._next_publish = now_s + 1.0 / self.cfg.publish_rate_hz
+            self.bus.publish(encode(self._message(now_s)))
+            return True
+
+    def _take(self, m: FleetMessage, now_s: float) -> None:
+        if m.vehicle_id == self.vehicle_id:
+            return
+        self.received += 1
+        p = self.peers.get(m.vehicle_id)
+        if p is None or not p.live:
+            self.events.append((now_s, "joined", m.vehicle_id))
+        if p is None:
+            p = Peer(m.vehicle_id, now_s, m.position_ned, m.plan, m.claims)
+            self.peers[m.vehicle_id] = p
+        p.live = True
+        p.last_heard_s = now_s
+        newest = not p.seqs or m.seq > max(p.seqs)
+        p.seqs = {s for s in p.seqs if s > m.seq - 64} | {m.seq}
+        if newest:  # the state is the newest message's; an older one only brings segments
+            p.position_ned, p.plan, p.flags, p.map_version = m.position_ned, m.plan, m.flags, m.map_version
+            p.claims = m.claims if m.map_version == self.map_version else ()
+            ack = dict(m.acks).get(self.vehicle_id, 0)
+            if ack != p.ack_of_me:
+                p.ack_of_me, p.ack_since_s = ack, now_s
+        self.coverage.receive(m)
+
+    def _auction(self) -> None:
+        if len(self.tasks) == 0 or self.position_xy is None:
+            return
+        if self._coverage_at is not None:
+            c = np.asarray(self._coverage_at(self._samples), dtype=float)
+        else:
+            c = np.zeros_like(self._base)
+        worth, frac = task_worth(self._base, c)
+        if self.auction.update(self.position_xy, worth, frac, self.others_claims()):
+            self.assignment_version += 1
+
+    def give_up(self, task: int) -> None:
+        with self._lock:
+            self.auction.give_up(task)
+            self.assignment_version += 1
+
+    def _message(self, now_s: float) -> FleetMessage:
+        own = len(self.coverage.own)
+        start = self._sent_upto
+        period = 1.0 / self.cfg.publish_rate_hz
+        stuck = [p.ack_of_me for p in self.peers.values()
+                 if p.live and p.ack_of_me < self._sent_upto and now_s - p.ack_since_s >= 2.0 * period]
+        if stuck:
+            start = min(stuck)
+        first, segs, version = self.coverage.own_range(start, self.cfg.max_segments_per_message)
+        self._sent_upto = max(self._sent_upto, min(first + len(segs), own))
+        self.seq += 1
+        xy = self.position_xy if self.position_xy is not None else np.zeros(2)
+        return FleetMessage(
+            vehicle_id=self.vehicle_id, seq=self.seq, map_version=version, time_s=float(now_s),
+            position_ned=(float(xy[0]), float(xy[1]), -self.altitude_m), first_segment=first,
+            segments=segs, plan=self.plan, claims=self.auction.claims(), acks=self.coverage.acks(),
+            flags=FLAG_DONE if self.done else 0)

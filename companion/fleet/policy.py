@@ -1,0 +1,97 @@
+"""``FleetPolicy``: the coverage stop policy of a fleet member (issue 18).
+
+The member climbs the fleet's residual map (its own and the others' footprints) like
+``CoveragePolicy``, with the auction (``FleetNode``) steering where it stops:
+
+* it spirals at a stop only outside the claim disc (``claim_radius_m``) of every task another
+  member wins now, and, while it has a target (the first task of its bundle), only on that
+  target's disc;
+* otherwise it jumps to its target's peak (at most once per task: a second stop there without
+  a spiral gives the task up), or, with no target, to the best candidate outside the others'
+  discs (the coverage rule ``residual / (distance + T)``); with none left it finishes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from companion.planner.coverage_policy import CoveragePolicy
+from companion.planner.peaks import candidate_points
+from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
+
+__all__ = ["FleetPolicy"]
+
+
+class FleetPolicy(CoveragePolicy):
+    """``CoveragePolicy`` that respects the others' claims (module docstring); ``node`` gives
+    ``tasks`` (n, 2), ``target()``, ``blocked_tasks()`` and ``give_up(task)``."""
+
+    def __init__(self, node, claim_radius_m: float) -> None:
+        super().__init__()
+        self.node = node
+        self.radius = float(claim_radius_m)
+        self._points: np.ndarray | None = None
+        self._alive = np.zeros(0, dtype=bool)
+        self._jumped: set[int] = set()
+
+    def install(self, umap) -> None:
+        super().install(umap)
+        self._points = None
+        self._jumped = set()
+
+    def _in_disc(self, x: np.ndarray, tasks) -> bool:
+        t = self.node.tasks
+        return any(math.hypot(*(x - t[k])) <= self.radius for k in tasks if k < len(t))
+
+    def _blocked_mask(self, pts: np.ndarray) -> np.ndarray:
+        t = self.node.tasks
+        blocked = [k for k in self.node.blocked_tasks() if k < len(t)]
+        if not blocked:
+            return np.zeros(len(pts), dtype=bool)
+        d = np.hypot(pts[:, None, 0] - t[blocked][None, :, 0], pts[:, None, 1] - t[blocked][None, :, 1])
+        return np.any(d <= self.radius, axis=1)
+
+    def _free_candidate(self, machine):
+        """The best candidate outside the others' discs: (point, residual) or None."""
+        if self._points is None:
+            self._points = candidate_points(machine.umap)
+            self._alive = np.ones(len(self._points), dtype=bool)
+        pts = self._points
+        machine.field.commit()
+        vals = np.asarray(machine.surface.value(pts), dtype=float)
+        cov = np.asarray(machine.field.evaluate(pts), dtype=float)
+        h_ref = float(np.max(np.asarray(machine.umap.value(pts), dtype=float), initial=0.0))
+        ok = self._alive & (cov < 0.5) & (vals > 1e-3 * h_ref) & ~self._blocked_mask(pts)
+        if not np.any(ok):
+            return None
+        dist = np.hypot(*(pts - machine.last_xy).T)
+        score = np.where(ok, vals / (dist + machine.config.coverage_transit_horizon_m), -np.inf)
+        i = int(np.argmax(score))
+        self._alive[i] = False  # each candidate is headed for once (as in CoveragePolicy)
+        return pts[i].copy(), float(vals[i])
+
+    def on_stop(self, machine, x: np.ndarray) -> Spiral | Jump | Finish:
+        target = self.node.target()
+        blocked = self.node.blocked_tasks()
+        here_ok = not self._in_disc(x, blocked) and (target is None or self._in_disc(x, [target]))
+        if here_ok and float(machine.field.evaluate(x)) < 0.5 and float(machine.surface.value(x)) > 0:
+            fit = machine.fit(x)
+            c = machine.clip(fit.center)
+            if not (machine.near_earlier_centre(x) or machine.near_earlier_centre(c)
+                    or self.covered_around(machine, c) > machine.config.coverage_spiral_max_covered
+                    or self._in_disc(c, blocked)):
+                return Spiral(fit)
+        if target is not None:
+            if target not in self._jumped:
+                self._jumped.add(target)
+                return Jump(self.node.tasks[target].copy())
+            self.node.give_up(target)
+        best = self._free_candidate(machine)
+        if best is None:
+            return FINISH
+        return Jump(best[0])
+
+    def spiral_floor(self, machine, h_center: float) -> float:
+        return machine.config.exit_ratio * h_center

@@ -1,0 +1,37 @@
+"""The ``fleet`` section of the companion config (issue 18)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from mavwire.typed_config import value_range as _rng
+
+__all__ = ["FleetConfig"]
+
+
+@dataclass(frozen=True)
+class FleetConfig:
+    """One vehicle's place in a fleet. ``vehicle_id`` 0 means no fleet (a single vehicle).
+
+    Zenoh: ``mode`` peer (default) or client, ``listen`` / ``connect`` endpoints
+    (``tcp/HOST:PORT``, ``udp/...``), multicast scouting on or off; messages are published on
+    ``key_prefix/<vehicle_id>`` and read from ``key_prefix/*``.
+    """
+
+    vehicle_id: int = field(default=0, metadata=_rng(0, 65535))
+    key_prefix: str = "companion/fleet"
+    mode: Literal["peer", "client"] = "peer"
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    multicast_scouting: bool = False
+    publish_rate_hz: float = field(default=2.0, metadata={"range": (0.1, 50.0)})
+    loss_timeout_s: float = field(default=3.0, metadata={"range": (0.2, 600.0)})
+    max_segments_per_message: int = field(default=64, metadata=_rng(1, 1024))
+    bundle_size: int = field(default=3, metadata=_rng(1, 32))
+    claim_radius_m: float = field(default=4.0, metadata={"range": (0.1, 1000.0)})
+    transit_horizon_m: float = field(default=5.0, metadata={"range": (0.0, 1000.0)})
+    min_separation_m: float = field(default=2.0, metadata={"range": (0.0, 1000.0)})
+    # Altitude layers: vehicle k of the fleet flies at mission.altitude_m + k * altitude_layer_m
+    # (k = vehicle_id - 1).
+    altitude_layer_m: float = field(default=2.0, metadata={"range": (0.0, 100.0)})

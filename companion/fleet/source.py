@@ -1,0 +1,75 @@
+"""``FleetWaypoints``: the survey's waypoint source for a fleet member (issue 18).
+
+A ``WaypointGenerator`` in coverage mode with the ``FleetPolicy`` (the auction decides where
+it stops), fed with the others' footprint segments (``FleetNode.take_segments``: into the
+generator's coverage field, visible at its next restart like its own), its waypoints moved out
+of the others' way (``separation.deconflict``) and announced to them (``FleetNode.set_plan``).
+When the generator has finished and the auction changed since (a member lost or joined, a
+task freed), it replans on the same map from its last waypoint. All calls come from one thread
+(the survey worker, or the bench's loop).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+
+import numpy as np
+
+from companion.fleet.policy import FleetPolicy
+from companion.fleet.separation import deconflict
+from companion.planner.waypoints import WaypointGenerator
+
+__all__ = ["FleetWaypoints"]
+
+
+class FleetWaypoints:
+    """The fleet member's waypoints (module docstring); ``node`` a ``FleetNode``."""
+
+    def __init__(self, node, umap, planner_config, start, *, claim_radius_m: float, min_separation_m: float) -> None:
+        self.node = node
+        self.min_separation_m = float(min_separation_m)
+        self.policy = FleetPolicy(node, claim_radius_m)
+        self.gen = WaypointGenerator(umap, planner_config, start=tuple(np.asarray(start, dtype=float)[:2]),
+                                     policy=self.policy)
+        node.bind_coverage(lambda pts: self.gen.field.evaluate(pts))
+        self._recent: collections.deque = collections.deque(maxlen=4)
+        self._resumed_at = node.assignment_version
+        self.merged = 0
+        self.moved = 0
+
+    def _merge(self) -> None:
+        for p, q in self.node.take_segments():
+            self.gen.field.add_segment(p, q)
+            self.merged += 1
+
+    @property
+    def done(self) -> bool:
+        self._merge()
+        if self.gen.done and self.node.assignment_version != self._resumed_at:
+            self._resumed_at = self.node.assignment_version
+            self.gen.update_map(self.gen.umap, committed=[tuple(self.gen.last_xy)])
+        done = self.gen.done
+        self.node.set_plan(list(self._recent), done=done)
+        return done
+
+    def next_waypoint(self):
+        self._merge()
+        wp = self.gen.next_waypoint()
+        xy = deconflict(wp.xy, self.node.others_points(), self.min_separation_m, self.gen.umap.bounds)
+        if not np.array_equal(xy, wp.xy):
+            self.moved += 1
+            xy.setflags(write=False)
+            wp = dataclasses.replace(wp, xy=xy)
+        self._recent.append(np.asarray(wp.xy, dtype=float))
+        self.node.set_plan(list(self._recent), done=self.gen.done)
+        return wp
+
+    def observe(self, position_xy) -> None:
+        self._merge()
+        self.gen.observe(position_xy)
+
+    def update_map(self, new_map, committed=None) -> None:
+        self._merge()
+        self.gen.update_map(new_map, committed=committed)
+        self.node.set_map(new_map, self.node.map_version + 1)

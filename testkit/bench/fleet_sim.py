@@ -1,0 +1,169 @@
+"""A planner-level fleet simulation (issue 18): N members fly their plans as kinematic points.
+
+Not a flight model: each member flies the polyline of its waypoints at ``v`` m/s (the plan's
+own path at ``v_des``, no follower, no B-spline), its sensor observing every ``dt``; the
+members talk through a ``companion.fleet.bus.MemoryHub`` (seeded loss, duplicates,
+reordering, partitions) with the real ``FleetNode`` / ``FleetWaypoints`` / ``FleetPolicy`` /
+auction; time is simulated (``FleetNode.step(t)``). ``kill`` stops a member (no more messages,
+no more flight) at a time; ``partition`` splits the hub between two times. The fleet's score
+is the surveillance score (``CoverageRaster``) of the union of the flown paths, sampled every
+``score_every_s``; separations are sampled every step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from companion.config import PlannerConfig
+from companion.evaluation.metrics import CoverageRaster
+from companion.fleet.bus import MemoryHub
+from companion.fleet.node import FleetNode
+from companion.fleet.separation import altitude_for
+from companion.fleet.settings import FleetConfig
+from companion.fleet.source import FleetWaypoints
+from companion.planner.waypoints import WaypointGenerator
+
+__all__ = ["SimResult", "simulate", "spread_starts"]
+
+
+@dataclasses.dataclass
+class SimResult:
+    times: np.ndarray  # score sample times (s)
+    scores: np.ndarray  # fleet score at those times
+    paths: dict  # vehicle id -> (times (k,), xy (k, 2))
+    min_horizontal_m: float
+    min_3d_m: float
+    bytes_per_s: dict  # vehicle id -> published bytes per second of its flight
+    nodes: dict  # vehicle id -> FleetNode (None for a plain planner)
+    sources: dict
+    hub: MemoryHub | None
+
+    def time_to(self, score: float) -> float | None:
+        k = np.nonzero(self.scores >= score - 1e-12)[0]
+        return None if k.size == 0 else float(self.times[k[0]])
+
+
+def spread_starts(start, n: int, bounds, spacing: float = 3.0) -> np.ndarray:
+    """``n`` starts ``spacing`` m apart on an east-west line through ``start``, in ``bounds``."""
+    s = np.asarray(start, dtype=float).reshape(2)
+    offs = (np.arange(n) - (n - 1) / 2.0) * spacing
+    pts = np.stack([np.full(n, s[0]), s[1] + offs], -1)
+    b = bounds
+    pts[:, 1] += max(0.0, b[2] - pts[:, 1].min()) - max(0.0, pts[:, 1].max() - b[3])
+    pts[:, 0] = np.clip(pts[:, 0], b[0], b[1])
+    return pts
+
+
+class _Flyer:
+    def __init__(self, vid, source, node, start, altitude):
+        self.vid, self.source, self.node = vid, source, node
+        self.pos = np.asarray(start, dtype=float).copy()
+        self.altitude = altitude
+        self.target = None
+        self.alive = True
+        self.t_path = [0.0]
+        self.path = [self.pos.copy()]
+        self.idle = 0
+
+    def _next(self):
+        if self.source.done:
+            return None
+        return np.asarray(self.source.next_waypoint().xy, dtype=float).reshape(2)
+
+    def fly(self, t: float, dist: float) -> None:
+        for _ in range(64):
+            if self.target is None:
+                self.target = self._next()
+                if self.target is None:
+                    return
+            d = math.hypot(*(self.target - self.pos))
+            if d > dist:
+                self.pos = self.pos + (self.target - self.pos) * (dist / d)
+                break
+            self.pos, dist = self.target.copy(), dist - d
+            self.target = None
+            self.idle = self.idle + 1 if d == 0.0 else 0
+            if self.idle > 32:  # the planner repeats its last waypoint: wait here this step
+                self.idle = 0
+                break
+        self.t_path.append(t)
+        self.path.append(self.pos.copy())
+        self.source.observe(self.pos)
+        if self.node is not None:
+            self.node.observe(self.pos, t)
+
+
+def simulate(umap, starts, *, fleet: bool = True, v: float = 0.7, dt: float = 0.1, t_end: float = 120.0,
+             radius: float = 1.0, hub: MemoryHub | None = None, fleet_config: FleetConfig | None = None,
+             planner_config: PlannerConfig | None = None, kill: dict | None = None, partition=None,
+             score_every_s: float = 1.0, stop_at_score: float | None = None, base_altitude_m: float = 1.0) -> SimResult:
+    """Fly ``len(starts)`` members (see module docstring); ``fleet=False``: plain coverage
+    planners that do not talk (``starts`` of one: the single vehicle). ``partition``:
+    ``(t_from, t_to, groups)`` with groups of vehicle ids."""
+    pcfg = planner_config or dataclasses.replace(PlannerConfig(), mode="coverage", sensor_radius_m=radius)
+    fcfg = fleet_config or FleetConfig(vehicle_id=1)
+    hub = hub if hub is not None or not fleet else MemoryHub()
+    flyers: list[_Flyer] = []
+    for k, s in enumerate(np.asarray(starts, dtype=float).reshape(-1, 2)):
+        vid = k + 1
+        alt = altitude_for(vid, base_altitude_m, fcfg.altitude_layer_m)
+        if fleet:
+            cfg = dataclasses.replace(fcfg, vehicle_id=vid)
+            node = FleetNode(cfg, hub.connect(str(vid)), umap, altitude_m=alt)
+            node.observe(s, 0.0)
+            src = FleetWaypoints(node, umap, pcfg, s, claim_radius_m=cfg.claim_radius_m,
+                                 min_separation_m=cfg.min_separation_m)
+        else:
+            node, src = None, WaypointGenerator(umap, pcfg, start=tuple(s))
+        flyers.append(_Flyer(vid, src, node, s, alt))
+    raster = CoverageRaster(umap, radius)
+    kill = dict(kill or {})
+    times, scores = [0.0], [0.0]
+    stamped = {f.vid: 0 for f in flyers}
+    min_h = min_3d = math.inf
+    t, next_score, parted = 0.0, score_every_s, False
+    steps = int(round(t_end / dt))
+    for i in range(1, steps + 1):
+        t = i * dt
+        if partition is not None and hub is not None:
+            if not parted and partition[0] <= t < partition[1]:
+                hub.partition(*partition[2])
+                parted = True
+            elif parted and t >= partition[1]:
+                hub.heal()
+                parted = False
+        for f in flyers:
+            if f.alive and f.vid in kill and t >= kill[f.vid]:
+                f.alive = False
+                if f.node is not None:
+                    f.node.bus.close()
+            if f.alive:
+                if f.node is not None:
+                    f.node.step(t)
+                f.fly(t, v * dt)
+        live = [f for f in flyers if f.alive]
+        for a in range(len(live)):
+            for b in range(a + 1, len(live)):
+                dh = math.hypot(*(live[a].pos - live[b].pos))
+                min_h = min(min_h, dh)
+                min_3d = min(min_3d, math.hypot(dh, live[a].altitude - live[b].altitude))
+        if t >= next_score - 1e-9 or i == steps:
+            next_score += score_every_s
+            for f in flyers:
+                k0 = max(stamped[f.vid] - 1, 0)
+                if len(f.path) - k0 >= 2:
+                    raster.stamp_path(np.array(f.path[k0:]))
+                stamped[f.vid] = len(f.path)
+            times.append(t)
+            scores.append(raster.covered_fraction())
+            if stop_at_score is not None and scores[-1] >= stop_at_score:
+                break
+            if all(not f.alive or (f.target is None and f.source.done) for f in flyers):
+                break
+    paths = {f.vid: (np.array(f.t_path), np.array(f.path)) for f in flyers}
+    bps = {f.vid: (f.node.bus.sent_bytes / max(f.t_path[-1], 1e-9)) if f.node is not None else 0.0 for f in flyers}
+    return SimResult(np.array(times), np.array(scores), paths, min_h, min_3d, bps,
+                     {f.vid: f.node for f in flyers}, {f.vid: f.source for f in flyers}, hub)
