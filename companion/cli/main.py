@@ -34,6 +34,7 @@ BENCHMARKS = (
     ("vehicles", "testkit.bench.vehicles", "every stub airframe x the thesis flights, default config"),
     ("updates", "testkit.bench.updates", "map updates in flight: once per change, tracking and scores through replans"),
     ("latency", "testkit.bench.latency", "setpoint gaps, CPU per tick, real-time factor, RSS; slow maps, a slow CPU"),
+    ("fleet", "testkit.bench.fleet", "a fleet of 1, 2, 3, 5 members: time to the single vehicle's score, separation, a killed member, bytes/s"),
 )
 
 

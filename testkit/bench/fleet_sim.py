@@ -99,10 +99,12 @@ class _Flyer:
 def simulate(umap, starts, *, fleet: bool = True, v: float = 0.7, dt: float = 0.1, t_end: float = 120.0,
              radius: float = 1.0, hub: MemoryHub | None = None, fleet_config: FleetConfig | None = None,
              planner_config: PlannerConfig | None = None, kill: dict | None = None, partition=None,
-             score_every_s: float = 1.0, stop_at_score: float | None = None, base_altitude_m: float = 1.0) -> SimResult:
+             score_every_s: float = 1.0, stop_at_score: float | None = None, base_altitude_m: float = 1.0,
+             on_step=None) -> SimResult:
     """Fly ``len(starts)`` members (see module docstring); ``fleet=False``: plain coverage
     planners that do not talk (``starts`` of one: the single vehicle). ``partition``:
-    ``(t_from, t_to, groups)`` with groups of vehicle ids."""
+    ``(t_from, t_to, groups)`` with groups of vehicle ids. ``on_step(t, {id: (node, source,
+    alive)})`` is called after every step (tests probe the members there)."""
     pcfg = planner_config or dataclasses.replace(PlannerConfig(), mode="coverage", sensor_radius_m=radius)
     fcfg = fleet_config or FleetConfig(vehicle_id=1)
     hub = hub if hub is not None or not fleet else MemoryHub()
@@ -145,6 +147,8 @@ def simulate(umap, starts, *, fleet: bool = True, v: float = 0.7, dt: float = 0.
                     f.node.step(t)
                 f.fly(t, v * dt)
         live = [f for f in flyers if f.alive]
+        if on_step is not None:
+            on_step(t, {f.vid: (f.node, f.source, f.alive) for f in flyers})
         for a in range(len(live)):
             for b in range(a + 1, len(live)):
                 dh = math.hypot(*(live[a].pos - live[b].pos))
