@@ -22,6 +22,7 @@ from companion.maps.limits import MapLimits
 from mavwire.yamlsafe import load_yaml_file
 from companion.planner.settings import PLANNER_METHODS, PlannerConfig
 from companion.sensor.settings import SensorConfig
+from companion.fleet.settings import FleetConfig
 
 __all__ = [
     "ConfigError",
@@ -34,6 +35,7 @@ __all__ = [
     "VehicleConfig",
     "LinkConfig",
     "CompanionConfig",
+    "FleetConfig",
     "load_config",
     "load_config_dict",
     "from_dict",
@@ -212,6 +214,7 @@ class CompanionConfig:
     link: LinkConfig = field(default_factory=LinkConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)  # the onboard sensor (companion.sensor)
     maps: MapLimits = field(default_factory=MapLimits)  # limits on every map read (companion.maps.limits)
+    fleet: FleetConfig = field(default_factory=FleetConfig)  # issue 18: a member of a fleet (companion.fleet)
 
 
 def _check_consistency(obj: Any, prefix: str) -> None:

@@ -53,6 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="print only the summary")
     add_home_argument(parser)
     parser.add_argument("--no-mcap", action="store_true", help="do not write flight.mcap (Foxglove) beside ticks.npz")
+    parser.add_argument("--fleet", metavar="FILE", help="fly as a member of a fleet: YAML with the fleet keys (vehicle_id, Zenoh listen/connect endpoints, ...)")
 
 
 @dataclass
@@ -69,6 +70,7 @@ class Prepared:
     quiet: bool
     take_over: bool = False
     mcap: bool = True
+    fleet: Any | None = None  # FleetConfig of a fleet member (issue 18), else None
 
 
 def _parse_start(text: str) -> np.ndarray:
@@ -126,15 +128,39 @@ def prepare(args: argparse.Namespace) -> Prepared:
         config = dataclasses.replace(config, link=dataclasses.replace(config.link, signing_key_file=args.signing_key))
     if args.estimator and umap is None:
         raise InputError("--estimator needs a map (a scenario with fixed waypoints has none)")
+    fleet = _fleet(args, config, umap)
+    if fleet is not None:
+        from companion.fleet.separation import altitude_for
+
+        alt = altitude_for(fleet.vehicle_id, config.mission.altitude_m, fleet.altitude_layer_m)
+        config = dataclasses.replace(config, fleet=fleet, mission=dataclasses.replace(config.mission, altitude_m=alt))
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
     check_log_dir(log_dir)  # under a file, a link loop, unwritable, no room: one line, exit 2
     return Prepared(args.url, config, umap, map_path, waypoints, start, log_dir, name, args.estimator, args.quiet,
-                    args.take_over, not args.no_mcap)
+                    args.take_over, not args.no_mcap, fleet)
 
 
-def _survey(prep: Prepared, log: FlightLog):
-    """The one owner of the map, the planner and the coverage (map sources built here)."""
+def _fleet(args: argparse.Namespace, config: CompanionConfig, umap):
+    """Issue 18: the fleet member's config (``--fleet FILE`` over the config's ``fleet``
+    section), or None for a single vehicle."""
+    cfg = config.fleet
+    if args.fleet:
+        from companion.fleet.member import load_fleet_file
+
+        cfg = load_fleet_file(args.fleet, cfg)
+    if cfg.vehicle_id < 1:
+        return None
+    if umap is None:
+        raise InputError("--fleet: a fleet surveys a map (a scenario with fixed waypoints has none)")
+    if args.estimator:
+        raise InputError("--fleet: --estimator is not supported in a fleet (one shared map version at a time)")
+    return cfg
+
+
+def _survey(prep: Prepared, log: FlightLog, member=None):
+    """The one owner of the map, the planner and the coverage (map sources built here);
+    ``member``: a ``companion.fleet.member.FleetMember`` (issue 18) or None."""
     from companion.mission import Survey
 
     map_source = estimator = None
@@ -152,7 +178,9 @@ def _survey(prep: Prepared, log: FlightLog):
     return Survey(log, prep.config.planner, umap=prep.umap, waypoints=prep.waypoints,
                   start_xy=prep.start, map_source=map_source, estimator=estimator,
                   target_score=m.target_score, buffer=m.planner_buffer,
-                  poll_period_s=m.map_poll_period_s)
+                  poll_period_s=m.map_poll_period_s,
+                  make_source=None if member is None else member.make_source,
+                  separation=None if member is None else member.node)
 
 
 async def _open_vehicle(prep: Prepared, observer):
@@ -184,6 +212,12 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     tlog = TlogWriter(prep.log_dir / "flight.tlog")
     wall0 = time.monotonic()
     vehicle = await _open_vehicle(prep, tlog.observe)
+    member = None
+    if prep.fleet is not None:
+        from companion.fleet.member import FleetMember
+
+        member = FleetMember(prep.fleet, prep.umap, prep.config.planner, altitude_m=prep.config.mission.altitude_m)
+        say(f"companion: fleet member {prep.fleet.vehicle_id} (layer {prep.config.mission.altitude_m:g} m)")
     mission = None
     loop = asyncio.get_running_loop()
     # Ctrl-C / SIGTERM land the vehicle; the handlers stay until the report is written, so
@@ -197,7 +231,7 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     try:
         try:
             say(f"companion: {prep.name} via {prep.url} ({prep.config.link.backend}), log in {prep.log_dir}")
-            mission = Mission(vehicle, prep.config, _survey(prep, log), log, say=say,
+            mission = Mission(vehicle, prep.config, _survey(prep, log, member), log, say=say,
                               take_over=prep.take_over)
             outcome = await mission.run()
         except VehicleNotOurs as exc:
@@ -206,6 +240,8 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
             stats = vehicle.stats()
             await vehicle.close()
             tlog.close()
+            if member is not None:
+                member.close(prep.log_dir)
         if vehicle.autopilot is None:  # nothing flew: no report to compute, exit at once
             log.save({"scenario": prep.name, "url": prep.url, "outcome": dataclasses.asdict(outcome)})
             print(f"companion: no autopilot found ({outcome.reason if outcome.reason != 'not started' else outcome.error})",

@@ -18,7 +18,9 @@ __all__ = ["FleetBus", "MemoryHub", "MemoryBus"]
 
 
 class FleetBus(Protocol):
-    """A member's link to the others (module docstring)."""
+    """A member's link to the others (module docstring); ``sent_bytes``: payload bytes published."""
+
+    sent_bytes: int
 
     def publish(self, data: bytes) -> None: ...
 

@@ -57,6 +57,7 @@ class FleetNode:
         self.bus = bus
         self.altitude_m = float(altitude_m)
         self.min_separation_m = cfg.min_separation_m
+        self.vertical_separation_m = cfg.vertical_separation_m
         self._lock = threading.RLock()
         self._incoming: list[tuple[np.ndarray, np.ndarray]] = []
         self.coverage = FleetCoverage(self.vehicle_id, self._queue_segment, bounds=umap.bounds,
@@ -141,14 +142,18 @@ class FleetNode:
         pts += [p.plan.reshape(-1, 2) for p in self.live_peers()]
         return np.concatenate(pts) if pts else np.zeros((0, 2))
 
-    def nearest(self, position_ned) -> tuple[float, int] | None:
-        """``separation.SeparationSource``: the nearest live member (3-D distance, id)."""
-        best = None
+    def nearest(self, position_ned) -> tuple[float, float, int] | None:
+        """``separation.SeparationSource``: the live member horizontally nearest to
+        ``position_ned`` among those within ``vertical_separation_m`` of its altitude (else
+        among all): (horizontal m, vertical m, id), or None."""
+        best, key = None, None
         x = np.asarray(position_ned, dtype=float).reshape(3)
         for p in self.live_peers():
-            d = float(np.linalg.norm(x - np.asarray(p.position_ned, dtype=float)))
-            if best is None or d < best[0]:
-                best = (d, p.vehicle_id)
+            q = np.asarray(p.position_ned, dtype=float)
+            dh, dv = math.hypot(x[0] - q[0], x[1] - q[1]), abs(x[2] - q[2])
+            k = (dv >= self.vertical_separation_m, dh)
+            if key is None or k < key:
+                best, key = (dh, dv, p.vehicle_id), k
         return best
 
     # -- the fleet's side --------------------------------------------------------------------

@@ -5,7 +5,9 @@ Two barriers (our choice): each member flies its own altitude layer (``altitude_
 planned path keeps ``min_separation_m`` horizontally from the other members' last known
 positions and announced next waypoints (``deconflict`` moves a waypoint that would come
 closer out to the minimum, radially away from the conflict). A *measured* 3-D separation below
-the minimum is a failsafe: the envelope asks a ``SeparationSource`` (``FleetNode``) every tick.
+the minimum is a failsafe: the envelope asks a ``SeparationSource`` (``FleetNode``) every tick;
+separation is lost (as in air traffic control) when another member is both within
+``min_separation_m`` horizontally and within ``vertical_separation_m`` vertically.
 """
 
 from __future__ import annotations
@@ -22,9 +24,11 @@ class SeparationSource(Protocol):
     """The nearest other member, for the envelope's separation limit."""
 
     min_separation_m: float
+    vertical_separation_m: float
 
-    def nearest(self, position_ned) -> tuple[float, int] | None:
-        """(3-D distance m, vehicle id) of the nearest live member to ``position_ned``, or None."""
+    def nearest(self, position_ned) -> tuple[float, float, int] | None:
+        """(horizontal m, vertical m, vehicle id) of the live member horizontally nearest to
+        ``position_ned``, or None."""
 
 
 def altitude_for(vehicle_id: int, base_altitude_m: float, layer_m: float) -> float:

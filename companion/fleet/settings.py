@@ -32,6 +32,7 @@ class FleetConfig:
     claim_radius_m: float = field(default=4.0, metadata={"range": (0.1, 1000.0)})
     transit_horizon_m: float = field(default=5.0, metadata={"range": (0.0, 1000.0)})
     min_separation_m: float = field(default=2.0, metadata={"range": (0.0, 1000.0)})
+    vertical_separation_m: float = field(default=1.0, metadata={"range": (0.0, 100.0)})
     # Altitude layers: vehicle k of the fleet flies at mission.altitude_m + k * altitude_layer_m
     # (k = vehicle_id - 1).
     altitude_layer_m: float = field(default=2.0, metadata={"range": (0.0, 100.0)})

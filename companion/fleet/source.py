@@ -66,8 +66,10 @@ class FleetWaypoints:
         return wp
 
     def observe(self, position_xy) -> None:
+        """The flown position: to the planner's coverage and to the fleet (own segments)."""
         self._merge()
         self.gen.observe(position_xy)
+        self.node.observe(position_xy)
 
     def update_map(self, new_map, committed=None) -> None:
         self._merge()

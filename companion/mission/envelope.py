@@ -6,7 +6,10 @@ Pure: positions in, a breach or None out. Four limits, each a failsafe kind:
   follower's target position);
 * ``envelope_horizontal`` horizontal distance to the target beyond ``horizontal_m``;
 * ``geofence``            outside the map bounds grown by ``geofence_margin_m``;
-* ``ceiling``             higher than the mission altitude plus ``ceiling_margin_m``.
+* ``ceiling``             higher than the mission altitude plus ``ceiling_margin_m``;
+* ``separation``          (a fleet, issue 18) another member closer than its
+  ``min_separation_m`` horizontally and ``vertical_m`` vertically (``separation``: a declared
+  ``companion.fleet.separation.SeparationSource``).
 
 The path limits are armed (``arm()``) only once the follower's hand-over blend is done and it
 has converged once; geofence and ceiling hold from the hand-over on.
@@ -29,7 +32,7 @@ class Envelope:
     """Limits of one flight; ``bounds`` (north_min, north_max, east_min, east_max) or None."""
 
     def __init__(self, *, vertical_m: float, horizontal_m: float, ceiling_down_m: float,
-                 bounds=None, geofence_margin_m: float = 0.0) -> None:
+                 bounds=None, geofence_margin_m: float = 0.0, separation=None) -> None:
         self.vertical_m = float(vertical_m)
         self.horizontal_m = float(horizontal_m)
         self.ceiling_down_m = float(ceiling_down_m)  # NED down of the ceiling (negative)
@@ -39,6 +42,7 @@ class Envelope:
             b = [float(x) for x in bounds]
             self.fence = (b[0] - m, b[1] + m, b[2] - m, b[3] + m)
         self.path_armed = False
+        self.separation = separation
 
     def arm(self) -> None:
         """From now on the path limits (vertical, horizontal) count too."""
@@ -53,6 +57,12 @@ class Envelope:
         if f is not None and not (f[0] <= n <= f[1] and f[2] <= e <= f[3]):
             return Breach("geofence", f"position N {n:.2f} E {e:.2f} outside the geofence "
                                       f"N [{f[0]:g}, {f[1]:g}] E [{f[2]:g}, {f[3]:g}]")
+        sep = self.separation
+        if sep is not None:
+            near = sep.nearest((n, e, d))
+            if near is not None and near[0] < sep.min_separation_m and near[1] < sep.vertical_separation_m:
+                return Breach("separation", f"member {near[2]} {near[0]:.2f} m away horizontally, {near[1]:.2f} m "
+                                            f"vertically (limits {sep.min_separation_m:g} m, {sep.vertical_separation_m:g} m)")
         if not self.path_armed or target_ned is None:
             return None
         dv = abs(d - float(target_ned[2]))

@@ -175,7 +175,7 @@ class Handover:
         return Envelope(vertical_m=e.vertical_m, horizontal_m=e.horizontal_m,
                         ceiling_down_m=-(m.config.mission.altitude_m + e.ceiling_margin_m),
                         bounds=None if umap is None else umap.bounds,
-                        geofence_margin_m=e.geofence_margin_m)
+                        geofence_margin_m=e.geofence_margin_m, separation=m.survey.separation)
 
 
 class SurveyFlight:

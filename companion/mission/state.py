@@ -9,7 +9,7 @@ __all__ = ["MissionState", "MissionOutcome", "FAILSAFE_KINDS"]
 
 #: what a failsafe record's ``kind`` can be (``failsafe_kind`` in the event)
 FAILSAFE_KINDS = ("link", "autopilot", "envelope_vertical", "envelope_horizontal", "geofence",
-                  "ceiling")
+                  "ceiling", "separation")
 
 
 class MissionState(enum.Enum):

@@ -29,13 +29,15 @@ class Survey:
     ``umap``: the uncertainty map (None for a fixed-waypoint flight); ``waypoints``: a fixed
     (north, east) list instead of the planner; ``map_source``: new maps in flight (``poll()``
     and ``last_error``); ``estimator``: the map source that also wants the flown positions
-    (``observe(xy, t)``), declared, or None; ``target_score``: > 0 keeps a coverage raster.
+    (``observe(xy, t)``), declared, or None; ``target_score``: > 0 keeps a coverage raster;
+    ``separation``: in a fleet (issue 18), the ``SeparationSource`` the envelope checks, or None.
     """
 
     def __init__(self, log: FlightLog, planner: PlannerConfig, *, umap=None, waypoints=None,
                  start_xy=None, map_source=None, estimator=None, target_score: float = 0.0,
                  buffer: int = 2, poll_period_s: float = 0.5,
-                 make_source: Callable[[np.ndarray], WaypointSource] | None = None) -> None:
+                 make_source: Callable[[np.ndarray], WaypointSource] | None = None,
+                 separation=None) -> None:
         if umap is None and waypoints is None and make_source is None:
             raise ValueError("a survey needs a map or a waypoint list")
         self.log = log
@@ -49,6 +51,7 @@ class Survey:
         self.buffer = int(buffer)
         self.poll_period_s = float(poll_period_s)
         self._make_source = make_source
+        self.separation = separation
         self.worker: SurveyWorker | None = None
         self.start: np.ndarray | None = None
         self.coverage = None

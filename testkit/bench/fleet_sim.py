@@ -91,9 +91,7 @@ class _Flyer:
                 break
         self.t_path.append(t)
         self.path.append(self.pos.copy())
-        self.source.observe(self.pos)
-        if self.node is not None:
-            self.node.observe(self.pos, t)
+        self.source.observe(self.pos)  # a fleet member's source tells its node too
 
 
 def simulate(umap, starts, *, fleet: bool = True, v: float = 0.7, dt: float = 0.1, t_end: float = 120.0,

@@ -67,7 +67,7 @@ def test_members_over_zenoh_share_coverage_and_split_the_peaks(n):
         firsts = [node.target() for node in nodes]
         assert None not in firsts and len(set(firsts)) == n  # each flies to its own peak
         d = nodes[0].nearest(np.array([*starts[0], -1.0]))
-        assert d is not None and d[1] != 1
+        assert d is not None and d[2] != 1 and d[1] >= 1.9  # another layer
     finally:
         for node in nodes:
             node.bus.close()
