@@ -41,10 +41,11 @@ def _starts(start, n, bounds, spacing=3.0):
     return pts
 
 
-def fly_fleet(n: int, out: str | Path, map_path: str | Path, *, start=(0.0, 0.0), bounds=(-1e9, 1e9, -1e9, 1e9),
+def fly_fleet(n: int, out: str | Path, source: list[str], *, start=(0.0, 0.0), bounds=(-1e9, 1e9, -1e9, 1e9),
               duration_s: float = 40.0, speed: float = 5.0, instance_ports: bool = False, kill: dict | None = None,
               extra_fleet: dict | None = None, timeout_s: float = 300.0) -> dict:
-    """Fly the fleet (module docstring); returns {"exit": {k: code}, "dirs": {k: Path}, "wall_s": s}."""
+    """Fly the fleet (module docstring) on ``source`` (``["--map", FILE]`` or ``["--scenario",
+    FILE]``); returns {"exit": {k: code}, "dirs": {k: Path}, "wall_s": s}."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ports = [free_tcp_port() for _ in range(n)]
@@ -72,7 +73,7 @@ def fly_fleet(n: int, out: str | Path, map_path: str | Path, *, start=(0.0, 0.0)
                 stub = StubProcess(speed, True, extra, output=d / "stub.out")
                 url = stub.companion_url
             stack.enter_context(stub)
-            args = ["--url", url, "--map", str(map_path), "--start", f"{starts[k - 1][0]:g},{starts[k - 1][1]:g}",
+            args = ["--url", url, *source, "--start", f"{starts[k - 1][0]:g},{starts[k - 1][1]:g}",
                     "--duration", f"{duration_s:g}", "--fleet", str(d / "fleet.yaml"), "--log-dir", str(d)]
             procs[k] = stack.enter_context(CompanionProcess(args))
         for k, seconds in kill.items():

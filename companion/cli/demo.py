@@ -3,6 +3,9 @@
 Everything runs on this machine: ``sitl-stub --lockstep`` on a free loopback port and
 ``companion run`` against it, as separate processes. The flight log, ``report.json`` and the
 figures go to the folder printed at the end (``--out``, default ``runs/demo-<UTC time>``).
+``--vehicles N`` (issue 18): N stubs (``--instance-ports``: on PX4 SITL instance ports) and N
+``companion run --fleet`` members over Zenoh, one ``vehicle-<k>/`` log each, and the fleet's
+``fleet.json`` and ``fleet.png`` (``testkit.fleet_launch``, ``companion.fleet.report``).
 """
 
 from __future__ import annotations
@@ -20,15 +23,44 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", metavar="FILE", help="scenario YAML (default: the built-in default scenario)")
     parser.add_argument("--out", metavar="DIR", help="output folder (default runs/demo-<UTC time>)")
     parser.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink")
-    parser.add_argument("--speed", type=float, default=50.0, help="stub speed cap, x real time (default 50)")
+    parser.add_argument("--speed", type=float, default=None, help="stub speed cap, x real time (default 50; 5 with --vehicles)")
     parser.add_argument("--duration", type=float, metavar="S", help="survey time override (vehicle seconds)")
+    parser.add_argument("--vehicles", type=int, default=1, help="fleet size (default 1: a single vehicle, no fleet)")
+    parser.add_argument("--instance-ports", action="store_true", help="with --vehicles: stubs on PX4 SITL instance ports 14580+I / 14540+I")
+
+
+def _fleet(args, scenario: Path, out: Path) -> int:
+    from companion.cli.report import fleet_lines
+    from companion.fleet.report import write_fleet_report
+    from testkit.fleet_launch import fly_fleet
+
+    sc = load_scenario(scenario)
+    if sc.umap is None:
+        raise InputError(f"{scenario}: a fleet demo needs a scenario with a map")
+    start = sc.start if sc.start is not None else (0.0, 0.0)
+    duration = args.duration if args.duration is not None else sc.config.mission.duration_s
+    speed = 5.0 if args.speed is None else args.speed
+    print(f"demo: {args.vehicles} sitl-stubs (lockstep, {speed:g}x) + {args.vehicles} companions (fleet over Zenoh) "
+          f"on {scenario.name}; output in {out}", flush=True)
+    run = fly_fleet(args.vehicles, out, ["--scenario", str(scenario)], start=start, bounds=sc.umap.bounds,
+                    duration_s=duration, speed=speed, instance_ports=args.instance_ports)
+    report = write_fleet_report(out, recompute=False)
+    for line in fleet_lines(report):
+        print(line)
+    codes = run["exit"]
+    ok = all(c == 0 for c in codes.values())
+    print(f"demo: {'done' if ok else 'FAILED (exits %s)' % codes} in {run['wall_s']:.1f} s wall; "
+          f"fleet report {out / 'fleet.json'}, top view {out / 'fleet.png'}")
+    return 0 if ok else 1
 
 
 def main(args: argparse.Namespace) -> int:
     scenario = Path(args.scenario) if args.scenario else builtin_path("scenarios", "default.yaml")
     load_scenario(scenario)  # refuse a bad scenario here, before any process starts
-    if not args.speed > 0:
+    if args.speed is not None and not args.speed > 0:
         raise InputError(f"--speed must be positive, got {args.speed}")
+    if not 1 <= args.vehicles <= 16:
+        raise InputError(f"--vehicles must be from 1 to 16, got {args.vehicles}")
     extra = []
     if args.duration is not None:
         if not args.duration > 0:
@@ -36,6 +68,9 @@ def main(args: argparse.Namespace) -> int:
         extra = ["--duration", f"{args.duration:g}"]
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"demo-{stamp}"
+    if args.vehicles > 1:
+        return _fleet(args, scenario, out)
+    args.speed = 50.0 if args.speed is None else args.speed
     print(f"demo: sitl-stub (lockstep, {args.speed:g}x) + companion run on {scenario.name}; output in {out}", flush=True)
     run = fly_scenario(scenario, out, backend=args.backend, speed=args.speed, companion_args=extra)
     print(run.stdout, end="")

@@ -1,4 +1,6 @@
-"""`companion report LOG_DIR`: report.json and the flight figures from a flight log folder."""
+"""`companion report LOG_DIR`: report.json and the flight figures from a flight log folder, or,
+on a fleet's folder (``vehicle-<k>/`` logs, issue 18), every member's and ``fleet.json`` +
+``fleet.png``."""
 
 from __future__ import annotations
 
@@ -44,7 +46,34 @@ def summary_lines(report: dict) -> list[str]:
     return lines
 
 
+def fleet_lines(out: dict) -> list[str]:
+    """The human summary of a fleet report (``companion.fleet.report``)."""
+
+    def f(v, fmt):
+        return "n/a" if v is None else format(v, fmt)
+
+    fl = out["fleet"]
+    lines = [f"fleet of {fl['members']}: score {f(fl.get('score'), '.3f')}, all pass: {fl['all_pass']}"]
+    for phase in ("airborne", "surveying"):
+        s = fl.get(phase) or {}
+        lines.append(f"  {phase}: min horizontal {f(s.get('min_horizontal_m'), '.2f')} m (vertical there "
+                     f"{f(s.get('vertical_at_min_horizontal_m'), '.2f')} m), min 3-D {f(s.get('min_3d_m'), '.2f')} m, "
+                     f"samples with separation lost {s.get('separation_lost_samples')}")
+    for k, v in out["vehicles"].items():
+        lines.append(f"  vehicle {k}: {v['verdict']}, score {f(v['score'], '.3f')}, flight {f(v['flight_time_s'], '.1f')} s, "
+                     f"RMSE {f(v['tracking_rmse_m'], '.3f')} m, failsafes {len(v['failsafes'] or [])}, "
+                     f"fleet traffic {f(v['fleet_bytes_per_s'], '.0f')} B/s, merged {v['segments_merged']} segments")
+    return lines
+
+
 def main(args: argparse.Namespace) -> int:
+    from companion.fleet.report import is_fleet_folder, write_fleet_report
+
+    if is_fleet_folder(args.log_dir):
+        for line in fleet_lines(write_fleet_report(args.log_dir, plots=not args.no_plots)):
+            print(line)
+        print(f"wrote {args.log_dir}/fleet.json")
+        return 0
     report = write_report(args.log_dir, plots=not args.no_plots)
     for line in summary_lines(report):
         print(line)

@@ -1,0 +1,60 @@
+"""Two companions and two stubs on this machine, a fleet over Zenoh across processes (issue 18)."""
+
+import json
+
+import pytest
+
+from companion.cli.main import main as companion_main
+from companion.fleet.member import load_fleet_file
+from companion.scenario import builtin_path
+from mavwire.typed_config import ConfigError
+from testkit.fleet_launch import fly_fleet
+
+pytestmark = pytest.mark.timeout(400)
+
+
+def test_two_companions_two_stubs_fly_a_fleet(tmp_path):
+    out = tmp_path / "fleet"
+    run = fly_fleet(2, out, ["--scenario", str(builtin_path("scenarios", "default.yaml"))], start=(-9.0, 9.0),
+                    bounds=(-10.0, 10.0, -10.0, 10.0), duration_s=25.0, speed=5.0)
+    assert run["exit"] == {1: 0, 2: 0}, [(d / "companion.out").read_text()[-2000:] for d in run["dirs"].values()]
+    for k in (1, 2):
+        fl = json.loads((out / f"vehicle-{k}" / "fleet.json").read_text())
+        assert fl["peers"] == [3 - k]
+        assert fl["messages_refused"] == 0 and fl["messages_received"] > 20
+        assert fl["segments_merged"] > 10  # the other's coverage reached this planner
+        assert fl["bytes_per_s"] < 5000
+        assert fl["altitude_m"] == pytest.approx(1.0 + 2.0 * (k - 1))
+    assert companion_main(["report", str(out)]) == 0
+    rep = json.loads((out / "fleet.json").read_text())
+    assert rep["fleet"]["members"] == 2 and rep["fleet"]["all_pass"]
+    assert rep["fleet"]["airborne"]["separation_lost_samples"] == 0
+    assert rep["fleet"]["airborne"]["min_3d_m"] >= 1.9  # the layers, 2 m apart
+    assert rep["fleet"]["score"] > max(v["score"] for v in rep["vehicles"].values())
+    assert (out / "fleet.png").is_file()
+
+
+def test_the_fleet_file_is_validated(tmp_path):
+    bad = tmp_path / "fleet.yaml"
+    bad.write_text("vehicle_id: 2\nlisen: ['tcp/127.0.0.1:7447']\n")
+    with pytest.raises(ConfigError, match="lisen"):
+        load_fleet_file(bad)
+    bad.write_text("vehicle_id: 0\n")
+    with pytest.raises(ConfigError, match="vehicle_id"):
+        load_fleet_file(bad)
+    bad.write_text("fleet: {vehicle_id: 3, loss_timeout_s: -1}\n")
+    with pytest.raises(ConfigError, match="loss_timeout_s"):
+        load_fleet_file(bad)
+    good = tmp_path / "ok.yaml"
+    good.write_text("fleet: {vehicle_id: 3, connect: ['tcp/127.0.0.1:7447']}\n")
+    cfg = load_fleet_file(good)
+    assert cfg.vehicle_id == 3 and cfg.connect == ("tcp/127.0.0.1:7447",)
+
+
+def test_run_refuses_a_bad_fleet_file_with_exit_2(tmp_path, capsys):
+    bad = tmp_path / "fleet.yaml"
+    bad.write_text("vehicle_id: 1\npublish_rate_hz: 0\n")
+    code = companion_main(["run", "--url", "udpout://127.0.0.1:9", "--fleet", str(bad), "--log-dir", str(tmp_path / "log")])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "publish_rate_hz" in err[0] and str(bad) in err[0]
