@@ -25,7 +25,30 @@ from companion.fleet.messages import FLAG_DONE, FleetMessage, FleetMessageError,
 from companion.fleet.settings import FleetConfig
 from companion.planner.peaks import local_maxima
 
-__all__ = ["FleetNode", "Peer"]
+__all__ = ["FleetNode", "Peer", "fleet_tasks"]
+
+
+def fleet_tasks(umap, radius: float, regions: bool) -> np.ndarray:
+    """The auction's tasks (n, 2), the same on every member with the same map: the map's peaks
+    (``planner.peaks.local_maxima``), highest first, then, with ``regions``, the points of a grid
+    ``1.5 radius`` apart whose value is at least 5 % of the highest peak's and that are more
+    than ``1.5 radius`` from every task before them (the flanks of wide peaks: more than one
+    member can work on one wide peak, each on its own disc)."""
+    pts, vals = local_maxima(umap)
+    tasks = [np.asarray(p, dtype=float) for p in np.asarray(pts, dtype=float).reshape(-1, 2)]
+    if regions and len(vals):
+        b = umap.bounds
+        step = 1.5 * radius
+        n = np.arange(b[0] + 0.5 * step, b[1], step)
+        e = np.arange(b[2] + 0.5 * step, b[3], step)
+        grid = np.stack(np.meshgrid(n, e, indexing="ij"), -1).reshape(-1, 2)
+        gv = np.asarray(umap.value(grid), dtype=float)
+        for k in np.argsort(-gv, kind="stable"):
+            if gv[k] < 0.05 * float(vals[0]) or len(tasks) >= 64:
+                break
+            if all(np.hypot(*(grid[k] - t)) > step for t in tasks):
+                tasks.append(grid[k])
+    return np.asarray(tasks, dtype=float).reshape(-1, 2)
 
 
 @dataclass
@@ -82,8 +105,7 @@ class FleetNode:
             self.umap = umap
             self.map_version = int(version)
             self.coverage.set_map_version(version)
-            pts, _ = local_maxima(umap)
-            self.tasks = np.asarray(pts, dtype=float).reshape(-1, 2)
+            self.tasks = fleet_tasks(umap, self.cfg.claim_radius_m, self.cfg.region_tasks)
             self._samples = disc_samples(self.tasks, self.cfg.claim_radius_m)
             self._base = np.asarray(umap.value(self._samples), dtype=float) if len(self.tasks) else np.zeros((0, 1))
             self.auction = BundleAuction(self.vehicle_id, self.tasks, bundle_size=self.cfg.bundle_size,

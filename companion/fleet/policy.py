@@ -1,7 +1,9 @@
 """``FleetPolicy``: the coverage stop policy of a fleet member (issue 18).
 
 The member climbs the fleet's residual map (its own and the others' footprints) like
-``CoveragePolicy``, with the auction (``FleetNode``) steering where it stops:
+``CoveragePolicy``, with the peaks another member wins masked (``surface.ClaimedSurface``: the
+claims are read again at every stop, when the optimizer restarts, never under a climb), and
+the auction (``FleetNode``) steering where it stops:
 
 * it spirals at a stop only outside the claim disc (``claim_radius_m``) of every task another
   member wins now, and, while it has a target (the first task of its bundle), only on that
@@ -17,6 +19,7 @@ import math
 
 import numpy as np
 
+from companion.fleet.surface import ClaimedSurface
 from companion.planner.coverage_policy import CoveragePolicy
 from companion.planner.peaks import candidate_points
 from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
@@ -35,6 +38,14 @@ class FleetPolicy(CoveragePolicy):
         self._points: np.ndarray | None = None
         self._alive = np.zeros(0, dtype=bool)
         self._jumped: set[int] = set()
+
+    def surface(self, umap, field) -> ClaimedSurface:
+        self._surface = ClaimedSurface(super().surface(umap, field), self._claimed(), sigma=0.6 * self.radius)
+        return self._surface
+
+    def _claimed(self) -> np.ndarray:
+        t = self.node.tasks
+        return t[sorted(k for k in self.node.blocked_tasks() if k < len(t))].reshape(-1, 2)
 
     def install(self, umap) -> None:
         super().install(umap)
@@ -73,6 +84,7 @@ class FleetPolicy(CoveragePolicy):
         return pts[i].copy(), float(vals[i])
 
     def on_stop(self, machine, x: np.ndarray) -> Spiral | Jump | Finish:
+        self._surface.set_claims(self._claimed())  # the optimizer restarts after any decision
         target = self.node.target()
         blocked = self.node.blocked_tasks()
         here_ok = not self._in_disc(x, blocked) and (target is None or self._in_disc(x, [target]))

@@ -58,3 +58,8 @@ def test_run_refuses_a_bad_fleet_file_with_exit_2(tmp_path, capsys):
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "publish_rate_hz" in err[0] and str(bad) in err[0]
+
+
+def test_demo_refuses_a_bad_fleet_size(capsys):
+    assert companion_main(["demo", "--vehicles", "0"]) == 2
+    assert "--vehicles" in capsys.readouterr().err
