@@ -211,13 +211,18 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
         log = LogSinks(log, McapLog(prep.log_dir))
     tlog = TlogWriter(prep.log_dir / "flight.tlog")
     wall0 = time.monotonic()
-    vehicle = await _open_vehicle(prep, tlog.observe)
     member = None
-    if prep.fleet is not None:
+    if prep.fleet is not None:  # before the vehicle: a session that cannot open sends nothing
         from companion.fleet.member import FleetMember
 
         member = FleetMember(prep.fleet, prep.umap, prep.config.planner, altitude_m=prep.config.mission.altitude_m)
         say(f"companion: fleet member {prep.fleet.vehicle_id} (layer {prep.config.mission.altitude_m:g} m)")
+    try:
+        vehicle = await _open_vehicle(prep, tlog.observe)
+    except BaseException:
+        if member is not None:
+            member.close()
+        raise
     mission = None
     loop = asyncio.get_running_loop()
     # Ctrl-C / SIGTERM land the vehicle; the handlers stay until the report is written, so

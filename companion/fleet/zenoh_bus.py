@@ -11,11 +11,16 @@ from __future__ import annotations
 import collections
 import json
 
+from companion.errors import InputError
 from companion.fleet.settings import FleetConfig
 
-__all__ = ["ZenohBus", "zenoh_config"]
+__all__ = ["ZenohBus", "zenoh_config", "FleetTransportError"]
 
 _MAX_INBOX = 10_000  # a member that stops reading must not grow memory without bound
+
+
+class FleetTransportError(InputError):
+    """The fleet's transport cannot start with the configured endpoints (exit 2, one line)."""
 
 
 def zenoh_config(cfg: FleetConfig):
@@ -42,7 +47,11 @@ class ZenohBus:
             raise ValueError("fleet.vehicle_id: a fleet member needs an id >= 1")
         self._own = f"{cfg.key_prefix}/{cfg.vehicle_id}"
         self._inbox: collections.deque = collections.deque(maxlen=_MAX_INBOX)
-        self.session = zenoh.open(zenoh_config(cfg))
+        try:
+            self.session = zenoh.open(zenoh_config(cfg))
+        except Exception as exc:  # noqa: BLE001 - zenoh raises its own ZError
+            raise FleetTransportError(f"fleet: cannot open the Zenoh session ({cfg.mode}, listen "
+                                      f"{list(cfg.listen)}, connect {list(cfg.connect)}): {exc}") from None
         self._pub = self.session.declare_publisher(self._own)
         self._sub = self.session.declare_subscriber(f"{cfg.key_prefix}/*", self._on_sample)
         self.sent = 0

@@ -63,3 +63,13 @@ def test_run_refuses_a_bad_fleet_file_with_exit_2(tmp_path, capsys):
 def test_demo_refuses_a_bad_fleet_size(capsys):
     assert companion_main(["demo", "--vehicles", "0"]) == 2
     assert "--vehicles" in capsys.readouterr().err
+
+
+def test_run_with_an_endpoint_zenoh_cannot_open_exits_2_before_the_vehicle(tmp_path, capsys):
+    bad = tmp_path / "fleet.yaml"
+    bad.write_text("vehicle_id: 1\nlisten: ['tcp/999.0.0.1:1']\n")
+    code = companion_main(["run", "--url", "udpout://127.0.0.1:9", "--fleet", str(bad), "--log-dir", str(tmp_path / "log"),
+                           "--quiet"])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Zenoh session" in err[0] and "999.0.0.1" in err[0]
