@@ -159,9 +159,12 @@ class FleetNode:
             return self.auction.target()
 
     def others_points(self) -> np.ndarray:
-        """The other live members' last positions and announced next waypoints (m, 2)."""
-        pts = [np.asarray(p.position_ned[:2], dtype=float).reshape(1, 2) for p in self.live_peers()]
-        pts += [p.plan.reshape(-1, 2) for p in self.live_peers()]
+        """The last positions and announced next waypoints (m, 2) of the other live members that
+        fly within ``vertical_separation_m`` of this member's altitude (only those can lose
+        separation with it: the others are in other altitude layers)."""
+        near = [p for p in self.live_peers() if abs(-p.position_ned[2] - self.altitude_m) < self.vertical_separation_m]
+        pts = [np.asarray(p.position_ned[:2], dtype=float).reshape(1, 2) for p in near]
+        pts += [p.plan.reshape(-1, 2) for p in near]
         return np.concatenate(pts) if pts else np.zeros((0, 2))
 
     def nearest(self, position_ned) -> tuple[float, float, int] | None:

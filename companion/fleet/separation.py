@@ -2,9 +2,13 @@
 measured-separation monitor the flight envelope reads. Pure functions and a small protocol.
 
 Two barriers (our choice): each member flies its own altitude layer (``altitude_for``); the
-planned path keeps ``min_separation_m`` horizontally from the other members' last known
-positions and announced next waypoints (``deconflict`` moves a waypoint that would come
-closer out to the minimum, radially away from the conflict). A *measured* 3-D separation below
+planned path keeps ``min_separation_m`` horizontally from the last known positions and
+announced next waypoints of the members that fly within ``vertical_separation_m`` of its
+altitude (``deconflict`` moves a waypoint that would come closer out to the minimum, radially
+away from the conflict). With the default layers (2 m apart, vertical minimum 1 m) no two
+members share a layer, so the second barrier acts only when layers are configured closer than
+the vertical minimum (``altitude_layer_m`` 0 flies every member at one altitude): deconflicting
+members in other layers cost the fleet 10-20 % of its speed in the bench for no safety. A *measured* 3-D separation below
 the minimum is a failsafe: the envelope asks a ``SeparationSource`` (``FleetNode``) every tick;
 separation is lost (as in air traffic control) when another member is both within
 ``min_separation_m`` horizontally and within ``vertical_separation_m`` vertically.

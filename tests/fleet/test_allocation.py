@@ -66,3 +66,24 @@ def test_deconflict_and_layers():
     assert np.hypot(*out) >= 2.0 and out[0] > 0
     np.testing.assert_array_equal(deconflict([5.0, 0.0], [[0.0, 0.0]], 2.0), [5.0, 0.0])
     assert [altitude_for(v, 1.0, 2.0) for v in (1, 2, 3)] == [1.0, 3.0, 5.0]
+
+
+def test_only_members_in_the_same_layer_are_deconflicted_against():
+    from companion.fleet.bus import MemoryHub
+    from companion.fleet.node import FleetNode
+    from companion.fleet.settings import FleetConfig
+    from companion.maps import GaussianMixture
+
+    gm = GaussianMixture.from_std([1.0], [[0.0, 0.0]], [[2.0, 2.0]], bounds=(-10, 10, -10, 10))
+    hub = MemoryHub()
+    nodes = [FleetNode(FleetConfig(vehicle_id=k + 1), hub.connect(str(k)), gm, altitude_m=alt)
+             for k, alt in enumerate((1.0, 1.5, 3.0))]
+    for k, n in enumerate(nodes):
+        n.observe((float(k), 0.0))
+    for t in (0.0, 0.6):
+        for n in nodes:
+            n.step(t)
+    pts = nodes[0].others_points()
+    assert pts.tolist() == [[1.0, 0.0]]  # member 2 (0.5 m above), not member 3 (2 m above)
+    near = nodes[0].nearest((0.0, 0.0, -1.0))
+    assert near[2] == 2 and near[0] == 1.0 and abs(near[1] - 0.5) < 1e-6
