@@ -113,7 +113,9 @@ def main(args: argparse.Namespace) -> int:
         kills.append(kill_share(umap, args.radius, args.speed, spread_starts(s0, 3, umap.bounds), T1))
         line.append(f"lossy N=3 ratio {lossy[-1][0]:.3f}; kill {kills[-1][0]:.2f} / {kills[-1][1]:.2f}")
         print(" ".join(line), flush=True)
-    print(f"\n{'members':>7} {'time ratio mean [min-max]':>28} {'goal':>7} {'min sep 3-D m':>13} "
+    print("\ntime ratio: the fleet's time to S1 over T1, mean over the maps where it reached S1 within T1 "
+          "(reached: how many)")
+    print(f"{'members':>7} {'time ratio mean [min-max] reached':>34} {'goal':>7} {'min sep 3-D m':>13} "
           f"{'min horiz. m':>12} {'max B/s':>8}")
     ok = True
     for n in SIZES:
@@ -121,8 +123,9 @@ def main(args: argparse.Namespace) -> int:
         goal = GOALS.get(n)
         met = "" if goal is None else ("met" if np.nanmax(a[:, 0]) <= goal and not np.isnan(a[:, 0]).any() else "missed")
         ok &= met != "missed"
-        print(f"{n:7d} {np.nanmean(a[:, 0]):10.3f} [{np.nanmin(a[:, 0]):.3f}-{np.nanmax(a[:, 0]):.3f}]"
-              f"{'':6} {('<= %.2f ' % goal + met) if goal else '—':>13} {np.min(a[:, 1]) if n > 1 else float('nan'):13.2f} "
+        reached = int(np.count_nonzero(~np.isnan(a[:, 0])))
+        print(f"{n:7d} {np.nanmean(a[:, 0]):10.3f} [{np.nanmin(a[:, 0]):.3f}-{np.nanmax(a[:, 0]):.3f}] {reached}/{len(a)}"
+              f"{'':2} {('<= %.2f ' % goal + met) if goal else '—':>13} {np.min(a[:, 1]) if n > 1 else float('nan'):13.2f} "
               f"{np.min(a[:, 2]) if n > 1 else float('nan'):12.2f} {np.max(a[:, 3]):8.0f}")
     la = np.array(lossy)
     ka = np.array(kills)
