@@ -73,3 +73,18 @@ def test_run_with_an_endpoint_zenoh_cannot_open_exits_2_before_the_vehicle(tmp_p
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "Zenoh session" in err[0] and "999.0.0.1" in err[0]
+
+
+def test_a_companion_killed_mid_survey_is_lost_to_the_other_which_flies_on(tmp_path):
+    out = tmp_path / "killed"
+    run = fly_fleet(2, out, ["--scenario", str(builtin_path("scenarios", "default.yaml"))], start=(-9.0, 9.0),
+                    bounds=(-10.0, 10.0, -10.0, 10.0), duration_s=30.0, speed=5.0, kill={2: 2.0})
+    assert run["exit"][2] == -9  # SIGKILL
+    assert run["exit"][1] == 0, (out / "vehicle-1" / "companion.out").read_text()[-2000:]
+    fl = json.loads((out / "vehicle-1" / "fleet.json").read_text())
+    kinds = [(e["kind"], e["vehicle_id"]) for e in fl["events"]]
+    assert ("joined", 2) in kinds and ("lost", 2) in kinds
+    lost_at = next(e["wall_s"] for e in fl["events"] if e["kind"] == "lost")
+    joined_at = next(e["wall_s"] for e in fl["events"] if e["kind"] == "joined")
+    assert lost_at > joined_at
+    assert not (out / "vehicle-2" / "fleet.json").exists()  # killed: it wrote nothing more
