@@ -87,3 +87,27 @@ def test_only_members_in_the_same_layer_are_deconflicted_against():
     assert pts.tolist() == [[1.0, 0.0]]  # member 2 (0.5 m above), not member 3 (2 m above)
     near = nodes[0].nearest((0.0, 0.0, -1.0))
     assert near[2] == 2 and near[0] == 1.0 and abs(near[1] - 0.5) < 1e-6
+
+
+def test_a_member_joining_late_gets_the_coverage_so_far():
+    from companion.fleet.bus import MemoryHub
+    from companion.fleet.node import FleetNode
+    from companion.fleet.settings import FleetConfig
+    from companion.maps import GaussianMixture
+
+    gm = GaussianMixture.from_std([1.0], [[0.0, 0.0]], [[4.0, 4.0]], bounds=(-20, 20, -20, 20))
+    hub = MemoryHub(loss=0.2, seed=5)
+    a = FleetNode(FleetConfig(vehicle_id=1), hub.connect("1"), gm)
+    t = 0.0
+    for k in range(400):  # 40 s alone: a long path, 0.07 m per step
+        t = 0.1 * k
+        a.observe((-18.0 + 0.07 * k * np.cos(0.01 * k), 0.07 * k * np.sin(0.01 * k)))
+        a.step(t)
+    assert len(a.coverage.own) > 40
+    b = FleetNode(FleetConfig(vehicle_id=2), hub.connect("2"), gm)
+    b.observe((5.0, 5.0))
+    for k in range(1, 200):  # 20 s together
+        a.step(t + 0.1 * k)
+        b.step(t + 0.1 * k)
+    assert b.coverage.held(1) == len(a.coverage.own)
+    assert len(b.take_segments()) == len(a.coverage.own)  # each once
