@@ -58,7 +58,7 @@ telemetry:                             # Hz, 0 = off; SET_MESSAGE_INTERVAL chang
   attitude: 20.0
   attitude_quaternion: 50.0
   local_position_ned: 50.0
-  odometry: 0.0
+  odometry: 30.0                       # PX4 onboard link: 30 Hz
   global_position_int: 10.0
   home_position: 0.5
   sys_status: 2.0
@@ -66,6 +66,7 @@ telemetry:                             # Hz, 0 = off; SET_MESSAGE_INTERVAL chang
   battery_status: 1.0
   attitude_target: 10.0                # what the autopilot commands (hover thrust when hovering)
   position_target_local_ned: 10.0      # the position loop's setpoint
+  highres_imu: 50.0                    # PX4 onboard link: 50 Hz
   counters: 0.2                        # NAMED_VALUE_INT drop counters (D_MALF, D_NAN, ...)
 disturbances:                          # all off by default
   seed: 0

@@ -106,7 +106,8 @@ class TelemetryRates:
     attitude: float = field(default=20.0, metadata=_rng(0.0, 1000.0))
     attitude_quaternion: float = field(default=50.0, metadata=_rng(0.0, 1000.0))
     local_position_ned: float = field(default=50.0, metadata=_rng(0.0, 1000.0))
-    odometry: float = field(default=0.0, metadata=_rng(0.0, 1000.0))
+    odometry: float = field(default=30.0, metadata=_rng(0.0, 1000.0))        # PX4 onboard: 30
+    highres_imu: float = field(default=50.0, metadata=_rng(0.0, 1000.0))     # PX4 onboard: 50
     global_position_int: float = field(default=10.0, metadata=_rng(0.0, 1000.0))
     home_position: float = field(default=0.5, metadata=_rng(0.0, 1000.0))
     sys_status: float = field(default=2.0, metadata=_rng(0.0, 1000.0))
@@ -120,7 +121,6 @@ class TelemetryRates:
     vfr_hud: float = field(default=4.0, metadata=_rng(0.0, 1000.0))
     altitude: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
     system_time: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
-    highres_imu: float = field(default=0.0, metadata=_rng(0.0, 1000.0))  # PX4: 50; on request
     estimator_status: float = field(default=0.5, metadata=_rng(0.0, 1000.0))
     counters: float = field(default=0.2, metadata=_rng(0.0, 1000.0))  # NAMED_VALUE_INT drop counters
 

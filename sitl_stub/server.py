@@ -119,7 +119,7 @@ class StubServer:
         self.tlog = (TlogWriter(tlog_path, self.telemetry.boot_unix_us)
                      if tlog_path is not None else None)
         rates = self.cfg.telemetry
-        self.streams = StreamSchedule({n: getattr(rates, n) for n in STREAMS})
+        self.streams = StreamSchedule({n: getattr(rates, n) for n in STREAMS}, LOCKSTEP_STREAMS)
         self.setpoints_received = self.tx_errors = self.pose_ticks = 0
         self._sock = self._transport = self._task = None
         self._tx: list = []
@@ -291,10 +291,13 @@ class StubServer:
         """Send every stream due at sim time ``t``; True if a lockstep pose went out."""
         self.telemetry.pose = None
         pose = False
+        lockstep_poses = self.streams.lockstep
         for name in self.streams.due(t):
             self.send_stream(name)
-            if name in LOCKSTEP_STREAMS:
+            if name in lockstep_poses:
                 pose = True
+                if self.lockstep is not None:
+                    self.flush()    # the pose a lockstep client answers leaves first
         if pose:
             self.pose_ticks += 1
             if self.lockstep is not None:

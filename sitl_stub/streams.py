@@ -5,6 +5,11 @@ publishes it at the first physics step at or after that time, so the long-run ra
 the jitter is below one physics step.  Streams of equal rate stay in phase (a changed period
 restarts on the grid), so e.g. ATTITUDE_QUATERNION and LOCAL_POSITION_NED share
 ``time_boot_ms``.  Period 0 = off.
+
+Lockstep pose streams (``lockstep``): of the candidate pose streams (LOCAL_POSITION_NED,
+ODOMETRY), the ones a client asked for (``set_interval``, i.e. SET_MESSAGE_INTERVAL); none
+asked: the first candidate. ODOMETRY at PX4's 30 Hz alongside a 50 Hz LOCAL_POSITION_NED thus
+costs a lockstep client nothing unless it ticks on ODOMETRY and said so.
 """
 
 from __future__ import annotations
@@ -17,19 +22,25 @@ __all__ = ["StreamSchedule"]
 class StreamSchedule:
     """Periods (s) and next due times (s) of named streams."""
 
-    def __init__(self, rates_hz: dict):
+    def __init__(self, rates_hz: dict, lockstep_candidates: tuple = ()):
         self.default = {n: (1.0 / r if r > 0 else 0.0) for n, r in rates_hz.items()}
         self.interval = dict(self.default)
         self.next_due = {n: 0.0 for n in rates_hz}
         self.sent = {n: 0 for n in rates_hz}
         self._order = list(rates_hz)
         self._active = [(n, self.interval[n]) for n in self._order if self.interval[n] > 0.0]
+        self._candidates = tuple(lockstep_candidates)
+        self._requested: set = set()
+        self.lockstep = frozenset(self._candidates[:1])
 
     def set_interval(self, name: str, interval_s: float, now: float) -> None:
         """New period for ``name`` (0 = off), next message on the period's grid after ``now``."""
         self.interval[name] = interval_s
         if interval_s > 0:
             self.next_due[name] = (math.floor(now / interval_s + 1e-9) + 1) * interval_s
+        if name in self._candidates:
+            (self._requested.add if interval_s > 0 else self._requested.discard)(name)
+            self.lockstep = frozenset(self._requested or self._candidates[:1])
         self._active = [(n, self.interval[n]) for n in self._order if self.interval[n] > 0.0]
 
     def next_time(self, horizon: float) -> float:

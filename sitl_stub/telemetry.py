@@ -15,6 +15,8 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from sitl_stub.autopilot import Mode
 from mavwire.frames import euler_from_quat
+from sitl_stub.fastframes import (HIGHRES_IMU_TAIL, ODOMETRY_TAIL, fast_frames,
+                                  highres_imu_head, odometry_values)
 
 __all__ = ["STREAMS", "POSE_STREAMS", "LOCKSTEP_STREAMS", "NAMED_COUNTERS", "Telemetry"]
 
@@ -111,36 +113,9 @@ class Telemetry:
         return M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base,
                                            Mode.custom_mode(ap.mode), status, 3)
 
-    # -- fast unsigned frames of the pose messages (see frames.py), same content -------------
-    def fast_frames(self, writer):
-        """name -> callable returning the frame bytes, for the hot streams."""
-        lpn = M.MAVLink_local_position_ned_message
-        aq = M.MAVLink_attitude_quaternion_message
-        att = M.MAVLink_attitude_message
-
-        def local_position_ned():
-            p, v, _, _ = self.pose
-            return writer.frame(lpn, self.ms(), p[0], p[1], p[2], v[0], v[1], v[2])
-
-        def attitude_quaternion():
-            _, _, q, r = self.pose
-            return writer.frame(aq, self.ms(), q[0], q[1], q[2], q[3], r[0], r[1], r[2],
-                                0.0, 0.0, 0.0, 0.0)
-
-        def attitude():
-            _, _, q, r = self.pose
-            roll, pitch, yaw = euler_from_quat(q)
-            return writer.frame(att, self.ms(), roll, pitch, yaw, r[0], r[1], r[2])
-
-        out = {"local_position_ned": local_position_ned,
-               "attitude_quaternion": attitude_quaternion, "attitude": attitude}
-        for name, cls, values in (
-                ("highres_imu", M.MAVLink_highres_imu_message, self.highres_imu_values),
-                ("altitude", M.MAVLink_altitude_message, self.altitude_values),
-                ("gps_raw_int", M.MAVLink_gps_raw_int_message, self.gps_raw_int_values),
-                ("vfr_hud", M.MAVLink_vfr_hud_message, self.vfr_hud_values)):
-            out[name] = _wire_ordered(writer, cls, values)
-        return out
+    def fast_frames(self, writer) -> dict:
+        """name -> callable returning the frame bytes, for the hot streams (``fastframes``)."""
+        return fast_frames(self, writer)
 
     def attitude(self):
         _, _, q, r = self.pose
@@ -157,19 +132,12 @@ class Telemetry:
         return M.MAVLink_local_position_ned_message(self.ms(), p[0], p[1], p[2], v[0], v[1], v[2])
 
     def odometry(self):
-        p, v, q, r = self.pose
-        w, x, y, z = q
-        # NED velocity -> body FRD: R^T v
-        vb = (
-            (1 - 2 * (y * y + z * z)) * v[0] + 2 * (x * y + w * z) * v[1] + 2 * (x * z - w * y) * v[2],
-            2 * (x * y - w * z) * v[0] + (1 - 2 * (x * x + z * z)) * v[1] + 2 * (y * z + w * x) * v[2],
-            2 * (x * z + w * y) * v[0] + 2 * (y * z - w * x) * v[1] + (1 - 2 * (x * x + y * y)) * v[2],
-        )
-        nan = [math.nan] + [0.0] * 20
-        return M.MAVLink_odometry_message(self.us(), M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_FRD,
-                                          p[0], p[1], p[2], list(q), vb[0], vb[1], vb[2],
-                                          r[0], r[1], r[2], nan, nan, 0,
-                                          M.MAV_ESTIMATOR_TYPE_NAIVE, 100)
+        """ODOMETRY as PX4 sends it: LOCAL_NED pose, BODY_FRD velocity and rates, unknown
+        covariances (same fields as the fast frame, ``fastframes.odometry_values``)."""
+        v = odometry_values(self.pose, self.us())
+        cov_pose, cov_vel, *tail = ODOMETRY_TAIL
+        return M.MAVLink_odometry_message(v[0], tail[0], tail[1], v[1], v[2], v[3], list(v[4:8]),
+                                          *v[8:14], cov_pose, cov_vel, *tail[2:])
 
     def global_position_int(self):
         p, v, q, _ = self.pose
@@ -280,14 +248,8 @@ class Telemetry:
         return M.MAVLink_highres_imu_message(*self.highres_imu_values())
 
     def highres_imu_values(self) -> tuple:
-        """Gyro = body rates; accelerometer = specific force of a hovering/level vehicle
-        rotated into FRD (gravity only: the stub has no accelerometer model)."""
-        p, _, q, r = self.pose
-        w, x, y, z = q
-        g = 9.80665   # R^T (0, 0, -g): specific force in body FRD
-        f = (-g * 2 * (x * z - w * y), -g * 2 * (y * z + w * x), -g * (1 - 2 * (x * x + y * y)))
-        return (self.us(), f[0], f[1], f[2], r[0], r[1], r[2], 0.21, 0.0, 0.43, 1013.25, 0.0,
-                self.alt0 - p[2], 25.0, 0x1FFF, 0)
+        """All HIGHRES_IMU fields in order (``fastframes.highres_imu_head`` + the constants)."""
+        return highres_imu_head(self.pose, self.us(), self.alt0) + HIGHRES_IMU_TAIL
 
     def estimator_status(self):
         flags = (M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_VELOCITY_VERT
@@ -347,16 +309,6 @@ class Telemetry:
         north = math.radians(lat_deg - self.lat0) * EARTH_RADIUS_M
         east = math.radians(lon_deg - self.lon0) * EARTH_RADIUS_M * self._coslat
         return north, east
-
-
-def _wire_ordered(writer, cls, values):
-    """Fast frame of ``cls`` from ``values()`` in declaration order (no array fields)."""
-    order = [cls.fieldnames.index(n) for n in cls.ordered_fieldnames]
-
-    def frame():
-        v = values()
-        return writer.frame(cls, *[v[i] for i in order])
-    return frame
 
 
 def _charge_state(remaining: float) -> int:

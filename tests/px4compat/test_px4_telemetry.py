@@ -37,13 +37,11 @@ async def _first(generator, timeout: float):
 async def test_every_px4_fed_mavsdk_telemetry_stream_gets_data():
     port = free_udp_port()
     async with StubServer(bind_port=0, remote=("127.0.0.1", port), speed=1.0) as stub:
-        stub.set_interval("odometry", 1 / 30)      # PX4's onboard link sends it at 30 Hz
         cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
         async with Mavsdk(cfg) as mavsdk:
             await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
             system = await mavsdk.first_autopilot(timeout_s=10.0)
             tel = TelemetryAsync(system)
-            await tel.set_rate_imu(50.0)      # HIGHRES_IMU is on request in the stub
             subscriptions = {n: getattr(tel, f"subscribe_{n}") for n in FED_BY_PX4 + OTHERS}
             results = await asyncio.gather(*(_first(sub(), 5.0)
                                              for sub in subscriptions.values()))
