@@ -14,9 +14,8 @@ Matched PX4 behaviour (commander.cpp / navigator):
   without one: failsafe Hold, then after COM_FAIL_ACT_T the COM_OBL_RC_ACT action (Return,
   Land, or disarm; the stick modes fall back to Land);
 - AUTO.MISSION and AUTO.RTL fly the navigator's targets (see ``navigator.py``);
-- NAV_TAKEOFF -> AUTO.TAKEOFF to MIS_TAKEOFF_ALT (param7 AMSL if given), then AUTO.LOITER;
-  a target below home (+0.5 m) is raised to MIS_TAKEOFF_ALT with a warning; NAV_LAND ->
-  AUTO.LAND at MPC_LAND_SPEED; POSCTL/ALTCTL hold position (no sticks).
+- NAV_TAKEOFF -> AUTO.TAKEOFF, then AUTO.LOITER, as v1.15's takeoff.cpp (``takeoff``); NAV_LAND
+  -> AUTO.LAND at MPC_LAND_SPEED; POSCTL/ALTCTL hold position (no sticks).
 """
 
 from __future__ import annotations
@@ -217,18 +216,19 @@ class Autopilot:
         return MAV_RESULT["ACCEPTED"]
 
     def takeoff(self, alt_amsl: float, now: float, state) -> int:
-        """MAV_CMD_NAV_TAKEOFF: param7 is AMSL altitude (NaN: MIS_TAKEOFF_ALT above home)."""
-        if math.isfinite(alt_amsl):
-            rel = alt_amsl - self.p.home_alt_m
-            # PX4 takeoff.cpp raises any target below home + MIS_TAKEOFF_ALT; the stub only
-            # raises those below home + 0.5 m (its old refusal), as callers fly 1 m takeoffs.
-            if rel < 0.5:
-                self._say(4, f"Using minimum takeoff altitude: {self.takeoff_alt_param:.2f} m")
-                rel = self.takeoff_alt_param
-            self.takeoff_alt_ned = -rel
-        else:
-            self.takeoff_alt_ned = -self.takeoff_alt_param
-        self._enter(Mode.TAKEOFF, state)
+        """NAV_TAKEOFF as PX4 >= 1.15 (takeoff.cpp; PR 20908 removed the raise to MIS_TAKEOFF_ALT):
+        param7 AMSL target, NaN = MIS_TAKEOFF_ALT above the current (landed: home) altitude, one
+        below it replaced by it ("Already higher"); landed and already there: Hold."""
+        z = 0.0 if self.landed else state[0][2]
+        target = self.p.home_alt_m - alt_amsl
+        if not math.isfinite(alt_amsl):
+            target = z - self.takeoff_alt_param
+            self._say(6, f"Using default takeoff altitude: {self.takeoff_alt_param:.1f} m")
+        if target > z:
+            target = z
+            self._say(2, "Already higher than takeoff altitude")
+        self.takeoff_alt_ned = target
+        self._enter(Mode.LOITER if self.landed and target > -0.15 else Mode.TAKEOFF, state)
         self.failsafe = False
         return MAV_RESULT["ACCEPTED"]
 

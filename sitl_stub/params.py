@@ -5,13 +5,17 @@ QGroundControl's start-up read, with PX4 v1.15's defaults and types (``INT32`` v
 bytewise-encoded in ``param_value``, as PX4 sends them with ``PARAM_ENCODE_BYTEWISE``).
 Parameters the simulation models take their start value from the stub's config (SIH_*, the
 controller gains, the autopilot timings); a write sticks (a later read and the PARAM_VALUE echo
-carry the new value) and, for the live ones, changes the behaviour at once (``LIVE``).
+carry the new value) and, for the live ones, changes the behaviour at once (``LIVE``: autopilot
+timings; ``gains.GAINS``: the controller gains and limits, range-checked against PX4's
+metadata; the navigator and failsafe ones are read from the table where they are used).
 """
 
 from __future__ import annotations
 
 import math
 import struct
+
+from sitl_stub.gains import GAINS, ControllerGains
 
 __all__ = ["PX4_PARAMS", "LIVE", "INT32", "REAL32", "ParamStore"]
 
@@ -116,6 +120,8 @@ class ParamStore:
             # the frame's hover thrust is known, not estimated (PX4: 0 = use MPC_THR_HOVER)
             "MPC_USE_HTE": 0,
         })
+        self.gains = ControllerGains(sim)
+        self.values.update({n: self.gains.current(n) for n in GAINS})
         self.autopilot.use_params(self.values)
 
     @property
@@ -155,6 +161,8 @@ class ParamStore:
             if not lo <= value <= hi or (name == "COM_OF_LOSS_T" and value <= 0.0):
                 return False
             setattr(self.autopilot, attr, value)
+        elif self.gains.handles(name) and not self.gains.apply(name, value):
+            return False
         self.values[name] = value
         return True
 

@@ -162,12 +162,21 @@ async def test_mavproxy_style_sequence_arm_mode_takeoff_wp_list_rtl_ping_ftp():
         await client.recv_match("PARAM_VALUE", lambda m: m.param_id == "RTL_RETURN_ALT")
         assert (await client.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result == 0
         assert (await client.command(M.MAV_CMD_DO_SET_MODE, 1, 4, 3)).result == 0
-        # takeoff below home (param7 AMSL): raised to MIS_TAKEOFF_ALT with a warning, like PX4
+        # "takeoff 5": MAVProxy puts 5 in param7, which PX4 reads as AMSL, far below home:
+        # PX4 >= 1.15 accepts, says "Already higher than takeoff altitude" and holds on the ground
         ack = await client.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan,
-                                   math.nan, HOME[2] - 3.0)
+                                   math.nan, 5.0)
         assert ack.result == 0
-        txt = await client.recv_match("STATUSTEXT", lambda m: "minimum takeoff" in m.text)
-        assert txt.severity == 4
+        txt = await client.recv_match("STATUSTEXT", lambda m: "Already higher" in m.text)
+        assert txt.severity == M.MAV_SEVERITY_CRITICAL
+        assert await stub.wait_until(lambda s: s.mode == "AUTO.LOITER", 5)
+        assert stub.landed and stub.armed
+        # takeoff without an altitude (NaN): MIS_TAKEOFF_ALT above home
+        ack = await client.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan,
+                                   math.nan, math.nan)
+        assert ack.result == 0
+        txt = await client.recv_match("STATUSTEXT", lambda m: "default takeoff" in m.text)
+        assert txt.severity == M.MAV_SEVERITY_INFO and "2.5 m" in txt.text
         assert await stub.wait_until(lambda s: s.mode == "AUTO.LOITER" and not s.landed, 20)
         assert -stub.ground_truth()["position_ned"][2] == pytest.approx(2.5, abs=0.3)
         # "wp list" on an empty vehicle
