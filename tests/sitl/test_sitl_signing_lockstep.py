@@ -14,6 +14,7 @@ from mavwire.codec import MavlinkCodec
 from mavwire.errors import SigningKeyError
 from mavwire.keys import load_key_file
 from mavwire.signing import SigningConfig, signing_timestamp_now
+from sitl_stub.config import SimConfig
 from sitl_stub.server import StubServer
 from sitl_helpers import RawClient
 
@@ -77,8 +78,11 @@ async def test_signing_drops_unsigned_wrong_and_replayed_setpoints_and_commands(
 
 async def test_lockstep_waits_for_one_setpoint_per_pose_and_releases_on_silence():
     client = RawClient()
-    stub = await StubServer(bind_port=0, remote=client.addr, speed=float("inf"),
-                            lockstep=True).start()
+    # The client shares the stub's process: a full GC pass of the test process on a loaded
+    # machine can stall both for more than the default 0.1 s wait; the rule tested does not
+    # depend on the bound.
+    stub = await StubServer(SimConfig(lockstep_timeout_s=0.5), bind_port=0, remote=client.addr,
+                            speed=float("inf"), lockstep=True).start()
     client.target = ("127.0.0.1", stub.port)
     try:
         client.send(_att())
