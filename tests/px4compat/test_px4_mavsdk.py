@@ -215,3 +215,28 @@ async def test_mavsdk_failure_injection_gps_off_needs_sys_failure_en():
         await _eventually(s.tel.gps_info, lambda g: g.fix_type == FixType.FIX_3D)
         with pytest.raises(FailureError):                      # not modelled: unsupported
             await failure.inject(FailureUnit.SENSOR_BARO, FailureType.OFF, 0)
+
+
+async def test_mavsdk_offboard_attitude_flown_then_land_and_auto_disarm():
+    """``set_attitude`` (roll 8 deg at hover thrust) tilts the vehicle and carries it east;
+    ``action.land`` then lands it and PX4's COM_DISARM_LAND disarms it."""
+    async with _Session(speed=5.0) as s:
+        await s.take_off()
+        hover = s.stub.sim.hover
+        await s.offboard.set_attitude(Attitude(0.0, 0.0, 0.0, hover))
+        await s.offboard.start()
+        await _eventually(s.tel.flight_mode, lambda m: m == FlightMode.OFFBOARD)
+        east0 = _ned(s)[1]
+        await s.offboard.set_attitude(Attitude(8.0, 0.0, 0.0, hover / math.cos(math.radians(8))))
+        await asyncio.sleep(2.0 / s.stub.speed * 5)
+        q = s.stub.ground_truth()["q"]
+        w, x, y, z = q
+        roll = math.degrees(math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)))
+        assert roll == pytest.approx(8.0, abs=1.0)
+        assert _ned(s)[1] - east0 > 1.0                   # positive roll: accelerates east
+        await s.offboard.set_attitude(Attitude(0.0, 0.0, 0.0, hover))
+        await s.offboard.stop()
+        await s.action.land()
+        await _eventually(s.tel.flight_mode, lambda m: m == FlightMode.LAND)
+        await _eventually(s.tel.in_air, lambda a: a is False, 60)
+        await _eventually(s.tel.armed, lambda a: a is False, 30)
