@@ -59,8 +59,12 @@ async def test_param_list_is_complete_typed_and_writes_stick():
         for name in ("RTL_RETURN_ALT", "MPC_XY_VEL_MAX", "MPC_Z_VEL_MAX_UP", "MPC_ACC_HOR",
                      "MPC_TILTMAX_AIR", "COM_OF_LOSS_T", "NAV_ACC_RAD", "MC_ROLL_P"):
             assert values[name].param_type == M.MAV_PARAM_TYPE_REAL32, name
-        for name in ("SYS_AUTOSTART", "COM_OBL_RC_ACT", "NAV_RCL_ACT", "MAV_SYS_ID"):
+        for name in ("SYS_AUTOSTART", "COM_OBL_RC_ACT", "NAV_RCL_ACT", "MAV_SYS_ID",
+                     "COM_DL_LOSS_T", "GF_ACTION"):
             assert values[name].param_type == M.MAV_PARAM_TYPE_INT32, name
+        # PX4's metadata: COM_DL_LOSS_T int32 10 s, GF_ACTION 2 (Hold), LNDMC_Z_VEL_MAX 0.25
+        assert (_as_int(values["COM_DL_LOSS_T"]), _as_int(values["GF_ACTION"])) == (10, 2)
+        assert values["LNDMC_Z_VEL_MAX"].param_value == pytest.approx(0.25)
         assert values["RTL_RETURN_ALT"].param_value == pytest.approx(60.0)
         assert values["NAV_ACC_RAD"].param_value == pytest.approx(10.0)
         assert _as_int(values["SYS_AUTOSTART"]) == 10040
