@@ -2,7 +2,8 @@
 
 Rows are computed from what the code dispatches on: the incoming-message table
 (``router.HANDLERS``), the command table (``commands.COMMANDS``), the stream table (``telemetry.STREAMS`` and the default rates), the
-modes it flies (``Mode.CUSTOM``) and the parameter table (``params.PX4_PARAMS``).
+modes it flies (``Mode.CUSTOM``), the parameter table (``params.PX4_PARAMS``) and the
+controller parameters that feed the inner loop live (``gains.GAINS``, ``gains.RATE_K``).
 """
 
 from __future__ import annotations
@@ -12,9 +13,10 @@ from pymavlink.dialects.v20 import common as mavlink2
 from sitl_stub.autopilot import Mode
 from sitl_stub.commands import COMMANDS
 from sitl_stub.config import SimConfig
+from sitl_stub.gains import GAINS, RATE_K
 from sitl_stub.params import INT32, LIVE, PX4_PARAMS
 from sitl_stub.router import HANDLERS
-from sitl_stub.telemetry import STREAMS
+from sitl_stub.telemetry import LOCKSTEP_STREAMS, STREAMS
 
 __all__ = ["compat_rows", "format_compat_report"]
 
@@ -39,13 +41,21 @@ def compat_rows(cfg: SimConfig | None = None) -> list:
         rows.append(("commands", _cmd_name(cmd), handler.__name__.lstrip("_")))
     for name, mid in STREAMS.items():
         rate = getattr(cfg.telemetry, name)
-        rows.append(("streams", _msg_name(mid), f"{rate:g} Hz" if rate > 0 else "on request"))
+        detail = f"{rate:g} Hz" if rate > 0 else "on request"
+        if name in LOCKSTEP_STREAMS:
+            detail += ("; lockstep pose by default" if name == LOCKSTEP_STREAMS[0]
+                       else "; lockstep pose once requested (SET_MESSAGE_INTERVAL)")
+        rows.append(("streams", _msg_name(mid), detail))
     for name, (main, sub) in Mode.CUSTOM.items():
         rows.append(("modes", name, f"custom main {main} sub {sub}"))
     n_int = sum(1 for t, _ in PX4_PARAMS.values() if t == INT32)
     rows.append(("params", f"{len(PX4_PARAMS)} PX4 parameters",
                  f"{n_int} INT32, {len(PX4_PARAMS) - n_int} REAL32; writes stick; "
                  f"live: {', '.join(LIVE)} + navigator/failsafe ones"))
+    live = list(GAINS) + list(RATE_K)
+    rows.append(("params", f"{len(live)} controller parameters",
+                 "feed the running inner loop; out of PX4's metadata range refused, the "
+                 "PARAM_VALUE echo keeps the old value: " + ", ".join(live)))
     return rows
 
 
