@@ -36,6 +36,7 @@ control:
   vel_i: [0.4, 2.0]
   vel_d: [0.2, 0.0]
   vel_xy_max: 12.0                     # MPC_XY_VEL_MAX
+  acc_hor: 3.0                         # MPC_ACC_HOR: horizontal acceleration of the auto modes
   vel_up_max: 3.0                      # MPC_Z_VEL_MAX_UP
   vel_down_max: 1.5                    # MPC_Z_VEL_MAX_DN
   tilt_max_deg: 45.0                   # MPC_TILTMAX_AIR

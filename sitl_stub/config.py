@@ -74,6 +74,7 @@ class ControlParams:
     vel_i: tuple[float, float] = (0.4, 2.0)                   # MPC_XY_VEL_I_ACC, MPC_Z_VEL_I_ACC
     vel_d: tuple[float, float] = (0.2, 0.0)                   # MPC_XY_VEL_D_ACC, MPC_Z_VEL_D_ACC
     vel_xy_max: float = 12.0                                  # MPC_XY_VEL_MAX
+    acc_hor: float = field(default=3.0, metadata=_rng(0.1, 100.0))  # MPC_ACC_HOR (auto modes)
     vel_up_max: float = 3.0                                   # MPC_Z_VEL_MAX_UP
     vel_down_max: float = 1.5                                 # MPC_Z_VEL_MAX_DN
     tilt_max_deg: float = field(default=45.0, metadata=_rng(1.0, 89.0))  # MPC_TILTMAX_AIR

@@ -38,7 +38,7 @@ GAINS = {
     "MPC_XY_VEL_P_ACC": ("vel_p", 0, 1.2, 5.0), "MPC_Z_VEL_P_ACC": ("vel_p", 1, 2.0, 15.0),
     "MPC_XY_VEL_I_ACC": ("vel_i", 0, 0.0, 60.0), "MPC_Z_VEL_I_ACC": ("vel_i", 1, 0.2, 3.0),
     "MPC_XY_VEL_D_ACC": ("vel_d", 0, 0.1, 2.0), "MPC_Z_VEL_D_ACC": ("vel_d", 1, 0.0, 2.0),
-    "MPC_XY_VEL_MAX": ("vel_xy_max", None, 0.0, 20.0),
+    "MPC_XY_VEL_MAX": ("vel_xy_max", None, 0.0, 20.0), "MPC_ACC_HOR": ("acc_hor", None, 2.0, 15.0),
     "MPC_Z_VEL_MAX_UP": ("vel_up_max", None, 0.5, 8.0),
     "MPC_Z_VEL_MAX_DN": ("vel_down_max", None, 0.5, 4.0),
     "MPC_TILTMAX_AIR": ("tilt_max_deg", None, 20.0, 89.0),

@@ -280,11 +280,16 @@ class PositionController:
         self.vel_int = [0.0, 0.0, 0.0]
         self.prev_vel = None
         self.vel_dot = [0.0, 0.0, 0.0]
+        self.v_sp_xy = 0.0            # horizontal speed setpoint of the last update
 
     def update(self, pos, vel, pos_sp, vel_sp, yaw_sp: float, vel_up_max: float,
-               vel_down_max: float, acc_ff=None, vel_xy_max: float | None = None):
+               vel_down_max: float, acc_ff=None, vel_xy_max: float | None = None,
+               acc_xy_max: float | None = None):
         """Attitude setpoint and collective thrust (0..1) for NED pos/vel (m, m/s);
-        ``vel_xy_max`` overrides MPC_XY_VEL_MAX (auto modes fly at their cruise speed)."""
+        ``vel_xy_max`` overrides MPC_XY_VEL_MAX (auto modes fly at their cruise speed);
+        ``acc_xy_max`` (MPC_ACC_HOR, auto modes): the horizontal speed setpoint grows by at
+        most that much per second, as PX4's auto trajectory accelerates (braking is left to
+        the position loop; no jerk limit)."""
         p = self.p
         kpos = (p.pos_p[0], p.pos_p[0], p.pos_p[1])
         kv = (p.vel_p[0], p.vel_p[0], p.vel_p[1])
@@ -301,6 +306,14 @@ class PositionController:
         if vxy > xy_max:
             v_sp[0] *= xy_max / vxy
             v_sp[1] *= xy_max / vxy
+            vxy = xy_max
+        if acc_xy_max is not None:
+            cap = self.v_sp_xy + acc_xy_max * self.dt
+            if vxy > cap:
+                v_sp[0] *= cap / vxy
+                v_sp[1] *= cap / vxy
+                vxy = cap
+        self.v_sp_xy = vxy
         v_sp[2] = min(vel_down_max, max(-vel_up_max, v_sp[2]))
         prev = self.prev_vel if self.prev_vel is not None else vel
         acc = [0.0, 0.0, 0.0]

@@ -182,16 +182,16 @@ class Simulation:
                                    c.vel_up_max, c.vel_down_max)
         else:  # hold-like modes in the air
             self._position_control(state, hp, None, None, ap.hold_yaw, c.vel_up_max,
-                                   c.vel_down_max, ap.cruise_speed())
+                                   c.vel_down_max, ap.cruise_speed(), c.acc_hor)
 
     def _position_control(self, state, pos_sp, vel_sp, acc_ff, yaw, up_max, down_max,
-                          xy_max=None) -> None:
+                          xy_max=None, acc_xy=None) -> None:
         self.position_target = (pos_sp, vel_sp, acc_ff, yaw)
         if not self._pos_active:
             self.pos.reset()
             self._pos_active = True
         self.q_sp, self.thrust_sp = self.pos.update(state[0], state[1], pos_sp, vel_sp, yaw,
-                                                    up_max, down_max, acc_ff, xy_max)
+                                                    up_max, down_max, acc_ff, xy_max, acc_xy)
 
     def _motors_off(self) -> None:
         self.motors_on = False

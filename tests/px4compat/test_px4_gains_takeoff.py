@@ -122,6 +122,43 @@ async def test_mpc_xy_vel_max_written_limits_a_reposition_and_ranges_are_px4s():
         client.close()
 
 
+async def _reposition_north(stub, client, north_m: float):
+    lat = 47.397742 + math.degrees(north_m / 6371000.0)
+    client.send(M.MAVLink_command_int_message(
+        1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 0, 0, math.nan,
+        int(round(lat * 1e7)), int(round(8.545594 * 1e7)), HOME_ALT + 2.5))
+    ack = await client.recv_match("COMMAND_ACK", lambda m: m.command == M.MAV_CMD_DO_REPOSITION)
+    assert ack.result == M.MAV_RESULT_ACCEPTED
+
+
+async def _time_to_speed(stub, speed: float) -> float:
+    t0 = stub.time_s
+    assert await stub.wait_until(lambda s: math.hypot(*s.ground_truth()["velocity_ned"][:2])
+                                 >= speed, 20, poll_s=0.002)
+    return stub.time_s - t0
+
+
+async def test_mpc_acc_hor_written_sets_how_fast_a_reposition_accelerates():
+    stub, client = await _pair(speed=10.0)
+    try:
+        await _airborne(stub, client)
+        assert await _set(client, "MPC_ACC_HOR", 2.0) == pytest.approx(2.0)
+        assert await _set(client, "MPC_ACC_HOR", 1.0) == pytest.approx(2.0)     # PX4 min 2
+        await _reposition_north(stub, client, 60.0)
+        slow = await _time_to_speed(stub, 4.0)
+        await _reposition_north(stub, client, stub.ground_truth()["position_ned"][0])
+        assert await stub.wait_until(
+            lambda s: math.hypot(*s.ground_truth()["velocity_ned"][:2]) < 0.2, 30)
+        assert await _set(client, "MPC_ACC_HOR", 8.0) == pytest.approx(8.0)
+        await _reposition_north(stub, client, stub.ground_truth()["position_ned"][0] + 60.0)
+        fast = await _time_to_speed(stub, 4.0)
+        print(f"\nreposition 0 -> 4 m/s: MPC_ACC_HOR 2 -> {slow:.2f} s, 8 -> {fast:.2f} s")
+        assert slow >= 1.9 and slow > 1.6 * fast
+    finally:
+        await stub.stop()
+        client.close()
+
+
 async def _takeoff(client, alt_amsl: float):
     ack = await client.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
                                alt_amsl)
