@@ -74,6 +74,7 @@ class ControlParams:
     vel_i: tuple[float, float] = (0.4, 2.0)                   # MPC_XY_VEL_I_ACC, MPC_Z_VEL_I_ACC
     vel_d: tuple[float, float] = (0.2, 0.0)                   # MPC_XY_VEL_D_ACC, MPC_Z_VEL_D_ACC
     vel_xy_max: float = 12.0                                  # MPC_XY_VEL_MAX
+    acc_hor: float = field(default=3.0, metadata=_rng(0.1, 100.0))  # MPC_ACC_HOR (auto modes)
     vel_up_max: float = 3.0                                   # MPC_Z_VEL_MAX_UP
     vel_down_max: float = 1.5                                 # MPC_Z_VEL_MAX_DN
     tilt_max_deg: float = field(default=45.0, metadata=_rng(1.0, 89.0))  # MPC_TILTMAX_AIR
@@ -106,7 +107,8 @@ class TelemetryRates:
     attitude: float = field(default=20.0, metadata=_rng(0.0, 1000.0))
     attitude_quaternion: float = field(default=50.0, metadata=_rng(0.0, 1000.0))
     local_position_ned: float = field(default=50.0, metadata=_rng(0.0, 1000.0))
-    odometry: float = field(default=0.0, metadata=_rng(0.0, 1000.0))
+    odometry: float = field(default=30.0, metadata=_rng(0.0, 1000.0))        # PX4 onboard: 30
+    highres_imu: float = field(default=50.0, metadata=_rng(0.0, 1000.0))     # PX4 onboard: 50
     global_position_int: float = field(default=10.0, metadata=_rng(0.0, 1000.0))
     home_position: float = field(default=0.5, metadata=_rng(0.0, 1000.0))
     sys_status: float = field(default=2.0, metadata=_rng(0.0, 1000.0))
@@ -120,7 +122,6 @@ class TelemetryRates:
     vfr_hud: float = field(default=4.0, metadata=_rng(0.0, 1000.0))
     altitude: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
     system_time: float = field(default=1.0, metadata=_rng(0.0, 1000.0))
-    highres_imu: float = field(default=0.0, metadata=_rng(0.0, 1000.0))  # PX4: 50; on request
     estimator_status: float = field(default=0.5, metadata=_rng(0.0, 1000.0))
     counters: float = field(default=0.2, metadata=_rng(0.0, 1000.0))  # NAMED_VALUE_INT drop counters
 

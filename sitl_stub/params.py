@@ -5,13 +5,17 @@ QGroundControl's start-up read, with PX4 v1.15's defaults and types (``INT32`` v
 bytewise-encoded in ``param_value``, as PX4 sends them with ``PARAM_ENCODE_BYTEWISE``).
 Parameters the simulation models take their start value from the stub's config (SIH_*, the
 controller gains, the autopilot timings); a write sticks (a later read and the PARAM_VALUE echo
-carry the new value) and, for the live ones, changes the behaviour at once (``LIVE``).
+carry the new value) and, for the live ones, changes the behaviour at once (``LIVE``: autopilot
+timings; ``gains.GAINS``: the controller gains and limits, range-checked against PX4's
+metadata; the navigator and failsafe ones are read from the table where they are used).
 """
 
 from __future__ import annotations
 
 import math
 import struct
+
+from sitl_stub.gains import GAINS, ControllerGains
 
 __all__ = ["PX4_PARAMS", "LIVE", "INT32", "REAL32", "ParamStore"]
 
@@ -27,7 +31,7 @@ PX4_PARAMS = {
     "SDLOG_MODE": (INT32, 0), "CBRK_USB_CHK": (INT32, 197848), "SYS_FAILURE_EN": (INT32, 0),
     # commander
     "COM_OF_LOSS_T": (REAL32, 1.0), "COM_OBL_RC_ACT": (INT32, 0), "COM_RC_LOSS_T": (REAL32, 0.5),
-    "COM_RC_IN_MODE": (INT32, 3), "COM_RCL_EXCEPT": (INT32, 0), "COM_DL_LOSS_T": (REAL32, 10.0),
+    "COM_RC_IN_MODE": (INT32, 3), "COM_RCL_EXCEPT": (INT32, 0), "COM_DL_LOSS_T": (INT32, 10),
     "COM_DISARM_LAND": (REAL32, 2.0), "COM_DISARM_PRFLT": (REAL32, 10.0),
     "COM_FAIL_ACT_T": (REAL32, 5.0), "COM_ARM_WO_GPS": (INT32, 1), "COM_LOW_BAT_ACT": (INT32, 0),
     "COM_FLTMODE1": (INT32, -1), "COM_FLTMODE2": (INT32, -1), "COM_FLTMODE3": (INT32, -1),
@@ -38,7 +42,7 @@ PX4_PARAMS = {
     "MIS_TAKEOFF_ALT": (REAL32, 2.5), "MIS_YAW_TMT": (REAL32, -1.0),
     "RTL_RETURN_ALT": (REAL32, 60.0), "RTL_DESCEND_ALT": (REAL32, 30.0),
     "RTL_LAND_DELAY": (REAL32, 0.0), "RTL_MIN_DIST": (REAL32, 10.0), "RTL_TYPE": (INT32, 0),
-    "GF_ACTION": (INT32, 1), "GF_MAX_HOR_DIST": (REAL32, 0.0), "GF_MAX_VER_DIST": (REAL32, 0.0),
+    "GF_ACTION": (INT32, 2), "GF_MAX_HOR_DIST": (REAL32, 0.0), "GF_MAX_VER_DIST": (REAL32, 0.0),
     # position control
     "MPC_XY_VEL_MAX": (REAL32, 12.0), "MPC_XY_CRUISE": (REAL32, 5.0),
     "MPC_Z_VEL_MAX_UP": (REAL32, 3.0), "MPC_Z_VEL_MAX_DN": (REAL32, 1.5),
@@ -66,7 +70,7 @@ PX4_PARAMS = {
     "MC_ROLLRATE_MAX": (REAL32, 220.0), "MC_PITCHRATE_MAX": (REAL32, 220.0),
     "MC_YAWRATE_MAX": (REAL32, 200.0), "MC_AIRMODE": (INT32, 0),
     # land detector, battery
-    "LNDMC_Z_VEL_MAX": (REAL32, 0.5), "LNDMC_XY_VEL_MAX": (REAL32, 1.5),
+    "LNDMC_Z_VEL_MAX": (REAL32, 0.25), "LNDMC_XY_VEL_MAX": (REAL32, 1.5),
     "LNDMC_ALT_MAX": (REAL32, -1.0), "BAT1_N_CELLS": (INT32, 4),
     "BAT1_V_CHARGED": (REAL32, 4.05), "BAT1_V_EMPTY": (REAL32, 3.6),
     "BAT1_CAPACITY": (REAL32, -1.0), "BAT_LOW_THR": (REAL32, 0.15),
@@ -117,6 +121,8 @@ class ParamStore:
             # the frame's hover thrust is known, not estimated (PX4: 0 = use MPC_THR_HOVER)
             "MPC_USE_HTE": 0,
         })
+        self.gains = ControllerGains(sim)
+        self.values.update({n: self.gains.current(n) for n in GAINS})
         self.autopilot.use_params(self.values)
 
     @property
@@ -156,6 +162,8 @@ class ParamStore:
             if not lo <= value <= hi or (name == "COM_OF_LOSS_T" and value <= 0.0):
                 return False
             setattr(self.autopilot, attr, value)
+        elif self.gains.handles(name) and not self.gains.apply(name, value):
+            return False
         self.values[name] = value
         return True
 
