@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import numbers
 
-from companion.sensor.altitude import best_altitude, effective_width
+from companion.sensor.altitude import altitude_for_budget, best_altitude, effective_width, predicted_detection
 from companion.sensor.camera import Camera, CameraView
 from companion.sensor.detection import Detection
 from companion.sensor.disc import Disc
@@ -23,7 +23,7 @@ from companion.sensor.range_sensor import RangeSensor
 __all__ = [
     "Footprint", "Disc", "as_footprint", "Camera", "CameraView", "Detection", "RangeSensor",
     "PoseSensor", "footprint_at", "max_useful_speed", "rpy_from_quaternion", "best_altitude",
-    "effective_width", "equal_area_disc",
+    "effective_width", "equal_area_disc", "altitude_for_budget", "predicted_detection",
 ]
 
 

@@ -16,7 +16,9 @@ import numpy as np
 
 from companion.sensor.pose import PoseSensor
 
-__all__ = ["effective_width", "best_altitude"]
+__all__ = ["effective_width", "best_altitude", "altitude_for_budget", "predicted_detection"]
+
+PLAN_EFFICIENCY = 0.7  # share of the swept area a planner lays on the densest ground (bench fit)
 
 
 def effective_width(footprint, samples: int = 241) -> float:
@@ -62,3 +64,51 @@ def best_altitude(sensor, limits, speed: float = 0.0, candidates: int = 81) -> f
             fd = W(d)
     best = 0.5 * (a + b)
     return float(best) if W(best) >= ws[k] else float(hs[k])
+
+
+def _densest_share(cell_mass) -> np.ndarray:
+    """Cumulative mass share of the cells, heaviest first, with a leading 0."""
+    m = np.sort(np.asarray(cell_mass, dtype=float).reshape(-1))[::-1]
+    total = float(m.sum())
+    if not (math.isfinite(total) and total > 0):
+        raise ValueError("the map has no mass to detect")
+    return np.concatenate([[0.0], np.cumsum(m) / total])
+
+
+def _predicted(sensor, share, cell_area, length_m, altitude_m, speed, efficiency) -> float:
+    view = sensor.at(altitude_m, (0.0, 0.0, 0.0), speed) if isinstance(sensor, PoseSensor) else sensor
+    swath = float(view.swath)
+    if swath <= 0:
+        return 0.0
+    cells = (efficiency * swath * max(float(length_m), 0.0) + float(view.area)) / float(cell_area)
+    n = share.size - 1
+    k = int(min(math.floor(cells), n))
+    covered = share[k] + ((share[k + 1] - share[k]) * (cells - k) if k < n else 0.0)
+    return effective_width(view) / swath * min(1.0, float(covered))
+
+
+def predicted_detection(sensor, cell_mass, cell_area: float, length_m: float, altitude_m: float,
+                        speed: float = 0.0, efficiency: float = PLAN_EFFICIENCY) -> float:
+    """Predicted expected detected mass fraction of a ``length_m`` path flown at ``altitude_m``:
+    the mean detection across the swath ``W(h) / swath(h)`` times the mass share of the
+    densest ground of area ``efficiency * swath(h) * length + area(h)`` (the score's upper
+    bound with the planner's share; ``cell_mass`` the map's mass per raster cell of
+    ``cell_area`` m^2)."""
+    return _predicted(sensor, _densest_share(cell_mass), cell_area, length_m, altitude_m, speed, efficiency)
+
+
+def altitude_for_budget(sensor, cell_mass, cell_area: float, length_m: float, limits, speed: float = 0.0,
+                        candidates: int = 46) -> float:
+    """Issue 15, altitude as a decision for a map and a path budget: the altitude in
+    ``limits`` maximizing ``predicted_detection`` (higher sees wider but worse; a short path
+    on a peaked map fills the densest ground either way, a long one saturates it and wants the
+    best look). A pose-independent sensor: the lowest altitude."""
+    lo, hi = (float(v) for v in limits)
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+        raise ValueError(f"altitude limits must be 0 < low <= high, got {limits!r}")
+    if not isinstance(sensor, PoseSensor) or lo == hi:
+        return lo
+    share = _densest_share(cell_mass)
+    hs = np.linspace(lo, hi, candidates)
+    scores = [_predicted(sensor, share, cell_area, length_m, h, speed, PLAN_EFFICIENCY) for h in hs]
+    return float(hs[int(np.argmax(scores))])

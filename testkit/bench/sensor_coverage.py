@@ -3,9 +3,11 @@ sensor-blind one, both scored with the true sensor model (expected detected mass
 
 On the maps of ``testkit.bench.coverage`` (the 6-near-Gaussian map and the seeded protocol
 maps), from each start: ``aware`` is the coverage-mode ``WaypointGenerator`` given the model
-flown at the altitude ``best_altitude`` chooses within ``ALTITUDE_LIMITS`` (residual map of
-detection probabilities, ring spacing from its footprint width at that altitude); ``aware_h0``
-the same at the model's configured altitude (no altitude decision); ``blind`` is today's
+flown at the altitude ``altitude_for_budget`` chooses within ``ALTITUDE_LIMITS`` for the map
+and that budget (residual map of detection probabilities, ring spacing from its footprint
+width at that altitude); ``aware_wmax`` the same at the altitude of most detection per metre
+(``best_altitude``, map- and budget-blind); ``aware_h0`` the same at the model's configured
+altitude (no altitude decision); ``blind`` is today's
 planner with the disc of the same area as the footprint at the configured altitude; ``lawnmower`` has lanes
 one footprint width apart; ``greedy`` and ``ergodic`` are the baselines. Every path is scored
 with the model at the altitude it is flown (level, yaw along the path, at ``--speed``) on one
@@ -30,12 +32,13 @@ import numpy as np
 from companion.config import PlannerConfig
 from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower_length
 from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
-from companion.sensor import Camera, Detection, Disc, PoseSensor, RangeSensor, best_altitude, equal_area_disc
+from companion.sensor import (Camera, Detection, Disc, PoseSensor, RangeSensor, altitude_for_budget, best_altitude,
+                              equal_area_disc)
 
 __all__ = ["SENSORS", "sensor_model", "run_sensor", "main_sensor"]
 
 SENSORS = ("disc", "down", "forward", "range")
-METHODS = ("aware", "aware_h0", "blind", "lawnmower", "greedy", "ergodic")
+METHODS = ("aware", "aware_wmax", "aware_h0", "blind", "lawnmower", "greedy", "ergodic")
 ALTITUDE_LIMITS = (0.5, 5.0)  # m: the survey altitudes the aware plan may choose from
 FRACTIONS = (0.10, 0.25, 0.50, 1.00)
 
@@ -75,14 +78,41 @@ def _planner(umap, start, footprint, budget: float, cap: int):
 
 
 def flown_sensor(method: str, sensor):
-    """The model at the altitude ``method`` flies it: the best one for ``aware``."""
-    if method == "aware" and isinstance(sensor, PoseSensor):
+    """The model at the altitude ``method`` flies it: the best per metre for ``aware_wmax``
+    (``aware`` chooses per map and budget: ``budget_altitudes``)."""
+    if method == "aware_wmax" and isinstance(sensor, PoseSensor):
         return sensor.at_altitude(best_altitude(sensor, ALTITUDE_LIMITS))
     return sensor
 
 
+def budget_altitudes(umap, sensor, lengths, speed: float) -> list[float]:
+    """``aware``'s altitude for each budget (``altitude_for_budget`` on the map's masses)."""
+    if not isinstance(sensor, PoseSensor):
+        return [sensor_altitude(sensor)] * len(lengths)
+    raster = CoverageRaster(umap, sensor, sensor.swath / 10.0)
+    return [altitude_for_budget(sensor, raster.mass, raster.cell_area, L, ALTITUDE_LIMITS, speed) for L in lengths]
+
+
+def sensor_altitude(sensor) -> float:
+    return float(sensor.altitude_m) if isinstance(sensor, PoseSensor) else 0.0
+
+
+def _aware_scores(umap, start, sensor, lengths, full, cap, speed, cell) -> tuple[list[float], list[float]]:
+    """``aware``: at each budget the plan flown at that budget's altitude, scored there."""
+    hs = budget_altitudes(umap, sensor, lengths, speed)
+    plans: dict[float, np.ndarray] = {}
+    scores = []
+    for h, L in zip(hs, lengths):
+        flown = sensor.at_altitude(h) if isinstance(sensor, PoseSensor) else sensor
+        if h not in plans:
+            plans[h] = fly("aware_h0", umap, start, flown, full, cap)
+        raster = CoverageRaster(umap, flown, min(cell, flown.swath / 10.0), speed=speed)
+        scores.append(float(raster.score_curve(plans[h], np.array([L]))[0]))
+    return scores, hs
+
+
 def fly(method: str, umap, start, sensor, budget: float, cap: int) -> np.ndarray:
-    if method in ("aware", "aware_h0"):
+    if method in ("aware_wmax", "aware_h0"):
         return _planner(umap, start, flown_sensor(method, sensor), budget, cap)
     if method == "blind":
         return _planner(umap, start, equal_area_disc(sensor), budget, cap)
@@ -105,24 +135,27 @@ def run_sensor(cases, sensor, speed: float, cap: int, log=None) -> list[dict]:
             t0 = time.perf_counter()
             full = lawnmower_length(umap.bounds, start, sensor)
             lengths = np.array(FRACTIONS) * full
-            cell = min(sensor.swath, flown_sensor("aware", sensor).swath) / 10.0
+            cell = min(sensor.swath, flown_sensor("aware_wmax", sensor).swath) / 10.0
             rec = {"map": name, "start": [float(start[0]), float(start[1])], "full_length_m": full, "scores": {}}
-            for method in METHODS:
+            rec["scores"]["aware"], rec["aware_altitudes_m"] = _aware_scores(umap, start, sensor, lengths, full, cap, speed, cell)
+            for method in METHODS[1:]:
                 path = fly(method, umap, start, sensor, full, cap)
                 raster = CoverageRaster(umap, flown_sensor(method, sensor), cell, speed=speed)
                 rec["scores"][method] = raster.score_curve(path, lengths).tolist()
                 rec.setdefault("length_m", {})[method] = polyline_length(path)
             out.append(rec)
-            log(f"[{len(out)}/{n_runs}] {name} ({start[0]:+.1f}, {start[1]:+.1f}) {time.perf_counter() - t0:.1f}s @25%: "
+            log(f"[{len(out)}/{n_runs}] {name} ({start[0]:+.1f}, {start[1]:+.1f}) {time.perf_counter() - t0:.1f}s "
+                f"aware at {', '.join(f'{h:.1f}' for h in rec['aware_altitudes_m'])} m; @25%: "
                 + " ".join(f"{m}={rec['scores'][m][1]:.3f}" for m in METHODS))
     return out
 
 
 def summarize(records, sensor_name: str, sensor, out=print) -> dict:
     """The table (mean score per method and budget) and the issue's goals."""
-    chosen = flown_sensor("aware", sensor)
-    out(f"\nsensor {sensor_name}: {sensor!r}; aware flies {chosen!r}; {len(records)} runs; "
-        "expected detected mass / total mass (mean)")
+    chosen = flown_sensor("aware_wmax", sensor)
+    hs = np.mean([r["aware_altitudes_m"] for r in records], axis=0)
+    out(f"\nsensor {sensor_name}: {sensor!r}; aware_wmax flies {chosen!r}; aware's altitudes (mean per budget) "
+        f"{', '.join(f'{h:.2f}' for h in hs)} m; {len(records)} runs; expected detected mass / total mass (mean)")
     head = f"{'method':<11}" + "".join(f"{f'{int(100 * f)} %':>10}" for f in FRACTIONS)
     out(head)
     out("-" * len(head))
@@ -135,9 +168,10 @@ def summarize(records, sensor_name: str, sensor, out=print) -> dict:
     goals["aware_vs_blind_gain@25%"] = float(gain)
     verdict = ("met" if gain >= 0.15 else "MISSED") if camera else "(goal for cameras only)"
     out(f"aware vs blind at 25 %: {100 * gain:+.1f} % (goal >= +15 %): {verdict}")
-    g0 = means["aware_h0"][1] / means["blind"][1] - 1.0 if means["blind"][1] > 0 else float("inf")
-    goals["aware_h0_vs_blind_gain@25%"] = float(g0)
-    out(f"aware_h0 (no altitude choice) vs blind at 25 %: {100 * g0:+.1f} %")
+    for m in ("aware_wmax", "aware_h0"):
+        g0 = means[m][1] / means["blind"][1] - 1.0 if means["blind"][1] > 0 else float("inf")
+        goals[f"{m}_vs_blind_gain@25%"] = float(g0)
+        out(f"{m} vs blind at 25 %: {100 * g0:+.1f} %")
     for k, f in enumerate(FRACTIONS[:3]):
         for m in ("lawnmower", "greedy", "ergodic"):
             ok = bool(means["aware"][k] >= means[m][k])

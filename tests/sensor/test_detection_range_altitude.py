@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from companion.config import ConfigError, load_config
-from companion.sensor import Camera, Detection, Disc, RangeSensor, best_altitude, effective_width, max_useful_speed
+from companion.sensor import (Camera, Detection, Disc, RangeSensor, altitude_for_budget, best_altitude, effective_width,
+                              max_useful_speed, predicted_detection)
 from companion.sensor.build import build_sensor, survey_altitude
 from companion.sensor.settings import SensorConfig
 
@@ -59,6 +60,26 @@ def test_best_altitude_trades_width_against_detection():
     assert best_altitude(Disc(1.0), (2.0, 5.0)) == 2.0
     with pytest.raises(ValueError):
         best_altitude(cam, (5.0, 2.0))
+
+
+def test_altitude_for_budget_sees_wide_on_spread_mass_and_well_on_a_point():
+    """All the mass in one cell: any swath covers it, so the best look wins (the lowest
+    altitude, p falls with range); mass spread wider than any swath: the prediction is
+    proportional to W(h), so the per-metre best (``best_altitude``) wins."""
+    cam = Camera(60, 45, 0.0, detection=Detection(half_range_m=4.0), altitude_m=1.0)
+    point = np.zeros(10_000)
+    point[17] = 3.0
+    assert altitude_for_budget(cam, point, 0.01, 50.0, (0.5, 20.0)) == 0.5
+    assert predicted_detection(cam, point, 0.01, 50.0, 0.5) == pytest.approx(effective_width(cam.at(0.5)) / cam.at(0.5).swath)
+    spread = np.ones(10_000_000)  # 10 km^2 of 1 m^2 cells, a 10 km path (unsaturated)
+    h = altitude_for_budget(cam, spread, 1.0, 1e4, (0.5, 20.0), candidates=196)
+    assert h == pytest.approx(best_altitude(cam, (0.5, 20.0)), abs=0.11)
+    w = effective_width(cam.at(h))
+    a = 0.7 * cam.at(h).swath * 1e4 + cam.at(h).area  # the planner's share of the swept area
+    assert predicted_detection(cam, spread, 1.0, 1e4, h) == pytest.approx(w / cam.at(h).swath * a / 1e7)
+    assert altitude_for_budget(Disc(1.0), point, 0.01, 50.0, (2.0, 5.0)) == 2.0
+    with pytest.raises(ValueError):
+        altitude_for_budget(cam, np.zeros(10), 1.0, 10.0, (1.0, 2.0))
 
 
 def test_best_altitude_of_a_range_sensor_stays_below_its_ceiling():
