@@ -69,6 +69,7 @@ class Prepared:
     quiet: bool
     take_over: bool = False
     mcap: bool = True
+    sensor: Any = None  # the sensor model (issue 15; companion.sensor.build.flight_config)
 
 
 def _parse_start(text: str) -> np.ndarray:
@@ -124,13 +125,21 @@ def prepare(args: argparse.Namespace) -> Prepared:
 
         load_key_file(args.signing_key)  # SigningKeyError names the file and the problem
         config = dataclasses.replace(config, link=dataclasses.replace(config.link, signing_key_file=args.signing_key))
+    from companion.sensor.build import flight_config
+
+    try:
+        config, sensor, notes = flight_config(config)
+    except ValueError as exc:
+        raise InputError(f"{args.config or 'config'}: {exc}") from None
+    for note in notes if not args.quiet else ():
+        print(f"sensor: {note}")
     if args.estimator and umap is None:
         raise InputError("--estimator needs a map (a scenario with fixed waypoints has none)")
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
     check_log_dir(log_dir)  # under a file, a link loop, unwritable, no room: one line, exit 2
     return Prepared(args.url, config, umap, map_path, waypoints, start, log_dir, name, args.estimator, args.quiet,
-                    args.take_over, not args.no_mcap)
+                    args.take_over, not args.no_mcap, sensor)
 
 
 def _survey(prep: Prepared, log: FlightLog):
@@ -143,7 +152,8 @@ def _survey(prep: Prepared, log: FlightLog):
 
         map_source = estimator = SimulatedEstimator(
             prep.umap, EstimatorConfig(sensor_radius_m=prep.config.planner.sensor_radius_m,
-                                       period_s=prep.config.mission.estimator_period_s))
+                                       period_s=prep.config.mission.estimator_period_s),
+            sensor=None if prep.config.sensor.model == "disc" else prep.sensor)
     elif prep.umap is not None and prep.map_path is not None:
         from companion.maps.sources import FileMapSource
 
@@ -152,7 +162,7 @@ def _survey(prep: Prepared, log: FlightLog):
     return Survey(log, prep.config.planner, umap=prep.umap, waypoints=prep.waypoints,
                   start_xy=prep.start, map_source=map_source, estimator=estimator,
                   target_score=m.target_score, buffer=m.planner_buffer,
-                  poll_period_s=m.map_poll_period_s)
+                  poll_period_s=m.map_poll_period_s, sensor=prep.sensor)
 
 
 async def _open_vehicle(prep: Prepared, observer):

@@ -19,8 +19,8 @@ thrust learned by the ``HoverThrustEstimator``. ``law = "compensated"`` (default
 command takes effect, feed-forward looked ahead by the lag (plus the drag learned by the
 ``DragEstimator``), lag terms in ``PathFollower``. ``law = "thesis"`` is eq. 3.36 exactly.
 
-Pure numerics: time enters only as ``dt`` (seconds since the previous tick, from the vehicle's
-timestamps). NaN or infinite inputs raise ValueError; outputs are always finite.
+Pure numerics: time enters only as ``dt`` (s, vehicle timestamps). NaN or infinite inputs raise
+ValueError; outputs are always finite. Yaw: constant, or a ``YawPlanner``'s (issue 15).
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from companion.follower.identification import InnerLoopAdaptation
 from companion.follower.inner_loop_model import InnerLoopModel
 from companion.follower.path_following import PathFollower
 from companion.follower.virtual_target import VirtualTarget
+from companion.follower.yaw import YawPlanner
 
 __all__ = ["Follower", "FollowerCommand"]
 
@@ -91,6 +92,7 @@ class Follower:
         config: FollowerConfig | None = None,
         mass_kg: float = 1.0,
         hover_thrust: float = 0.49,
+        yaw_planner: YawPlanner | None = None,
     ) -> None:
         cfg = FollowerConfig() if config is None else config
         if not (math.isfinite(mass_kg) and mass_kg > 0.0):
@@ -146,7 +148,7 @@ class Follower:
         self.feed = EstimatorFeed(
             self.estimator if cfg.hover_estimator else None, self.drag, cfg.estimator_window_s
         )
-        self._yaw = math.radians(cfg.yaw_deg)
+        self._yaw, self.yaw_planner, self.yaw_peak = math.radians(cfg.yaw_deg), yaw_planner, None  # issue 15
         self._max_tilt = math.radians(cfg.max_tilt_deg)
         self.reset(clear_path=True, reset_hover=True)
 
@@ -340,7 +342,7 @@ class Follower:
         hover = self.hover_thrust
         att = acceleration_to_attitude(
             u,
-            self._yaw,
+            self._yaw if self.yaw_planner is None else self.yaw_planner.update(dt, target_velocity[:2], p[:2], self.yaw_peak),
             self.mass,
             hover,
             max_tilt=self._max_tilt,

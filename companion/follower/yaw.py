@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["YawPlanner", "wrap_angle", "YAW_MODES"]
+__all__ = ["YawPlanner", "wrap_angle", "YAW_MODES", "yaw_planner"]
 
 YAW_MODES = ("path", "hold", "peak")
 
@@ -86,3 +86,15 @@ class YawPlanner:
         step = max(-self.max_rate * dt, min(self.max_rate * dt, err))
         self.yaw = wrap_angle(self.yaw + step)
         return self.yaw
+
+
+def yaw_planner(config, q_wxyz) -> YawPlanner | None:
+    """The ``YawPlanner`` of a ``CompanionConfig`` (``sensor.yaw_mode``, ``sensor.yaw_rate_deg_s``,
+    the held yaw ``follower.yaw_deg``) starting from the vehicle's attitude ``q_wxyz``; None for
+    ``fixed`` (the constant ``follower.yaw_deg``)."""
+    s = config.sensor
+    if s.yaw_mode == "fixed":
+        return None
+    w, x, y, z = (float(c) for c in q_wxyz)
+    yaw0 = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return YawPlanner(s.yaw_mode, s.yaw_rate_deg_s, config.follower.yaw_deg, yaw0 if math.isfinite(yaw0) else 0.0)

@@ -3,8 +3,9 @@
 * ``TickLog``        every tick into the ``FlightLog`` (with the wall-clock send time);
 * ``WaypointFeed``   tops the follower's path up from the survey's buffer (>= 3 segments
                      ahead); never waits: an empty buffer is counted, the target brakes;
-* ``SurveyFeed``     every ``observe_period_s`` the flown position to the survey (planner
-                     and estimator, in the survey's worker thread) and to the coverage score.
+* ``SurveyFeed``     every ``observe_period_s`` the pose flown (position, attitude from the
+                     vehicle, ground speed; issue 15) to the survey (planner and estimator, in
+                     the survey's worker thread) and to the coverage score.
 """
 
 from __future__ import annotations
@@ -73,9 +74,10 @@ class WaypointFeed:
 
 
 class SurveyFeed:
-    """Every ``period_s`` of vehicle time while surveying: ``observe(xy, t)``."""
+    """Every ``period_s`` of vehicle time while surveying: ``observe(position_ned, q_wxyz,
+    ground_speed, t)``."""
 
-    def __init__(self, observe: Callable[[tuple[float, float], float], None], period_s: float) -> None:
+    def __init__(self, observe: Callable[[tuple, tuple, float, float], None], period_s: float) -> None:
         self.observe = observe
         self.period_s = float(period_s)
         self._last_t = -math.inf
@@ -86,5 +88,6 @@ class SurveyFeed:
         t = r.pose.time_s
         if t - self._last_t >= self.period_s:
             self._last_t = t
-            p = r.pose.position_ned
-            self.observe((float(p[0]), float(p[1])), t)
+            p, v = r.pose.position_ned, r.pose.velocity_ned
+            self.observe(tuple(float(c) for c in p), tuple(float(c) for c in r.pose.q_wxyz),
+                         math.hypot(float(v[0]), float(v[1])), t)

@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from companion.follower import Follower
+from companion.follower.yaw import yaw_planner
 from companion.mavlink_io.errors import CommandError, LinkError
 from companion.mission.envelope import Envelope
 from companion.mission.observers import SurveyFeed, WaypointFeed
@@ -131,7 +132,8 @@ class Handover:
         hover, source = await self._hover(m)
         m.outcome.hover_source, m.outcome.hover_thrust = source, hover
         m.event("vehicle", f"hover thrust {hover:.3f} from {source}")
-        f = Follower(cfg.follower, mass_kg=cfg.vehicle.mass_kg, hover_thrust=hover)
+        f = Follower(cfg.follower, mass_kg=cfg.vehicle.mass_kg, hover_thrust=hover, yaw_planner=yaw_planner(cfg, v.pose.q_wxyz))
+        f.yaw_peak = m.survey.highest_peak() if cfg.sensor.yaw_mode == "peak" else None
         p = v.pose.position_ned
         f.append_waypoint((float(p[0]), float(p[1]), -cfg.mission.altitude_m))
         last = v.last_attitude_target()
@@ -197,7 +199,7 @@ class SurveyFlight:
         m.append((float(start[0]), float(start[1])), "START")
         feed = WaypointFeed(f, survey.take, survey.exhausted, m.append, m.planner_late)
         m.waypoint_feed = feed
-        m.tick.observers += [feed, SurveyFeed(survey.observe, cfg.observe_period_s)]
+        m.tick.observers += [feed, SurveyFeed(survey.observe_pose, cfg.observe_period_s)]
         t_start = v.pose.time_s
         m.tick.surveying = True
         m.event("phase", f"survey for up to {cfg.duration_s:g} s")

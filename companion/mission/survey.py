@@ -19,6 +19,7 @@ from companion.evaluation.metrics import CoverageRaster
 from companion.logs.flightlog import FlightLog
 from companion.mission.waypoints import FixedWaypoints, WaypointSource
 from companion.mission.worker import SurveyWorker
+from companion.sensor import PoseSensor, as_footprint, rpy_from_quaternion
 
 __all__ = ["Survey"]
 
@@ -29,13 +30,16 @@ class Survey:
     ``umap``: the uncertainty map (None for a fixed-waypoint flight); ``waypoints``: a fixed
     (north, east) list instead of the planner; ``map_source``: new maps in flight (``poll()``
     and ``last_error``); ``estimator``: the map source that also wants the flown positions
-    (``observe(xy, t)``), declared, or None; ``target_score``: > 0 keeps a coverage raster.
+    (``observe(xy, t)``, ``observe_pose``), declared, or None; ``target_score``: > 0 keeps a
+    coverage raster. ``sensor`` (issue 15): the sensor model (``companion.sensor``; default the
+    disc of ``planner.sensor_radius_m``) the planner plans with and the coverage and the
+    estimator observe with, from the pose flown (``observe_pose``: attitude from the vehicle).
     """
 
     def __init__(self, log: FlightLog, planner: PlannerConfig, *, umap=None, waypoints=None,
                  start_xy=None, map_source=None, estimator=None, target_score: float = 0.0,
                  buffer: int = 2, poll_period_s: float = 0.5,
-                 make_source: Callable[[np.ndarray], WaypointSource] | None = None) -> None:
+                 make_source: Callable[[np.ndarray], WaypointSource] | None = None, sensor=None) -> None:
         if umap is None and waypoints is None and make_source is None:
             raise ValueError("a survey needs a map or a waypoint list")
         self.log = log
@@ -49,6 +53,7 @@ class Survey:
         self.buffer = int(buffer)
         self.poll_period_s = float(poll_period_s)
         self._make_source = make_source
+        self.sensor = as_footprint(planner.sensor_radius_m if sensor is None else sensor)
         self.worker: SurveyWorker | None = None
         self.start: np.ndarray | None = None
         self.coverage = None
@@ -56,7 +61,7 @@ class Survey:
         if umap is not None:
             log.map_used(0.0, umap)
             if self.target_score > 0:
-                self.coverage = CoverageRaster(umap, planner.sensor_radius_m)
+                self.coverage = CoverageRaster(umap, self.sensor)
 
     def prepare(self, here_xy) -> None:
         """Build the waypoint source at the start (``start_xy``, else ``here_xy``), compute its
@@ -70,7 +75,7 @@ class Survey:
         else:
             from companion.planner.waypoints import WaypointGenerator
 
-            source = WaypointGenerator(self.umap, self.planner_config, start=tuple(self.start))
+            source = WaypointGenerator(self.umap, self.planner_config, start=tuple(self.start), footprint=self.sensor)
         first = None if source.done else source.next_waypoint()
         if first is not None and not np.all(np.isfinite(np.asarray(first.xy, dtype=float))):
             raise ValueError(f"the planner's first waypoint is not finite: {first.xy}")
@@ -96,6 +101,32 @@ class Survey:
             self.coverage.stamp_path(np.array([self._last_xy or xy, xy]))
             self._last_xy = xy
 
+    def observe_pose(self, position_ned, q_wxyz, speed: float, t: float) -> None:
+        """Issue 15: the pose flown (NED m, attitude ``[w, x, y, z]`` from the vehicle, ground
+        speed m/s) to the planner and the estimator (worker), and the score, each seeing the
+        sensor's footprint of that pose."""
+        self.worker.observe_pose(position_ned, q_wxyz, speed, t)
+        if self.coverage is not None:
+            pos = np.asarray(position_ned, dtype=float)
+            if isinstance(self.sensor, PoseSensor):
+                if pos[2] < 0:
+                    self.coverage.stamp_poses(pos[None, :2], -pos[2], rpy_from_quaternion(q_wxyz)[None, :], speed)
+            else:
+                xy = (float(pos[0]), float(pos[1]))
+                self.coverage.stamp_path(np.array([self._last_xy or xy, xy]))
+                self._last_xy = xy
+
+    def highest_peak(self) -> tuple[float, float] | None:
+        """The (north, east) of the map's highest value on a 101 x 101 grid over its bounds
+        (the ``peak`` yaw mode's target); None without a map."""
+        if self.umap is None:
+            return None
+        b = self.umap.bounds
+        n, e = np.meshgrid(np.linspace(b[0], b[1], 101), np.linspace(b[2], b[3], 101), indexing="ij")
+        pts = np.stack([n.ravel(), e.ravel()], axis=-1)
+        k = int(np.argmax(np.asarray(self.umap.value(pts), dtype=float)))
+        return float(pts[k, 0]), float(pts[k, 1])
+
     def covered_fraction(self) -> float:
         return 0.0 if self.coverage is None else self.coverage.covered_fraction()
 
@@ -109,7 +140,7 @@ class Survey:
                 continue
             self.umap = item
             if self.coverage is not None:  # a new map starts a new union (eq. 1.2)
-                self.coverage = CoverageRaster(item, self.planner_config.sensor_radius_m)
+                self.coverage = CoverageRaster(item, self.sensor)
             self.log.map_used(vehicle_time_s, item)
             say_event("map", "new map received")
 

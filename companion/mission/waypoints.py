@@ -21,6 +21,9 @@ class WaypointSource(Protocol):
     def observe(self, position_xy) -> None:
         """Where the vehicle has been (the coverage planner avoids it)."""
 
+    def observe_pose(self, position_ned, attitude, speed: float = 0.0) -> None:
+        """Issue 15: the pose flown (the sensor's footprint from it is what was seen)."""
+
     def update_map(self, new_map, committed=None) -> None:
         """A new uncertainty map replaces the current one; ``committed``: the last (north, east)
         waypoints already handed to the follower, oldest first, which the new plan continues."""
@@ -57,6 +60,9 @@ class FixedWaypoints:
 
     def observe(self, position_xy) -> None:
         """A fixed list does not depend on where the vehicle has been."""
+
+    def observe_pose(self, position_ned, attitude, speed: float = 0.0) -> None:
+        """A fixed list does not depend on what the sensor saw."""
 
     def update_map(self, new_map, committed=None) -> None:
         """A fixed list does not depend on the map."""

@@ -65,6 +65,10 @@ class SurveyWorker:
     def observe(self, xy, t: float) -> None:
         self._inbox.put(("observe", xy, t))
 
+    def observe_pose(self, position_ned, q_wxyz, speed: float, t: float) -> None:
+        """Issue 15: the pose flown, for the footprint of the sensor from it."""
+        self._inbox.put(("pose", position_ned, q_wxyz, speed, t))
+
     def events(self) -> list[tuple[str, Any]]:
         """What happened since the last call: ("map", new_map) | ("map_error", text)."""
         out = []
@@ -121,6 +125,11 @@ class SurveyWorker:
             self.source.observe(xy)
             if self.estimator is not None:
                 self.estimator.observe(xy, t)
+        elif item[0] == "pose":
+            _, pos, q, speed, t = item
+            self.source.observe_pose(pos, q, speed)
+            if self.estimator is not None:
+                self.estimator.observe_pose(pos, q, speed, t)
 
     def _poll(self, last_error):
         try:

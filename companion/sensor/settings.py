@@ -28,7 +28,11 @@ class SensorConfig:
     ``incidence_exponent``, ``max_useful_speed`` (m/s; 0: none). ``altitude_m`` is the survey
     altitude the plan and score assume (0: ``mission.altitude_m``); with ``choose_altitude``
     the planner picks the altitude of most detection per metre (``best_altitude``) within
-    ``min_altitude_m`` .. ``max_altitude_m``."""
+    ``min_altitude_m`` .. ``max_altitude_m``. ``yaw_mode``: ``fixed`` (the thesis: the constant
+    ``follower.yaw_deg``), ``path`` (a body-fixed forward camera looks where it flies),
+    ``hold`` (a gimbal: ``follower.yaw_deg`` held), ``peak`` (towards the map's highest peak),
+    within ``yaw_rate_deg_s`` (``companion.follower.yaw.YawPlanner``). ``cap_speed`` caps
+    ``follower.v_des`` at the sensor's useful speed."""
 
     model: Literal["disc", "camera", "range"] = "disc"
     hfov_deg: float = field(default=60.0, metadata=_rng(0.0, 179.0, True))
@@ -46,6 +50,9 @@ class SensorConfig:
     choose_altitude: bool = False
     min_altitude_m: float = field(default=0.5, metadata=_rng(0.0, 10_000.0, True))
     max_altitude_m: float = field(default=120.0, metadata=_rng(0.0, 10_000.0, True))
+    yaw_mode: Literal["fixed", "path", "hold", "peak"] = "fixed"
+    yaw_rate_deg_s: float = field(default=45.0, metadata=_rng(0.0, 1000.0, True))
+    cap_speed: bool = True
 
     def detection_kwargs(self) -> dict:
         """The ``Detection`` arguments (0 means "off": infinite)."""
