@@ -37,6 +37,13 @@ def summary_lines(report: dict) -> list[str]:
         f"max {f(gv.get('max'), '.3f')} s ({f(gap.get('max_periods'), '.1f')} pose periods); "
         f"wall p99.9 {f(gw.get('p99_9'), '.3f')} s max {f(gw.get('max'), '.3f')} s",
     ]
+    if score.get("expected_detected") is not None:
+        lines.append(f"expected detected with {score.get('sensor')}: {score['expected_detected']:.3f} "
+                     f"(the disc's trajectory score {f(score.get('trajectory'), '.3f')})")
+    yaw = report.get("yaw_tracking") or {}
+    if yaw.get("setpoint_span_deg"):
+        lines.append(f"yaw: vehicle vs plan RMS {yaw['rms_deg']:.2f} deg, p95 {yaw['p95_deg']:.2f}, max {yaw['max_deg']:.2f} "
+                     f"(plan turned {yaw['setpoint_span_deg']:.0f} deg)")
     if report.get("hover_source") or report.get("hover_thrust_final") is not None:
         lines.append(f"hover thrust final {f(report.get('hover_thrust_final'), '.3f')} (source: {report.get('hover_source') or 'n/a'})")
     for err in report.get("log_errors") or []:

@@ -7,6 +7,12 @@ score (SPEC §1) is computed per map flown, over the survey ticks while that map
 (a new map starts a new union, eq. 1.2); the whole-flight figure is eq. 1.2's objective, the
 sum of the per-map scores (the single map's score when one map was flown). ``verdict`` is a
 pure function of the report: "pass" or "fail: <reason>".
+
+Issue 15: with a sensor model in the flight's config (``sensor:`` other than the disc) each
+map's score also has ``expected_detected``: the expected detected mass fraction with the model
+from the poses flown (altitude, attitude from the vehicle, ground speed; the best look at each
+point, ``CoverageRaster.stamp_poses``), beside the disc's ``trajectory`` figure for comparison,
+and ``write_report`` draws ``footprints.png``.
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from companion.errors import InputError
-from companion.evaluation.metrics import surveillance_score, trajectory_score
+from companion.evaluation.metrics import CoverageRaster, surveillance_score, trajectory_score
 from companion.logs.record import FlightRecord, read_flight_log
 
 __all__ = ["build_report", "write_report", "verdict", "setpoint_gaps", "tracking_window", "CONVERGED_M"]
@@ -117,7 +123,66 @@ def _goals(meta: dict) -> dict:
     return {k: float(v) for k, v in goals.items() if k in GOAL_KEYS and isinstance(v, (int, float))}
 
 
-def _scores(record: FlightRecord, radius: float) -> dict | None:
+def flight_sensor(meta: dict):
+    """The sensor model of the flight's config (``meta["config"]``), None for the disc or when
+    the config is missing or unreadable (the disc score stands alone)."""
+    cfg = meta.get("config")
+    if not isinstance(cfg, dict) or not isinstance(cfg.get("sensor"), dict) or cfg["sensor"].get("model", "disc") == "disc":
+        return None
+    from companion.config import CompanionConfig, from_dict
+    from companion.sensor.build import build_sensor
+
+    try:
+        full = from_dict(CompanionConfig, cfg)
+        return build_sensor(full.sensor, full.planner.sensor_radius_m, full.mission.altitude_m)
+    except (ValueError, TypeError):
+        return None
+
+
+def survey_poses(record: FlightRecord, mask=None) -> np.ndarray:
+    """The survey ticks' poses as rows ``n, e, d, qw, qx, qy, qz, ground speed`` (N, 8)."""
+    t = record.ticks
+    sel = (t["surveying"] > 0.5) if mask is None else mask
+    v = np.hypot(t["velocity"][sel][:, 0], t["velocity"][sel][:, 1])
+    return np.column_stack([t["position"][sel], t["q"][sel], v])
+
+
+def _expected_detected(grid, poses: np.ndarray, sensor) -> float:
+    from companion.sensor import rpy_from_quaternion
+
+    poses = poses[(poses[:, 2] < 0) & np.all(np.isfinite(poses), axis=1)]
+    if len(poses) == 0:
+        return 0.0
+    raster = CoverageRaster(grid, sensor)
+    raster.stamp_poses(poses[:, :2], -poses[:, 2], rpy_from_quaternion(poses[:, 3:7]), poses[:, 7])
+    return raster.covered_fraction()
+
+
+def yaw_tracking(ticks: dict, lead_s: float = 0.0, lead_accel_s2: float = 0.0) -> dict | None:
+    """Issue 15: the vehicle's yaw against the planned yaw (after the yaw-rate limit; recovered
+    from the setpoints sent with the lead ``lead_s``, ``follower.yaw.plan_from_setpoints``) over
+    the survey ticks answered with a setpoint: ``{"rms_deg", "p95_deg", "max_deg",
+    "setpoint_span_deg", "vs_setpoint_rms_deg"}`` (the span: how far the plan turned)."""
+    on = ticks["streaming"] > 0.5
+    if on.sum() < 2:
+        return None
+    from companion.follower.yaw import plan_from_setpoints
+    from companion.sensor import rpy_from_quaternion
+
+    sp = ticks["rpy"][on][:, 2]
+    plan = plan_from_setpoints(sp, ticks["t"][on], lead_s, lead_accel_s2)
+    sel = ticks["surveying"][on] > 0.5
+    if sel.sum() < 2:
+        return None
+    yaw = rpy_from_quaternion(ticks["q"][on])[:, 2]
+    err = np.degrees(np.abs(np.angle(np.exp(1j * (yaw - plan)))))[sel]
+    raw = np.degrees(np.abs(np.angle(np.exp(1j * (yaw - sp)))))[sel]
+    return {"rms_deg": float(np.sqrt(np.mean(err**2))), "p95_deg": float(np.percentile(err, 95)),
+            "max_deg": float(err.max()), "setpoint_span_deg": float(np.degrees(np.ptp(plan[sel]))),
+            "vs_setpoint_rms_deg": float(np.sqrt(np.mean(raw**2)))}
+
+
+def _scores(record: FlightRecord, radius: float, sensor=None) -> dict | None:
     """Per-map scores over the time each map was in force, and the whole-flight figure (eq. 1.2)."""
     if not record.maps:
         return None
@@ -139,11 +204,18 @@ def _scores(record: FlightRecord, radius: float) -> dict | None:
                 "waypoints": surveillance_score(grid, wsel, radius) if len(wsel) else 0.0,
             }
         )
-    return {
+        if sensor is not None:
+            sel = surveying & (t["t"] >= t0) & (t["t"] < t1)
+            per_map[-1]["expected_detected"] = _expected_detected(grid, survey_poses(record, sel), sensor)
+    out = {
         "trajectory": float(sum(s["trajectory"] for s in per_map)),
         "waypoints": float(sum(s["waypoints"] for s in per_map)),
         "per_map": per_map,
     }
+    if sensor is not None:
+        out["expected_detected"] = float(sum(s["expected_detected"] for s in per_map))
+        out["sensor"] = repr(sensor)
+    return out
 
 
 def _log_errors(record: FlightRecord) -> list[str]:
@@ -202,7 +274,10 @@ def build_report(record: FlightRecord, sensor_radius_m: float | None = None) -> 
     if report["wall_time_s"] and len(t["t"]) > 1:
         # vehicle time that passed while the companion ran, over the wall time it took
         report["real_time_factor"] = float(t["t"][-1] - t["t"][0]) / report["wall_time_s"]
-    score = _scores(record, radius)
+    sc = (meta.get("config") or {}).get("sensor") or {}
+    leads = [sc.get(k) if isinstance(sc.get(k), (int, float)) else 0.0 for k in ("yaw_lead_s", "yaw_lead_accel_s2")]
+    report["yaw_tracking"] = yaw_tracking(t, *(float(v) for v in leads))
+    score = _scores(record, radius, flight_sensor(meta))
     report["surveillance_score"] = score
     report["surveillance_scores"] = score["per_map"] if score else []
     report["verdict"] = verdict(report)
@@ -228,6 +303,13 @@ def write_report(directory, plots: bool = True, record: FlightRecord | None = No
 
         try:
             report["figures"] = [str(p) for p in plot_flight(record, Path(directory))]
+            sensor = flight_sensor(record.meta or {})
+            poses = survey_poses(record)
+            if sensor is not None and record.maps and len(poses):
+                from companion.evaluation.footprints_plot import plot_footprints
+
+                out = plot_footprints(record.maps[0][1], poses, sensor, Path(directory, "footprints.png"))
+                report["figures"].append(str(out))
         except OSError as exc:
             raise InputError(f"{directory}: cannot write the figures ({exc.strerror or exc})") from None
         _write_json(path, report)

@@ -7,13 +7,20 @@ Modes: ``path`` (along the path tangent: a forward or body-fixed camera looks wh
 being surveyed). The yaw moves towards its target by the shorter way round, at most
 ``max_rate_deg_s * dt`` per update, and is returned wrapped to (-pi, pi] (no jump across
 +-pi: the step is taken on the unwrapped angle).
+
+The autopilot's yaw loop lags (PX4: about ``1 / MC_YAW_P`` s, so a ramp of 30 deg/s trails by
+about 11 deg): the setpoint sent leads the plan, ``psi_sp = psi + lead_s * dpsi/dt +
+lead_accel_s2 * d2psi/dt2`` (rates as the plan's steps per tick), so a loop with that lag (first
+order: ``lead_s``; its rate loop: ``lead_accel_s2``) follows the plan itself (``yaw`` is the
+plan, ``update`` returns the setpoint; with no lead they are the same). The plan is recovered
+from the setpoints sent by ``plan_from_setpoints``.
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["YawPlanner", "wrap_angle", "YAW_MODES", "yaw_planner"]
+__all__ = ["YawPlanner", "wrap_angle", "YAW_MODES", "yaw_planner", "plan_from_setpoints"]
 
 YAW_MODES = ("path", "hold", "peak")
 
@@ -40,10 +47,13 @@ class YawPlanner:
     """The yaw setpoint (module docstring). ``hold_yaw_deg`` is the held yaw (``hold``);
     ``initial_yaw_rad`` the vehicle's yaw when planning starts; ``peak_min_distance_m`` the
     distance to the peak below which ``peak`` keeps its last target (right above it the
-    bearing is meaningless)."""
+    bearing is meaningless); ``lead_s`` the setpoint's lead (module docstring);
+    ``max_accel_deg_s2`` limits the plan's yaw acceleration too (a rate reversal is ramped,
+    braking so as to stop on the target), infinite by default."""
 
     def __init__(self, mode: str = "path", max_rate_deg_s: float = 45.0, hold_yaw_deg: float = 0.0,
-                 initial_yaw_rad: float = 0.0, peak_min_distance_m: float = 0.5):
+                 initial_yaw_rad: float = 0.0, peak_min_distance_m: float = 0.5, lead_s: float = 0.0,
+                 max_accel_deg_s2: float = math.inf, lead_accel_s2: float = 0.0):
         if mode not in YAW_MODES:
             raise ValueError(f"yaw mode must be one of {', '.join(YAW_MODES)}, got {mode!r}")
         if not (math.isfinite(max_rate_deg_s) and max_rate_deg_s > 0):
@@ -52,6 +62,14 @@ class YawPlanner:
                         ("peak_min_distance_m", peak_min_distance_m)):
             if not math.isfinite(v):
                 raise ValueError(f"yaw {name} must be finite, got {v!r}")
+        for name, v in (("lead_s", lead_s), ("lead_accel_s2", lead_accel_s2)):
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"yaw {name} must be >= 0, got {v!r}")
+        self.lead_s, self.lead_accel_s2 = float(lead_s), float(lead_accel_s2)
+        if not max_accel_deg_s2 > 0:
+            raise ValueError(f"yaw max_accel_deg_s2 must be > 0, got {max_accel_deg_s2!r}")
+        self.max_accel = math.radians(max_accel_deg_s2)
+        self.rate = 0.0  # the plan's yaw rate (rad/s)
         self.mode = mode
         self.max_rate = math.radians(max_rate_deg_s)
         self.hold_yaw = wrap_angle(math.radians(hold_yaw_deg))
@@ -77,15 +95,55 @@ class YawPlanner:
         return self.target if h is None else h
 
     def update(self, dt: float, path_tangent_ne=None, position_ne=None, peak_ne=None) -> float:
-        """Advance by ``dt`` s towards the mode's target; returns the yaw setpoint (rad). A
-        missing or degenerate input (zero tangent, no peak) keeps the last target."""
+        """Advance the plan ``yaw`` by ``dt`` s towards the mode's target (at most
+        ``max_rate * dt``); returns the yaw setpoint (rad): the plan led by ``lead_s`` (module
+        docstring). A missing or degenerate input (zero tangent, no peak) keeps the last target."""
         if not (math.isfinite(dt) and dt >= 0):
             raise ValueError(f"yaw update needs dt >= 0, got {dt!r}")
         self.target = self._target(path_tangent_ne, position_ne, peak_ne)
         err = wrap_angle(self.target - self.yaw)
-        step = max(-self.max_rate * dt, min(self.max_rate * dt, err))
+        if math.isfinite(self.max_accel) and dt > 0:
+            # the fastest rate that can still stop at the target, changed by at most accel * dt
+            want = math.copysign(min(math.sqrt(2.0 * self.max_accel * abs(err)), self.max_rate), err)
+            rate = max(self.rate - self.max_accel * dt, min(self.rate + self.max_accel * dt, want))
+            step = rate * dt
+            land = err / dt  # the rate that lands on the target this tick, then rest
+            if abs(land) <= self.max_accel * dt and abs(land - self.rate) <= self.max_accel * dt:
+                step = err
+        else:
+            step = max(-self.max_rate * dt, min(self.max_rate * dt, err))
+        prev_rate = self.rate
+        if dt > 0:
+            self.rate = step / dt
         self.yaw = wrap_angle(self.yaw + step)
+        if (self.lead_s > 0 or self.lead_accel_s2 > 0) and dt > 0:
+            return wrap_angle(self.yaw + self.lead_s * self.rate + self.lead_accel_s2 * (self.rate - prev_rate) / dt)
         return self.yaw
+
+
+def plan_from_setpoints(setpoints, times, lead_s: float, lead_accel_s2: float = 0.0):
+    """The planned yaw (rad, unwrapped) behind setpoints sent by ``YawPlanner.update`` at
+    vehicle ``times`` (s) with the leads: with ``a = lead_s / dt``, ``b = lead_accel_s2 / dt^2``,
+    ``psi_k = (sp_k + (a + b) psi_(k-1) + b dt r_(k-1)) / (1 + a + b)``, ``r`` the plan's rate
+    (the inverse of the lead, stable; the first plan is the first setpoint, at rest)."""
+    import numpy as np
+
+    sp = np.unwrap(np.asarray(setpoints, dtype=float))
+    t = np.asarray(times, dtype=float)
+    if (lead_s <= 0 and lead_accel_s2 <= 0) or sp.size == 0:
+        return sp
+    out = np.empty_like(sp)
+    out[0], rate = sp[0], 0.0
+    dts = np.diff(t)
+    for k in range(1, sp.size):
+        dt = float(dts[k - 1])
+        if dt <= 0:
+            out[k] = out[k - 1]
+            continue
+        a, b = lead_s / dt, lead_accel_s2 / (dt * dt)
+        out[k] = (sp[k] + (a + b) * out[k - 1] + b * dt * rate) / (1.0 + a + b)
+        rate = (out[k] - out[k - 1]) / dt
+    return out
 
 
 def yaw_planner(config, q_wxyz) -> YawPlanner | None:
@@ -97,4 +155,5 @@ def yaw_planner(config, q_wxyz) -> YawPlanner | None:
         return None
     w, x, y, z = (float(c) for c in q_wxyz)
     yaw0 = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return YawPlanner(s.yaw_mode, s.yaw_rate_deg_s, config.follower.yaw_deg, yaw0 if math.isfinite(yaw0) else 0.0)
+    return YawPlanner(s.yaw_mode, s.yaw_rate_deg_s, config.follower.yaw_deg, yaw0 if math.isfinite(yaw0) else 0.0,
+                      lead_s=s.yaw_lead_s, lead_accel_s2=s.yaw_lead_accel_s2, max_accel_deg_s2=s.yaw_accel_deg_s2 if s.yaw_accel_deg_s2 > 0 else math.inf)

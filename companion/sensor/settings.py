@@ -31,7 +31,8 @@ class SensorConfig:
     ``min_altitude_m`` .. ``max_altitude_m``. ``yaw_mode``: ``fixed`` (the thesis: the constant
     ``follower.yaw_deg``), ``path`` (a body-fixed forward camera looks where it flies),
     ``hold`` (a gimbal: ``follower.yaw_deg`` held), ``peak`` (towards the map's highest peak),
-    within ``yaw_rate_deg_s`` (``companion.follower.yaw.YawPlanner``). ``cap_speed`` caps
+    within ``yaw_rate_deg_s`` and ``yaw_accel_deg_s2`` (0: unlimited), the setpoint led by ``yaw_lead_s`` (the autopilot's yaw lag, PX4
+    about ``1 / MC_YAW_P``) and ``yaw_lead_accel_s2`` (its rate loop; ``companion.follower.yaw.YawPlanner``). ``cap_speed`` caps
     ``follower.v_des`` at the sensor's useful speed."""
 
     model: Literal["disc", "camera", "range"] = "disc"
@@ -52,6 +53,9 @@ class SensorConfig:
     max_altitude_m: float = field(default=120.0, metadata=_rng(0.0, 10_000.0, True))
     yaw_mode: Literal["fixed", "path", "hold", "peak"] = "fixed"
     yaw_rate_deg_s: float = field(default=45.0, metadata=_rng(0.0, 1000.0, True))
+    yaw_lead_s: float = field(default=0.0, metadata=_rng(0.0, 5.0))
+    yaw_accel_deg_s2: float = field(default=0.0, metadata=_rng(0.0, 100_000.0))
+    yaw_lead_accel_s2: float = field(default=0.0, metadata=_rng(0.0, 5.0))
     cap_speed: bool = True
 
     def detection_kwargs(self) -> dict:
