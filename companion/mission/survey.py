@@ -104,17 +104,14 @@ class Survey:
     def observe_pose(self, position_ned, q_wxyz, speed: float, t: float) -> None:
         """Issue 15: the pose flown (NED m, attitude ``[w, x, y, z]`` from the vehicle, ground
         speed m/s) to the planner and the estimator (worker), and the score, each seeing the
-        sensor's footprint of that pose."""
+        sensor's footprint of that pose (a pose-independent disc: ``observe`` of the position)."""
+        pos = np.asarray(position_ned, dtype=float)
+        if not isinstance(self.sensor, PoseSensor):  # the disc sees the same from any pose
+            self.observe((float(pos[0]), float(pos[1])), t)
+            return
         self.worker.observe_pose(position_ned, q_wxyz, speed, t)
-        if self.coverage is not None:
-            pos = np.asarray(position_ned, dtype=float)
-            if isinstance(self.sensor, PoseSensor):
-                if pos[2] < 0:
-                    self.coverage.stamp_poses(pos[None, :2], -pos[2], rpy_from_quaternion(q_wxyz)[None, :], speed)
-            else:
-                xy = (float(pos[0]), float(pos[1]))
-                self.coverage.stamp_path(np.array([self._last_xy or xy, xy]))
-                self._last_xy = xy
+        if self.coverage is not None and pos[2] < 0:
+            self.coverage.stamp_poses(pos[None, :2], -pos[2], rpy_from_quaternion(q_wxyz)[None, :], speed)
 
     def highest_peak(self) -> tuple[float, float] | None:
         """The (north, east) of the map's highest value on a 101 x 101 grid over its bounds
