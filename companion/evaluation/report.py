@@ -171,10 +171,12 @@ def yaw_tracking(ticks: dict, lead_s: float = 0.0, lead_accel_s2: float = 0.0) -
 
     sp = ticks["rpy"][on][:, 2]
     plan = plan_from_setpoints(sp, ticks["t"][on], lead_s, lead_accel_s2)
-    sel = ticks["surveying"][on] > 0.5
+    q = ticks["q"][on]
+    ok = np.all(np.isfinite(q), axis=1) & (np.linalg.norm(np.nan_to_num(q), axis=1) > 0.5)  # a measured attitude
+    sel = (ticks["surveying"][on] > 0.5) & ok
     if sel.sum() < 2:
         return None
-    yaw = rpy_from_quaternion(ticks["q"][on])[:, 2]
+    yaw = rpy_from_quaternion(np.where(ok[:, None], q, [1.0, 0.0, 0.0, 0.0]))[:, 2]
     err = np.degrees(np.abs(np.angle(np.exp(1j * (yaw - plan)))))[sel]
     raw = np.degrees(np.abs(np.angle(np.exp(1j * (yaw - sp)))))[sel]
     return {"rms_deg": float(np.sqrt(np.mean(err**2))), "p95_deg": float(np.percentile(err, 95)),
