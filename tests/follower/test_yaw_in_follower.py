@@ -85,3 +85,13 @@ def test_yaw_planner_from_the_config():
 def test_bad_lead_and_acceleration_are_refused(kw):
     with pytest.raises(ValueError):
         YawPlanner("path", **kw)
+
+
+def test_peak_mode_turns_the_nose_to_the_peak_the_follower_is_given():
+    f = Follower(FollowerConfig(), yaw_planner=YawPlanner("peak", max_rate_deg_s=90.0))
+    f.yaw_peak = (-5.0, -5.0)  # south-west of the path's start
+    cmds = _fly_east(f, ticks=200)
+    # the bearing from the vehicle to the peak: -135 deg at the start, turning as it flies east
+    p = cmds[-1].target_position
+    bearing = math.atan2(-5.0 - p[1], -5.0 - p[0])
+    assert cmds[-1].yaw == pytest.approx(bearing, abs=math.radians(2.0))
