@@ -105,7 +105,10 @@ def test_sensor_config_builds_each_model(tmp_path):
 
 @pytest.mark.parametrize("text, key", [("sensor:\n  model: kamera\n", "sensor.model"),
                                        ("sensor:\n  hfov_deg: 200\n", "sensor.hfov_deg"),
-                                       ("sensor:\n  min_altitude_m: 9\n  max_altitude_m: 2\n", "sensor.min_altitude_m")])
+                                       ("sensor:\n  min_altitude_m: 9\n  max_altitude_m: 2\n", "sensor.min_altitude_m"),
+                                       ("sensor:\n  yaw_mode: spin\n", "sensor.yaw_mode"),
+                                       ("sensor:\n  yaw_rate_deg_s: 0\n", "sensor.yaw_rate_deg_s"),
+                                       ("sensor:\n  yaw_lead_s: -1\n", "sensor.yaw_lead_s")])
 def test_bad_sensor_config_names_the_key(tmp_path, text, key):
     p = tmp_path / "c.yaml"
     p.write_text(text)
