@@ -11,3 +11,4 @@ sensor:
   choose_altitude: true
   min_altitude_m: 10
   max_altitude_m: 120
+  yaw_mode: hold           # a gimbal: the nose held at follower.yaw_deg
