@@ -83,6 +83,7 @@ class Prepared:
     pending_map: Any = None  # a georeferenced --map without --home: placed from the vehicle's home
     live: tuple[str, int] | None = None  # (host, port) of the live Foxglove server
     fleet: Any | None = None  # FleetConfig of a fleet member (issue 18), else None
+    sensor: Any = None  # the sensor model (issue 15; companion.sensor.build.flight_config)
 
 
 def _parse_start(text: str) -> np.ndarray:
@@ -145,6 +146,14 @@ def prepare(args: argparse.Namespace) -> Prepared:
     if pending is not None and config.link.backend != "pymavlink":
         raise InputError("--map: placing a georeferenced map from the vehicle's home needs --backend pymavlink;"
                          " give --home LAT,LON[,ALT] with mavsdk")
+    from companion.sensor.build import flight_config
+
+    try:
+        config, sensor, notes = flight_config(config)
+    except ValueError as exc:
+        raise InputError(f"{args.config or 'config'}: {exc}") from None
+    for note in notes if not args.quiet else ():
+        print(f"sensor: {note}")
     if args.estimator and umap is None:
         raise InputError("--estimator needs a map (a scenario with fixed waypoints has none)")
     fleet = _fleet(args, config, umap)
@@ -162,7 +171,7 @@ def prepare(args: argparse.Namespace) -> Prepared:
 
         live = check_bind(args.live_host, args.live_port)
     return Prepared(args.url, config, umap, map_path, waypoints, start, log_dir, name, args.estimator, args.quiet,
-                    args.take_over, not args.no_mcap, pending, live, fleet)
+                    args.take_over, not args.no_mcap, pending, live, fleet, sensor)
 
 
 def _fleet(args: argparse.Namespace, config: CompanionConfig, umap):
@@ -193,7 +202,8 @@ def _survey(prep: Prepared, log: FlightLog, member=None):
 
         map_source = estimator = SimulatedEstimator(
             prep.umap, EstimatorConfig(sensor_radius_m=prep.config.planner.sensor_radius_m,
-                                       period_s=prep.config.mission.estimator_period_s))
+                                       period_s=prep.config.mission.estimator_period_s),
+            sensor=None if prep.config.sensor.model == "disc" else prep.sensor)
     elif prep.umap is not None and prep.map_path is not None:
         from companion.maps.sources import FileMapSource
 
@@ -204,7 +214,7 @@ def _survey(prep: Prepared, log: FlightLog, member=None):
                   target_score=m.target_score, buffer=m.planner_buffer,
                   poll_period_s=m.map_poll_period_s, pending_map=prep.pending_map,
                   make_source=None if member is None else member.make_source,
-                  separation=None if member is None else member.node)
+                  separation=None if member is None else member.node, sensor=prep.sensor)
 
 
 async def _open_vehicle(prep: Prepared, observer):

@@ -71,6 +71,13 @@ class FleetWaypoints:
         self.gen.observe(position_xy)
         self.node.observe(position_xy)
 
+    def observe_pose(self, position_ned, attitude, speed: float = 0.0) -> None:
+        """Issue 15: the pose flown, for a sensor whose footprint depends on it: the planner
+        sweeps that footprint, the fleet hears of the position (its segments are positions)."""
+        self._merge()
+        self.gen.observe_pose(position_ned, attitude, speed)
+        self.node.observe((float(position_ned[0]), float(position_ned[1])))
+
     def update_map(self, new_map, committed=None) -> None:
         self._merge()
         self.gen.update_map(new_map, committed=committed)
