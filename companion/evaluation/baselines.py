@@ -15,6 +15,11 @@ fly at one constant speed, arc length is time times speed, and a prefix of a pat
   constant speed steered by the gradient of the cosine-basis ergodic metric.
 * ``random_walk``: a constant-speed random walk (a floor for tests, not a real baseline).
 
+``greedy`` and ``ergodic`` take a ``prior`` path (issue 12): the part of the flight already
+flown before the baseline starts (earlier maps' coverage carried, the committed path after an
+update). Its footprint is covered before the baseline's first step: greedy never heads for it,
+and ergodic spreads its time over the residual (the map's mass outside that footprint).
+
 Pure numpy, deterministic given the arguments (and the ``rng`` of the random walk).
 """
 
@@ -115,6 +120,14 @@ def lawnmower(
     return densify_polyline(verts, spacing)
 
 
+def _raster(umap, fp: Footprint, cell: float | None, prior) -> CoverageRaster:
+    """The coverage raster of ``umap`` with the footprint of the ``prior`` path already stamped."""
+    raster = CoverageRaster(umap, fp, cell)
+    if prior is not None and len(np.asarray(prior, dtype=float).reshape(-1, 2)):
+        raster.stamp_path(np.asarray(prior, dtype=float).reshape(-1, 2))
+    return raster
+
+
 def greedy(
     umap,
     start,
@@ -123,6 +136,7 @@ def greedy(
     spacing: float = DEFAULT_SPACING,
     reach: float | None = None,
     cell: float | None = None,
+    prior=None,
 ) -> np.ndarray:
     """Head for the highest uncovered cell in the square window of half-width ``reach`` m
     around the current position (default 1.2 times the footprint's reach, ``1.2 r``: just past the footprint's rim, the best of
@@ -132,11 +146,12 @@ def greedy(
     is under the footprint. Returns (M, 2) positions at most ``spacing`` m apart (exactly
     along each straight leg; the polyline's length is the distance flown), inside the bounds
     when the start is. A wider window (a few metres) makes it zigzag between the far sides
-    of the patch it already covered and cover less."""
+    of the patch it already covered and cover less. ``prior`` (N, 2): a path flown before,
+    covered from the start."""
     fp = _check(radius, spacing, budget)
     reach = 1.2 * fp.reach if reach is None else float(reach)
     seen = 0.5 * fp.swath  # a point this far abeam is seen (r for a disc)
-    raster = CoverageRaster(umap, fp, cell)
+    raster = _raster(umap, fp, cell, prior)
     pos = _start(start)
     out = [pos.copy()]
     flown = 0.0
@@ -184,12 +199,20 @@ class ErgodicRun:
     metric: np.ndarray
 
 
+def _target_mass(raster: CoverageRaster) -> np.ndarray:
+    """The mass ergodic spreads its time over: the residual ``mass (1 - coverage)`` (the map's
+    mass where nothing was stamped), or the whole map if nothing is left."""
+    residual = raster.mass * (1.0 - raster.coverage)
+    return residual if float(residual.sum()) > 1e-12 * raster.total_mass else raster.mass
+
+
 def _smc_coefficients(raster: CoverageRaster, k: int):
     """Cosine basis on the bounds and the map's coefficients.
 
     ``f_k(x) = cos(k1 pi (x1 - a1)/L1) cos(k2 pi (x2 - a2)/L2) / h_k`` with ``h_k`` making
-    ``||f_k||_2 = 1`` over the domain; ``mu_k = sum_cells p(x) f_k(x)`` with p the map
-    normalized to a probability per cell. Returns (w1, w2, norm (k, k), mu (k, k))."""
+    ``||f_k||_2 = 1`` over the domain; ``mu_k = sum_cells p(x) f_k(x)`` with p the residual
+    mass (``_target_mass``) normalized to a probability per cell. Returns (w1, w2, norm (k, k),
+    mu (k, k))."""
     b = raster.bounds
     L1, L2 = b[1] - b[0], b[3] - b[2]
     ks = np.arange(k)
@@ -199,7 +222,8 @@ def _smc_coefficients(raster: CoverageRaster, k: int):
     norm = 1.0 / np.outer(h1, h2)
     c1 = np.cos(np.outer(w1, raster.north - b[0]))  # (k, n0)
     c2 = np.cos(np.outer(w2, raster.east - b[2]))  # (k, n1)
-    p = raster.mass / raster.total_mass
+    target = _target_mass(raster)
+    p = target / float(target.sum())
     mu = (c1 @ p @ c2.T) * norm
     return w1, w2, norm, mu
 
@@ -212,10 +236,11 @@ def ergodic(
     spacing: float = DEFAULT_SPACING,
     n_coefficients: int = 30,
     cell: float | None = None,
+    prior=None,
 ) -> np.ndarray:
     """Spectral Multiscale Coverage (Mathew & Mezić 2011) at constant speed; (M, 2) positions
     every ``spacing`` m up to ``budget`` m. See ``ergodic_run`` for the law."""
-    return ergodic_run(umap, start, radius, budget, spacing, n_coefficients, cell).positions
+    return ergodic_run(umap, start, radius, budget, spacing, n_coefficients, cell, prior).positions
 
 
 def ergodic_run(
@@ -226,6 +251,7 @@ def ergodic_run(
     spacing: float = DEFAULT_SPACING,
     n_coefficients: int = 30,
     cell: float | None = None,
+    prior=None,
 ) -> ErgodicRun:
     """SMC, first-order agent ``x' = u`` with ``|u| = u_max`` (time in units of arc length,
     ``dt = spacing / u_max``):
@@ -234,11 +260,12 @@ def ergodic_run(
     ``u = -u_max B / |B|``, ``Lambda_k = (1 + |k|^2)^-1.5``, with ``n_coefficients`` basis
     functions per axis on the map bounds. Positions stay in the bounds (clipped). The
     ergodic metric ``phi(t) = sum_k Lambda_k (S_k(t) / t)^2`` is returned per step.
-    ``radius`` sets the raster the map's coefficients are taken on (cell <= r/5)."""
+    ``radius`` sets the raster the map's coefficients are taken on (cell <= r/5); with a
+    ``prior`` path, of the residual outside its footprint."""
     fp = _check(radius, spacing, budget)
     if n_coefficients < 2:
         raise ValueError(f"need at least 2 coefficients per axis, got {n_coefficients}")
-    raster = CoverageRaster(umap, fp, cell)
+    raster = _raster(umap, fp, cell, prior)
     b = raster.bounds
     w1, w2, norm, mu = _smc_coefficients(raster, n_coefficients)
     ks = np.arange(n_coefficients)
@@ -276,7 +303,8 @@ def ergodic_run(
         elif g > 1e-15:
             direction = -grad / g
         elif not direction.any():  # only at a fixed point: head for the map's centroid
-            p = raster.mass / raster.total_mass
+            p = _target_mass(raster)
+            p = p / float(p.sum())
             centroid = np.array([p.sum(axis=1) @ raster.north, p.sum(axis=0) @ raster.east])
             d = centroid - pos
             direction = d / max(float(np.hypot(*d)), 1e-12) if d.any() else np.array([1.0, 0.0])

@@ -28,11 +28,14 @@ import math
 import numpy as np
 
 from companion.planner.peaks import Candidates
+from companion.planner.replan_choice import CLIMB, HORIZON_SWATHS, Replan, choose
 from companion.planner.residual import ResidualMap
 from companion.planner.spiral import ClvSpiral, StadiumSpiral
 from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
 
-__all__ = ["CoveragePolicy"]
+__all__ = ["CoveragePolicy", "REPLAN_GRID"]
+
+REPLAN_GRID = 24  # nodes a side of the residual sampling a replan picks far jump targets from
 
 
 class CoveragePolicy:
@@ -51,6 +54,27 @@ class CoveragePolicy:
 
     def install(self, umap) -> None:
         self.candidates = Candidates(umap)
+
+    def after_replan(self, machine, x: np.ndarray, heading: np.ndarray, spiral_ahead) -> Replan:
+        """Climb, keep the spiral or jump (``replan_choice.choose``); the far jump targets are
+        the uncovered nodes of a ``REPLAN_GRID``-square sampling of the residual with the best
+        ``residual / (distance + T)`` (cheap at a replan: the map's candidate points are
+        computed later, at the first stop, as before)."""
+        cfg = machine.config
+        b = machine.umap.bounds
+        nn, ee = np.meshgrid(np.linspace(b[0], b[1], REPLAN_GRID), np.linspace(b[2], b[3], REPLAN_GRID), indexing="ij")
+        pts = np.stack([nn.ravel(), ee.ravel()], axis=1)
+        vals = np.asarray(machine.surface.value(pts), dtype=float)
+        ok = (np.asarray(machine.field.evaluate(pts), dtype=float) < 0.5) & (vals > 0)
+        if not np.any(ok):
+            return CLIMB
+        score = np.where(ok, vals / (np.hypot(*(pts - x).T) + cfg.coverage_transit_horizon_m), -np.inf)
+        order = np.argsort(-score, kind="stable")[: int(ok.sum())]
+        step = cfg.waypoint_spacing_m or cfg.spiral_speed
+        return choose(machine.surface, x, heading, swath=machine.footprint.swath,
+                      horizon=HORIZON_SWATHS * machine.footprint.swath, max_turn=math.radians(cfg.replan_max_turn_deg),
+                      step=step, spacing=step, climb_length=max(cfg.max_step_m, step), candidates=pts[order],
+                      h_best=float(vals[ok].max()), spiral_ahead=spiral_ahead)
 
     # -- the step cap ------------------------------------------------------------------------
     def cap_step(self, machine, prev: np.ndarray, x: np.ndarray, step: float) -> np.ndarray:

@@ -3,9 +3,22 @@ with eq. 1.4's first point), and the spirals flown with the last ``gamma`` reach
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["PlanRecord"]
+__all__ = ["PlanRecord", "Waypoint"]
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """One waypoint: ``xy`` (north, east) m (a read-only array), the state that produced it,
+    its running ``index`` and the ``map_index`` of the map it was planned on (0 = the first)."""
+
+    xy: np.ndarray
+    state: str
+    index: int
+    map_index: int
 
 
 class PlanRecord:

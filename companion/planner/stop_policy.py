@@ -11,7 +11,10 @@ between planning modes (``PlannerConfig.mode``):
 * ``spiral(machine, fit, center)`` and ``spiral_floor(machine, h_center)``: the spiral flown
   and the value below which it ends; ``exit_reference(spiral, p)``: the point the spiral's
   angle exit measures toward;
-* ``install(umap)``: per-map state (a new map).
+* ``install(umap)``: per-map state (a new map);
+* ``after_replan(machine, x, heading, spiral_ahead)``: right after a new map with a committed
+  path, at ``x`` flying along ``heading``: a ``replan_choice.Replan`` (climb, keep the spiral
+  whose next points are ``spiral_ahead`` (m, 2) or None, or fly a turn-limited jump path).
 
 ``machine`` is the generator, read through ``config``, ``footprint``, ``umap``, ``surface``,
 ``field``, ``last_xy``, ``clip(x)``, ``fit(x)`` and ``near_earlier_centre(x)``.
@@ -59,6 +62,8 @@ class StopPolicy(Protocol):
     def surface(self, umap, field): ...
 
     def install(self, umap) -> None: ...
+
+    def after_replan(self, machine, x: np.ndarray, heading: np.ndarray, spiral_ahead: np.ndarray | None) -> Any: ...
 
     def cap_step(self, machine, prev: np.ndarray, x: np.ndarray, step: float) -> np.ndarray: ...
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from companion.planner.replan_choice import CLIMB, Replan
 from companion.planner.spiral import ClvSpiral
 from companion.planner.stop_policy import FINISH, Finish, Spiral
 
@@ -30,6 +31,9 @@ class ThesisPolicy:
 
     def install(self, umap) -> None:
         pass
+
+    def after_replan(self, machine, x, heading, spiral_ahead) -> Replan:
+        return CLIMB  # SPEC §5's rules as written: climb from the replan point, or keep the spiral
 
     def cap_step(self, machine, prev: np.ndarray, x: np.ndarray, step: float) -> np.ndarray:
         return x

@@ -18,7 +18,8 @@ waypoint is the fitted centre) and 4 ``SPIRAL``.
   optimizer restarts on the new map at the last (``committed``) waypoint, the first point of the
   new map's union (eq. 1.4; the scoring union of eq. 1.2 starts empty). Issue 12: the sensor's
   coverage carries over unless the caller says the map changed, and with ``committed`` the plan
-  leaves in the direction of travel (``lead_in``).
+  leaves in the direction of travel: the policy's ``after_replan`` climbs (``lead_in``), keeps
+  the spiral or jumps along a turn-limited path, by residual mass per metre (``replan_choice``).
 
 Spacing (choice): an iterate farther than ``waypoint_spacing_m`` is reached through evenly spaced
 intermediate waypoints; iterates within ``stall_distance_m`` of the last waypoint are not
@@ -32,7 +33,6 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -42,7 +42,8 @@ from companion.planner.hybrid import LOCAL as OPT_LOCAL
 from companion.planner.hybrid import HybridOptimizer
 from companion.planner.lead_in import LeadIn, committed_points, travel_direction
 from companion.planner.oracle import map_oracle
-from companion.planner.plan_record import PlanRecord
+from companion.planner.plan_record import PlanRecord, Waypoint
+from companion.planner.replan_choice import CLIMB
 from companion.planner.residual import CoverageField
 from companion.planner.settings import PlannerConfig
 from companion.planner.spiral import ClvSpiral, StadiumSpiral, fit_cell, fit_quadratic
@@ -63,17 +64,6 @@ def policy_for(mode: str) -> StopPolicy:
     if mode == "coverage":
         return CoveragePolicy()
     raise ValueError(f"planner.mode: expected coverage or thesis, got {mode!r}")
-
-
-@dataclass(frozen=True)
-class Waypoint:
-    """One waypoint: ``xy`` (north, east) m (a read-only array), the state that produced it,
-    its running ``index`` and the ``map_index`` of the map it was planned on (0 = the first)."""
-
-    xy: np.ndarray
-    state: str
-    index: int
-    map_index: int
 
 
 class WaypointGenerator:
@@ -171,8 +161,8 @@ class WaypointGenerator:
 
         ``committed``: the (north, east) waypoints already handed to the follower that the
         vehicle will still fly, oldest first; the new plan continues from the last of them in
-        the direction of travel, turning by at most ``replan_max_turn_deg`` per waypoint.
-        Coverage: what the sensor swept stays seen on the new map, except everywhere with
+        the direction of travel, turning by at most ``replan_max_turn_deg`` per waypoint, and
+        the policy's ``after_replan`` says climb, keep the spiral or jump. Coverage: what the sensor swept stays seen on the new map, except everywhere with
         ``reset_coverage=True``, or where ``changed(points (..., 2)) -> bool`` says the map
         changed."""
         pts = committed_points(committed)
@@ -187,19 +177,28 @@ class WaypointGenerator:
         x = self.clip(self._last)
         local_here = self._opt.supervisor_wants_local(x)
         self._opt.reset(x)
-        if state in (SPIRAL_FIT, SPIRAL) and local_here and spiral is not None:
+        caught = spiral if state in (SPIRAL_FIT, SPIRAL) and local_here else None
+        choice = CLIMB
+        if heading is not None and not self._first:  # climb, keep the spiral, or jump (by mass per metre)
+            ahead = None if caught is None else np.array([self.clip(caught.point(gamma + k)) for k in range(1, 9)])
+            choice = self.policy.after_replan(self, x, heading, ahead)
+        if caught is not None and choice.path is None and choice.keep_spiral:
             if state == SPIRAL_FIT:
                 self._start_spiral(fit_point)
             else:
-                self._spiral, self._gamma = spiral, gamma
-                self.record.add_spiral(spiral, self._gamma)
-                self._h_center = float(self._surface.value(spiral.center))
+                self._spiral, self._gamma = caught, gamma
+                self.record.add_spiral(caught, self._gamma)
+                self._h_center = float(self._surface.value(caught.center))
                 self._spiral_floor = self.config.exit_ratio * self._h_center
             self._state = state
         else:
             self._state = self._opt_state()
         if self._first:
             self._queue.append((self._last.copy(), self._state))
+        elif choice.path is not None:  # turn-limited already: fly it, then climb afresh at its end
+            self._state = GLOBAL
+            self._queue.extend((self.clip(p), GLOBAL) for p in choice.path)
+            self._reset_at = self.clip(choice.path[-1])
         elif heading is not None and self.config.replan_max_turn_deg < 180.0:
             step = self.config.waypoint_spacing_m or self.config.spiral_speed
             self._lead = LeadIn(heading, math.radians(self.config.replan_max_turn_deg), step)

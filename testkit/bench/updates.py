@@ -8,9 +8,16 @@ the schedule below is kept), while this bench replaces FILE atomically (``compan
 ~0.3 m, weights by +-10 %); and once with the simulated estimator publishing every 5 s
 (``--estimator``). Per flight: the updates the companion took in against the changes made
 (goal: exactly one per change), the tracking RMSE and max error over the survey (goals 0.05 m,
-0.25 m), and after each update the flown path until the next one scored on the new map against
-greedy and the ergodic baseline flown from the same point over the same length (goal: at least
-as well as both).
+0.25 m), and per update a *window*, from the update to the next one (or the end), compared with
+greedy and the ergodic baseline (goal: at least as well as both):
+
+* the committed prefix: the flight from the update until it passes closest to the last of the
+  ``COMMITTED`` waypoints handed to the follower before it (where the new plan starts; flown
+  whatever the plan). Both baselines are charged it: each flies this same prefix, then its own
+  path from the prefix's end for the rest of the window's flown length (``prior``: they know
+  what the flight and the prefix covered);
+* the score: the covered-mass gain on the new map over everything flown before the update (the
+  coverage the flight carries across maps), as a share of the new map's mass, for all three.
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ SCENARIOS = ("test3_six_near_a", "test4_random15")
 COUNTS = (1, 3, 10)
 KINDS = ("move", "small")
 GOALS = {"rmse": 0.05, "max": 0.25}
+COMMITTED = 3  # waypoints the worker hands a replan as committed (SurveyWorker._handed)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -69,24 +77,53 @@ def next_map(kind: str, current: GaussianMixture, rng: np.random.Generator) -> G
     return GaussianMixture(weights / weights.sum() * current.weights.sum(), means, current.covariances, bounds=b)
 
 
-def _window_scores(ticks: dict, t0: float, t1: float, umap, radius: float) -> dict | None:
-    """The flown path in [t0, t1) on ``umap`` against greedy and ergodic of the same length."""
-    sel = (ticks["t"] >= t0) & (ticks["t"] < t1) & (ticks["surveying"] > 0.5)
-    path = ticks["position"][sel][:, :2]
-    if len(path) < 10:
-        return None
-    length = polyline_length(path)
-    if length < 1.0:
-        return None
+def residual_gain(umap, radius, before: np.ndarray, path: np.ndarray) -> float:
+    """The share of ``umap``'s mass that ``path`` covers beyond what ``before`` covered (the
+    score on the new map's residual: the coverage carried from before the update)."""
+    r = CoverageRaster(umap, radius)
+    if len(before):
+        r.stamp_path(before)
+    c0 = r.covered_mass()
+    if len(path):
+        r.stamp_path(path)
+    return (r.covered_mass() - c0) / r.total_mass
 
-    def score(p):
-        r = CoverageRaster(umap, radius)
-        r.stamp_path(p)
-        return r.covered_fraction()
 
-    start = path[0]
-    return {"length_m": length, "flown": score(path), "greedy": score(greedy(umap, start, radius, length)),
-            "ergodic": score(ergodic(umap, start, radius, length))}
+def score_window(umap, radius, before: np.ndarray, prefix: np.ndarray, rest: np.ndarray) -> dict:
+    """After an update: the flown path (``prefix``, the committed path flown whatever the plan,
+    then ``rest``, the new plan flown) against greedy and ergodic, each charged the same
+    ``prefix`` and then flying its own path from its end for the rest of the same length, all
+    scored by ``residual_gain`` on ``umap`` over ``before`` (everything flown before the update)."""
+    flown = np.vstack([prefix, rest])
+    length = polyline_length(flown)
+    budget = max(0.0, length - polyline_length(prefix))
+    prior = np.vstack([before, prefix])
+    start = prefix[-1]
+    out = {"length_m": length, "prefix_m": length - budget, "flown": residual_gain(umap, radius, before, flown)}
+    for name, base in (("greedy", greedy), ("ergodic", ergodic)):
+        path = base(umap, start, radius, budget, prior=prior) if budget > 0 else start[None, :]
+        out[name] = residual_gain(umap, radius, before, np.vstack([prefix, path]))
+    return out
+
+
+def _window_scores(ticks: dict, t0: float, t1: float, committed: np.ndarray, umap, radius: float) -> dict | None:
+    """``score_window`` for the update taken at ``t0`` (the next at ``t1``): the prefix is the
+    flight from ``t0`` to where it passes closest to the last ``committed`` waypoint (where the
+    new plan starts), searched over the committed path's length plus a metre."""
+    survey = ticks["surveying"] > 0.5
+    xy = ticks["position"][:, :2]
+    sel = survey & (ticks["t"] >= t0) & (ticks["t"] < t1)
+    path = xy[sel]
+    if len(path) < 10 or polyline_length(path) < 1.0:
+        return None
+    before = xy[survey & (ticks["t"] < t0)]
+    k = 0
+    if len(committed):
+        reach = polyline_length(np.vstack([path[:1], committed])) + 1.0
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        n = max(1, int(np.searchsorted(s, reach, side="right")))
+        k = int(np.argmin(np.hypot(*(path[:n] - committed[-1]).T)))
+    return score_window(umap, radius, before, path[: k + 1], path[k:])
 
 
 def fly_with_updates(scenario: str, kind: str, count: int, out: Path, speed: float,
@@ -124,9 +161,20 @@ def fly_with_updates(scenario: str, kind: str, count: int, out: Path, speed: flo
             ticks = {k: d[k] if d[k].ndim > 1 and d[k].shape[1] > 1 else d[k].reshape(-1) for k in d.files}
         ends = received[1:] + [float(ticks["t"][-1])]
         radius = sc.config.planner.sensor_radius_m
+        wps = _handed_waypoints(log / "waypoints.csv")
         for t0, t1, umap in zip(received, ends, maps[1:]):
-            windows.append(_window_scores(ticks, t0, t1, umap, radius))
+            committed = wps[wps[:, 2] <= t0][-COMMITTED:, :2]  # the last handed before the update
+            windows.append(_window_scores(ticks, t0, t1, committed, umap, radius))
     return {"code": code, "report": report, "changes": len(changes), "received": len(received), "windows": windows}
+
+
+def _handed_waypoints(path: Path) -> np.ndarray:
+    """(north, east, vehicle time handed over) of each waypoint in ``waypoints.csv``."""
+    if not path.is_file():
+        return np.zeros((0, 3))
+    rows = np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8")
+    rows = np.atleast_1d(rows)
+    return np.stack([rows["north"], rows["east"], rows["t"]], axis=1).astype(float) if rows.size else np.zeros((0, 3))
 
 
 def _fmt(v, spec: str) -> str:
@@ -155,6 +203,8 @@ def main(args: argparse.Namespace) -> int:
     print(head)
     print("-" * len(head))
     all_ok = True
+    n_windows = n_met = 0
+    worst = None
     for i, (scenario, kind, count) in enumerate(plan, 1):
         label = "estimator" if kind == "estimator" else f"{kind} x{count}"
         print(f"  [{i}/{len(plan)}] {scenario} {label} ...", file=sys.stderr, flush=True)
@@ -168,10 +218,20 @@ def main(args: argparse.Namespace) -> int:
         ok = (res["code"] == 0 and once and rmse is not None and rmse <= GOALS["rmse"]
               and mx is not None and mx <= GOALS["max"] and beats == len(wins))
         all_ok &= ok
+        n_windows += len(wins)
+        n_met += beats
+        worst = ratio if worst is None or (ratio is not None and ratio < worst) else worst
         changes = "-" if kind == "estimator" else str(res["changes"])
         print(f"{scenario:<18}{label:>10}{res['code']:>5}{changes:>8}{res['received']:>6}{_fmt(rmse, '.3f'):>8}"
               f"{_fmt(mx, '.3f'):>7}{f'{beats}/{len(wins)}':>28}{_fmt(ratio, '.2f'):>23}"
               + ("" if ok else "   <- misses a goal"), flush=True)
+        for k, w in enumerate(res["windows"]):
+            if w is not None:
+                print(f"    window {k + 1}: {w['length_m']:.1f} m (prefix {w['prefix_m']:.1f} m)  gain flown "
+                      f"{w['flown']:.4f}  greedy {w['greedy']:.4f}  ergodic {w['ergodic']:.4f}"
+                      + ("" if w["flown"] >= max(w["greedy"], w["ergodic"]) else "  <- below a baseline"))
+    print(f"windows: {n_met}/{n_windows} at least as good as both baselines, worst flown/best baseline "
+          f"{_fmt(worst, '.2f')}")
     print(f"goals: one update taken per change, RMSE <= {GOALS['rmse']} m and max <= {GOALS['max']} m through "
           "every update, after each update the flown path scores on the new map at least as well as greedy and "
           "ergodic over the same length (worst flown/best baseline >= 1)")
