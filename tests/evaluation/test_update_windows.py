@@ -1,0 +1,50 @@
+"""Issue 12: the after-update comparison of `companion bench updates` compares like with like."""
+
+import numpy as np
+import pytest
+
+from companion.evaluation.baselines import ergodic, greedy
+from companion.evaluation.metrics import CoverageRaster, densify_polyline, polyline_length
+from companion.maps import GaussianMixture
+from testkit.bench.updates import residual_gain, score_window
+
+BOUNDS = (-10.0, 10.0, -10.0, 10.0)
+R = 1.0
+
+
+def two_peaks():
+    return GaussianMixture.from_std([1.0, 1.0], [[0.0, 0.0], [0.0, 6.0]], [[1.2, 1.2], [1.2, 1.2]], bounds=BOUNDS)
+
+
+def test_residual_gain_counts_only_what_was_not_covered_before():
+    umap = two_peaks()
+    lane = densify_polyline(np.array([[-3.0, 0.0], [3.0, 0.0]]), 0.1)
+    assert residual_gain(umap, R, lane, lane) == pytest.approx(0.0, abs=1e-12)
+    fresh = residual_gain(umap, R, np.zeros((0, 2)), lane)
+    r = CoverageRaster(umap, R)
+    r.stamp_path(lane)
+    assert fresh == pytest.approx(r.covered_fraction())
+
+
+def test_a_baseline_flying_the_flown_path_scores_the_same():
+    """The flown path is the prefix then the plan; a baseline is the prefix then its own path
+    from the prefix's end: when the plan *is* greedy's path, the two scores are equal."""
+    umap = two_peaks()
+    before = densify_polyline(np.array([[-6.0, -6.0], [-3.0, -3.0]]), 0.1)
+    prefix = densify_polyline(np.array([[-3.0, -3.0], [-2.0, -3.0], [-1.0, -3.0]]), 0.1)
+    rest = greedy(umap, prefix[-1], R, 12.0, prior=np.vstack([before, prefix]))
+    w = score_window(umap, R, before, prefix, rest)
+    assert w["length_m"] == pytest.approx(polyline_length(prefix) + 12.0, abs=1e-6)
+    assert w["prefix_m"] == pytest.approx(2.0, abs=1e-6)
+    assert w["flown"] == pytest.approx(w["greedy"], rel=1e-9)
+    assert w["flown"] > 0.05
+
+
+def test_the_prior_steers_the_baselines_away_from_covered_ground():
+    umap = two_peaks()
+    start = np.array([0.0, 3.0])  # between the peaks
+    prior = densify_polyline(np.array([[-3.0, 0.0], [3.0, 0.0], [3.0, -1.0], [-3.0, -1.0]]), 0.1)  # peak 1 seen
+    g = greedy(umap, start, R, 4.0, prior=prior)
+    assert g[-1][1] > 4.0  # toward the unseen peak at (0, 6)
+    e = ergodic(umap, start, R, 20.0, prior=prior)
+    assert np.mean(e[:, 1] > 3.0) > np.mean(ergodic(umap, start, R, 20.0)[:, 1] > 3.0)
