@@ -42,9 +42,10 @@ def test_a_baseline_flying_the_flown_path_scores_the_same():
 
 def test_the_prior_steers_the_baselines_away_from_covered_ground():
     umap = two_peaks()
-    start = np.array([0.0, 3.0])  # between the peaks
-    prior = densify_polyline(np.array([[-3.0, 0.0], [3.0, 0.0], [3.0, -1.0], [-3.0, -1.0]]), 0.1)  # peak 1 seen
-    g = greedy(umap, start, R, 4.0, prior=prior)
-    assert g[-1][1] > 4.0  # toward the unseen peak at (0, 6)
+    start = np.array([0.0, 2.5])  # between the peaks, nearer the one at (0, 0)
+    prior = densify_polyline(np.array([[-3.0, 0.0], [3.0, 0.0], [3.0, -1.0], [-3.0, -1.0]]), 0.1)  # (0, 0) seen
+    assert np.hypot(*greedy(umap, start, R, 4.0)[-1]) < 0.5  # without the prior: onto the peak at (0, 0)
+    assert np.hypot(*greedy(umap, start, R, 4.0, prior=prior)[-1]) > 1.5  # with it: not back over it
+    start = np.array([0.0, 3.0])
     e = ergodic(umap, start, R, 20.0, prior=prior)
     assert np.mean(e[:, 1] > 3.0) > np.mean(ergodic(umap, start, R, 20.0)[:, 1] > 3.0)
