@@ -53,6 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", type=float, default=8.0, help="stub speed cap, x real time (default 8)")
     parser.add_argument("--seed", type=int, default=12, help="seed of the replacement maps")
     parser.add_argument("--out", metavar="DIR", help="keep the flight logs here (default: a temporary folder)")
+    parser.add_argument("--offline", metavar="SEEDS", help="no flights: the windows on the planner's waypoints for "
+                        "these seeds of replacement maps (e.g. 1-8 or 1,5,9; testkit.bench.update_windows)")
 
 
 def mixture_yaml(gm: GaussianMixture) -> bytes:
@@ -177,6 +179,21 @@ def _handed_waypoints(path: Path) -> np.ndarray:
     return np.stack([rows["north"], rows["east"], rows["t"]], axis=1).astype(float) if rows.size else np.zeros((0, 3))
 
 
+def _seeds(text: str) -> list[int]:
+    """``--offline``: "1-8" or "1,5,9" (whole numbers) -> the seeds."""
+    try:
+        if "-" in text:
+            lo, hi = (int(v) for v in text.split("-", 1))
+            seeds = list(range(lo, hi + 1))
+        else:
+            seeds = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise InputError(f"--offline: expected seeds like 1-8 or 1,5,9, got {text!r}") from None
+    if not seeds or len(seeds) > 1000:
+        raise InputError(f"--offline: 1 to 1000 seeds, got {text!r}")
+    return seeds
+
+
 def _fmt(v, spec: str) -> str:
     return "n/a" if v is None else format(v, spec)
 
@@ -194,6 +211,11 @@ def main(args: argparse.Namespace) -> int:
     bad = sorted(set(kinds) - {"move", "small", "estimator"})
     if bad:
         raise InputError(f"--kinds: unknown {bad[0]!r} (move, small, estimator)")
+    if args.offline:
+        from testkit.bench.update_windows import run
+
+        kinds = [k for k in kinds if k != "estimator"]
+        return run(args.scenario or SCENARIOS, kinds, counts, _seeds(args.offline), next_map, score_window)
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="bench-updates-"))
     rng = np.random.default_rng(args.seed)
     plan = [(s, k, c) for s in (args.scenario or SCENARIOS) for k in kinds for c in (counts if k != "estimator" else [0])]
