@@ -57,27 +57,55 @@ def turn_limited_path(x, heading, target, max_turn: float, step: float, spacing:
     """Waypoints from ``x`` (excluded) to ``target`` (included) that leave along ``heading`` and
     turn by at most ``max_turn`` rad per waypoint: ``step`` m waypoints turned toward the target
     (re-aimed at each) until it lies within ``max_turn``, then a straight line at most
-    ``spacing`` m apart. None if the turn does not line up within a U-turn's waypoints (the
-    target is inside the turning circle)."""
-    p = np.asarray(x, dtype=float).copy()
-    h = np.asarray(heading, dtype=float) / math.hypot(*heading)
-    t = np.asarray(target, dtype=float)
-    out = []
-    for _ in range(int(math.ceil(math.pi / max_turn - 1e-9)) + 1):
+    ``spacing`` m apart. None if the turn does not line up within a U-turn's waypoints
+    (``ceil(pi / max_turn) + 1``: the target is inside the turning circle)."""
+    pts, counts = turn_limited_paths(x, heading, np.asarray(target, dtype=float).reshape(1, 2), max_turn, step, spacing)
+    return pts if counts[0] else None
+
+
+def turn_limited_paths(x, heading, targets, max_turn: float, step: float, spacing: float):
+    """``turn_limited_path`` to each of ``targets`` (n, 2) at once: ``(points (m, 2), counts
+    (n,))``, the waypoints of path k being the ``counts[k]`` rows after those of the paths
+    before it (0 rows: that target cannot be lined up with)."""
+    x = np.asarray(x, dtype=float).reshape(2)
+    t = np.asarray(targets, dtype=float).reshape(-1, 2)
+    n = len(t)
+    p = np.repeat(x[None, :], n, axis=0)
+    h = np.repeat((np.asarray(heading, dtype=float) / math.hypot(*heading))[None, :], n, axis=0)
+    limit = math.cos(max_turn * (1.0 + 1e-9))
+    c, s = math.cos(max_turn), math.sin(max_turn)
+
+    def off_line(p, h):  # the target lies more than max_turn off the heading
         d = t - p
-        if math.hypot(*d) < 1e-9 or turn_angle(h, d) <= max_turn * (1.0 + 1e-9):
+        nd = np.hypot(d[:, 0], d[:, 1])
+        return (nd >= 1e-9) & ((h * d).sum(axis=1) < limit * nd)
+
+    turning = np.ones(n, dtype=bool)
+    turned = []  # per turn: the positions and who turned (once lined up, a path never turns again)
+    for _ in range(int(math.ceil(math.pi / max_turn - 1e-9)) + 1):
+        turning &= off_line(p, h)
+        if not turning.any():
             break
-        a = max_turn if h[0] * d[1] - h[1] * d[0] >= 0 else -max_turn
-        c, s = math.cos(a), math.sin(a)
-        h = np.array([c * h[0] - s * h[1], s * h[0] + c * h[1]])
-        p = p + step * h
-        out.append(p.copy())
-    else:
-        return None
+        d = t - p
+        side = np.where(h[:, 0] * d[:, 1] - h[:, 1] * d[:, 0] >= 0, 1.0, -1.0)
+        hn = np.stack([c * h[:, 0] - side * s * h[:, 1], side * s * h[:, 0] + c * h[:, 1]], axis=1)
+        h = np.where(turning[:, None], hn, h)
+        p = np.where(turning[:, None], p + step * h, p)
+        turned.append((p.copy(), turning.copy()))
+    ok = ~off_line(p, h)
     d = t - p
-    n = max(1, int(math.ceil(math.hypot(*d) / spacing - 1e-9)))
-    out += [p + d * (k / n) for k in range(1, n + 1)]
-    return np.array(out)
+    k_line = np.where(ok, np.maximum(1, np.ceil(np.hypot(d[:, 0], d[:, 1]) / spacing - 1e-9).astype(np.intp)), 0)
+    k_turn = np.sum([who for _, who in turned], axis=0, dtype=np.intp) if turned else np.zeros(n, dtype=np.intp)
+    counts = np.where(ok, k_turn + k_line, 0)
+    start = np.cumsum(counts) - counts
+    pts = np.empty((int(counts.sum()), 2))
+    for j, (pos, who) in enumerate(turned):  # the j-th turned waypoint of each path turned > j times
+        sel = who & ok
+        pts[start[sel] + j] = pos[sel]
+    owner = np.repeat(np.arange(n), k_line)
+    j = np.arange(owner.size) - np.repeat(np.cumsum(k_line) - k_line, k_line)
+    pts[start[owner] + k_turn[owner] + j] = p[owner] + d[owner] * ((j + 1) / np.maximum(k_line[owner], 1))[:, None]
+    return pts, counts
 
 
 def path_rates(surface, x, paths: list[np.ndarray], swath: float, horizon: float) -> np.ndarray:
@@ -85,10 +113,14 @@ def path_rates(surface, x, paths: list[np.ndarray], swath: float, horizon: float
     ``x``) on ``surface``: each segment sampled at the middles of pieces at most
     ``_SAMPLE_SPACING`` swaths long, at the middle of each half of the swath (all paths in one
     evaluation of the surface)."""
-    x = np.asarray(x, dtype=float).reshape(2)
     counts = np.array([len(p) for p in paths], dtype=np.intp)
-    ends = np.vstack([np.asarray(p, dtype=float).reshape(-1, 2) for p in paths])
-    owner = np.repeat(np.arange(len(paths)), counts)
+    return _rates(surface, x, np.vstack([np.asarray(p, dtype=float).reshape(-1, 2) for p in paths]), counts, swath, horizon)
+
+
+def _rates(surface, x, ends: np.ndarray, counts: np.ndarray, swath: float, horizon: float) -> np.ndarray:
+    """``path_rates`` of paths given as ``turn_limited_paths`` gives them (every count > 0)."""
+    x = np.asarray(x, dtype=float).reshape(2)
+    owner = np.repeat(np.arange(len(counts)), counts)
     starts = np.empty_like(ends)
     starts[1:] = ends[:-1]
     starts[np.cumsum(counts) - counts] = x  # every path leaves from x
@@ -109,8 +141,8 @@ def path_rates(surface, x, paths: list[np.ndarray], swath: float, horizon: float
     along = arc[k] + frac * length[k]  # arc position of each sample on its path
     w = np.where(along < horizon, (length / n)[k], 0.0) * (swath / len(_ACROSS))
     own = np.tile(owner[k], len(_ACROSS))
-    mass = np.bincount(own, weights=vals[: m * len(_ACROSS)] * np.tile(w, len(_ACROSS)), minlength=len(paths))
-    total = np.bincount(owner, weights=length, minlength=len(paths))
+    mass = np.bincount(own, weights=vals[: m * len(_ACROSS)] * np.tile(w, len(_ACROSS)), minlength=len(counts))
+    total = np.bincount(owner, weights=length, minlength=len(counts))
     return (mass + np.maximum(horizon - total, 0.0) * swath * vals[m * len(_ACROSS):]) / horizon
 
 
@@ -120,34 +152,34 @@ def choose(surface, x, heading, *, swath: float, horizon: float, max_turn: float
     """The replan's choice (module docstring) at ``x`` flying along ``heading``: ``candidates``
     (n, 2) the map's candidate points (best first), ``h_best`` the best residual among them,
     ``spiral_ahead`` (m, 2) the next points of the spiral the replan caught (None: none)."""
-    x = np.asarray(x, dtype=float)
+    x = np.asarray(x, dtype=float).reshape(2)
     g = np.asarray(surface.gradient(x), dtype=float)
     gn = math.hypot(*g)
     ang = np.linspace(0.0, 2.0 * math.pi, _HEADINGS, endpoint=False)
     dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    targets = [x + swath * k * d for k in _RINGS for d in dirs] + list(np.asarray(candidates).reshape(-1, 2)[:_TOP_CANDIDATES])
+    rings = (x + swath * np.asarray(_RINGS)[:, None, None] * dirs[None, :, :]).reshape(-1, 2)
     b = surface.bounds
-    jumps = []
-    for t in targets:
-        t = np.array([min(max(t[0], b[0]), b[1]), min(max(t[1], b[2]), b[3])])
-        if math.hypot(*(t - x)) < 0.5 * spacing:
-            continue
-        path = turn_limited_path(x, heading, t, max_turn, step, spacing)
-        if path is not None:
-            jumps.append(path)
-    keep = []  # the options that are not a jump: the spiral, the climb
+    targets = np.vstack([rings, np.asarray(candidates, dtype=float).reshape(-1, 2)[:_TOP_CANDIDATES]])
+    targets = np.stack([np.clip(targets[:, 0], b[0], b[1]), np.clip(targets[:, 1], b[2], b[3])], axis=1)
+    targets = targets[np.hypot(*(targets - x).T) >= 0.5 * spacing]
+    climbs = gn > 0 and gn * swath > weak * h_best  # a weak gradient is no climb
+    if climbs:
+        targets = np.vstack([x + climb_length * g / gn, targets])
+    pts, counts = turn_limited_paths(x, heading, targets, max_turn, step, spacing)
+    kinds = ["climb"] * int(climbs) + ["jump"] * (len(targets) - int(climbs))
+    keep = counts > 0
+    kinds = [k for k, ok in zip(kinds, keep) if ok]
+    counts = counts[keep]
     if spiral_ahead is not None and len(spiral_ahead):
-        keep.append(("spiral", np.asarray(spiral_ahead, dtype=float)))
-    if gn * swath > weak * h_best and gn > 0:
-        climb = turn_limited_path(x, heading, x + climb_length * g / gn, max_turn, step, spacing)
-        if climb is not None:
-            keep.append(("climb", climb))
+        ahead = np.asarray(spiral_ahead, dtype=float).reshape(-1, 2)
+        pts, counts, kinds = np.vstack([ahead, pts]), np.concatenate([[len(ahead)], counts]), ["spiral"] + kinds
+    jumps = [i for i, k in enumerate(kinds) if k == "jump"]
     if not jumps:
         return CLIMB
-    rates = path_rates(surface, x, [p for _, p in keep] + jumps, swath, horizon)
-    best = int(np.argmax(rates[len(keep):]))
-    best_jump = rates[len(keep) + best]
-    for k, (kind, _) in enumerate(keep):
-        if rates[k] >= (1.0 - margin) * best_jump:
+    rates = _rates(surface, x, pts, counts, swath, horizon)
+    best = max(jumps, key=lambda i: rates[i])
+    for i, kind in enumerate(kinds):  # the spiral first, then the climb
+        if kind != "jump" and rates[i] >= (1.0 - margin) * rates[best]:
             return Replan(None, kind == "spiral")
-    return Replan(jumps[best], False)
+    start = int(np.sum(counts[:best]))
+    return Replan(pts[start : start + counts[best]].copy(), False)
