@@ -35,7 +35,7 @@ from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
 
 __all__ = ["CoveragePolicy", "REPLAN_GRID"]
 
-REPLAN_GRID = 24  # nodes a side of the residual sampling a replan picks far jump targets from
+REPLAN_GRID = 16  # nodes a side of the residual sampling a replan picks far jump targets from
 
 
 class CoveragePolicy:

@@ -118,32 +118,33 @@ def path_rates(surface, x, paths: list[np.ndarray], swath: float, horizon: float
 
 
 def _rates(surface, x, ends: np.ndarray, counts: np.ndarray, swath: float, horizon: float) -> np.ndarray:
-    """``path_rates`` of paths given as ``turn_limited_paths`` gives them (every count > 0)."""
+    """``path_rates`` of paths given as ``turn_limited_paths`` gives them (every count > 0);
+    only the samples within the horizon are evaluated."""
     x = np.asarray(x, dtype=float).reshape(2)
     owner = np.repeat(np.arange(len(counts)), counts)
+    first = np.cumsum(counts) - counts
     starts = np.empty_like(ends)
     starts[1:] = ends[:-1]
-    starts[np.cumsum(counts) - counts] = x  # every path leaves from x
+    starts[first] = x  # every path leaves from x
     seg = ends - starts
     length = np.hypot(seg[:, 0], seg[:, 1])
+    arc = np.cumsum(length) - length  # path length flown before each segment
+    arc -= np.repeat(arc[first], counts)
     n = np.maximum(1, np.ceil(length / (_SAMPLE_SPACING * swath) - 1e-9).astype(np.intp))
     k = np.repeat(np.arange(len(seg)), n)
     frac = (np.arange(k.size) - np.repeat(np.cumsum(n) - n, n) + 0.5) / n[k]
+    inside = arc[k] + frac * length[k] < horizon  # the sample's arc position on its path
+    k, frac = k[inside], frac[inside]
     mid = starts[k] + seg[k] * frac[:, None]
     unit = seg[k] / np.maximum(length[k], 1e-12)[:, None]
     normal = np.stack([-unit[:, 1], unit[:, 0]], axis=1)
     pts = np.concatenate([mid + (0.5 * swath * a) * normal for a in _ACROSS] + [ends[np.cumsum(counts) - 1]])
     vals = np.maximum(np.asarray(surface.value(pts), dtype=float), 0.0)
-    m = k.size
-    first = np.cumsum(counts) - counts
-    arc = np.cumsum(length) - length  # path length flown before each segment
-    arc -= np.repeat(arc[first], counts)
-    along = arc[k] + frac * length[k]  # arc position of each sample on its path
-    w = np.where(along < horizon, (length / n)[k], 0.0) * (swath / len(_ACROSS))
-    own = np.tile(owner[k], len(_ACROSS))
-    mass = np.bincount(own, weights=vals[: m * len(_ACROSS)] * np.tile(w, len(_ACROSS)), minlength=len(counts))
+    m = k.size * len(_ACROSS)
+    w = np.tile((length / n)[k] * (swath / len(_ACROSS)), len(_ACROSS))
+    mass = np.bincount(np.tile(owner[k], len(_ACROSS)), weights=vals[:m] * w, minlength=len(counts))
     total = np.bincount(owner, weights=length, minlength=len(counts))
-    return (mass + np.maximum(horizon - total, 0.0) * swath * vals[m * len(_ACROSS):]) / horizon
+    return (mass + np.maximum(horizon - total, 0.0) * swath * vals[m:]) / horizon
 
 
 def choose(surface, x, heading, *, swath: float, horizon: float, max_turn: float, step: float,
