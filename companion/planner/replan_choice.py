@@ -28,9 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.planner.lead_in import turn_angle
-
-__all__ = ["Replan", "CLIMB", "HORIZON_SWATHS", "turn_limited_path", "path_rates", "choose"]
+__all__ = ["Replan", "CLIMB", "HORIZON_SWATHS", "turn_limited_path", "turn_limited_paths", "path_rates", "choose"]
 
 HORIZON_SWATHS = 4.0  # the horizon H over which a replan's options are compared, in swaths
 
