@@ -18,6 +18,9 @@ greedy and the ergodic baseline (goal: at least as well as both):
   what the flight and the prefix covered);
 * the score: the covered-mass gain on the new map over everything flown before the update (the
   coverage the flight carries across maps), as a share of the new map's mass, for all three.
+
+``--offline SEEDS`` flies nothing: the same windows on the planner's waypoints, for many seeds
+of replacement maps (``testkit.bench.update_windows``).
 """
 
 from __future__ import annotations
