@@ -17,7 +17,8 @@ between events.  In lockstep, each published pose (LOCAL_POSITION_NED or ODOMETR
 companion ticks on) waits (at most ``lockstep_timeout_s`` of wall time) for the next setpoint
 while a setpoint stream is alive; a timeout releases lockstep until the next setpoint and, in
 OFFBOARD, paces the simulation at real time meanwhile (see ``clock``).  Outgoing frames are bundled
-into datagrams of up to ~1.4 kB (as PX4's UDP link does), flushed at the end of every event.
+into datagrams of up to ~1.4 kB (as PX4's UDP link does), flushed with each pose and whenever
+the simulation task yields: a client wakes once per pose, not once per event (issue 13).
 """
 
 from __future__ import annotations
@@ -372,7 +373,11 @@ class StubServer:
                 for sev, text in ap.statustext:
                     self.say(sev, text)
                 ap.statustext.clear()
-            self.flush()
+            # One datagram per pose (issue 13): frames of the passes in between (a log row, a
+            # slower stream) wait for the pose or for the next yield, so a client wakes once per
+            # tick; simulation time and frame order are unchanged.
+            if pose:
+                self.flush()
             if pose and lockstep is not None and self._lockstep_engaged:
                 if not ap.offboard_signal(t):
                     self._lockstep_engaged = False
@@ -388,5 +393,6 @@ class StubServer:
                 if now - self._last_hb_wall > 1.0:
                     self._last_hb_wall = now
                     self.send(self.telemetry.heartbeat())
-                    self.flush()
+                self.flush()
                 await asyncio.sleep(d)
+        self.flush()

@@ -53,8 +53,8 @@ class _PoseSubscription:
 
 
 class PoseStreams:
-    """Mixin: ``poses()``, ``next_pose()``, ``wait_for()``, ``heartbeat_age()``, ``pose_age()``,
-    ``link_problem()``."""
+    """Mixin: ``poses()``, ``add_pose_listener()``, ``next_pose()``, ``wait_for()``,
+    ``wait_closed()``, ``heartbeat_age()``, ``pose_age()``, ``link_problem()``."""
 
     _subs: list[_PoseSubscription]
     _state_changed: asyncio.Event
@@ -108,6 +108,29 @@ class PoseStreams:
         out.update(self.dropped)
         return dict(out)
 
+    # Pose listeners (``add_pose_listener``): called synchronously, no task switch. A backend
+    # that reads in batches sets ``_batched`` and calls ``_end_of_batch()`` after each batch:
+    # the listeners then see only the newest pose of the batch (like ``poses(maxlen=1)``).
+    _pose_listeners: tuple = ()
+    _batched = False
+    _pending_pose: Pose | None = None
+
+    def add_pose_listener(self, listener: Callable[[Pose], None]) -> None:
+        """Call ``listener(pose)`` for every accepted pose, synchronously on the event loop as
+        soon as its read ends (the control tick: no task switch between pose and setpoint).
+        When several poses arrive in one read, only the newest is given (older ones counted
+        ``pose_overrun``). The listener must not block; what it raises is the caller's bug."""
+        self._pose_listeners = self._pose_listeners + (listener,)
+
+    def remove_pose_listener(self, listener: Callable[[Pose], None]) -> None:
+        self._pose_listeners = tuple(x for x in self._pose_listeners if x is not listener)
+
+    async def wait_closed(self) -> None:
+        """Return once the vehicle is closed."""
+        while not self._closed:
+            self._state_changed.clear()
+            await self._state_changed.wait()
+
     def _publish(self, pose: Pose) -> None:
         self.pose = pose
         self._pose_read_monotonic_s = time.monotonic()
@@ -116,6 +139,21 @@ class PoseStreams:
                 self.dropped["pose_overrun"] += 1
             sub.items.append(pose)
             sub.event.set()
+        if self._pose_listeners:
+            if not self._batched:
+                for listener in self._pose_listeners:
+                    listener(pose)
+                return
+            if self._pending_pose is not None:
+                self.dropped["pose_overrun"] += 1
+            self._pending_pose = pose
+
+    def _end_of_batch(self) -> None:
+        pose = self._pending_pose
+        if pose is not None:
+            self._pending_pose = None
+            for listener in self._pose_listeners:
+                listener(pose)
 
     def _wake_all(self) -> None:
         for sub in self._subs:

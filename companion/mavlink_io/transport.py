@@ -4,7 +4,8 @@
 URL string). Received bytes go through ``mavwire``'s ``MavlinkCodec`` (framing, CRC, signing
 checks, counted drops — nothing raises into the event loop) and each accepted message is handed
 to the message handler set with ``set_message_handler`` (``handler(msg)``) and to the one set
-with ``set_timed_message_handler`` (``handler(msg, recv_kernel_ns, recv_monotonic_s)``).
+with ``set_timed_message_handler`` (``handler(msg, recv_kernel_ns, recv_monotonic_s)``);
+``set_batch_end_handler`` is called once the datagrams of one wake-up are delivered.
 
 Receive time: UDP datagrams are read with ``recvmsg`` and the kernel's ``SO_TIMESTAMPNS``
 stamp (``mavwire.rxtime``): ``recv_kernel_ns`` is the Unix time in ns at which the datagram
@@ -23,8 +24,7 @@ frame)`` with ``direction`` ``"rx"`` or ``"tx"``, the Unix time in seconds (for 
 datagram's arrival at the socket) and the raw frame, for every accepted incoming frame (also
 those the codec's ``wanted`` fast path did not decode) and every sent frame (a ``.tlog``).
 
-Serial uses the POSIX tty directly (``termios`` raw mode, ``loop.add_reader``), so it needs
-no pyserial; it is not available on Windows.
+Serial: a POSIX tty in raw mode (``serial_tty``) read with ``loop.add_reader``.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ import time
 from typing import Any, Callable
 
 from companion.mavlink_io.errors import LinkError
+from companion.mavlink_io.serial_tty import open_serial_fd
 from mavwire.codec import MavlinkCodec
 from mavwire.rxtime import DatagramReader
 from mavwire.signing import SigningConfig
@@ -82,6 +83,7 @@ class MavlinkTransport:
         self.counters: collections.Counter[str] = collections.Counter()
         self._handler: MessageHandler | None = None
         self._timed_handler: TimedMessageHandler | None = None
+        self._batch_end: Callable[[], None] | None = None
         self._observers: list[FrameObserver] = []
         self._udp: socket.socket | None = None
         self._reader: DatagramReader | None = None
@@ -152,22 +154,7 @@ class MavlinkTransport:
         self._loop.add_reader(sock.fileno(), self._on_udp_readable)
 
     def _open_serial(self, url: MavlinkUrl) -> None:
-        import termios
-        import tty
-
-        fd = os.open(url.device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
-        try:
-            tty.setraw(fd)
-            attrs = termios.tcgetattr(fd)
-            speed = getattr(termios, f"B{url.baud}", None)
-            if speed is None:
-                raise OSError(0, f"baud rate {url.baud} not supported by this system")
-            attrs[4] = attrs[5] = speed
-            attrs[2] |= termios.CLOCAL | termios.CREAD
-            termios.tcsetattr(fd, termios.TCSANOW, attrs)
-        except (OSError, termios.error) as exc:
-            os.close(fd)
-            raise OSError(0, f"cannot configure serial device: {exc}") from exc
+        fd = open_serial_fd(url)
         self._fd = fd
         self.peer = url.device
         assert self._loop is not None
@@ -177,6 +164,11 @@ class MavlinkTransport:
     def set_message_handler(self, handler: MessageHandler | None) -> None:
         """Call ``handler(msg)`` for every accepted incoming message (pymavlink object)."""
         self._handler = handler
+
+    def set_batch_end_handler(self, handler: Callable[[], None] | None) -> None:
+        """Call ``handler()`` after each read batch (all datagrams ready at one wake-up, or
+        one stream read) has been delivered."""
+        self._batch_end = handler
 
     def set_timed_message_handler(self, handler: TimedMessageHandler | None) -> None:
         """Call ``handler(msg, recv_kernel_ns, recv_monotonic_s)`` for every accepted message:
@@ -204,12 +196,21 @@ class MavlinkTransport:
             try:
                 data, addr, kernel_ns, mono = reader.read()
             except (BlockingIOError, InterruptedError):
-                return
+                break
             except OSError:
                 # ICMP port unreachable etc.: the peer is not there (yet); not fatal.
                 self.counters["socket_errors"] += 1
                 continue
             self._on_datagram(data, addr, kernel_ns, mono)
+        self._end_batch()
+
+    def _end_batch(self) -> None:
+        if self._batch_end is not None:
+            try:
+                self._batch_end()
+            except Exception:  # noqa: BLE001 - keep the link alive; the bug is logged
+                self.counters["handler_errors"] += 1
+                log.exception("MAVLink batch handler failed")
 
     def _on_datagram(self, data: bytes, addr: Any, kernel_ns: int | None = None,
                      mono: float | None = None) -> None:
@@ -224,6 +225,7 @@ class MavlinkTransport:
 
     def _on_bytes(self, data: bytes) -> None:
         self._deliver(self.codec.feed(data, datagram=False), time.time_ns(), time.monotonic())
+        self._end_batch()
 
     def _observe_rx(self, frame: bytes, wall_s: float) -> None:
         for obs in self._observers:

@@ -21,9 +21,8 @@ are read from their checked frames with one ``struct`` unpack each; a listener o
 (``add_message_listener(listener, ids)``) gets them decoded. Unsigned setpoints are packed
 straight from their values (``mavwire.packing``), signed ones by the codec.
 
-Commands (``arm``, ``disarm``, ``set_mode``, ``takeoff``, ``land``, ``hold``,
-``command_long``) are awaitables that return on MAV_RESULT_ACCEPTED and raise ``CommandError``
-otherwise (see ``commands.py``). ``send_attitude_target`` is synchronous and cheap; its input
+Commands (``arm``, ``disarm``, ``set_mode``, ``takeoff``, ``land``, ``hold``, ``command_long``)
+are awaitables that return on MAV_RESULT_ACCEPTED, else raise ``CommandError`` (``commands.py``). ``send_attitude_target`` is synchronous and cheap; its input
 goes through ``check_attitude_setpoint`` first. COMMAND_LONG parameters use NaN only where
 MAVLink defines NaN as "current/default" (takeoff/land position and yaw).
 """
@@ -112,19 +111,21 @@ class Vehicle(PoseStreams):
         transport.codec.wanted = READ_IDS - _RAW_POSE_IDS if self._raw_pose else READ_IDS
         transport.set_message_handler(self._on_message)
         transport.add_frame_observer(self._on_frame)
+        if isinstance(transport, MavlinkTransport):  # listeners: newest pose of each read
+            self._batched = True
+            transport.set_batch_end_handler(self._end_of_batch)
         self._writer = FrameWriter(transport.codec.mav) if transport.codec.signing is None else None
         self._sat = self.dialect.MAVLink_set_attitude_target_message
         self._heartbeat_task = asyncio.get_running_loop().create_task(self._heartbeat_loop())
 
     @classmethod
     async def open(cls, url: str | MavlinkUrl, config: LinkConfig | None = None, *,
-                   signing: SigningConfig | None = None,
-                   frame_observer: FrameObserver | None = None,
+                   signing: SigningConfig | None = None, frame_observer: FrameObserver | None = None,
                    limits: SetpointLimits | None = None) -> "Vehicle":
         """Open the link (no waiting for the autopilot; call ``connect()`` for that).
 
-        ``signing`` overrides the key named in ``config``; ``frame_observer(direction,
-        wall_time_s, frame)`` sees every frame (e.g. ``TlogWriter.observe``).
+        ``signing`` overrides the key named in ``config``; ``frame_observer(dir, wall_s, frame)``
+        sees every frame (e.g. ``TlogWriter.observe``).
         """
         config = config or LinkConfig()
         if signing is None:

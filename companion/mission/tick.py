@@ -13,12 +13,14 @@ the follower so its estimators see the thrust actually sent).
 
 from __future__ import annotations
 
+import asyncio
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
 from companion.follower import Follower, FollowerCommand
 from companion.mavlink_io.errors import LinkError
+from companion.mavlink_io.streams import PoseStreams
 from companion.mavlink_io.setpoint import SetpointError
 from companion.mission.envelope import Breach, Envelope
 
@@ -148,13 +150,46 @@ class ControlTick:
             obs.on_tick(rec)
 
     async def run(self) -> None:
-        """Tick on every pose until the vehicle closes; a bug stops streaming, never raises."""
+        """Tick on every pose until the vehicle closes; a bug stops streaming, never raises.
+
+        A ``PoseStreams`` vehicle (both backends) calls the tick synchronously as its read of
+        the pose ends (``add_pose_listener``: no task switch between pose and setpoint); any
+        other vehicle is read through ``poses()``."""
+        if isinstance(self.vehicle, PoseStreams):
+            await self._run_listening(self.vehicle)
+            return
         try:
             async for pose in self.vehicle.poses():
                 self.on_pose(pose)
         except LinkError:
             return  # the vehicle was closed
         except Exception as exc:  # noqa: BLE001 - a bug must not leave the vehicle unattended
-            self.error = exc
-            self.streaming = False
-            self._say_event("error", f"control loop stopped: {exc!r}")
+            self._stopped_by(exc)
+
+    def _stopped_by(self, exc: BaseException) -> None:
+        self.error = exc
+        self.streaming = False
+        self._say_event("error", f"control loop stopped: {exc!r}")
+
+    async def _run_listening(self, vehicle: PoseStreams) -> None:
+        stop = asyncio.Event()
+
+        def listener(pose) -> None:
+            if stop.is_set():
+                return
+            try:
+                self.on_pose(pose)
+            except LinkError:
+                stop.set()  # the vehicle was closed
+            except Exception as exc:  # noqa: BLE001 - must not leave the vehicle unattended
+                self._stopped_by(exc)
+                stop.set()
+
+        vehicle.add_pose_listener(listener)
+        waits = [asyncio.ensure_future(stop.wait()), asyncio.ensure_future(vehicle.wait_closed())]
+        try:
+            await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            vehicle.remove_pose_listener(listener)
+            for w in waits:
+                w.cancel()
