@@ -9,7 +9,8 @@ case and backend, and prints side by side:
   planner worker included) and of ``/proc/<pid>/task/<pid>/stat`` (the event-loop thread that
   runs the tick), sampled every 10 ms and interpolated at the first and last survey setpoint
   (``sent_wall_s``, the same monotonic clock), divided by the survey ticks;
-- the real-time factor (``report.json``) and ``VmRSS`` at 10 % and 90 % of the survey.
+- the stub's CPU per tick (whole process, the same way); the real-time factor
+  (``report.json``) and ``VmRSS`` at 10 % and 90 % of the survey.
 
 Cases: ``thesis`` (the default scenario, lockstep, a long survey), ``mixture1000`` (a seeded
 1000-component random map) and ``grid5000`` (a 5000 x 5000 grid): maps the planner is genuinely
@@ -42,6 +43,7 @@ from companion.mavlink_io.pose import PoseAssembler, frame_source
 from companion.mavlink_io.vehicle import READ_IDS
 from companion.scenario import builtin_path
 from mavwire.codec import MavlinkCodec
+from testkit.bench.cpu_limit import CpuLimit
 from testkit.launch import StubProcess, script
 
 CASES = ("thesis", "mixture1000", "grid5000", "cpu")
@@ -87,65 +89,6 @@ class ProcSampler:
         self._stop.set()
         self._thread.join()
         return np.array(self.rows, dtype=float).reshape(-1, 4)
-
-
-class CpuLimit:
-    """Keep ``pid`` to ``fraction`` of one core: cgroup v2 ``cpu.max`` when ``cgroup_root`` is a
-    writable v2 hierarchy with the cpu controller, else a SIGSTOP/SIGCONT duty cycle."""
-
-    def __init__(self, pid: int, fraction: float, cgroup_root: Path = Path("/sys/fs/cgroup"),
-                 period_s: float = 0.02) -> None:
-        if not 0.0 < fraction <= 1.0:
-            raise InputError(f"--cpu-fraction must be in (0, 1], got {fraction}")
-        self.pid, self.fraction, self.period_s = pid, fraction, period_s
-        self._group: Path | None = None
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        controllers = cgroup_root / "cgroup.controllers"
-        if controllers.is_file() and "cpu" in controllers.read_text().split() \
-                and os.access(cgroup_root, os.W_OK):
-            try:
-                (cgroup_root / "cgroup.subtree_control").write_text("+cpu")
-                group = cgroup_root / f"bench-latency-{pid}"
-                group.mkdir(exist_ok=True)
-                (group / "cpu.max").write_text(f"{int(fraction * 100_000)} 100000")
-                (group / "cgroup.procs").write_text(str(pid))
-                self._group, self.method = group, f"cgroup v2 cpu.max {int(fraction * 100_000)}/100000"
-                return
-            except OSError:
-                pass
-        self.method = f"SIGSTOP/SIGCONT duty cycle {fraction * period_s * 1e3:.0f}/{period_s * 1e3:.0f} ms"
-        self._thread = threading.Thread(target=self._duty, name="bench-latency-duty", daemon=True)
-        self._thread.start()
-
-    def _duty(self) -> None:
-        on = self.fraction * self.period_s
-        try:
-            while not self._stop.is_set():
-                os.kill(self.pid, signal.SIGCONT)
-                time.sleep(on)
-                if self._stop.is_set():
-                    break
-                os.kill(self.pid, signal.SIGSTOP)
-                time.sleep(self.period_s - on)
-        except ProcessLookupError:
-            return
-        finally:
-            try:
-                os.kill(self.pid, signal.SIGCONT)
-            except ProcessLookupError:
-                pass
-
-    def stop(self) -> None:
-        """Lift the limit (the process runs freely again; the cgroup is removed once empty)."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join()
-        if self._group is not None:
-            try:
-                self._group.rmdir()
-            except OSError:
-                pass  # still has the process: removed with it by the system admin's tools
 
 
 def tlog_frames(path: Path, skip_component: int = 191) -> list[bytes]:
@@ -256,7 +199,7 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> 
                                      "--log-dir", str(log_dir), "--backend", backend]
         with open(log_dir / "companion.out", "w") as sink:
             proc = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-            sampler = ProcSampler(proc.pid)
+            sampler, stub_sampler = ProcSampler(proc.pid), ProcSampler(stub.proc.pid)
             limit = CpuLimit(proc.pid, case.cpu_fraction) if case.cpu_fraction else None
             try:
                 row["exit"] = proc.wait(timeout=timeout_s)
@@ -267,7 +210,7 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> 
                 if limit is not None:
                     limit.stop()
                     row["limit"] = limit.method
-                rows = sampler.stop()
+                rows, stub_rows = sampler.stop(), stub_sampler.stop()
     report_path = log_dir / "report.json"
     report = json.loads(report_path.read_text()) if report_path.is_file() else {}
     row.update(log_dir=str(log_dir), rtf=report.get("real_time_factor"),
@@ -288,6 +231,7 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> 
             a, b, n = float(sent[0]), float(sent[-1]), sent.size - 1
             row["cpu_tick_us"] = (_interp(rows, 1, b) - _interp(rows, 1, a)) / n * 1e6
             row["cpu_main_us"] = (_interp(rows, 2, b) - _interp(rows, 2, a)) / n * 1e6
+            row["stub_us"] = (_interp(stub_rows, 1, b) - _interp(stub_rows, 1, a)) / n * 1e6
             row["rss10"], row["rss90"] = (_interp(rows, 3, a + f * (b - a)) for f in (0.1, 0.9))
             row["survey_ticks"] = int(sent.size)
     return row
@@ -300,7 +244,7 @@ def _f(v, spec: str, unit: str = "") -> str:
 
 def print_table(rows: list[dict]) -> None:
     head = (f"{'case':<12}{'backend':<10}{'exit':>5}{'gap p50':>8}{'p99':>6}{'p99.9':>7}{'max':>6}{'srv max':>8}"
-            f"{'wall p99.9':>11}{'CPU/tick':>10}{'loop/tick':>10}{'RTF':>7}{'RSS10%':>8}{'RSS90%':>8}"
+            f"{'wall p99.9':>11}{'CPU/tick':>10}{'loop/tick':>10}{'stub/tick':>10}{'RTF':>7}{'RSS10%':>8}{'RSS90%':>8}"
             f"{'drift':>7}  limit")
     print(head)
     print("-" * len(head))
@@ -312,7 +256,8 @@ def print_table(rows: list[dict]) -> None:
               f"{_f(r.get('gap_p99'), '.2f'):>6}{_f(r.get('gap_p99_9'), '.2f'):>7}{_f(r.get('gap_max'), '.1f'):>6}"
               f"{_f(r.get('survey_gap_max'), '.1f'):>8}"
               f"{_f(r.get('wall_gap_p99_9_ms'), '.1f', ' ms'):>11}{_f(r.get('cpu_tick_us'), '.0f', ' us'):>10}"
-              f"{_f(r.get('cpu_main_us'), '.0f', ' us'):>10}{_f(r.get('rtf'), '.0f', 'x'):>7}"
+              f"{_f(r.get('cpu_main_us'), '.0f', ' us'):>10}{_f(r.get('stub_us'), '.0f', ' us'):>10}"
+              f"{_f(r.get('rtf'), '.0f', 'x'):>7}"
               f"{_f(rss10 and rss10 / 2**20, '.0f', 'M'):>8}{_f(rss90 and rss90 / 2**20, '.0f', 'M'):>8}"
               f"{_f(drift and drift * 100, '+.1f', '%'):>7}  {r['limit']}", flush=True)
 
