@@ -14,6 +14,7 @@ the follower so its estimators see the thrust actually sent).
 from __future__ import annotations
 
 import asyncio
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Protocol
@@ -27,6 +28,8 @@ from companion.mission.envelope import Breach, Envelope
 __all__ = ["ControlTick", "TickObserver", "TickRecord"]
 
 _LEVEL = (1.0, 0.0, 0.0, 0.0)
+#: GIL switch interval while the control loop runs (s): how long a pose may wait for a thread.
+GIL_SWITCH_S = 0.0005
 
 
 @dataclass(slots=True)
@@ -155,6 +158,16 @@ class ControlTick:
         A ``PoseStreams`` vehicle (both backends) calls the tick synchronously as its read of
         the pose ends (``add_pose_listener``: no task switch between pose and setpoint); any
         other vehicle is read through ``poses()``."""
+        # The planner's worker thread holds the GIL while it computes (milliseconds): with
+        # Python's default 5 ms switch interval a pose could wait that long for the tick.
+        switch = sys.getswitchinterval()
+        sys.setswitchinterval(min(switch, GIL_SWITCH_S))
+        try:
+            await self._run()
+        finally:
+            sys.setswitchinterval(switch)
+
+    async def _run(self) -> None:
         if isinstance(self.vehicle, PoseStreams):
             await self._run_listening(self.vehicle)
             return
