@@ -112,6 +112,9 @@ class PoseStreams:
     # that reads in batches sets ``_batched`` and calls ``_end_of_batch()`` after each batch:
     # the listeners then see only the newest pose of the batch (like ``poses(maxlen=1)``).
     _pose_listeners: tuple = ()
+    #: True where a listener may send setpoints from inside the read (pymavlink backend); the
+    #: MAVSDK backend's offboard calls misbehave from inside its message delivery (a failsafe).
+    ticks_in_read = False
     _batched = False
     _pending_pose: Pose | None = None
 

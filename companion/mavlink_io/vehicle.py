@@ -69,7 +69,7 @@ READ_IDS = frozenset({_HEARTBEAT, _STATUSTEXT, _COMMAND_ACK, _EXT_SYS_STATE, _HO
 class Vehicle(PoseStreams):
     """The pymavlink backend of the vehicle interface (see module docstring)."""
 
-    backend = "pymavlink"
+    backend, ticks_in_read = "pymavlink", True   # the control tick may run inside a read
 
     def __init__(self, transport: MavlinkTransport, config: LinkConfig | None = None,
                  limits: SetpointLimits | None = None,

@@ -155,9 +155,9 @@ class ControlTick:
     async def run(self) -> None:
         """Tick on every pose until the vehicle closes; a bug stops streaming, never raises.
 
-        A ``PoseStreams`` vehicle (both backends) calls the tick synchronously as its read of
-        the pose ends (``add_pose_listener``: no task switch between pose and setpoint); any
-        other vehicle is read through ``poses()``."""
+        A ``PoseStreams`` vehicle with ``ticks_in_read`` (the pymavlink backend) calls the tick
+        synchronously as its read of the pose ends (``add_pose_listener``: no task switch
+        between pose and setpoint); any other vehicle is read through ``poses()``."""
         # The planner's worker thread holds the GIL while it computes (milliseconds): with
         # Python's default 5 ms switch interval a pose could wait that long for the tick.
         switch = sys.getswitchinterval()
@@ -168,7 +168,7 @@ class ControlTick:
             sys.setswitchinterval(switch)
 
     async def _run(self) -> None:
-        if isinstance(self.vehicle, PoseStreams):
+        if isinstance(self.vehicle, PoseStreams) and self.vehicle.ticks_in_read:
             await self._run_listening(self.vehicle)
             return
         try:
