@@ -10,7 +10,8 @@ MAVLink 2 signing as the pymavlink backend: MAVSDK only ever sees frames our cod
 With signing on, MAVSDK's outgoing frames (unsigned) are decoded and re-packed by our codec,
 so they carry our signature and sequence numbers; incoming signed frames are verified by our
 codec and passed to MAVSDK with the signature block stripped (re-packed unsigned, same
-source ids and sequence), because MAVSDK itself has no key.
+source ids and sequence), because MAVSDK itself has no key. The accepted frames of one read
+(``set_batch_end_handler``) reach MAVSDK in one call.
 """
 
 from __future__ import annotations
@@ -49,7 +50,9 @@ class RawBridge:
         self.closed = False
         self._connection = mavsdk_core.add_any_connection_with_handle("raw://")
         self._subscription = mavsdk_core.subscribe_raw_bytes_to_be_sent(self._from_mavsdk)
+        self._rx: list[bytes] = []
         transport.add_frame_observer(self._observe)
+        transport.set_batch_end_handler(self._pass_batch)
 
     # MAVSDK thread -> event loop
     def _from_mavsdk(self, data: bytes) -> None:
@@ -82,8 +85,16 @@ class RawBridge:
             frame = self._unsigned_copy(frame)
             if frame is None:
                 return
-        self._core.pass_received_raw_bytes(frame)
-        self.to_mavsdk += 1
+        self._rx.append(frame)
+
+    def _pass_batch(self) -> None:
+        """The frames of one read, in order, in one call (each call copies into a new ctypes
+        array type: per frame that was most of the bridge's CPU)."""
+        if not self._rx or self.closed:
+            return
+        frames, self._rx = self._rx, []
+        self._core.pass_received_raw_bytes(b"".join(frames))
+        self.to_mavsdk += len(frames)
 
     def _unsigned_copy(self, frame: bytes) -> bytes | None:
         try:
@@ -101,6 +112,7 @@ class RawBridge:
             return
         self.closed = True
         self._transport.remove_frame_observer(self._observe)
+        self._transport.set_batch_end_handler(None)
         try:
             self._core.unsubscribe_raw_bytes_to_be_sent(self._subscription)
             self._core.remove_connection(self._connection)
