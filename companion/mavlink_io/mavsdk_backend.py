@@ -1,18 +1,17 @@
 """``MavsdkVehicle``: the ``Vehicle`` interface over MAVSDK v4 (native binding).
 
 What goes through MAVSDK: autopilot discovery (``first_autopilot``), stream rates
-(``Telemetry.set_rate_*``), state (``Telemetry`` armed / flight mode / landed state /
-status text subscriptions), commands (``Action.arm/disarm/takeoff/land/hold``,
-``Offboard.start/stop``; other PX4 modes as DO_SET_MODE through
-``MavlinkDirect.send_command``, which waits for the final ack), setpoints
-(``Offboard.set_attitude``: roll/pitch/yaw in degrees + thrust, ZYX Euler angles of our
-quaternion), and the pose (LOCAL_POSITION_NED and ATTITUDE_QUATERNION as delivered by
-``MavlinkDirect.subscribe_message``, so the pose keeps the autopilot's ``time_boot_ms``;
-MAVSDK's ``position_velocity_ned`` has no timestamp). MAVSDK's errors become the same
-``CommandError`` (with the MAVSDK result name in ``backend_result``).
-
-Pose latency starts at the kernel receive stamp of the LOCAL_POSITION_NED datagram (``PoseArrivals``)
-and ends when ``Offboard.set_attitude`` returns (before MAVSDK's thread hands the frame to the socket).
+(``Telemetry.set_rate_*``), state (``Telemetry`` armed / flight mode / landed state / status
+text), commands (``Action.arm/disarm/takeoff/land/hold``, ``Offboard.start/stop``; other PX4
+modes as DO_SET_MODE through ``MavlinkDirect.send_command``, which waits for the final ack),
+setpoints (``Offboard.set_attitude``: roll/pitch/yaw in degrees + thrust, ZYX Euler angles of
+our quaternion), and the pose (LOCAL_POSITION_NED and ATTITUDE_QUATERNION as delivered by
+``MavlinkDirect.subscribe_message``: the autopilot's ``time_boot_ms``; MAVSDK's
+``position_velocity_ned`` has none). MAVSDK's errors become the same ``CommandError`` (with
+the MAVSDK result name in ``backend_result``). Pose latency starts at the kernel receive stamp
+of the LOCAL_POSITION_NED datagram (``PoseArrivals``, read from its raw frame; our codec
+decodes only HEARTBEAT and ATTITUDE_TARGET once the autopilot is found) and ends when
+``Offboard.set_attitude`` returns (before MAVSDK's thread hands the frame to the socket).
 
 The link itself is our ``MavlinkTransport`` bridged into MAVSDK over ``raw://`` (see
 ``mavsdk_bridge.py``): same URLs, frame observers (.tlog), drop counters, signing.
@@ -37,7 +36,7 @@ from companion.config import LinkConfig
 from companion.mavlink_io.discovery import Discovery
 from companion.mavlink_io.errors import CommandError, LinkError
 from companion.mavlink_io.mavsdk_bridge import RawBridge
-from companion.mavlink_io.pose import Pose, PoseAssembler
+from companion.mavlink_io.pose import Pose, PoseAssembler, frame_source
 from companion.mavlink_io.autopilots import AutopilotFlavour, flavour_named
 from companion.mavlink_io.setpoint import (SetpointLimits, check_attitude_setpoint,
                                            quaternion_to_euler)
@@ -52,6 +51,7 @@ from companion.mavlink_io.mavsdk_support import (_RESULT_TO_MAV, LINK_READ_IDS, 
 __all__ = ["MavsdkVehicle", "route_mavsdk_logs"]
 
 log = logging.getLogger(__name__)
+_LINK_IDS_FOUND = frozenset({0, 83})  # what our codec decodes once the autopilot is found
 
 class MavsdkVehicle(PoseStreams):
     """The MAVSDK backend of the vehicle interface (see module docstring)."""
@@ -90,6 +90,7 @@ class MavsdkVehicle(PoseStreams):
         transport.codec.wanted = LINK_READ_IDS
         self._pose_rx = PoseArrivals()
         transport.set_message_handler(self._on_link_message)
+        transport.add_frame_observer(self._on_frame)
         self._system: Any = None
         self._action = self._offboard = None
         self._telemetry = self._direct = self._param = None
@@ -105,15 +106,10 @@ class MavsdkVehicle(PoseStreams):
 
     @classmethod
     async def open(cls, url: str | MavlinkUrl, config: LinkConfig | None = None, *,
-                   signing: SigningConfig | None = None,
-                   frame_observer: FrameObserver | None = None,
-                   limits: SetpointLimits | None = None,
-                   route_logs: bool = True) -> "MavsdkVehicle":
+                   signing: SigningConfig | None = None, frame_observer: FrameObserver | None = None,
+                   limits: SetpointLimits | None = None, route_logs: bool = True) -> "MavsdkVehicle":
         """Open the link and start MAVSDK's core on it (``connect()`` waits for PX4).
-
-        ``route_logs``: MAVSDK's log lines go to the ``mavsdk`` Python logger rather than
-        stdout (see ``route_mavsdk_logs``).
-        """
+        ``route_logs``: MAVSDK's log lines go to the ``mavsdk`` Python logger, not stdout."""
         config = config or LinkConfig()
         if route_logs:
             route_mavsdk_logs()
@@ -136,14 +132,12 @@ class MavsdkVehicle(PoseStreams):
         # Link health (the autopilot's HEARTBEAT as decoded by our codec) and the autopilot's
         # own ATTITUDE_TARGET (for the hover thrust and the hand-over).
         mid = msg.get_msgId()
-        if mid == 32:  # LOCAL_POSITION_NED: keep its socket arrival for the pose MAVSDK delivers
-            self._pose_rx.arrived(msg.get_srcSystem(), msg.time_boot_ms,
-                                  self.transport.rx_monotonic_s)
         if self._link_choice is None:
             src = (msg.get_srcSystem(), msg.get_srcComponent())
             if mid == 0 and self._discovery.heartbeat(src, msg, time.monotonic()) is not None:
                 self._link_choice = src
                 self._link_found.set()
+                self.transport.codec.wanted = _LINK_IDS_FOUND  # the pose ids: raw from now on
             elif mid in (31, 32, 331):
                 self._discovery.pose(src)
         if mid == 0 and msg.autopilot != 8 and (
@@ -151,6 +145,12 @@ class MavsdkVehicle(PoseStreams):
             self.last_heartbeat_monotonic = time.monotonic()
         elif mid == 83 and self.autopilot is not None and msg.get_srcSystem() == self.autopilot[0]:
             self._record_attitude_target(msg.time_boot_ms / 1000.0, msg.q, msg.thrust)
+
+    def _on_frame(self, direction: str, _wall_s: float, frame: bytes) -> None:
+        mid, src = frame_source(frame)  # LOCAL_POSITION_NED's socket arrival, from the raw frame
+        if direction == "rx" and mid == 32:
+            ms = int.from_bytes(frame[10 if frame[0] == 0xFD else 6:][:min(frame[1], 4)], "little")
+            self._pose_rx.arrived(src[0], ms, self.transport.rx_monotonic_s)
 
     async def connect(self, timeout_s: float | None = None) -> None:
         """Discover the autopilot through MAVSDK, set stream rates, start subscriptions."""
