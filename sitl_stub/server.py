@@ -354,7 +354,11 @@ class StubServer:
             t = sim.time_s
             t_next = self.streams.next_time(min(t + _MAX_CHUNK_S, end))
             if log is not None and next_log < t_next:
-                t_next = next_log
+                if lockstep is not None and self._lockstep_engaged:  # no pass per log row
+                    next_log = sim.run_rows(t_next, next_log, log_period, log.append)
+                else:
+                    t_next = next_log
+            t = sim.time_s
             # Same 1e-9 s tolerance as StreamSchedule.due: n == 0 only when something is due
             # now (e.g. the first messages at t = 0), so every pass makes progress.
             n = int(math.ceil((t_next - t - 1e-9) / dt))
@@ -373,10 +377,7 @@ class StubServer:
                 for sev, text in ap.statustext:
                     self.say(sev, text)
                 ap.statustext.clear()
-            # One datagram per pose (issue 13): frames of the passes in between (a log row, a
-            # slower stream) wait for the pose or for the next yield, so a client wakes once per
-            # tick; simulation time and frame order are unchanged.
-            if pose:
+            if pose:  # one datagram per pose: frames in between wait for it or the next yield
                 self.flush()
             if pose and lockstep is not None and self._lockstep_engaged:
                 if not ap.offboard_signal(t):

@@ -117,6 +117,20 @@ class Simulation:
         self.step_count = k
         self.state = dyn.state()
 
+    def run_rows(self, t_end: float, next_row: float, period: float, on_row) -> float:
+        """Step to every row time (every ``period`` s from ``next_row``) before ``t_end``,
+        calling ``on_row(self)`` at the first step at or after each; the next row's time. The
+        same steps as one ``run_steps`` per row (a lockstep server logs ground truth so)."""
+        while next_row < t_end - 1e-9:
+            n = int(math.ceil((next_row - self.time_s - 1e-9) / self.dt))
+            if n > 0:
+                self.run_steps(n)
+            on_row(self)
+            next_row += period
+            if next_row <= self.time_s:
+                next_row = self.time_s + period
+        return next_row
+
     def _outer(self, state) -> None:
         """50 Hz: ground contact, autopilot logic, mode-dependent setpoint generation."""
         ap = self.autopilot
