@@ -5,12 +5,13 @@ What goes through MAVSDK: autopilot discovery (``first_autopilot``), stream rate
 text), commands (``Action.arm/disarm/takeoff/land/hold``, ``Offboard.start/stop``; other PX4
 modes as DO_SET_MODE through ``MavlinkDirect.send_command``, which waits for the final ack),
 setpoints (``Offboard.set_attitude``: roll/pitch/yaw in degrees + thrust, ZYX Euler angles of
-our quaternion), and the pose (LOCAL_POSITION_NED and ATTITUDE_QUATERNION as delivered by
-``MavlinkDirect.subscribe_message``: the autopilot's ``time_boot_ms``; MAVSDK's
-``position_velocity_ned`` has none). MAVSDK's errors become the same ``CommandError`` (with
-the MAVSDK result name in ``backend_result``). Pose latency starts at the kernel receive stamp
-of the LOCAL_POSITION_NED datagram (``PoseArrivals``, read from its raw frame; our codec
-decodes only HEARTBEAT and ATTITUDE_TARGET once the autopilot is found) and ends when
+our quaternion) and the pose streams' rates. MAVSDK's errors become the same ``CommandError``
+(with the MAVSDK result name in ``backend_result``). The pose itself (issue 13) is assembled
+from the checked raw LOCAL_POSITION_NED / ATTITUDE_QUATERNION frames our transport hands to
+MAVSDK, as in the pymavlink backend (``PoseAssembler``: the autopilot's ``time_boot_ms``):
+MAVSDK's JSON delivery of them (``MavlinkDirect``) cost as much CPU as the pymavlink tick.
+Once the autopilot is found our codec decodes only HEARTBEAT and ATTITUDE_TARGET. Pose latency
+starts at the kernel receive stamp of the pose's datagram and ends when
 ``Offboard.set_attitude`` returns (before MAVSDK's thread hands the frame to the socket).
 
 The link itself is our ``MavlinkTransport`` bridged into MAVSDK over ``raw://`` (see
@@ -45,8 +46,8 @@ from companion.mavlink_io.transport import FrameObserver, MavlinkTransport
 from companion.mavlink_io.urls import MavlinkUrl
 from companion.mavlink_io.streams import _TARGET_HISTORY, PoseStreams
 from companion.mavlink_io.vehicle import signing_from_config
-from companion.mavlink_io.mavsdk_support import (_RESULT_TO_MAV, LINK_READ_IDS, PoseArrivals,
-                                                  follow_pose, follow_state, route_mavsdk_logs)
+from companion.mavlink_io.mavsdk_support import (_RESULT_TO_MAV, LINK_READ_IDS, follow_state,
+                                                  route_mavsdk_logs)
 
 __all__ = ["MavsdkVehicle", "route_mavsdk_logs"]
 
@@ -59,8 +60,7 @@ class MavsdkVehicle(PoseStreams):
     backend = "mavsdk"
 
     def __init__(self, transport: MavlinkTransport, config: LinkConfig,
-                 limits: SetpointLimits | None = None,
-                 flavour: AutopilotFlavour | None = None) -> None:
+                 limits: SetpointLimits | None = None, flavour: AutopilotFlavour | None = None) -> None:
         import mavsdk  # the native binding; imported here so the pymavlink path never needs it
 
         self._mavsdk_mod = mavsdk
@@ -70,9 +70,7 @@ class MavsdkVehicle(PoseStreams):
         self.transport = transport
         self.limits = limits or SetpointLimits()
         self.autopilot: tuple[int, int] | None = None
-        self.armed = False
-        self.flight_mode = "UNKNOWN"
-        self.landed_state = "UNDEFINED"
+        self.armed, self.flight_mode, self.landed_state = False, "UNKNOWN", "UNDEFINED"
         self.pose: Pose | None = None
         self.last_heartbeat_monotonic: float | None = None
         self.last_statustext: tuple[float, str] | None = None
@@ -88,14 +86,11 @@ class MavsdkVehicle(PoseStreams):
             config.system_id, config.component_id, True))
         self._bridge = RawBridge(self._core, transport, self._loop)
         transport.codec.wanted = LINK_READ_IDS
-        self._pose_rx = PoseArrivals()
         transport.set_message_handler(self._on_link_message)
         transport.add_frame_observer(self._on_frame)
         self._system: Any = None
-        self._action = self._offboard = None
-        self._telemetry = self._direct = self._param = None
-        self._offboard_active = False
-        self._setpoints_blocked = False
+        self._action = self._offboard = self._telemetry = self._direct = self._param = None
+        self._offboard_active = self._setpoints_blocked = False
         # our own check of a consistent HEARTBEAT stream before MAVSDK's discovery
         self._discovery = Discovery(heartbeats=config.discovery_heartbeats,
                                     window_s=config.discovery_window_s,
@@ -147,10 +142,19 @@ class MavsdkVehicle(PoseStreams):
             self._record_attitude_target(msg.time_boot_ms / 1000.0, msg.q, msg.thrust)
 
     def _on_frame(self, direction: str, _wall_s: float, frame: bytes) -> None:
-        mid, src = frame_source(frame)  # LOCAL_POSITION_NED's socket arrival, from the raw frame
-        if direction == "rx" and mid == 32:
-            ms = int.from_bytes(frame[10 if frame[0] == 0xFD else 6:][:min(frame[1], 4)], "little")
-            self._pose_rx.arrived(src[0], ms, self.transport.rx_monotonic_s)
+        # The pose from its checked raw frames, as the pymavlink backend reads it (MAVSDK's JSON
+        # delivery of the two pose messages cost as much CPU as the whole pymavlink tick).
+        mid, src = frame_source(frame)
+        if direction != "rx" or (mid != 32 and mid != 31) or self.autopilot is None:
+            return
+        if src != self.autopilot:
+            self._count("other_system")
+        elif mid == 31:
+            self._assembler.attitude_frame(frame)
+        else:
+            pose = self._assembler.local_position_frame(frame, self.transport.rx_monotonic_s)
+            if pose is not None:
+                self._publish(pose)
 
     async def connect(self, timeout_s: float | None = None) -> None:
         """Discover the autopilot through MAVSDK, set stream rates, start subscriptions."""
@@ -193,13 +197,9 @@ class MavsdkVehicle(PoseStreams):
         self._action = ActionAsync(self._system)
         # One Offboard plugin object (MAVSDK keeps the setpoint per object): the sync one,
         # so set_attitude is a direct call; start/stop run in an executor.
-        self._offboard = Offboard(raw)
-        self._telemetry = TelemetryAsync(self._system)
-        self._direct = MavlinkDirectAsync(self._system)
-        self._param = ParamAsync(self._system)
-        for coro in (follow_pose(self, "ATTITUDE_QUATERNION"),
-                     follow_pose(self, "LOCAL_POSITION_NED"), follow_state(self)):
-            self._tasks.append(self._loop.create_task(coro))
+        self._offboard, self._telemetry = Offboard(raw), TelemetryAsync(self._system)
+        self._direct, self._param = MavlinkDirectAsync(self._system), ParamAsync(self._system)
+        self._tasks.append(self._loop.create_task(follow_state(self)))
         await self._set_rates()
 
     async def _set_rates(self) -> None:
