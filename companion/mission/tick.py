@@ -14,7 +14,6 @@ the follower so its estimators see the thrust actually sent).
 from __future__ import annotations
 
 import asyncio
-import gc
 import sys
 import time
 from dataclasses import dataclass
@@ -83,9 +82,6 @@ class ControlTick:
     def start_streaming(self) -> None:
         self._prev_t = None
         self.streaming = True
-        # Everything built so far (modules, map, planner) is long-lived: the collector need not
-        # walk it again while we stream (a full collection of this heap takes 0.1-0.6 s here).
-        gc.freeze()
 
     def stop_streaming(self) -> None:
         self.streaming = False
@@ -170,7 +166,6 @@ class ControlTick:
             await self._run()
         finally:
             sys.setswitchinterval(switch)
-            gc.unfreeze()
 
     async def _run(self) -> None:
         if isinstance(self.vehicle, PoseStreams) and self.vehicle.ticks_in_read:
