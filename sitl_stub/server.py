@@ -17,7 +17,8 @@ between events.  In lockstep, each published pose (LOCAL_POSITION_NED or ODOMETR
 companion ticks on) waits (at most ``lockstep_timeout_s`` of wall time) for the next setpoint
 while a setpoint stream is alive; a timeout releases lockstep until the next setpoint and, in
 OFFBOARD, paces the simulation at real time meanwhile (see ``clock``).  Outgoing frames are bundled
-into datagrams of up to ~1.4 kB (as PX4's UDP link does), flushed at the end of every event.
+into datagrams of up to ~1.4 kB (as PX4's UDP link does), flushed with each pose and whenever
+the simulation task yields: a client wakes once per pose, not once per event (issue 13).
 """
 
 from __future__ import annotations
@@ -356,7 +357,11 @@ class StubServer:
             t = sim.time_s
             t_next = self.streams.next_time(min(t + _MAX_CHUNK_S, end))
             if log is not None and next_log < t_next:
-                t_next = next_log
+                if lockstep is not None and self._lockstep_engaged:  # no pass per log row
+                    next_log = sim.run_rows(t_next, next_log, log_period, log.append)
+                else:
+                    t_next = next_log
+            t = sim.time_s
             # Same 1e-9 s tolerance as StreamSchedule.due: n == 0 only when something is due
             # now (e.g. the first messages at t = 0), so every pass makes progress.
             n = int(math.ceil((t_next - t - 1e-9) / dt))
@@ -375,7 +380,8 @@ class StubServer:
                 for sev, text in ap.statustext:
                     self.say(sev, text)
                 ap.statustext.clear()
-            self.flush()
+            if pose:  # one datagram per pose: frames in between wait for it or the next yield
+                self.flush()
             if pose and lockstep is not None and self._lockstep_engaged:
                 if not ap.offboard_signal(t):
                     self._lockstep_engaged = False
@@ -391,5 +397,6 @@ class StubServer:
                 if now - self._last_hb_wall > 1.0:
                     self._last_hb_wall = now
                     self.send(self.telemetry.heartbeat())
-                    self.flush()
+                self.flush()
                 await asyncio.sleep(d)
+        self.flush()

@@ -13,18 +13,23 @@ the follower so its estimators see the thrust actually sent).
 
 from __future__ import annotations
 
+import asyncio
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
 from companion.follower import Follower, FollowerCommand
 from companion.mavlink_io.errors import LinkError
+from companion.mavlink_io.streams import PoseStreams
 from companion.mavlink_io.setpoint import SetpointError
 from companion.mission.envelope import Breach, Envelope
 
 __all__ = ["ControlTick", "TickObserver", "TickRecord"]
 
 _LEVEL = (1.0, 0.0, 0.0, 0.0)
+#: GIL switch interval while the control loop runs (s): how long a pose may wait for a thread.
+GIL_SWITCH_S = 0.0005
 
 
 @dataclass(slots=True)
@@ -148,13 +153,56 @@ class ControlTick:
             obs.on_tick(rec)
 
     async def run(self) -> None:
-        """Tick on every pose until the vehicle closes; a bug stops streaming, never raises."""
+        """Tick on every pose until the vehicle closes; a bug stops streaming, never raises.
+
+        A ``PoseStreams`` vehicle with ``ticks_in_read`` (the pymavlink backend) calls the tick
+        synchronously as its read of the pose ends (``add_pose_listener``: no task switch
+        between pose and setpoint); any other vehicle is read through ``poses()``."""
+        # The planner's worker thread holds the GIL while it computes (milliseconds): with
+        # Python's default 5 ms switch interval a pose could wait that long for the tick.
+        switch = sys.getswitchinterval()
+        sys.setswitchinterval(min(switch, GIL_SWITCH_S))
+        try:
+            await self._run()
+        finally:
+            sys.setswitchinterval(switch)
+
+    async def _run(self) -> None:
+        if isinstance(self.vehicle, PoseStreams) and self.vehicle.ticks_in_read:
+            await self._run_listening(self.vehicle)
+            return
         try:
             async for pose in self.vehicle.poses():
                 self.on_pose(pose)
         except LinkError:
             return  # the vehicle was closed
         except Exception as exc:  # noqa: BLE001 - a bug must not leave the vehicle unattended
-            self.error = exc
-            self.streaming = False
-            self._say_event("error", f"control loop stopped: {exc!r}")
+            self._stopped_by(exc)
+
+    def _stopped_by(self, exc: BaseException) -> None:
+        self.error = exc
+        self.streaming = False
+        self._say_event("error", f"control loop stopped: {exc!r}")
+
+    async def _run_listening(self, vehicle: PoseStreams) -> None:
+        stop = asyncio.Event()
+
+        def listener(pose) -> None:
+            if stop.is_set():
+                return
+            try:
+                self.on_pose(pose)
+            except LinkError:
+                stop.set()  # the vehicle was closed
+            except Exception as exc:  # noqa: BLE001 - must not leave the vehicle unattended
+                self._stopped_by(exc)
+                stop.set()
+
+        vehicle.add_pose_listener(listener)
+        waits = [asyncio.ensure_future(stop.wait()), asyncio.ensure_future(vehicle.wait_closed())]
+        try:
+            await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            vehicle.remove_pose_listener(listener)
+            for w in waits:
+                w.cancel()
