@@ -9,16 +9,14 @@ Usage in-process (tests, the companion's end-to-end tests)::
         stub.ground_truth()  # true NED state, mode, armed, landed
         await stub.wait_until(lambda s: s.armed, timeout=5.0)
 
-Defaults follow PX4 SITL instance ``I``: bind UDP ``14580 + I``, send to ``127.0.0.1:14540 +
-I``, system id ``1 + I``, component 1; like PX4, replies go to the address the last valid frame
-came from.  One task runs the simulation: it steps the physics up to the next event (a telemetry
+Defaults follow PX4 SITL instance ``I``: bind UDP ``14580+I``, send to ``127.0.0.1:14540+I``,
+system id ``1+I``; replies go where the last valid frame came from.  One task runs the simulation: it steps the physics up to the next event (a telemetry
 message due, a 100 Hz log row), publishes, and sleeps as the clock says; datagrams are handled
-between events.  In lockstep, each published pose (LOCAL_POSITION_NED or ODOMETRY: what a
-companion ticks on) waits (at most ``lockstep_timeout_s`` of wall time) for the next setpoint
-while a setpoint stream is alive; a timeout releases lockstep until the next setpoint and, in
-OFFBOARD, paces the simulation at real time meanwhile (see ``clock``).  Outgoing frames are bundled
-into datagrams of up to ~1.4 kB (as PX4's UDP link does), flushed with each pose and whenever
-the simulation task yields: a client wakes once per pose, not once per event (issue 13).
+between events.  In lockstep, each pose the client ticks on (``StreamSchedule.lockstep``) waits
+(at most ``lockstep_timeout_s`` wall) for the next setpoint while a setpoint stream is alive; a
+timeout releases lockstep until the next setpoint and, in OFFBOARD, paces the simulation at real
+time (``clock``).  Outgoing frames go in datagrams of up to ~1.4 kB (as PX4's UDP link), flushed
+with each pose: a client wakes once per pose, not once per event (issue 13).
 """
 
 from __future__ import annotations
