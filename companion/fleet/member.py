@@ -61,7 +61,8 @@ class FleetMember:
         self.node.observe(start)
         self.source = FleetWaypoints(self.node, self.umap, self.planner_config, start,
                                      claim_radius_m=self.cfg.claim_radius_m,
-                                     min_separation_m=self.cfg.min_separation_m)
+                                     min_separation_m=self.cfg.min_separation_m,
+                                     separation_buffer_m=self.cfg.separation_buffer_m)
         return self.source
 
     def close(self, log_dir: str | Path | None = None) -> None:

@@ -21,6 +21,7 @@ import numpy as np
 from companion.fleet.allocation import BundleAuction, disc_samples, task_worth
 from companion.fleet.bus import FleetBus
 from companion.fleet.ledger import FleetCoverage
+from companion.fleet.regions import assign, labels, map_grid, partition
 from companion.fleet.messages import FLAG_DONE, FleetMessage, FleetMessageError, decode, encode
 from companion.fleet.settings import FleetConfig
 from companion.planner.peaks import local_maxima
@@ -31,7 +32,7 @@ __all__ = ["FleetNode", "Peer", "fleet_tasks"]
 def fleet_tasks(umap, radius: float, regions: bool) -> np.ndarray:
     """The auction's tasks (n, 2), the same on every member with the same map: the map's peaks
     (``planner.peaks.local_maxima``), highest first, then, with ``regions``, the points of a grid
-    ``1.5 radius`` apart whose value is at least 5 % of the highest peak's and that are more
+    ``1.5 radius`` apart whose value is at least 1 % of the highest peak's and that are more
     than ``1.5 radius`` from every task before them (the flanks of wide peaks: more than one
     member can work on one wide peak, each on its own disc)."""
     pts, vals = local_maxima(umap)
@@ -44,7 +45,7 @@ def fleet_tasks(umap, radius: float, regions: bool) -> np.ndarray:
         grid = np.stack(np.meshgrid(n, e, indexing="ij"), -1).reshape(-1, 2)
         gv = np.asarray(umap.value(grid), dtype=float)
         for k in np.argsort(-gv, kind="stable"):
-            if gv[k] < 0.05 * float(vals[0]) or len(tasks) >= 64:
+            if gv[k] < 0.01 * float(vals[0]) or len(tasks) >= 64:
                 break
             if all(np.hypot(*(grid[k] - t)) > step for t in tasks):
                 tasks.append(grid[k])
@@ -66,6 +67,8 @@ class Peer:
     live: bool = True
     map_version: int = 0
     seqs: set = field(default_factory=set)
+    velocity: tuple[float, float] = (0.0, 0.0)  # from its last two positions (its own clock)
+    sent_s: float | None = None  # the time in its newest message
 
 
 class FleetNode:
@@ -94,8 +97,12 @@ class FleetNode:
         self.plan: np.ndarray = np.zeros((0, 2))
         self.done = False
         self._sent_upto = 0
+        self._first_step_s: float | None = None
+        self._now_s: float | None = None
         self._next_publish = -math.inf
         self._coverage_at = None  # points (..., 2) -> c, the planner's fleet coverage field
+        self.region: tuple | None = None  # (centres, biases, own index) of this member's region
+        self._region_decided = False
         self.set_map(umap, map_version)
 
     # -- wiring ----------------------------------------------------------------------------
@@ -154,17 +161,60 @@ class FleetNode:
             w = self.auction.winners(self.others_claims())
         return {t for t, v in w.items() if v != self.vehicle_id}
 
+    @property
+    def settled(self) -> bool:
+        """The first auction has had ``start_settle_s`` of the fleet's messages (the member may
+        move: its first target is decided with the others' bundles)."""
+        with self._lock:
+            return self._now_s is not None and self._now_s - self._first_step_s >= self.cfg.start_settle_s
+
+    def _decide_region(self) -> None:
+        """Once settled: the map's mass split among this member and the live others (by id),
+        each the region nearest its position (``regions.partition`` / ``assign``)."""
+        self._region_decided = True
+        members = sorted([(self.vehicle_id, tuple(self.position_xy))]
+                         + [(p.vehicle_id, tuple(p.position_ned[:2])) for p in self.live_peers()])
+        if not self.cfg.start_regions or len(members) < 2:
+            return
+        pts, h = map_grid(self.umap)
+        centres, biases = partition(pts, h, len(members))
+        own = int(assign(centres, [m[1] for m in members])[[m[0] for m in members].index(self.vehicle_id)])
+        self.region = (centres, biases, own)
+        self.assignment_version += 1
+
+    def in_region(self, points) -> np.ndarray:
+        """True (...,) where ``points`` (..., 2) are in this member's region (all, with none)."""
+        pts = np.asarray(points, dtype=float)
+        with self._lock:
+            if self.region is None:
+                return np.ones(pts.shape[:-1], dtype=bool)
+            centres, biases, own = self.region
+            return labels(pts, centres, biases) == own
+
+    def leave_region(self) -> None:
+        """Nothing left in its region: the member works on the whole map from now on."""
+        with self._lock:
+            if self.region is not None:
+                self.region = None
+                self.assignment_version += 1
+
     def target(self) -> int | None:
         with self._lock:
             return self.auction.target()
 
     def others_points(self) -> np.ndarray:
-        """The last positions and announced next waypoints (m, 2) of the other live members that
-        fly within ``vertical_separation_m`` of this member's altitude (only those can lose
-        separation with it: the others are in other altitude layers)."""
-        near = [p for p in self.live_peers() if abs(-p.position_ned[2] - self.altitude_m) < self.vertical_separation_m]
-        pts = [np.asarray(p.position_ned[:2], dtype=float).reshape(1, 2) for p in near]
-        pts += [p.plan.reshape(-1, 2) for p in near]
+        """Every other live member's last position, its position predicted from its velocity
+        now and one publish period later, and its announced next waypoints (m, 2): the
+        horizontal barrier acts on all members (the layers are the second barrier)."""
+        pts = []
+        with self._lock:
+            now = self._now_s
+            for p in self.live_peers():
+                x = np.asarray(p.position_ned[:2], dtype=float)
+                v = np.asarray(p.velocity, dtype=float)
+                age = 0.0 if now is None else max(now - p.last_heard_s, 0.0)
+                ahead = age + 1.0 / self.cfg.publish_rate_hz
+                pts += [x.reshape(1, 2), (x + v * age).reshape(1, 2), (x + v * ahead).reshape(1, 2), p.plan.reshape(-1, 2)]
         return np.concatenate(pts) if pts else np.zeros((0, 2))
 
     def nearest(self, position_ned) -> tuple[float, float, int] | None:
@@ -185,6 +235,9 @@ class FleetNode:
     def step(self, now_s: float) -> bool:
         """Read, merge, check membership, auction, and publish when due. True if it published."""
         with self._lock:
+            if self._first_step_s is None:
+                self._first_step_s = float(now_s)
+            self._now_s = float(now_s)
             for data in self.bus.receive():
                 try:
                     m = decode(data)
@@ -196,6 +249,8 @@ class FleetNode:
                 if p.live and now_s - p.last_heard_s > self.cfg.loss_timeout_s:
                     p.live = False
                     self.events.append((now_s, "lost", p.vehicle_id))
+            if not self._region_decided and self.position_xy is not None and self.settled:
+                self._decide_region()
             self._auction()
             if now_s < self._next_publish:
                 return False
@@ -218,6 +273,10 @@ class FleetNode:
         newest = not p.seqs or m.seq > max(p.seqs)
         p.seqs = {s for s in p.seqs if s > m.seq - 64} | {m.seq}
         if newest:  # the state is the newest message's; an older one only brings segments
+            if p.sent_s is not None and m.time_s > p.sent_s:
+                dt = m.time_s - p.sent_s
+                p.velocity = ((m.position_ned[0] - p.position_ned[0]) / dt, (m.position_ned[1] - p.position_ned[1]) / dt)
+            p.sent_s = m.time_s
             p.position_ned, p.plan, p.flags, p.map_version = m.position_ned, m.plan, m.flags, m.map_version
             p.claims = m.claims if m.map_version == self.map_version else ()
             ack = dict(m.acks).get(self.vehicle_id, 0)
@@ -233,6 +292,8 @@ class FleetNode:
         else:
             c = np.zeros_like(self._base)
         worth, frac = task_worth(self._base, c)
+        if self.region is not None:  # in its region, a member bids only for the tasks there
+            worth = np.where(self.in_region(self.tasks), worth, 0.0)
         if self.auction.update(self.position_xy, worth, frac, self.others_claims()):
             self.assignment_version += 1
 

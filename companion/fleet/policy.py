@@ -31,8 +31,9 @@ class FleetPolicy(CoveragePolicy):
     """``CoveragePolicy`` that respects the others' claims (module docstring); ``node`` gives
     ``tasks`` (n, 2), ``target()``, ``blocked_tasks()`` and ``give_up(task)``."""
 
-    def __init__(self, node, claim_radius_m: float) -> None:
+    def __init__(self, node, claim_radius_m: float, target_max_covered: float = 0.4) -> None:
         super().__init__()
+        self.target_max_covered = float(target_max_covered)
         self.node = node
         self.radius = float(claim_radius_m)
         self._points: np.ndarray | None = None
@@ -76,12 +77,34 @@ class FleetPolicy(CoveragePolicy):
         h_ref = float(np.max(np.asarray(machine.umap.value(pts), dtype=float), initial=0.0))
         ok = self._alive & (cov < 0.5) & (vals > 1e-3 * h_ref) & ~self._blocked_mask(pts)
         if not np.any(ok):
+            if self.node.region is not None:
+                self.node.leave_region()
+                return self._free_candidate(machine)
             return None
         dist = np.hypot(*(pts - machine.last_xy).T)
         score = np.where(ok, vals / (dist + machine.config.coverage_transit_horizon_m), -np.inf)
         i = int(np.argmax(score))
+        if self.node.region is not None and not bool(self.node.in_region(pts[i])):
+            self.node.leave_region()  # its region is done: the whole map from now on
+            return self._free_candidate(machine)
         self._alive[i] = False  # each candidate is headed for once (as in CoveragePolicy)
         return pts[i].copy(), float(vals[i])
+
+    def cap_step(self, machine, prev: np.ndarray, x: np.ndarray, step: float) -> np.ndarray:
+        """The coverage step cap, except while this member has a target it has not headed for
+        yet and is outside the target's disc: no step (the climb stops at once, and ``on_stop``
+        jumps to the target), so a member goes straight to its task instead of climbing the
+        ground it shares with the others first (from the start, after a spiral)."""
+        target = self.node.target()
+        if target is not None and target not in self._jumped and not self._in_disc(prev, [target]):
+            return np.asarray(prev, dtype=float).copy()
+        return super().cap_step(machine, prev, x, step)
+
+    def _max_covered(self, machine, target) -> float:
+        """The covered share a spiral may overlap: more on this member's own target (others may
+        have crossed it on their way; flying there and leaving it costs more)."""
+        base = machine.config.coverage_spiral_max_covered
+        return base if target is None else max(base, self.target_max_covered)
 
     def on_stop(self, machine, x: np.ndarray) -> Spiral | Jump | Finish:
         self._surface.set_claims(self._claimed())  # the optimizer restarts after any decision
@@ -92,7 +115,7 @@ class FleetPolicy(CoveragePolicy):
             fit = machine.fit(x)
             c = machine.clip(fit.center)
             if not (machine.near_earlier_centre(x) or machine.near_earlier_centre(c)
-                    or self.covered_around(machine, c) > machine.config.coverage_spiral_max_covered
+                    or self.covered_around(machine, c) > self._max_covered(machine, target)
                     or self._in_disc(c, blocked)):
                 return Spiral(fit)
         if target is not None:

@@ -1,17 +1,15 @@
 """Separation between members (issue 18): altitude layers, planned-path deconfliction, and the
 measured-separation monitor the flight envelope reads. Pure functions and a small protocol.
 
-Two barriers (our choice): each member flies its own altitude layer (``altitude_for``); the
-planned path keeps ``min_separation_m`` horizontally from the last known positions and
-announced next waypoints of the members that fly within ``vertical_separation_m`` of its
-altitude (``deconflict`` moves a waypoint that would come closer out to the minimum, radially
-away from the conflict). With the default layers (2 m apart, vertical minimum 1 m) no two
-members share a layer, so the second barrier acts only when layers are configured closer than
-the vertical minimum (``altitude_layer_m`` 0 flies every member at one altitude): deconflicting
-members in other layers cost the fleet 10-20 % of its speed in the bench for no safety. A *measured* 3-D separation below
-the minimum is a failsafe: the envelope asks a ``SeparationSource`` (``FleetNode``) every tick;
-separation is lost (as in air traffic control) when another member is both within
-``min_separation_m`` horizontally and within ``vertical_separation_m`` vertically.
+Two barriers (our choice): the planned path keeps ``min_separation_m`` (plus a buffer for the
+others' motion between their messages) horizontally from the last known positions and
+announced next waypoints of *every* live member (``deconflict_step`` turns a waypoint whose leg
+would come closer around the conflict, along the circle of the clearance), and each member also
+flies its own altitude layer (``altitude_for``), so a residual horizontal conflict is still
+vertically separated. A *measured* separation below the minimum is a failsafe: the envelope
+asks a ``SeparationSource`` (``FleetNode``) every tick; separation is lost (as in air traffic
+control) when another member is both within ``min_separation_m`` horizontally and within
+``vertical_separation_m`` vertically (the layers make that a double failure).
 """
 
 from __future__ import annotations
@@ -21,7 +19,7 @@ from typing import Protocol
 
 import numpy as np
 
-__all__ = ["SeparationSource", "altitude_for", "deconflict", "min_distance"]
+__all__ = ["SeparationSource", "altitude_for", "deconflict", "deconflict_step", "min_distance", "segment_distances"]
 
 
 class SeparationSource(Protocol):
@@ -61,6 +59,55 @@ def deconflict(xy, others, min_sep: float, bounds=None) -> np.ndarray:
             b = bounds
             p = np.array([min(max(p[0], b[0]), b[1]), min(max(p[1], b[2]), b[3])])
     return p
+
+
+def segment_distances(a, b, points) -> np.ndarray:
+    """Distances (m,) of ``points`` (m, 2) to the segment from ``a`` to ``b`` (2,)."""
+    a = np.asarray(a, dtype=float).reshape(2)
+    ab = np.asarray(b, dtype=float).reshape(2) - a
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    L2 = float(ab @ ab)
+    t = np.clip(((pts - a) @ ab) / L2, 0.0, 1.0) if L2 > 0 else np.zeros(len(pts))
+    return np.hypot(*(pts - (a + t[:, None] * ab)).T)
+
+
+def deconflict_step(prev, xy, others, clearance: float, bounds=None, max_leg_m: float = 1.5) -> np.ndarray:
+    """The next waypoint from ``prev`` toward ``xy`` (2,) whose leg keeps ``clearance`` from every
+    point of ``others`` (m, 2) (our choice, issue 18: heading sampling): ``xy`` itself if its
+    leg is clear; else a leg of the same length (0.2 to ``max_leg_m``) turned from the heading to
+    ``xy`` by the least of 15, -15, 30, ... 180 degrees (the same side first on every member:
+    two members meeting head on both turn the same way and pass) that keeps ``clearance`` from
+    every point and comes no closer to one already nearer; if none does, the one that breaks
+    it least. Clipped to ``bounds``."""
+    a = np.asarray(prev, dtype=float).reshape(2)
+    p = np.asarray(xy, dtype=float).reshape(2).copy()
+    pts = np.asarray(others, dtype=float).reshape(-1, 2)
+    if clearance <= 0 or len(pts) == 0:
+        return p
+    need = np.minimum(clearance, np.hypot(*(pts - a).T)) - 1e-9
+    if np.all(segment_distances(a, p, pts) >= need):
+        return p
+    v = p - a
+    L = math.hypot(*v)
+    if L > 1e-9:
+        th0 = math.atan2(v[1], v[0])
+    else:  # no move asked for: step away from the nearest
+        o = pts[int(np.argmin(np.hypot(*(pts - a).T)))]
+        th0 = math.atan2(a[1] - o[1], a[0] - o[0])
+    L = min(max(L, 0.2), max_leg_m)
+    best, best_score = a.copy(), -math.inf
+    for k in range(25):
+        dth = math.radians(15.0 * ((k + 1) // 2) * (1 if k % 2 else -1)) if k else 0.0
+        c = a + L * np.array([math.cos(th0 + dth), math.sin(th0 + dth)])
+        if bounds is not None:
+            b = bounds
+            c = np.array([min(max(c[0], b[0]), b[1]), min(max(c[1], b[2]), b[3])])
+        score = float(np.min(segment_distances(a, c, pts) - need))
+        if score >= 0.0:
+            return c
+        if score > best_score:
+            best, best_score = c, score
+    return best
 
 
 def min_distance(a, b) -> float:

@@ -29,10 +29,19 @@ class FleetConfig:
     loss_timeout_s: float = field(default=3.0, metadata={"range": (0.2, 600.0)})
     max_segments_per_message: int = field(default=64, metadata=_rng(1, 1024))
     bundle_size: int = field(default=3, metadata=_rng(1, 32))
+    # At the first auction each member takes a region of the map (a mass-balanced partition,
+    # fleet.regions) and surveys it until nothing is left there, then the whole map.
+    start_regions: bool = False
     region_tasks: bool = True  # tasks: the peaks and the flanks of wide peaks (else the peaks only)
     claim_radius_m: float = field(default=4.0, metadata={"range": (0.1, 1000.0)})
     transit_horizon_m: float = field(default=5.0, metadata={"range": (0.0, 1000.0)})
+    # Before its first move a member waits this long (fleet time) for the others' bundles, so the
+    # first auction is decided with them (members that start together spread out at once).
+    start_settle_s: float = field(default=1.0, metadata={"range": (0.0, 60.0)})
     min_separation_m: float = field(default=2.0, metadata={"range": (0.0, 1000.0)})
+    # Planned paths keep min_separation_m + this from the others' last reported positions and
+    # next waypoints (their motion between two messages).
+    separation_buffer_m: float = field(default=0.5, metadata={"range": (0.0, 100.0)})
     vertical_separation_m: float = field(default=1.0, metadata={"range": (0.0, 100.0)})
     # Altitude layers: vehicle k of the fleet flies at mission.altitude_m + k * altitude_layer_m
     # (k = vehicle_id - 1).

@@ -17,7 +17,7 @@ import dataclasses
 import numpy as np
 
 from companion.fleet.policy import FleetPolicy
-from companion.fleet.separation import deconflict
+from companion.fleet.separation import deconflict_step
 from companion.planner.waypoints import WaypointGenerator
 
 __all__ = ["FleetWaypoints"]
@@ -26,15 +26,18 @@ __all__ = ["FleetWaypoints"]
 class FleetWaypoints:
     """The fleet member's waypoints (module docstring); ``node`` a ``FleetNode``."""
 
-    def __init__(self, node, umap, planner_config, start, *, claim_radius_m: float, min_separation_m: float) -> None:
+    def __init__(self, node, umap, planner_config, start, *, claim_radius_m: float, min_separation_m: float,
+                 separation_buffer_m: float = 1.0) -> None:
         self.node = node
         self.min_separation_m = float(min_separation_m)
+        self.buffer_m = float(separation_buffer_m)
         self.policy = FleetPolicy(node, claim_radius_m)
         self.gen = WaypointGenerator(umap, planner_config, start=tuple(np.asarray(start, dtype=float)[:2]),
                                      policy=self.policy)
         node.bind_coverage(lambda pts: self.gen.field.evaluate(pts))
         self._recent: collections.deque = collections.deque(maxlen=4)
         self._resumed_at = node.assignment_version
+        self._hold = None  # the start, repeated until the node has settled its first auction
         self.merged = 0
         self.moved = 0
 
@@ -55,8 +58,17 @@ class FleetWaypoints:
 
     def next_waypoint(self):
         self._merge()
+        if self._hold is not None or not self.node.settled:
+            if not self.node.settled:
+                if self._hold is None:
+                    self._hold = self.gen.next_waypoint()  # the start
+                    self.node.set_plan([self._hold.xy])
+                return self._hold
+            self._hold = None
         wp = self.gen.next_waypoint()
-        xy = deconflict(wp.xy, self.node.others_points(), self.min_separation_m, self.gen.umap.bounds)
+        prev = self._recent[-1] if self._recent else wp.xy
+        xy = deconflict_step(prev, wp.xy, self.node.others_points(), self.min_separation_m + self.buffer_m,
+                             self.gen.umap.bounds)
         if not np.array_equal(xy, wp.xy):
             self.moved += 1
             xy.setflags(write=False)

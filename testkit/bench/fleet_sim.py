@@ -115,7 +115,8 @@ def simulate(umap, starts, *, fleet: bool = True, v: float = 0.7, dt: float = 0.
             node = FleetNode(cfg, hub.connect(str(vid)), umap, altitude_m=alt)
             node.observe(s, 0.0)
             src = FleetWaypoints(node, umap, pcfg, s, claim_radius_m=cfg.claim_radius_m,
-                                 min_separation_m=cfg.min_separation_m)
+                                 min_separation_m=cfg.min_separation_m,
+                                 separation_buffer_m=cfg.separation_buffer_m)
         else:
             node, src = None, WaypointGenerator(umap, pcfg, start=tuple(s))
         flyers.append(_Flyer(vid, src, node, s, alt))

@@ -68,7 +68,7 @@ def test_deconflict_and_layers():
     assert [altitude_for(v, 1.0, 2.0) for v in (1, 2, 3)] == [1.0, 3.0, 5.0]
 
 
-def test_only_members_in_the_same_layer_are_deconflicted_against():
+def test_every_member_is_deconflicted_against_whatever_its_layer():
     from companion.fleet.bus import MemoryHub
     from companion.fleet.node import FleetNode
     from companion.fleet.settings import FleetConfig
@@ -84,7 +84,9 @@ def test_only_members_in_the_same_layer_are_deconflicted_against():
         for n in nodes:
             n.step(t)
     pts = nodes[0].others_points()
-    assert pts.tolist() == [[1.0, 0.0]]  # member 2 (0.5 m above), not member 3 (2 m above)
+    # member 2 (0.5 m above) and member 3 (2 m above, another layer): each its position, its
+    # position predicted now and a publish period on (standing still: the same) and its plan (none)
+    assert sorted(map(tuple, pts.tolist())) == [(1.0, 0.0)] * 3 + [(2.0, 0.0)] * 3
     near = nodes[0].nearest((0.0, 0.0, -1.0))
     assert near[2] == 2 and near[0] == 1.0 and abs(near[1] - 0.5) < 1e-6
 
