@@ -21,7 +21,6 @@ import numpy as np
 from companion.fleet.allocation import BundleAuction, disc_samples, task_worth
 from companion.fleet.bus import FleetBus
 from companion.fleet.ledger import FleetCoverage
-from companion.fleet.regions import assign, labels, map_grid, partition
 from companion.fleet.messages import FLAG_DONE, FleetMessage, FleetMessageError, decode, encode
 from companion.fleet.settings import FleetConfig
 from companion.planner.peaks import local_maxima
@@ -101,8 +100,6 @@ class FleetNode:
         self._now_s: float | None = None
         self._next_publish = -math.inf
         self._coverage_at = None  # points (..., 2) -> c, the planner's fleet coverage field
-        self.region: tuple | None = None  # (centres, biases, own index) of this member's region
-        self._region_decided = False
         self.set_map(umap, map_version)
 
     # -- wiring ----------------------------------------------------------------------------
@@ -168,36 +165,6 @@ class FleetNode:
         with self._lock:
             return self._now_s is not None and self._now_s - self._first_step_s >= self.cfg.start_settle_s
 
-    def _decide_region(self) -> None:
-        """Once settled: the map's mass split among this member and the live others (by id),
-        each the region nearest its position (``regions.partition`` / ``assign``)."""
-        self._region_decided = True
-        members = sorted([(self.vehicle_id, tuple(self.position_xy))]
-                         + [(p.vehicle_id, tuple(p.position_ned[:2])) for p in self.live_peers()])
-        if not self.cfg.start_regions or len(members) < 2:
-            return
-        pts, h = map_grid(self.umap)
-        centres, biases = partition(pts, h, len(members))
-        own = int(assign(centres, [m[1] for m in members])[[m[0] for m in members].index(self.vehicle_id)])
-        self.region = (centres, biases, own)
-        self.assignment_version += 1
-
-    def in_region(self, points) -> np.ndarray:
-        """True (...,) where ``points`` (..., 2) are in this member's region (all, with none)."""
-        pts = np.asarray(points, dtype=float)
-        with self._lock:
-            if self.region is None:
-                return np.ones(pts.shape[:-1], dtype=bool)
-            centres, biases, own = self.region
-            return labels(pts, centres, biases) == own
-
-    def leave_region(self) -> None:
-        """Nothing left in its region: the member works on the whole map from now on."""
-        with self._lock:
-            if self.region is not None:
-                self.region = None
-                self.assignment_version += 1
-
     def target(self) -> int | None:
         with self._lock:
             return self.auction.target()
@@ -249,8 +216,6 @@ class FleetNode:
                 if p.live and now_s - p.last_heard_s > self.cfg.loss_timeout_s:
                     p.live = False
                     self.events.append((now_s, "lost", p.vehicle_id))
-            if not self._region_decided and self.position_xy is not None and self.settled:
-                self._decide_region()
             self._auction()
             if now_s < self._next_publish:
                 return False
@@ -292,8 +257,6 @@ class FleetNode:
         else:
             c = np.zeros_like(self._base)
         worth, frac = task_worth(self._base, c)
-        if self.region is not None:  # in its region, a member bids only for the tasks there
-            worth = np.where(self.in_region(self.tasks), worth, 0.0)
         if self.auction.update(self.position_xy, worth, frac, self.others_claims()):
             self.assignment_version += 1
 

@@ -77,16 +77,10 @@ class FleetPolicy(CoveragePolicy):
         h_ref = float(np.max(np.asarray(machine.umap.value(pts), dtype=float), initial=0.0))
         ok = self._alive & (cov < 0.5) & (vals > 1e-3 * h_ref) & ~self._blocked_mask(pts)
         if not np.any(ok):
-            if self.node.region is not None:
-                self.node.leave_region()
-                return self._free_candidate(machine)
             return None
         dist = np.hypot(*(pts - machine.last_xy).T)
         score = np.where(ok, vals / (dist + machine.config.coverage_transit_horizon_m), -np.inf)
         i = int(np.argmax(score))
-        if self.node.region is not None and not bool(self.node.in_region(pts[i])):
-            self.node.leave_region()  # its region is done: the whole map from now on
-            return self._free_candidate(machine)
         self._alive[i] = False  # each candidate is headed for once (as in CoveragePolicy)
         return pts[i].copy(), float(vals[i])
 

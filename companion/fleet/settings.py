@@ -29,9 +29,6 @@ class FleetConfig:
     loss_timeout_s: float = field(default=3.0, metadata={"range": (0.2, 600.0)})
     max_segments_per_message: int = field(default=64, metadata=_rng(1, 1024))
     bundle_size: int = field(default=3, metadata=_rng(1, 32))
-    # At the first auction each member takes a region of the map (a mass-balanced partition,
-    # fleet.regions) and surveys it until nothing is left there, then the whole map.
-    start_regions: bool = False
     region_tasks: bool = True  # tasks: the peaks and the flanks of wide peaks (else the peaks only)
     claim_radius_m: float = field(default=4.0, metadata={"range": (0.1, 1000.0)})
     transit_horizon_m: float = field(default=5.0, metadata={"range": (0.0, 1000.0)})
