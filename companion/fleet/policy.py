@@ -90,7 +90,7 @@ class FleetPolicy(CoveragePolicy):
         jumps to the target), so a member goes straight to its task instead of climbing the
         ground it shares with the others first (from the start, after a spiral)."""
         target = self.node.target()
-        if target is not None and target not in self._jumped and not self._in_disc(prev, [target]):
+        if target is not None and target not in self._jumped and not self._in_disc(prev, [target]) and self.node.live_peers():
             return np.asarray(prev, dtype=float).copy()
         return super().cap_step(machine, prev, x, step)
 
@@ -98,7 +98,7 @@ class FleetPolicy(CoveragePolicy):
         """The covered share a spiral may overlap: more on this member's own target (others may
         have crossed it on their way; flying there and leaving it costs more)."""
         base = machine.config.coverage_spiral_max_covered
-        return base if target is None else max(base, self.target_max_covered)
+        return base if target is None or not self.node.live_peers() else max(base, self.target_max_covered)
 
     def on_stop(self, machine, x: np.ndarray) -> Spiral | Jump | Finish:
         self._surface.set_claims(self._claimed())  # the optimizer restarts after any decision

@@ -71,21 +71,23 @@ def segment_distances(a, b, points) -> np.ndarray:
     return np.hypot(*(pts - (a + t[:, None] * ab)).T)
 
 
-def deconflict_step(prev, xy, others, clearance: float, bounds=None, max_leg_m: float = 1.5) -> np.ndarray:
+def deconflict_step(prev, xy, others, clearance: float, bounds=None, max_leg_m: float = 0.75) -> np.ndarray:
     """The next waypoint from ``prev`` toward ``xy`` (2,) whose leg keeps ``clearance`` from every
     point of ``others`` (m, 2) (our choice, issue 18: heading sampling): ``xy`` itself if its
     leg is clear; else a leg of the same length (0.2 to ``max_leg_m``) turned from the heading to
     ``xy`` by the least of 15, -15, 30, ... 180 degrees (the same side first on every member:
     two members meeting head on both turn the same way and pass) that keeps ``clearance`` from
-    every point and comes no closer to one already nearer; if none does, the one that breaks
-    it least. Clipped to ``bounds``."""
+    every point and, from one already nearer, comes no closer on the leg and ends farther by
+    half the leg (it backs out); if none does, the one that breaks it least. Clipped to
+    ``bounds``."""
     a = np.asarray(prev, dtype=float).reshape(2)
     p = np.asarray(xy, dtype=float).reshape(2).copy()
     pts = np.asarray(others, dtype=float).reshape(-1, 2)
     if clearance <= 0 or len(pts) == 0:
         return p
-    need = np.minimum(clearance, np.hypot(*(pts - a).T)) - 1e-9
-    if np.all(segment_distances(a, p, pts) >= need):
+    d_a = np.hypot(*(pts - a).T)
+    need = np.minimum(clearance, d_a) - 1e-9
+    if np.all(segment_distances(a, p, pts) >= need) and np.all(d_a >= clearance):
         return p
     v = p - a
     L = math.hypot(*v)
@@ -102,7 +104,9 @@ def deconflict_step(prev, xy, others, clearance: float, bounds=None, max_leg_m: 
         if bounds is not None:
             b = bounds
             c = np.array([min(max(c[0], b[0]), b[1]), min(max(c[1], b[2]), b[3])])
-        score = float(np.min(segment_distances(a, c, pts) - need))
+        end = np.hypot(*(pts - c).T)
+        score = min(float(np.min(segment_distances(a, c, pts) - need)),
+                    float(np.min(end - np.minimum(clearance, d_a + 0.5 * L))) + 1e-9)
         if score >= 0.0:
             return c
         if score > best_score:

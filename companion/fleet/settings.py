@@ -28,7 +28,9 @@ class FleetConfig:
     publish_rate_hz: float = field(default=2.0, metadata={"range": (0.1, 50.0)})
     loss_timeout_s: float = field(default=3.0, metadata={"range": (0.2, 600.0)})
     max_segments_per_message: int = field(default=64, metadata=_rng(1, 1024))
-    bundle_size: int = field(default=3, metadata=_rng(1, 32))
+    # One task at a time (measured: a bundle of 3 held tasks a member would not fly for a while
+    # and masked them from the others; time ratio 0.427 -> 0.400 for 3 members).
+    bundle_size: int = field(default=1, metadata=_rng(1, 32))
     region_tasks: bool = True  # tasks: the peaks and the flanks of wide peaks (else the peaks only)
     claim_radius_m: float = field(default=4.0, metadata={"range": (0.1, 1000.0)})
     transit_horizon_m: float = field(default=5.0, metadata={"range": (0.0, 1000.0)})
