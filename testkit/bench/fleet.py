@@ -124,7 +124,7 @@ def main(args: argparse.Namespace) -> int:
         within = int(np.count_nonzero(a[:, 0] <= goal)) if goal is not None else 0  # (nan: not within)
         met = "" if goal is None else ("met" if not np.isnan(a[:, 0]).any() and float(np.mean(a[:, 0])) <= goal
                                        else "missed") + f" (mean; {within}/{len(a)} maps within)"
-        ok &= met != "missed"
+        ok &= not met.startswith("missed")
         reached = int(np.count_nonzero(~np.isnan(a[:, 0])))
         print(f"{n:7d} {np.nanmean(a[:, 0]):10.3f} [{np.nanmin(a[:, 0]):.3f}-{np.nanmax(a[:, 0]):.3f}] {reached}/{len(a)}"
               f"{'':2} {('<= %.2f ' % goal + met) if goal else '—':>13} {np.min(a[:, 1]) if n > 1 else float('nan'):13.2f} "
