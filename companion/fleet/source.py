@@ -27,7 +27,7 @@ class FleetWaypoints:
     """The fleet member's waypoints (module docstring); ``node`` a ``FleetNode``."""
 
     def __init__(self, node, umap, planner_config, start, *, claim_radius_m: float, min_separation_m: float,
-                 separation_buffer_m: float = 1.0) -> None:
+                 separation_buffer_m: float = 0.5) -> None:
         self.node = node
         self.min_separation_m = float(min_separation_m)
         self.buffer_m = float(separation_buffer_m)
