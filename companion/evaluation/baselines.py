@@ -19,6 +19,10 @@ fly at one constant speed, arc length is time times speed, and a prefix of a pat
 flown before the baseline starts (earlier maps' coverage carried, the committed path after an
 update). Its footprint is covered before the baseline's first step: greedy never heads for it,
 and ergodic spreads its time over the residual (the map's mass outside that footprint).
+Both also take a ``heading`` and ``max_turn`` (rad; ``step`` m, the waypoint spacing): flown by
+the vehicle from the end of a committed path, the baseline leaves along ``heading`` and its
+first waypoints turn by at most ``max_turn`` each, as the plan's own lead-in does
+(``companion.planner.replan_choice.lead_in_points``) until lined up; from there it is free.
 
 Pure numpy, deterministic given the arguments (and the ``rng`` of the random walk).
 """
@@ -31,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from companion.evaluation.metrics import CoverageRaster, densify_polyline, polyline_length, truncate_polyline
+from companion.planner.replan_choice import lead_in_points
 from companion.sensor import Footprint, as_footprint
 
 __all__ = ["lawnmower", "lawnmower_length", "greedy", "ergodic", "ergodic_run", "ErgodicRun", "random_walk"]
@@ -120,6 +125,18 @@ def lawnmower(
     return densify_polyline(verts, spacing)
 
 
+def _turn(heading, max_turn: float | None, step: float) -> np.ndarray | None:
+    """The unit ``heading`` of a turn-limited start (None: no limit); refuses bad limits."""
+    if heading is None and max_turn is None:
+        return None
+    h = np.asarray(heading, dtype=float).reshape(-1) if heading is not None else np.zeros(0)
+    if h.shape != (2,) or not np.all(np.isfinite(h)) or not math.hypot(*h) > 0:
+        raise ValueError(f"a turn limit needs a finite non-zero (north, east) heading, got {heading!r}")
+    if max_turn is None or not 0 < max_turn <= math.pi or not step > 0:
+        raise ValueError(f"need 0 < max_turn <= pi and step > 0, got {max_turn!r}, {step!r}")
+    return h / math.hypot(*h)
+
+
 def _raster(umap, fp: Footprint, cell: float | None, prior) -> CoverageRaster:
     """The coverage raster of ``umap`` with the footprint of the ``prior`` path already stamped."""
     raster = CoverageRaster(umap, fp, cell)
@@ -137,6 +154,9 @@ def greedy(
     reach: float | None = None,
     cell: float | None = None,
     prior=None,
+    heading=None,
+    max_turn: float | None = None,
+    step: float = 1.0,
 ) -> np.ndarray:
     """Head for the highest uncovered cell in the square window of half-width ``reach`` m
     around the current position (default 1.2 times the footprint's reach, ``1.2 r``: just past the footprint's rim, the best of
@@ -147,8 +167,11 @@ def greedy(
     along each straight leg; the polyline's length is the distance flown), inside the bounds
     when the start is. A wider window (a few metres) makes it zigzag between the far sides
     of the patch it already covered and cover less. ``prior`` (N, 2): a path flown before,
-    covered from the start."""
+    covered from the start. ``heading``, ``max_turn``, ``step``: the turn-limited start (module
+    docstring): while its target lies more than ``max_turn`` off the heading, it flies the
+    first waypoint of ``lead_in_points`` toward it (at most a U-turn's worth)."""
     fp = _check(radius, spacing, budget)
+    lead = _turn(heading, max_turn, step)
     reach = 1.2 * fp.reach if reach is None else float(reach)
     seen = 0.5 * fp.swath  # a point this far abeam is seen (r for a disc)
     raster = _raster(umap, fp, cell, prior)
@@ -160,6 +183,8 @@ def greedy(
     dn, de = raster.cell_north, raster.cell_east
     rn, re_ = int(math.ceil(reach / dn)), int(math.ceil(reach / de))
     n0, n1 = raster.shape
+    lo, hi = [raster.bounds[0], raster.bounds[2]], [raster.bounds[1], raster.bounds[3]]
+    turns = int(math.ceil(math.pi / max_turn - 1e-9)) + 1 if lead is not None else 0  # a U-turn at most
     while flown < budget - 1e-12:
         i = int(np.clip((pos[0] - raster.bounds[0]) / dn, 0, n0 - 1))
         j = int(np.clip((pos[1] - raster.bounds[2]) / de, 0, n1 - 1))
@@ -176,6 +201,19 @@ def greedy(
                 break
             ti, tj = np.unravel_index(k, whole.shape)
         target = np.array([raster.north[ti], raster.east[tj]])
+        if lead is not None and turns:  # turn toward the target as the vehicle would, re-aimed
+            w = lead_in_points(pos, lead, target, max_turn, step)[:1]
+            if len(w):
+                turns -= 1
+                leg = min(step, budget - flown)
+                lead = (w[0] - pos) / step
+                n = max(1, int(math.ceil(leg / spacing - 1e-9)))
+                steps = np.clip(pos + lead * (leg * np.arange(1, n + 1) / n)[:, None], lo, hi)
+                raster.stamp_points(steps)
+                out.append(steps)
+                pos, flown = steps[-1], flown + leg
+                continue
+        lead = None
         gap = target - pos
         dist = float(np.hypot(*gap))
         # fly until the target's centre is within r (minus a hair, so it counts as covered)
@@ -237,10 +275,13 @@ def ergodic(
     n_coefficients: int = 30,
     cell: float | None = None,
     prior=None,
+    heading=None,
+    max_turn: float | None = None,
+    step: float = 1.0,
 ) -> np.ndarray:
     """Spectral Multiscale Coverage (Mathew & Mezić 2011) at constant speed; (M, 2) positions
     every ``spacing`` m up to ``budget`` m. See ``ergodic_run`` for the law."""
-    return ergodic_run(umap, start, radius, budget, spacing, n_coefficients, cell, prior).positions
+    return ergodic_run(umap, start, radius, budget, spacing, n_coefficients, cell, prior, heading, max_turn, step).positions
 
 
 def ergodic_run(
@@ -252,6 +293,9 @@ def ergodic_run(
     n_coefficients: int = 30,
     cell: float | None = None,
     prior=None,
+    heading=None,
+    max_turn: float | None = None,
+    step: float = 1.0,
 ) -> ErgodicRun:
     """SMC, first-order agent ``x' = u`` with ``|u| = u_max`` (time in units of arc length,
     ``dt = spacing / u_max``):
@@ -261,8 +305,13 @@ def ergodic_run(
     functions per axis on the map bounds. Positions stay in the bounds (clipped). The
     ergodic metric ``phi(t) = sum_k Lambda_k (S_k(t) / t)^2`` is returned per step.
     ``radius`` sets the raster the map's coefficients are taken on (cell <= r/5); with a
-    ``prior`` path, of the residual outside its footprint."""
+    ``prior`` path, of the residual outside its footprint. With ``heading`` and ``max_turn``
+    the law's direction is taken only every ``step`` m at first, turned from ``heading`` by at
+    most ``max_turn`` per such waypoint (``lead_in_points``), until it lines up (module docstring)."""
     fp = _check(radius, spacing, budget)
+    h0 = _turn(heading, max_turn, step)
+    lead, turns = h0, int(math.ceil(math.pi / max_turn - 1e-9)) + 1 if h0 is not None else 0
+    wp, held = float(step), 0  # the waypoint spacing (``step`` is reused below); samples left on one
     if n_coefficients < 2:
         raise ValueError(f"need at least 2 coefficients per axis, got {n_coefficients}")
     raster = _raster(umap, fp, cell, prior)
@@ -298,7 +347,17 @@ def ergodic_run(
         grad = np.array([-(w1 * s1) @ ls @ c2, -c1 @ ls @ (w2 * s2)])
         g = float(np.hypot(*grad))
         outside = np.clip(pos, lo, hi) - pos
-        if outside.any():  # a start outside the bounds: fly straight in first
+        if lead is not None and held > 0:  # on a turned waypoint: keep its direction
+            held -= 1
+        elif lead is not None and g > 1e-15 and not outside.any():
+            w = lead_in_points(pos, lead, pos - 1e3 * wp * grad / g, max_turn, wp)[:1] if turns else []
+            if not len(w):  # lined up: the law is free from here
+                lead, direction = None, -grad / g
+            else:
+                turns -= 1
+                lead = direction = (w[0] - pos) / wp
+                held = max(1, int(round(wp / spacing))) - 1
+        elif outside.any():  # a start outside the bounds: fly straight in first
             direction = outside / float(np.hypot(*outside))
         elif g > 1e-15:
             direction = -grad / g

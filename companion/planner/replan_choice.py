@@ -28,7 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Replan", "CLIMB", "HORIZON_SWATHS", "turn_limited_path", "turn_limited_paths", "path_rates", "choose"]
+from companion.planner.lead_in import LeadIn
+
+__all__ = ["Replan", "CLIMB", "HORIZON_SWATHS", "turn_limited_path", "lead_in_points", "turn_limited_paths", "path_rates", "choose"]
 
 HORIZON_SWATHS = 4.0  # the horizon H over which a replan's options are compared, in swaths
 
@@ -59,6 +61,29 @@ def turn_limited_path(x, heading, target, max_turn: float, step: float, spacing:
     (``ceil(pi / max_turn) + 1``: the target is inside the turning circle)."""
     pts, counts = turn_limited_paths(x, heading, np.asarray(target, dtype=float).reshape(1, 2), max_turn, step, spacing)
     return pts if counts[0] else None
+
+
+def lead_in_points(x, heading, target, max_turn: float, step: float) -> np.ndarray:
+    """The turned waypoints (k, 2; none if ``target`` is within ``max_turn`` of ``heading``)
+    from ``x`` toward ``target``: those of ``turn_limited_path`` before it lines up, or when the
+    target is inside the turning circle those of a ``lead_in.LeadIn`` (goal heading fixed)."""
+    x, t = np.asarray(x, dtype=float).reshape(2), np.asarray(target, dtype=float).reshape(2)
+    path = turn_limited_path(x, heading, t, max_turn, step, step)
+    pts, last, h = [], x, np.asarray(heading, dtype=float) / math.hypot(*heading)
+    if path is None:
+        lead = LeadIn(h, max_turn, step)
+        while (w := lead.propose(last, t)) is not None:
+            lead.flew(last, w)
+            pts.append(w)
+            last = w
+        return np.array(pts).reshape(-1, 2)
+    for w in path:
+        d, nd = t - last, math.hypot(*(t - last))
+        if nd < 1e-9 or float(h @ d) >= math.cos(max_turn * (1.0 + 1e-9)) * nd:
+            break
+        pts.append(w)
+        h, last = (w - last) / max(math.hypot(*(w - last)), 1e-12), w
+    return np.array(pts).reshape(-1, 2)
 
 
 def turn_limited_paths(x, heading, targets, max_turn: float, step: float, spacing: float):

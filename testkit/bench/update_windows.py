@@ -12,6 +12,8 @@ period's length. Deterministic for a seed list; no tracking figures (the flights
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from companion.evaluation.metrics import densify_polyline, polyline_length, truncate_polyline
@@ -35,6 +37,7 @@ def planner_windows(scenario: str, kind: str, count: int, seed: int, next_map, s
     rng = np.random.default_rng(seed)
     cfg = sc.config.planner
     radius = cfg.sensor_radius_m
+    turn = {"max_turn": math.radians(cfg.replan_max_turn_deg), "step": cfg.waypoint_spacing_m or cfg.spiral_speed}
     period = sc.config.follower.v_des * sc.config.mission.duration_s / (count + 1)
     gen = WaypointGenerator(sc.umap, cfg, start=tuple(sc.start))
     wps = [gen.next_waypoint().xy.copy()]
@@ -48,7 +51,7 @@ def planner_windows(scenario: str, kind: str, count: int, seed: int, next_map, s
         _fly(gen, wps, polyline_length(np.array(wps[: i0 + 1])) + period)
         rest = truncate_polyline(np.array(wps[last:]), max(0.0, period - polyline_length(prefix)))
         out.append(score_window(umap, radius, densify_polyline(before, 0.1), densify_polyline(prefix, 0.1),
-                                densify_polyline(rest, 0.1)))
+                                densify_polyline(rest, 0.1), **turn))
     return out
 
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import tempfile
 import time
@@ -83,6 +84,12 @@ def next_map(kind: str, current: GaussianMixture, rng: np.random.Generator) -> G
     return GaussianMixture(weights / weights.sum() * current.weights.sum(), means, current.covariances, bounds=b)
 
 
+def turn_limit(cfg) -> dict:
+    """``score_window``'s turn limit for planner config ``cfg``: the plan's own
+    (``replan_max_turn_deg`` per waypoint, ``waypoint_spacing_m`` or ``spiral_speed`` apart)."""
+    return {"max_turn": math.radians(cfg.replan_max_turn_deg), "step": cfg.waypoint_spacing_m or cfg.spiral_speed}
+
+
 def residual_gain(umap, radius, before: np.ndarray, path: np.ndarray) -> float:
     """The share of ``umap``'s mass that ``path`` covers beyond what ``before`` covered (the
     score on the new map's residual: the coverage carried from before the update)."""
@@ -95,24 +102,42 @@ def residual_gain(umap, radius, before: np.ndarray, path: np.ndarray) -> float:
     return (r.covered_mass() - c0) / r.total_mass
 
 
-def score_window(umap, radius, before: np.ndarray, prefix: np.ndarray, rest: np.ndarray) -> dict:
+def prefix_heading(before: np.ndarray, prefix: np.ndarray, chord: float = 0.3) -> np.ndarray | None:
+    """The direction of travel at the prefix's end: the chord from the last point at least
+    ``chord`` m back along the flight (``before`` then ``prefix``) to the end; None if none."""
+    path = np.vstack([before, prefix]) if len(before) else np.asarray(prefix, dtype=float)
+    if not len(path):
+        return None
+    d = path[-1] - path[::-1]
+    far = np.nonzero(np.hypot(d[:, 0], d[:, 1]) >= chord)[0]
+    return d[far[0]] if len(far) else None
+
+
+def score_window(umap, radius, before: np.ndarray, prefix: np.ndarray, rest: np.ndarray,
+                 max_turn: float | None = None, step: float = 1.0) -> dict:
     """After an update: the flown path (``prefix``, the committed path flown whatever the plan,
     then ``rest``, the new plan flown) against greedy and ergodic, each charged the same
     ``prefix`` and then flying its own path from its end for the rest of the same length, all
-    scored by ``residual_gain`` on ``umap`` over ``before`` (everything flown before the update)."""
+    scored by ``residual_gain`` on ``umap`` over ``before`` (everything flown before the update).
+    ``max_turn`` (rad; None: no limit): the baselines leave the prefix's end along its heading
+    (``prefix_heading``) and turn by at most that per ``step`` m waypoint until lined up, as the
+    plan does."""
     flown = np.vstack([prefix, rest])
     length = polyline_length(flown)
     budget = max(0.0, length - polyline_length(prefix))
     prior = np.vstack([before, prefix])
     start = prefix[-1]
+    heading = prefix_heading(before, prefix) if max_turn is not None else None
+    turn = {"heading": heading, "max_turn": max_turn, "step": step} if heading is not None else {}
     out = {"length_m": length, "prefix_m": length - budget, "flown": residual_gain(umap, radius, before, flown)}
     for name, base in (("greedy", greedy), ("ergodic", ergodic)):
-        path = base(umap, start, radius, budget, prior=prior) if budget > 0 else start[None, :]
+        path = base(umap, start, radius, budget, prior=prior, **turn) if budget > 0 else start[None, :]
         out[name] = residual_gain(umap, radius, before, np.vstack([prefix, path]))
     return out
 
 
-def _window_scores(ticks: dict, t0: float, t1: float, committed: np.ndarray, umap, radius: float) -> dict | None:
+def _window_scores(ticks: dict, t0: float, t1: float, committed: np.ndarray, umap, radius: float,
+                   turn: dict) -> dict | None:
     """``score_window`` for the update taken at ``t0`` (the next at ``t1``): the prefix is the
     flight from ``t0`` to where it passes closest to the last ``committed`` waypoint (where the
     new plan starts), searched over the committed path's length plus a metre."""
@@ -129,7 +154,7 @@ def _window_scores(ticks: dict, t0: float, t1: float, committed: np.ndarray, uma
         s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
         n = max(1, int(np.searchsorted(s, reach, side="right")))
         k = int(np.argmin(np.hypot(*(path[:n] - committed[-1]).T)))
-    return score_window(umap, radius, before, path[: k + 1], path[k:])
+    return score_window(umap, radius, before, path[: k + 1], path[k:], **turn)
 
 
 def fly_with_updates(scenario: str, kind: str, count: int, out: Path, speed: float,
@@ -167,10 +192,11 @@ def fly_with_updates(scenario: str, kind: str, count: int, out: Path, speed: flo
             ticks = {k: d[k] if d[k].ndim > 1 and d[k].shape[1] > 1 else d[k].reshape(-1) for k in d.files}
         ends = received[1:] + [float(ticks["t"][-1])]
         radius = sc.config.planner.sensor_radius_m
+        turn = turn_limit(sc.config.planner)
         wps = _handed_waypoints(log / "waypoints.csv")
         for t0, t1, umap in zip(received, ends, maps[1:]):
             committed = wps[wps[:, 2] <= t0][-COMMITTED:, :2]  # the last handed before the update
-            windows.append(_window_scores(ticks, t0, t1, committed, umap, radius))
+            windows.append(_window_scores(ticks, t0, t1, committed, umap, radius, turn))
     return {"code": code, "report": report, "changes": len(changes), "received": len(received), "windows": windows}
 
 

@@ -49,3 +49,49 @@ def test_the_prior_steers_the_baselines_away_from_covered_ground():
     start = np.array([0.0, 3.0])
     e = ergodic(umap, start, R, 20.0, prior=prior)
     assert np.mean(e[:, 1] > 3.0) > np.mean(ergodic(umap, start, R, 20.0)[:, 1] > 3.0)
+
+
+@pytest.mark.parametrize("base", [greedy, ergodic])
+def test_a_turn_limited_baseline_leaves_along_the_heading_and_turns_45_degrees_per_waypoint(base):
+    """The mass is straight behind: free, the baseline reverses at once; turn-limited, its
+    first 1 m waypoint is at most 45 degrees off the heading, the second at most 90 (45 per
+    waypoint), and then it does turn around."""
+    umap = GaussianMixture.from_std([1.0], [[0.0, -4.0]], [[1.2, 1.2]], bounds=BOUNDS)
+    free = base(umap, [0.0, 0.0], R, 8.0)
+    assert free[10, 1] < -0.9  # 1 m in: already 1 m west
+    lim = base(umap, [0.0, 0.0], R, 8.0, heading=[0.0, 1.0], max_turn=np.radians(45.0), step=1.0)
+    assert polyline_length(lim) == pytest.approx(8.0, abs=1e-6)
+    for k in (1, 2):  # the k-th waypoint's chord: at most 45 k degrees off east, 1 m long
+        chord = lim[10 * k] - lim[10 * (k - 1)]
+        assert np.hypot(*chord) == pytest.approx(1.0, abs=1e-6)
+        assert np.degrees(np.arccos(chord[1] / np.hypot(*chord))) <= 45.0 * k + 1e-6
+    assert lim[10 * 2, 1] > 0.0  # 2 m in, still east of the start: not reversed at once
+    assert lim[-1, 1] < -1.5  # and then it does head for the mass
+
+
+def test_a_target_ahead_is_flown_as_without_the_limit():
+    umap = GaussianMixture.from_std([1.0], [[0.0, 4.0]], [[1.2, 1.2]], bounds=BOUNDS)
+    free = greedy(umap, [0.0, 0.0], R, 5.0)
+    lim = greedy(umap, [0.0, 0.0], R, 5.0, heading=[0.0, 1.0], max_turn=np.radians(45.0), step=1.0)
+    assert np.allclose(free, lim)
+
+
+def test_the_turn_limit_refuses_a_bad_heading():
+    with pytest.raises(ValueError, match="heading"):
+        greedy(two_peaks(), [0.0, 0.0], R, 3.0, heading=[0.0, 0.0], max_turn=0.5)
+    with pytest.raises(ValueError, match="max_turn"):
+        ergodic(two_peaks(), [0.0, 0.0], R, 3.0, heading=[1.0, 0.0], max_turn=0.0)
+
+
+def test_score_window_charges_the_baselines_the_prefix_heading():
+    """A prefix flying east with the mass behind it: the free baselines reverse at its end,
+    the turn-limited ones must turn around first, so they gain less over a short window."""
+    umap = GaussianMixture.from_std([1.0], [[0.0, -3.0]], [[1.0, 1.0]], bounds=BOUNDS)
+    before = densify_polyline(np.array([[0.0, -6.0], [0.0, -5.0]]), 0.1)[:0]
+    prefix = densify_polyline(np.array([[0.0, -1.0], [0.0, 0.0]]), 0.1)
+    rest = densify_polyline(np.array([[0.0, 0.0], [0.0, 3.0]]), 0.1)
+    free = score_window(umap, R, before, prefix, rest)
+    fair = score_window(umap, R, before, prefix, rest, max_turn=np.radians(45.0), step=1.0)
+    assert fair["flown"] == free["flown"]
+    assert fair["greedy"] < free["greedy"]
+    assert fair["ergodic"] < free["ergodic"]

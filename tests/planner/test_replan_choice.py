@@ -132,3 +132,24 @@ def test_path_rates_count_residual_mass_over_the_horizon():
     field.add_segment(np.array([0.0, 0.0]), np.array([0.0, 5.0]))
     field.commit()
     assert path_rates(surface, x, [toward], 2.0 * R, horizon)[0] < 0.1 * rates[0]
+
+
+def test_lead_in_points_are_the_turned_waypoints_only():
+    """Toward a target behind: 45 degree turns, ``step`` apart, until the target lies within
+    45 degrees of the heading (then none more); a target ahead needs none; a target inside the
+    turning circle still gets a turn (the fixed-goal lead-in) rather than nothing."""
+    from companion.planner.replan_choice import lead_in_points
+
+    turn = math.radians(45.0)
+    pts = lead_in_points([0.0, 0.0], [0.0, 1.0], [0.0, -6.0], turn, 1.0)
+    assert 2 <= len(pts) <= 4
+    chords = np.diff(np.vstack([[0.0, 0.0], pts]), axis=0)
+    assert np.allclose(np.hypot(*chords.T), 1.0)
+    headings = np.vstack([[0.0, 1.0], chords])
+    for a, b in zip(headings[:-1], headings[1:]):
+        assert turn_angle(a, b) <= turn + 1e-9
+    last_dir = [0.0, -6.0] - pts[-1]
+    assert turn_angle(chords[-1], last_dir) <= turn + 1e-9  # lined up after the last one
+    assert turn_angle(chords[-2] if len(chords) > 1 else [0.0, 1.0], [0.0, -6.0] - pts[-2]) > turn
+    assert len(lead_in_points([0.0, 0.0], [0.0, 1.0], [0.5, 5.0], turn, 1.0)) == 0
+    assert len(lead_in_points([0.0, 0.0], [0.0, 1.0], [0.0, -0.3], turn, 1.0)) >= 1
