@@ -14,8 +14,12 @@ of the horizon flown at the end's residual (a short path's end is where the next
 The options: **climb** (a straight path up the residual's gradient, as long as an optimizer
 step), **keep the spiral** (its next points, when the replan caught one) and **jump** to a point
 of rings around the replan point (16 headings, 1, 2 and 4 swaths out) or to one of the best
-far points (``candidates``). The spiral (else the climb) is kept unless a jump's rate beats it
-by ``margin``; the climb is no option where the gradient is weak (``|grad h_res| w`` below
+far points (``candidates``). The window an option is judged on lasts until the next update,
+which is unknown, so each option is scored at the horizons ``H/2`` and ``H``
+(``HORIZON_FRACTIONS``) by its rate's share of the best option's at that horizon, and keeps its
+worst share (a robust best: an option strong only if the window is long, or only if it is short,
+loses to one good at both). The spiral (else the climb) is kept unless a jump's share beats it
+by ``margin`` (default 0: the best wins, ties to the spiral, then the climb); the climb is no option where the gradient is weak (``|grad h_res| w`` below
 ``weak`` times the best far residual). A spiral over covered ground sweeps little, so it is
 dropped. A far peak competes only by what the first ``H`` metres toward it sweep: farther jumps
 are the stop policy's business once the vehicle is there. Pure numerics.
@@ -33,6 +37,7 @@ from companion.planner.lead_in import LeadIn
 __all__ = ["Replan", "CLIMB", "HORIZON_SWATHS", "turn_limited_path", "lead_in_points", "turn_limited_paths", "path_rates", "choose"]
 
 HORIZON_SWATHS = 4.0  # the horizon H over which a replan's options are compared, in swaths
+HORIZON_FRACTIONS = (0.5, 1.0)  # the horizons scored, as shares of H (the robust best wins)
 
 _HEADINGS = 16
 _RINGS = (1.0, 2.0, 4.0)  # ring radii, in swaths
@@ -140,9 +145,11 @@ def path_rates(surface, x, paths: list[np.ndarray], swath: float, horizon: float
     return _rates(surface, x, np.vstack([np.asarray(p, dtype=float).reshape(-1, 2) for p in paths]), counts, swath, horizon)
 
 
-def _rates(surface, x, ends: np.ndarray, counts: np.ndarray, swath: float, horizon: float) -> np.ndarray:
+def _rates(surface, x, ends: np.ndarray, counts: np.ndarray, swath: float, horizon) -> np.ndarray:
     """``path_rates`` of paths given as ``turn_limited_paths`` gives them (every count > 0);
-    only the samples within the horizon are evaluated."""
+    only the samples within the horizon are evaluated. ``horizon`` a number: (n,) rates; a
+    sequence of horizons: (len, n), one row per horizon (one evaluation of the surface)."""
+    hs = np.atleast_1d(np.asarray(horizon, dtype=float))
     x = np.asarray(x, dtype=float).reshape(2)
     owner = np.repeat(np.arange(len(counts)), counts)
     first = np.cumsum(counts) - counts
@@ -156,8 +163,9 @@ def _rates(surface, x, ends: np.ndarray, counts: np.ndarray, swath: float, horiz
     n = np.maximum(1, np.ceil(length / (_SAMPLE_SPACING * swath) - 1e-9).astype(np.intp))
     k = np.repeat(np.arange(len(seg)), n)
     frac = (np.arange(k.size) - np.repeat(np.cumsum(n) - n, n) + 0.5) / n[k]
-    inside = arc[k] + frac * length[k] < horizon  # the sample's arc position on its path
-    k, frac = k[inside], frac[inside]
+    at = arc[k] + frac * length[k]  # the sample's arc position on its path
+    inside = at < hs.max()
+    k, frac, at = k[inside], frac[inside], at[inside]
     mid = starts[k] + seg[k] * frac[:, None]
     unit = seg[k] / np.maximum(length[k], 1e-12)[:, None]
     normal = np.stack([-unit[:, 1], unit[:, 0]], axis=1)
@@ -165,14 +173,16 @@ def _rates(surface, x, ends: np.ndarray, counts: np.ndarray, swath: float, horiz
     vals = np.maximum(np.asarray(surface.value(pts), dtype=float), 0.0)
     m = k.size * len(_ACROSS)
     w = np.tile((length / n)[k] * (swath / len(_ACROSS)), len(_ACROSS))
-    mass = np.bincount(np.tile(owner[k], len(_ACROSS)), weights=vals[:m] * w, minlength=len(counts))
+    who, when, mv = np.tile(owner[k], len(_ACROSS)), np.tile(at, len(_ACROSS)), vals[:m] * w
     total = np.bincount(owner, weights=length, minlength=len(counts))
-    return (mass + np.maximum(horizon - total, 0.0) * swath * vals[m:]) / horizon
+    out = np.stack([(np.bincount(who, weights=np.where(when < h, mv, 0.0), minlength=len(counts))
+                     + np.maximum(h - total, 0.0) * swath * vals[m:]) / h for h in hs])
+    return out if np.ndim(horizon) else out[0]
 
 
 def choose(surface, x, heading, *, swath: float, horizon: float, max_turn: float, step: float,
            spacing: float, climb_length: float, candidates: np.ndarray, h_best: float,
-           spiral_ahead: np.ndarray | None = None, margin: float = 0.1, weak: float = 0.05) -> Replan:
+           spiral_ahead: np.ndarray | None = None, margin: float = 0.0, weak: float = 0.05) -> Replan:
     """The replan's choice (module docstring) at ``x`` flying along ``heading``: ``candidates``
     (n, 2) the map's candidate points (best first), ``h_best`` the best residual among them,
     ``spiral_ahead`` (m, 2) the next points of the spiral the replan caught (None: none)."""
@@ -200,7 +210,9 @@ def choose(surface, x, heading, *, swath: float, horizon: float, max_turn: float
     jumps = [i for i, k in enumerate(kinds) if k == "jump"]
     if not jumps:
         return CLIMB
-    rates = _rates(surface, x, pts, counts, swath, horizon)
+    rates = _rates(surface, x, pts, counts, swath, horizon * np.asarray(HORIZON_FRACTIONS))
+    # robust over the horizons: each option's worst share of the best option at each horizon
+    rates = (rates / np.maximum(rates.max(axis=1, keepdims=True), 1e-300)).min(axis=0)
     best = max(jumps, key=lambda i: rates[i])
     for i, kind in enumerate(kinds):  # the spiral first, then the climb
         if kind != "jump" and rates[i] >= (1.0 - margin) * rates[best]:

@@ -153,3 +153,24 @@ def test_lead_in_points_are_the_turned_waypoints_only():
     assert turn_angle(chords[-2] if len(chords) > 1 else [0.0, 1.0], [0.0, -6.0] - pts[-2]) > turn
     assert len(lead_in_points([0.0, 0.0], [0.0, 1.0], [0.5, 5.0], turn, 1.0)) == 0
     assert len(lead_in_points([0.0, 0.0], [0.0, 1.0], [0.0, -0.3], turn, 1.0)) >= 1
+
+
+def test_path_rates_at_several_horizons_are_the_rates_at_each():
+    """The robust choice scores every option at ``HORIZON_FRACTIONS`` of the horizon in one
+    evaluation: each row is the rate at that horizon alone; a path toward the peak 6 m ahead
+    sweeps more per metre over 8 m than over 4 (the peak lies beyond 4 m), one away from it
+    sweeps little at both."""
+    from companion.planner.replan_choice import HORIZON_FRACTIONS
+
+    surface = ResidualMap(gaussian(0.0, 6.0, s=1.0), CoverageField(BOUNDS, R))
+    x = np.zeros(2)
+    toward = np.array([[0.0, k] for k in range(1, 9)], dtype=float)
+    away = np.array([[-k, 0.0] for k in range(1, 9)], dtype=float)
+    hs = 8.0 * np.asarray(HORIZON_FRACTIONS)
+    assert len(hs) >= 2
+    table = path_rates(surface, x, [toward, away], 2.0 * R, hs)
+    assert table.shape == (len(hs), 2)
+    for h, row in zip(hs, table):
+        assert np.allclose(row, path_rates(surface, x, [toward, away], 2.0 * R, float(h)))
+    assert table[0, 0] < 0.5 * table[-1, 0]  # the peak at 6 m: within the longer horizon only
+    assert np.all(table[:, 1] < 0.2 * table[:, 0])
