@@ -19,9 +19,9 @@ which is unknown, so each option is scored at the horizons ``H/2`` and ``H``
 (``HORIZON_FRACTIONS``) by its rate's share of the best option's at that horizon, and keeps its
 worst share (a robust best: an option strong only if the window is long, or only if it is short,
 loses to one good at both). The spiral (else the climb) is kept unless a jump's share beats it
-by ``margin`` (default 0: the best wins, ties to the spiral, then the climb); the climb is no option where the gradient is weak (``|grad h_res| w`` below
-``weak`` times the best far residual). A spiral over covered ground sweeps little, so it is
-dropped. A far peak competes only by what the first ``H`` metres toward it sweep: farther jumps
+by ``margin`` (default 0: the best wins, ties to the spiral, then the climb); the climb is no
+option where the gradient is weak (``|grad h_res| w`` below ``weak`` times the best far
+residual). A spiral over covered ground sweeps little, so it is dropped. A far peak competes only by what the first ``H`` metres toward it sweep: farther jumps
 are the stop policy's business once the vehicle is there. Pure numerics.
 """
 

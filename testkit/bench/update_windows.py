@@ -7,7 +7,8 @@ replacement maps can be compared in seconds: per scenario, kind of change and co
 ``WaypointGenerator`` plans over the scenario's map; every ``v_des * duration / (count + 1)``
 metres a new map arrives (``next_map``) with the last 3 waypoints committed; the vehicle is at
 the first of them, so the window is those waypoints (the prefix) and then the new plan, for one
-period's length. Deterministic for a seed list; no tracking figures (the flights give them).
+period's length; the baselines obey the plan's turn limit at the prefix's end. Deterministic
+for a seed list; no tracking figures (the flights give them).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ def planner_windows(scenario: str, kind: str, count: int, seed: int, next_map, s
     rng = np.random.default_rng(seed)
     cfg = sc.config.planner
     radius = cfg.sensor_radius_m
+    # the plan's turn limit (``updates.turn_limit``, not imported: that module imports this one)
     turn = {"max_turn": math.radians(cfg.replan_max_turn_deg), "step": cfg.waypoint_spacing_m or cfg.spiral_speed}
     period = sc.config.follower.v_des * sc.config.mission.duration_s / (count + 1)
     gen = WaypointGenerator(sc.umap, cfg, start=tuple(sc.start))

@@ -15,7 +15,8 @@ greedy and the ergodic baseline (goal: at least as well as both):
   ``COMMITTED`` waypoints handed to the follower before it (where the new plan starts; flown
   whatever the plan). Both baselines are charged it: each flies this same prefix, then its own
   path from the prefix's end for the rest of the window's flown length (``prior``: they know
-  what the flight and the prefix covered);
+  what the flight and the prefix covered), leaving along the prefix's heading and turning by
+  at most the plan's ``replan_max_turn_deg`` per waypoint until lined up (``turn_limit``);
 * the score: the covered-mass gain on the new map over everything flown before the update (the
   coverage the flight carries across maps), as a share of the new map's mass, for all three.
 
