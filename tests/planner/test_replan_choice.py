@@ -132,3 +132,45 @@ def test_path_rates_count_residual_mass_over_the_horizon():
     field.add_segment(np.array([0.0, 0.0]), np.array([0.0, 5.0]))
     field.commit()
     assert path_rates(surface, x, [toward], 2.0 * R, horizon)[0] < 0.1 * rates[0]
+
+
+def test_lead_in_points_are_the_turned_waypoints_only():
+    """Toward a target behind: 45 degree turns, ``step`` apart, until the target lies within
+    45 degrees of the heading (then none more); a target ahead needs none; a target inside the
+    turning circle still gets a turn (the fixed-goal lead-in) rather than nothing."""
+    from companion.planner.replan_choice import lead_in_points
+
+    turn = math.radians(45.0)
+    pts = lead_in_points([0.0, 0.0], [0.0, 1.0], [0.0, -6.0], turn, 1.0)
+    assert 2 <= len(pts) <= 4
+    chords = np.diff(np.vstack([[0.0, 0.0], pts]), axis=0)
+    assert np.allclose(np.hypot(*chords.T), 1.0)
+    headings = np.vstack([[0.0, 1.0], chords])
+    for a, b in zip(headings[:-1], headings[1:]):
+        assert turn_angle(a, b) <= turn + 1e-9
+    last_dir = [0.0, -6.0] - pts[-1]
+    assert turn_angle(chords[-1], last_dir) <= turn + 1e-9  # lined up after the last one
+    assert turn_angle(chords[-2] if len(chords) > 1 else [0.0, 1.0], [0.0, -6.0] - pts[-2]) > turn
+    assert len(lead_in_points([0.0, 0.0], [0.0, 1.0], [0.5, 5.0], turn, 1.0)) == 0
+    assert len(lead_in_points([0.0, 0.0], [0.0, 1.0], [0.0, -0.3], turn, 1.0)) >= 1
+
+
+def test_path_rates_at_several_horizons_are_the_rates_at_each():
+    """The robust choice scores every option at ``HORIZON_FRACTIONS`` of the horizon in one
+    evaluation: each row is the rate at that horizon alone; a path toward the peak 6 m ahead
+    sweeps more per metre over 8 m than over 4 (the peak lies beyond 4 m), one away from it
+    sweeps little at both."""
+    from companion.planner.replan_choice import HORIZON_FRACTIONS
+
+    surface = ResidualMap(gaussian(0.0, 6.0, s=1.0), CoverageField(BOUNDS, R))
+    x = np.zeros(2)
+    toward = np.array([[0.0, k] for k in range(1, 9)], dtype=float)
+    away = np.array([[-k, 0.0] for k in range(1, 9)], dtype=float)
+    hs = 8.0 * np.asarray(HORIZON_FRACTIONS)
+    assert len(hs) >= 2
+    table = path_rates(surface, x, [toward, away], 2.0 * R, hs)
+    assert table.shape == (len(hs), 2)
+    for h, row in zip(hs, table):
+        assert np.allclose(row, path_rates(surface, x, [toward, away], 2.0 * R, float(h)))
+    assert table[0, 0] < 0.5 * table[-1, 0]  # the peak at 6 m: within the longer horizon only
+    assert np.all(table[:, 1] < 0.2 * table[:, 0])
