@@ -14,7 +14,6 @@ simulation never waits) to a thread that encodes and publishes:
 
 from __future__ import annotations
 
-import ipaddress
 import json
 import math
 import queue
@@ -25,6 +24,7 @@ import foxglove
 from foxglove import channels as fc
 from foxglove import messages as fm
 
+from mavwire.bind import check_bind
 from mavwire.errors import InputError
 
 __all__ = ["LiveSampler", "check_bind", "DEFAULT_PORT", "TOPICS"]
@@ -34,18 +34,6 @@ RATE_HZ = 30.0
 TOPICS = {"/tf": "foxglove.FrameTransforms", "/stub/pose": "foxglove.PoseInFrame",
           "/stub/attitude": "sitl_stub.Attitude", "/stub/motors": "sitl_stub.Motors", "/stub/mode": "sitl_stub.Mode"}
 _S = math.sqrt(0.5)
-
-
-def check_bind(host: str, port: int) -> tuple[str, int]:
-    """``(host, port)`` if ``host`` is an IP address (or ``localhost``) and ``port`` in 0..65535."""
-    if host != "localhost":
-        try:
-            ipaddress.ip_address(host)
-        except ValueError:
-            raise InputError(f"--live-host: expected an IP address to bind, got {host!r}") from None
-    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
-        raise InputError(f"--live-port: expected a TCP port 0..65535, got {port!r}")
-    return host, port
 
 
 def _schema(name: str, props: dict) -> foxglove.Schema:

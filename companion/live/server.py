@@ -9,31 +9,18 @@ client (the oldest data dropped first), so a slow viewer cannot hold the flight 
 
 from __future__ import annotations
 
-import ipaddress
 from typing import Callable
 
 import foxglove
 
 from companion.errors import InputError
+from mavwire.bind import check_bind
 
 __all__ = ["LiveServer", "check_bind", "DEFAULT_PORT", "DEFAULT_HOST", "BACKLOG"]
 
 DEFAULT_PORT = 8765  # Foxglove's default
 DEFAULT_HOST = "127.0.0.1"
 BACKLOG = 1024
-
-
-def check_bind(host: str, port: int) -> tuple[str, int]:
-    """``(host, port)`` if ``host`` is an IP address (or ``localhost``) and ``port`` in 0..65535
-    (0: any free port); else ``InputError`` naming ``--live-host`` / ``--live-port``."""
-    if host != "localhost":
-        try:
-            ipaddress.ip_address(host)
-        except ValueError:
-            raise InputError(f"--live-host: expected an IP address to bind (e.g. 127.0.0.1, 0.0.0.0), got {host!r}") from None
-    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
-        raise InputError(f"--live-port: expected a TCP port 0..65535, got {port!r}")
-    return host, port
 
 
 class _Subscriptions:
