@@ -24,7 +24,7 @@ import numpy as np
 from companion.config import PlannerConfig, load_config
 from companion.errors import InputError
 from companion.live.progress import bar
-from companion.cli.maparg import add_home_argument, read_map
+from companion.cli.maparg import add_home_argument, is_georeferenced, parse_home, read_map
 from companion.maps import load_map
 
 PROGRESS_EVERY = 200  # waypoints between progress lines on stderr
@@ -200,5 +200,12 @@ def main(args: argparse.Namespace) -> int:
         f"score: waypoint discs {table['waypoint_score'][-1]:.3f}, path {table['path_score'][-1]:.3f}"
         + (f"; expected detected with {sensor!r}: {table['model_score'][-1]:.3f}" if sensor is not None else "")
     )
-    print(f"wrote {out / 'waypoints.csv'}, {out / 'score.csv'}, {out / 'plan.png'}")
+    written = [out / "waypoints.csv", out / "score.csv", out / "plan.png"]
+    if args.map is not None and args.home is not None and is_georeferenced(args.map):
+        from companion.geo.plan_export import export_plan
+
+        written += export_plan(out, umap, pts, cfg.sensor_radius_m if sensor is None else sensor, parse_home(args.home),
+                               properties={"length_m": length, "path_score": float(table["path_score"][-1]),
+                                           "map": str(args.map), "mode": cfg.mode})
+    print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
