@@ -25,11 +25,13 @@ Exit status: 0 on success, 2 on bad input (one line on stderr naming the file).
 from __future__ import annotations
 
 import argparse
+import os
 import struct
 import sys
 import time
 from pathlib import Path
 
+from companion.cli.maparg import is_georeferenced, parse_home, read_map
 from companion.errors import InputError
 
 __all__ = ["add_arguments", "main", "TlogPositions"]
@@ -52,6 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     est.add_argument("--idle-exit", type=float, default=10.0, help="stop after this many wall seconds without new log data (default 10)")
     est.add_argument("--max-maps", type=int, default=0, help="stop after this many publications (default 0: no limit)")
     est.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    est.add_argument("--home", metavar="LAT,LON[,ALT]",
+                     help="the vehicle's home: places a GeoTIFF/GeoJSON --from map, and writes each published map "
+                          "also as a georeferenced GeoTIFF beside --to (same name, .tif)")
 
 
 class TlogPositions:
@@ -141,6 +146,15 @@ def _estimator_config(args):
         raise InputError(f"map-publish --estimator: {exc}") from None
 
 
+def _write_geotiff_atomically(path: Path, grid, home) -> None:
+    """``grid`` (local NED of ``home``) as a WGS84 GeoTIFF at ``path``, replaced in one rename."""
+    from companion.geo import write_geotiff
+
+    tmp = path.with_name(f".{path.name}.tmp")
+    write_geotiff(tmp, grid, home, "EPSG:4326", earth="px4_sphere")
+    os.replace(tmp, path)
+
+
 def _run_estimator(args) -> int:
     from companion.maps import load_map
     from companion.maps.publish import grid_npz_bytes, write_atomically
@@ -154,10 +168,19 @@ def _run_estimator(args) -> int:
     if log_dir.exists() and not log_dir.is_dir():
         raise InputError(f"--flight-log {log_dir}: not a folder")
     cfg = _estimator_config(args)
-    est = SimulatedEstimator(load_map(args.prior), cfg)
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
+    home = None if args.home is None else parse_home(args.home)
+    # a georeferenced prior is placed at --home; a local one is taken as in that home's frame already
+    prior = read_map(args.prior, None, args.home, say=say) if is_georeferenced(args.prior) else load_map(args.prior)
+    est = SimulatedEstimator(prior, cfg)
+
+    def publish(grid) -> None:
+        write_atomically(args.to, grid_npz_bytes(grid))
+        if home is not None:  # the same map, georeferenced, for a GIS or a ground station
+            _write_geotiff_atomically(Path(args.to).with_suffix(".tif"), grid, home)
+
     if not Path(args.to).exists():
-        write_atomically(args.to, grid_npz_bytes(est.current))
+        publish(est.current)
         say(f"map-publish: prior {args.prior} -> {args.to}")
     tlog = TlogPositions(log_dir / "flight.tlog")
     last_data, started, t_fed = time.monotonic(), False, None
@@ -173,7 +196,7 @@ def _run_estimator(args) -> int:
                 t_fed = t
                 new = est.observe((north, east), t)
                 if new is not None:
-                    write_atomically(args.to, grid_npz_bytes(new))
+                    publish(new)
                     say(f"map-publish: estimated map {est.published} at t={t:.1f} s (vehicle) -> {args.to}")
                     if args.max_maps and est.published >= args.max_maps:
                         return 0

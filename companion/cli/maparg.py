@@ -40,7 +40,10 @@ def parse_home(text: str):
         raise InputError(f"--home: expected LAT,LON[,ALT] in degrees and metres, got {text[:60]!r}") from None
     if len(vals) not in (2, 3) or not all(math.isfinite(v) for v in vals):
         raise InputError(f"--home: expected two or three finite numbers LAT,LON[,ALT], got {text[:60]!r}")
-    return Home(*vals)  # MapError (an InputError) for a latitude or longitude out of range
+    try:
+        return Home(*vals)
+    except InputError as exc:  # a latitude or longitude out of range
+        raise InputError(f"--home: {exc}") from None
 
 
 def read_map(path, limits: MapLimits | None, home_text: str | None, say=None):

@@ -124,3 +124,31 @@ def test_the_estimator_refuses_bad_arguments(tmp_path, capsys):
         assert main(["map-publish", "--estimator", "--from", str(prior), "--flight-log", str(tmp_path)] + argv) == 2
         err = capsys.readouterr().err.splitlines()
         assert len(err) == 1 and text in err[0], err
+
+
+def test_the_estimator_writes_each_map_georeferenced_too(tmp_path, capsys):
+    """Issue 19: with --home the estimator's maps are also GeoTIFFs (WGS84) beside --to, placed
+    so that reading one back at the same home gives the map it published."""
+    import rasterio
+
+    from companion.geo import Home, load_georeferenced
+
+    prior, log_dir, watched = tmp_path / "prior.yaml", tmp_path / "log", tmp_path / "live.npz"
+    prior.write_text(PRIOR)
+    log_dir.mkdir()
+    _tlog(log_dir / "flight.tlog", [(0.02 * k, 0.0, -4.0 + 8.0 * k / 399) for k in range(400)])
+    code = main(["map-publish", "--estimator", "--from", str(prior), "--to", str(watched), "--flight-log", str(log_dir),
+                 "--period", "2", "--regrow", "1e9", "--idle-exit", "0.3", "--quiet", "--home", "41.8167,2.9833,120"])
+    assert code == 0
+    tif = watched.with_suffix(".tif")
+    with rasterio.open(tif) as ds:
+        assert ds.crs.to_epsg() == 4326
+    grid = load_map(watched)
+    back, _ = load_georeferenced(tif, Home(41.8167, 2.9833, 120.0), earth="px4_sphere")
+    pts = np.array([[0.0, 0.0], [0.0, 2.0], [3.0, -3.0], [-2.0, 1.0]])  # flown (taken out) and not
+    np.testing.assert_allclose(back.value(pts), grid.value(pts), rtol=0.05, atol=0.02 * grid.values.max())
+    assert not list(tmp_path.glob(".*.tmp"))
+    capsys.readouterr()
+    assert main(["map-publish", "--estimator", "--from", str(prior), "--flight-log", str(log_dir), "--to",
+                 str(tmp_path / "x.npz"), "--home", "91,0"]) == 2
+    assert "--home" in capsys.readouterr().err
