@@ -255,12 +255,12 @@ async def fly(prep: Prepared, say=None) -> tuple[int, dict]:
     tlog = TlogWriter(prep.log_dir / "flight.tlog")
     wall0 = time.monotonic()
     member = None
-    if prep.fleet is not None:  # before the vehicle: a session that cannot open sends nothing
-        from companion.fleet.member import FleetMember
-
-        member = FleetMember(prep.fleet, prep.umap, prep.config.planner, altitude_m=prep.config.mission.altitude_m)
-        say(f"companion: fleet member {prep.fleet.vehicle_id} (layer {prep.config.mission.altitude_m:g} m)")
     try:
+        if prep.fleet is not None:  # before the vehicle: a session that cannot open sends nothing
+            from companion.fleet.member import FleetMember
+
+            member = FleetMember(prep.fleet, prep.umap, prep.config.planner, altitude_m=prep.config.mission.altitude_m)
+            say(f"companion: fleet member {prep.fleet.vehicle_id} (layer {prep.config.mission.altitude_m:g} m)")
         vehicle = await _open_vehicle(prep, tlog.observe)
     except BaseException:
         if server is not None:
