@@ -138,12 +138,23 @@ async def test_a_client_silent_longer_than_the_loss_time_is_still_failsafed():
     try:
         await _airborne(stub, client)
         t_before = stub.time_s
-        assert await stub.wait_until(lambda s: s.mode != "OFFBOARD", 3.0)
-        lost_after = stub.time_s - t_before
+        last_in = [0.0]  # the last vehicle time the poll saw OFFBOARD
+
+        def left(s) -> bool:
+            if s.mode == "OFFBOARD":
+                last_in[0] = s.time_s - t_before
+                return False
+            return True
+
+        assert await stub.wait_until(left, 3.0)
+        first_out = stub.time_s - t_before
         client._drain()
         assert any("no offboard signal" in t for t in client.texts), client.texts
-        # COM_OF_LOSS_T (1 s) after the last setpoint, counted at real time after the release
-        assert 0.9 <= lost_after <= 1.3
+        # COM_OF_LOSS_T (1 s) after the last setpoint, counted at real time after the release:
+        # the loss lies between the last poll in OFFBOARD (the clock at real time: exact to a
+        # poll) and the first poll out of it (the clock back at full speed: may overshoot)
+        assert 0.85 <= last_in[0] <= 1.3
+        assert first_out >= 0.9
         assert stub.clock.speed == SPEED            # out of OFFBOARD: full speed again
     finally:
         await stub.stop()
