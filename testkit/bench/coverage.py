@@ -129,6 +129,13 @@ def planner_path(umap, start, mode: str, budget: float, radius: float, cap: int 
 
     config = dataclasses.replace(PlannerConfig(), mode=mode, sensor_radius_m=radius)
     gen = WaypointGenerator(umap, config, start=(float(start[0]), float(start[1])))
+    return draw_path(gen, budget, cap)
+
+
+def draw_path(gen, budget: float, cap: int = 200_000):
+    """The polyline through ``gen``'s waypoints (a ``WaypointGenerator``) until it is
+    ``budget`` m long, ``done``, stalled (1000 calls without a new point) or ``cap`` calls;
+    returns it truncated to ``budget`` and what happened."""
     pts = [np.asarray(gen.next_waypoint().xy, dtype=float).reshape(2)]
     length, idle, calls = 0.0, 0, 1
     while length < budget and not gen.done and idle < 1000 and calls < cap:

@@ -23,7 +23,6 @@ p = 0.9, below 2 m, flown at 1 m).
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import time
 
@@ -31,7 +30,8 @@ import numpy as np
 
 from companion.config import PlannerConfig
 from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower_length
-from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
+from companion.evaluation.metrics import CoverageRaster, polyline_length
+from testkit.bench.coverage import draw_path
 from companion.sensor import (Camera, Detection, Disc, PoseSensor, RangeSensor, altitude_for_budget, best_altitude,
                               equal_area_disc)
 from companion.live.progress import track
@@ -63,19 +63,7 @@ def _planner(umap, start, footprint, budget: float, cap: int):
 
     cfg = dataclasses.replace(PlannerConfig(), mode="coverage")
     gen = WaypointGenerator(umap, cfg, start=(float(start[0]), float(start[1])), footprint=footprint)
-    pts = [np.asarray(gen.next_waypoint().xy, dtype=float)]
-    length, idle, calls = 0.0, 0, 1
-    while length < budget and not gen.done and idle < 1000 and calls < cap:
-        xy = np.asarray(gen.next_waypoint().xy, dtype=float)
-        calls += 1
-        step = math.hypot(*(xy - pts[-1]))
-        if step == 0.0:
-            idle += 1
-            continue
-        idle = 0
-        pts.append(xy)
-        length += step
-    return truncate_polyline(np.array(pts), budget)
+    return draw_path(gen, budget, cap)[0]
 
 
 def flown_sensor(method: str, sensor):
