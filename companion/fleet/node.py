@@ -12,6 +12,7 @@ control tick) and ``step`` (the fleet's own thread) may come from different thre
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 from dataclasses import dataclass, field
@@ -82,6 +83,7 @@ class FleetNode:
         self.bus = bus
         self.altitude_m = float(altitude_m)
         self.min_separation_m = cfg.min_separation_m
+        self.home = np.asarray(cfg.home_ned, dtype=float).reshape(3)  # this member's origin, shared frame
         self.vertical_separation_m = cfg.vertical_separation_m
         self._lock = threading.RLock()
         self._incoming: list[tuple[np.ndarray, np.ndarray]] = []
@@ -131,8 +133,9 @@ class FleetNode:
             self.coverage.observe_own(p)
 
     def set_plan(self, waypoints, done: bool = False) -> None:
+        """The committed path: the waypoints the follower is about to fly, nearest first (at most 8)."""
         with self._lock:
-            self.plan = np.asarray(waypoints, dtype=float).reshape(-1, 2)[-4:]
+            self.plan = np.asarray(waypoints, dtype=float).reshape(-1, 2)[:8]
             self.done = bool(done)
 
     def _queue_segment(self, p, q) -> None:
@@ -184,6 +187,27 @@ class FleetNode:
                 pts += [x.reshape(1, 2), (x + v * age).reshape(1, 2), (x + v * ahead).reshape(1, 2), p.plan.reshape(-1, 2)]
         return np.concatenate(pts) if pts else np.zeros((0, 2))
 
+    def others_segments(self) -> np.ndarray:
+        """Every other live member's committed path as segments (m, 2, 2): from its last
+        position through its announced waypoints."""
+        segs = []
+        with self._lock:
+            for p in self.live_peers():
+                path = np.concatenate([np.asarray(p.position_ned[:2], dtype=float).reshape(1, 2), p.plan.reshape(-1, 2)])
+                if len(path) >= 2:
+                    segs.append(np.stack([path[:-1], path[1:]], 1))
+        return np.concatenate(segs) if segs else np.zeros((0, 2, 2))
+
+    def member_starts(self) -> dict[int, np.ndarray]:
+        """{vehicle id: position (2,)} of this member and every live one, this member's own
+        rounded as on the wire (float32 in the shared frame), so every member computes alike."""
+        with self._lock:
+            out = {p.vehicle_id: np.asarray(p.position_ned[:2], dtype=float) for p in self.live_peers()}
+            if self.position_xy is not None:
+                wire = np.float32(self.position_xy + self.home[:2]).astype(float)
+                out[self.vehicle_id] = wire - self.home[:2]
+        return out
+
     def nearest(self, position_ned) -> tuple[float, float, int] | None:
         """``separation.SeparationSource``: the live member horizontally nearest to
         ``position_ned`` among those within ``vertical_separation_m`` of its altitude (else
@@ -223,9 +247,19 @@ class FleetNode:
             self.bus.publish(encode(self._message(now_s)))
             return True
 
+    def _to_local(self, m: FleetMessage) -> FleetMessage:
+        """``m`` (shared frame) in this member's local frame."""
+        if not np.any(self.home):
+            return m
+        h = self.home
+        return dataclasses.replace(m, position_ned=tuple(float(x) for x in np.asarray(m.position_ned) - h),
+                                   segments=np.asarray(m.segments, dtype=float).reshape(-1, 2, 2) - h[:2],
+                                   plan=np.asarray(m.plan, dtype=float).reshape(-1, 2) - h[:2])
+
     def _take(self, m: FleetMessage, now_s: float) -> None:
         if m.vehicle_id == self.vehicle_id:
             return
+        m = self._to_local(m)
         self.received += 1
         p = self.peers.get(m.vehicle_id)
         if p is None or not p.live:
@@ -277,8 +311,10 @@ class FleetNode:
         self._sent_upto = max(self._sent_upto, min(first + len(segs), own))
         self.seq += 1
         xy = self.position_xy if self.position_xy is not None else np.zeros(2)
+        h = self.home  # on the wire: the shared frame
         return FleetMessage(
             vehicle_id=self.vehicle_id, seq=self.seq, map_version=version, time_s=float(now_s),
-            position_ned=(float(xy[0]), float(xy[1]), -self.altitude_m), first_segment=first,
-            segments=segs, plan=self.plan, claims=self.auction.claims(), acks=self.coverage.acks(),
+            position_ned=(float(xy[0] + h[0]), float(xy[1] + h[1]), -self.altitude_m + float(h[2])),
+            first_segment=first, segments=np.asarray(segs, dtype=float).reshape(-1, 2, 2) + h[:2],
+            plan=self.plan + h[:2], claims=self.auction.claims(), acks=self.coverage.acks(),
             flags=FLAG_DONE if self.done else 0)

@@ -19,7 +19,8 @@ from typing import Protocol
 
 import numpy as np
 
-__all__ = ["SeparationSource", "altitude_for", "deconflict", "deconflict_step", "min_distance", "segment_distances"]
+__all__ = ["SeparationSource", "altitude_for", "deconflict", "deconflict_step", "min_distance", "segment_distances",
+           "segment_segment_distances"]
 
 
 class SeparationSource(Protocol):
@@ -71,7 +72,28 @@ def segment_distances(a, b, points) -> np.ndarray:
     return np.hypot(*(pts - (a + t[:, None] * ab)).T)
 
 
-def deconflict_step(prev, xy, others, clearance: float, bounds=None, max_leg_m: float = 0.75) -> np.ndarray:
+def segment_segment_distances(a, b, segments) -> np.ndarray:
+    """Distances (m,) from the segment ``a``-``b`` (2,) to each of ``segments`` (m, 2, 2): 0 where
+    they cross, else the least of the four end-to-segment distances."""
+    a = np.asarray(a, dtype=float).reshape(2)
+    b = np.asarray(b, dtype=float).reshape(2)
+    s = np.asarray(segments, dtype=float).reshape(-1, 2, 2)
+    if len(s) == 0:
+        return np.zeros(0)
+    p, q = s[:, 0], s[:, 1]
+    d = np.minimum(segment_distances(a, b, p), segment_distances(a, b, q))
+    for k in range(len(s)):
+        d[k] = min(d[k], float(segment_distances(p[k], q[k], np.stack([a, b])).min()))
+
+    def cross(o, u, w):
+        return (u[..., 0] - o[..., 0]) * (w[..., 1] - o[..., 1]) - (u[..., 1] - o[..., 1]) * (w[..., 0] - o[..., 0])
+
+    hit = (cross(a, b, p) * cross(a, b, q) < 0) & (cross(p, q, a) * cross(p, q, b) < 0)
+    return np.where(hit, 0.0, d)
+
+
+def deconflict_step(prev, xy, others, clearance: float, bounds=None, max_leg_m: float = 0.75,
+                    paths=None) -> np.ndarray:
     """The next waypoint from ``prev`` toward ``xy`` (2,) whose leg keeps ``clearance`` from every
     point of ``others`` (m, 2) (our choice, issue 18: heading sampling): ``xy`` itself if its
     leg is clear; else a leg of the same length (0.2 to ``max_leg_m``) turned from the heading to
@@ -79,16 +101,28 @@ def deconflict_step(prev, xy, others, clearance: float, bounds=None, max_leg_m: 
     two members meeting head on both turn the same way and pass) that keeps ``clearance`` from
     every point and, from one already nearer, comes no closer on the leg and ends farther by
     half the leg (it backs out); if none does, the one that breaks it least. Clipped to
-    ``bounds``."""
+    ``bounds``. ``paths`` (k, 2, 2): the others' committed paths as segments; the leg keeps
+    ``clearance`` from them too (from one already nearer: no closer)."""
     a = np.asarray(prev, dtype=float).reshape(2)
     p = np.asarray(xy, dtype=float).reshape(2).copy()
     pts = np.asarray(others, dtype=float).reshape(-1, 2)
-    if clearance <= 0 or len(pts) == 0:
+    segs = np.zeros((0, 2, 2)) if paths is None else np.asarray(paths, dtype=float).reshape(-1, 2, 2)
+    if clearance <= 0 or (len(pts) == 0 and len(segs) == 0):
         return p
     d_a = np.hypot(*(pts - a).T)
     need = np.minimum(clearance, d_a) - 1e-9
-    if np.all(segment_distances(a, p, pts) >= need) and np.all(d_a >= clearance):
+    need_s = np.minimum(clearance, segment_segment_distances(a, a, segs)) - 1e-9
+
+    def seg_score(c) -> float:
+        return float(np.min(segment_segment_distances(a, c, segs) - need_s)) if len(segs) else math.inf
+
+    if (np.all(segment_distances(a, p, pts) >= need) and np.all(d_a >= clearance)
+            and seg_score(p) >= 0.0 and np.all(need_s >= clearance - 1e-9)):
         return p
+    if len(pts) == 0:
+        pts = segs[:, 0]
+        d_a = np.hypot(*(pts - a).T)
+        need = np.full(len(pts), -math.inf)
     v = p - a
     L = math.hypot(*v)
     if L > 1e-9:
@@ -106,7 +140,8 @@ def deconflict_step(prev, xy, others, clearance: float, bounds=None, max_leg_m: 
             c = np.array([min(max(c[0], b[0]), b[1]), min(max(c[1], b[2]), b[3])])
         end = np.hypot(*(pts - c).T)
         score = min(float(np.min(segment_distances(a, c, pts) - need)),
-                    float(np.min(end - np.minimum(clearance, d_a + 0.5 * L))) + 1e-9)
+                    float(np.min(end - np.minimum(clearance, d_a + 0.5 * L))) + 1e-9 if np.all(np.isfinite(need))
+                    else math.inf, seg_score(c))
         if score >= 0.0:
             return c
         if score > best_score:

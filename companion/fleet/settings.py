@@ -45,3 +45,6 @@ class FleetConfig:
     # Altitude layers: vehicle k of the fleet flies at mission.altitude_m + k * altitude_layer_m
     # (k = vehicle_id - 1).
     altitude_layer_m: float = field(default=2.0, metadata={"range": (0.0, 100.0)})
+    # This member's local NED origin (its home) in the fleet's shared frame, m (north, east,
+    # down): positions, segments and plans go on the wire in the shared frame.
+    home_ned: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata={"range": (-1.0e5, 1.0e5)})

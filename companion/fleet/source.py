@@ -5,8 +5,12 @@ it stops), fed with the others' footprint segments (``FleetNode.take_segments``:
 generator's coverage field, visible at its next restart like its own), its waypoints moved out
 of the others' way (``separation.deconflict``) and announced to them (``FleetNode.set_plan``).
 When the generator has finished and the auction changed since (a member lost or joined, a
-task freed), it replans on the same map from its last waypoint. All calls come from one thread
-(the survey worker, or the bench's loop).
+task freed), it replans on the same map from its last waypoint.
+
+It announces its committed path (``FleetNode.set_plan``): the waypoints handed out from the
+one nearest to the flown position on (the follower's next ones); each new waypoint's leg keeps
+the clearance from every other member's committed path, not only its points. All calls come
+from one thread (the survey worker, or the bench's loop).
 """
 
 from __future__ import annotations
@@ -53,8 +57,17 @@ class FleetWaypoints:
             self._resumed_at = self.node.assignment_version
             self.gen.update_map(self.gen.umap, committed=[tuple(self.gen.last_xy)])
         done = self.gen.done
-        self.node.set_plan(list(self._recent), done=done)
+        self._announce(done)
         return done
+
+    def _announce(self, done: bool) -> None:
+        """The committed path to the node: the handed-out waypoints from the one nearest to the
+        flown position on."""
+        recent = list(self._recent)
+        if recent and self.node.position_xy is not None:
+            d = [float(np.hypot(*(np.asarray(q) - self.node.position_xy))) for q in recent]
+            recent = recent[int(np.argmin(d)):]
+        self.node.set_plan(recent, done=done)
 
     def next_waypoint(self):
         self._merge()
@@ -68,13 +81,13 @@ class FleetWaypoints:
         wp = self.gen.next_waypoint()
         prev = self._recent[-1] if self._recent else wp.xy
         xy = deconflict_step(prev, wp.xy, self.node.others_points(), self.min_separation_m + self.buffer_m,
-                             self.gen.umap.bounds)
+                             self.gen.umap.bounds, paths=self.node.others_segments())
         if not np.array_equal(xy, wp.xy):
             self.moved += 1
             xy.setflags(write=False)
             wp = dataclasses.replace(wp, xy=xy)
         self._recent.append(np.asarray(wp.xy, dtype=float))
-        self.node.set_plan(list(self._recent), done=self.gen.done)
+        self._announce(self.gen.done)
         return wp
 
     def observe(self, position_xy) -> None:

@@ -7,8 +7,12 @@ messages, ledger, auction and policy.
 Per map (the seeded Test 4 protocol maps on [-15, 15]^2, the first protocol start of each):
 the single vehicle (the default coverage planner) flies 25 % of the lawnmower's full-coverage
 length; its score ``S1`` at flight time ``T1``. A fleet of N starts 3 m apart around the same
-start; *time ratio* = the time the fleet's union first scores ``S1``, over ``T1``. Goals (mean
-over the maps; the maps within are counted): 3 members <= 0.40, 5 members <= 0.25; the minimum
+start; *time ratio* = the time the fleet's union first scores ``S1``, over ``T1``. Goals (per
+map: the worst case; the mean is printed too): 3 members <= 0.40, 5 members <= 0.25; beside
+them what any allocation could reach from that start (``fleet_bound``): the mass-rate lower
+bound (no allocation does better), the best contiguous split of the single vehicle's own path
+and a greedy oracle over chunks of its longer path (allocations that reach ``S1``, with full
+knowledge, no separation); the minimum
 separation (3-D, with the altitude layers) >= 2 m, and the planned horizontal one (printed) too; a member killed at 0.25 T1: the two others cover >= 90
 % of the mass it would have covered alone (its own share of the no-kill run after the kill),
 flying on until they finish (at most 3 T1); fleet messages <= 5 kB/s per member (also with 20
@@ -27,6 +31,7 @@ from companion.evaluation.baselines import lawnmower_length
 from companion.evaluation.metrics import CoverageRaster
 from companion.fleet.bus import MemoryHub
 from companion.maps import GaussianMixture
+from testkit.bench.fleet_bound import greedy_plans, mass_rate_bound, split_bound, time_to_score
 from testkit.bench.fleet_sim import simulate, spread_starts
 
 SIZES = (1, 2, 3, 5)
@@ -84,12 +89,23 @@ def kill_share(umap, radius, v, starts, T1) -> tuple[float, float]:
     return out[0], out[1]
 
 
+def bounds_for(umap, radius, v, s0, single_path, long_path, S1, T1, n) -> tuple[float, float, float]:
+    """(mass-rate lower bound, contiguous split, greedy oracle) as time ratios for ``n`` members."""
+    st = spread_starts(s0, n, umap.bounds)
+    lb = mass_rate_bound(CoverageRaster(umap, radius), st, v, S1, 3.0 * T1) / T1
+    split = split_bound(single_path, st) / v / T1
+    greedy = time_to_score(lambda: CoverageRaster(umap, radius), greedy_plans(umap, radius, long_path, st), v, S1,
+                           3.0 * T1) / T1
+    return lb, split, greedy
+
+
 def main(args: argparse.Namespace) -> int:
     if args.maps < 1 or not args.radius > 0 or not args.speed > 0:
         raise InputError("--maps must be >= 1, --radius and --speed positive")
     t_wall = time.perf_counter()
     cases = bench_maps(args.seed, args.maps)
     rows: dict[int, list] = {n: [] for n in SIZES}
+    bounds: dict[int, list] = {n: [] for n in SIZES if n > 1}
     kills, lossy = [], []
     print(f"companion bench fleet: {len(cases)} protocol maps (seed {args.seed}), r = {args.radius:g} m, "
           f"v = {args.speed:g} m/s, planner-level simulation (plan polylines at v, in-memory bus)")
@@ -98,6 +114,9 @@ def main(args: argparse.Namespace) -> int:
         single = simulate(umap, [s0], fleet=False, v=args.speed, t_end=T1, radius=args.radius)
         S1 = float(single.scores[-1])
         line = [f"map {k}: T1 {T1:.0f} s, S1 {S1:.3f};"]
+        longer = simulate(umap, [s0], fleet=False, v=args.speed, t_end=2.0 * T1, radius=args.radius).paths[1][1]
+        for n in bounds:
+            bounds[n].append(bounds_for(umap, args.radius, args.speed, s0, single.paths[1][1], longer, S1, T1, n))
         for n in SIZES:
             r = simulate(umap, spread_starts(s0, n, umap.bounds), v=args.speed, t_end=T1, radius=args.radius,
                          stop_at_score=S1)
@@ -115,6 +134,13 @@ def main(args: argparse.Namespace) -> int:
         print(" ".join(line), flush=True)
     print("\ntime ratio: the fleet's time to S1 over T1, mean over the maps where it reached S1 within T1 "
           "(reached: how many)")
+    print("per map (time ratios): the fleet | what an allocation could reach from this start: mass-rate lower "
+          "bound, contiguous split of the single path, greedy oracle")
+    for n in bounds:
+        for k, (row, b) in enumerate(zip(rows[n], bounds[n])):
+            goal = GOALS.get(n)
+            tag = "" if goal is None else ("  within the goal" if row[0] <= goal else "  beyond the goal")
+            print(f"  N={n} map {k}: fleet {row[0]:.3f} | lower bound {b[0]:.3f}, split {b[1]:.3f}, greedy {b[2]:.3f}{tag}")
     print(f"{'members':>7} {'time ratio mean [min-max] reached':>34} {'goal':>7} {'min sep 3-D m':>13} "
           f"{'min horiz. m':>12} {'max B/s':>8}")
     ok = True
@@ -122,8 +148,7 @@ def main(args: argparse.Namespace) -> int:
         a = np.array(rows[n], dtype=float)
         goal = GOALS.get(n)
         within = int(np.count_nonzero(a[:, 0] <= goal)) if goal is not None else 0  # (nan: not within)
-        met = "" if goal is None else ("met" if not np.isnan(a[:, 0]).any() and float(np.mean(a[:, 0])) <= goal
-                                       else "missed") + f" (mean; {within}/{len(a)} maps within)"
+        met = "" if goal is None else ("met" if within == len(a) else "missed") + f" (per map: {within}/{len(a)} within)"
         ok &= not met.startswith("missed")
         reached = int(np.count_nonzero(~np.isnan(a[:, 0])))
         print(f"{n:7d} {np.nanmean(a[:, 0]):10.3f} [{np.nanmin(a[:, 0]):.3f}-{np.nanmax(a[:, 0]):.3f}] {reached}/{len(a)}"
