@@ -162,6 +162,14 @@ def prepare(args: argparse.Namespace) -> Prepared:
 
         alt = altitude_for(fleet.vehicle_id, config.mission.altitude_m, fleet.altitude_layer_m)
         config = dataclasses.replace(config, fleet=fleet, mission=dataclasses.replace(config.mission, altitude_m=alt))
+        if any(fleet.home_ned[:2]) and umap is not None:  # a NED map in the fleet's frame: into this member's
+            from companion.fleet.frames import to_member_frame
+
+            try:
+                umap = to_member_frame(umap, fleet.home_ned)
+            except ValueError as exc:
+                raise InputError(str(exc)) from None
+            map_path = None  # a reloaded file would be in the fleet's frame: not watched
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
     check_log_dir(log_dir)  # under a file, a link loop, unwritable, no room: one line, exit 2

@@ -32,7 +32,7 @@ from companion.evaluation.metrics import CoverageRaster
 from companion.fleet.bus import MemoryHub
 from companion.maps import GaussianMixture
 from testkit.bench.fleet_bound import greedy_plans, mass_rate_bound, split_bound, time_to_score
-from testkit.bench.fleet_sim import simulate, spread_starts
+from testkit.bench.fleet_sim import simulate, spread_launch, spread_starts
 
 SIZES = (1, 2, 3, 5)
 BOUNDS = (-15.0, 15.0, -15.0, 15.0)
@@ -107,6 +107,7 @@ def main(args: argparse.Namespace) -> int:
     rows: dict[int, list] = {n: [] for n in SIZES}
     bounds: dict[int, list] = {n: [] for n in SIZES if n > 1}
     kills, lossy = [], []
+    spread: dict[int, list] = {n: [] for n in GOALS}
     print(f"companion bench fleet: {len(cases)} protocol maps (seed {args.seed}), r = {args.radius:g} m, "
           f"v = {args.speed:g} m/s, planner-level simulation (plan polylines at v, in-memory bus)")
     for k, (umap, s0) in enumerate(cases):
@@ -124,6 +125,11 @@ def main(args: argparse.Namespace) -> int:
             ratio = (tt / T1) if tt is not None else float("nan")
             rows[n].append((ratio, r.min_3d_m, r.min_horizontal_m, max(r.bytes_per_s.values())))
             line.append(f"N={n} ratio {ratio:.3f}")
+        for n in spread:  # launched apart, each with its own home (local frame) at its launch point
+            st = spread_launch(s0, n, umap.bounds)
+            r = simulate(umap, st, homes=st, v=args.speed, t_end=T1, radius=args.radius, stop_at_score=S1)
+            tt = r.time_to(S1)
+            spread[n].append(((tt / T1) if tt is not None else float("nan"), r.min_horizontal_m))
         hub = MemoryHub(loss=0.2, duplicate=0.05, reorder=0.05, seed=k)
         r = simulate(umap, spread_starts(s0, 3, umap.bounds), v=args.speed, t_end=T1, radius=args.radius,
                      hub=hub, stop_at_score=S1)
@@ -154,6 +160,12 @@ def main(args: argparse.Namespace) -> int:
         print(f"{n:7d} {np.nanmean(a[:, 0]):10.3f} [{np.nanmin(a[:, 0]):.3f}-{np.nanmax(a[:, 0]):.3f}] {reached}/{len(a)}"
               f"{'':2} {('<= %.2f ' % goal + met) if goal else '—':>13} {np.min(a[:, 1]) if n > 1 else float('nan'):13.2f} "
               f"{np.min(a[:, 2]) if n > 1 else float('nan'):12.2f} {np.max(a[:, 3]):8.0f}")
+    for n, rs in spread.items():
+        a = np.array(rs, dtype=float)
+        print(f"spread launch (not the goal's arrangement), {n} members from {n} points round the centre, each "
+              f"its own home: time ratio per map {' '.join(f'{x:.3f}' for x in a[:, 0])}, mean {np.nanmean(a[:, 0]):.3f}, "
+              f"{int(np.count_nonzero(a[:, 0] <= GOALS[n]))}/{len(a)} maps within {GOALS[n]:.2f}; "
+              f"min horizontal {np.min(a[:, 1]):.2f} m")
     la = np.array(lossy)
     ka = np.array(kills)
     seps = np.array([r[1] for n in SIZES if n > 1 for r in rows[n]])

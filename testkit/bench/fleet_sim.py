@@ -7,7 +7,10 @@ reordering, partitions) with the real ``FleetNode`` / ``FleetWaypoints`` / ``Fle
 auction; time is simulated (``FleetNode.step(t)``). ``kill`` stops a member (no more messages,
 no more flight) at a time; ``partition`` splits the hub between two times. The fleet's score
 is the surveillance score (``CoverageRaster``) of the union of the flown paths, sampled every
-``score_every_s``; separations are sampled every step.
+``score_every_s``; separations are sampled every step. ``homes``: each member's own local
+origin in the shared frame (``FleetConfig.home_ned``, north and east): its map is the shared
+one moved into its frame, it plans and observes there, its messages go through the shared
+frame; paths, separations and scores are in the shared frame.
 """
 
 from __future__ import annotations
@@ -20,13 +23,14 @@ import numpy as np
 from companion.config import PlannerConfig
 from companion.evaluation.metrics import CoverageRaster
 from companion.fleet.bus import MemoryHub
+from companion.fleet.frames import to_member_frame
 from companion.fleet.node import FleetNode
 from companion.fleet.separation import altitude_for
 from companion.fleet.settings import FleetConfig
 from companion.fleet.source import FleetWaypoints
 from companion.planner.waypoints import WaypointGenerator
 
-__all__ = ["SimResult", "simulate", "spread_starts"]
+__all__ = ["SimResult", "simulate", "spread_starts", "spread_launch", "local_map"]
 
 
 @dataclasses.dataclass
@@ -57,9 +61,26 @@ def spread_starts(start, n: int, bounds, spacing: float = 3.0) -> np.ndarray:
     return pts
 
 
+def local_map(umap, home):
+    """The map ``umap`` (shared frame) in the frame whose origin is at ``home`` (2,)."""
+    return to_member_frame(umap, home)
+
+
+def spread_launch(start, n: int, bounds) -> np.ndarray:
+    """A spread launch: member ``j`` (0..n-1) at ``start`` turned by ``2 pi j / n`` round the
+    centre of ``bounds`` (member 0 at ``start``; all as far from the centre), clipped to them."""
+    b = bounds
+    c = np.array([0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3])])
+    d = np.asarray(start, dtype=float).reshape(2) - c
+    a = 2.0 * math.pi * np.arange(n) / n
+    pts = c + np.stack([d[0] * np.cos(a) - d[1] * np.sin(a), d[0] * np.sin(a) + d[1] * np.cos(a)], -1)
+    return np.stack([np.clip(pts[:, 0], b[0], b[1]), np.clip(pts[:, 1], b[2], b[3])], -1)
+
+
 class _Flyer:
-    def __init__(self, vid, source, node, start, altitude):
+    def __init__(self, vid, source, node, start, altitude, home=(0.0, 0.0)):
         self.vid, self.source, self.node = vid, source, node
+        self.home = np.asarray(home, dtype=float).reshape(2)
         self.pos = np.asarray(start, dtype=float).copy()
         self.altitude = altitude
         self.target = None
@@ -71,7 +92,7 @@ class _Flyer:
     def _next(self):
         if self.source.done:
             return None
-        return np.asarray(self.source.next_waypoint().xy, dtype=float).reshape(2)
+        return np.asarray(self.source.next_waypoint().xy, dtype=float).reshape(2) + self.home
 
     def fly(self, t: float, dist: float) -> None:
         for _ in range(64):
@@ -91,14 +112,14 @@ class _Flyer:
                 break
         self.t_path.append(t)
         self.path.append(self.pos.copy())
-        self.source.observe(self.pos)  # a fleet member's source tells its node too
+        self.source.observe(self.pos - self.home)  # a fleet member's source tells its node too
 
 
 def simulate(umap, starts, *, fleet: bool = True, v: float = 0.7, dt: float = 0.1, t_end: float = 120.0,
              radius: float = 1.0, hub: MemoryHub | None = None, fleet_config: FleetConfig | None = None,
              planner_config: PlannerConfig | None = None, kill: dict | None = None, partition=None,
              score_every_s: float = 1.0, stop_at_score: float | None = None, base_altitude_m: float = 1.0,
-             on_step=None) -> SimResult:
+             on_step=None, homes=None) -> SimResult:
     """Fly ``len(starts)`` members (see module docstring); ``fleet=False``: plain coverage
     planners that do not talk (``starts`` of one: the single vehicle). ``partition``:
     ``(t_from, t_to, groups)`` with groups of vehicle ids. ``on_step(t, {id: (node, source,
@@ -107,19 +128,22 @@ def simulate(umap, starts, *, fleet: bool = True, v: float = 0.7, dt: float = 0.
     fcfg = fleet_config or FleetConfig(vehicle_id=1)
     hub = hub if hub is not None or not fleet else MemoryHub()
     flyers: list[_Flyer] = []
-    for k, s in enumerate(np.asarray(starts, dtype=float).reshape(-1, 2)):
+    starts = np.asarray(starts, dtype=float).reshape(-1, 2)
+    homes = np.zeros_like(starts) if homes is None else np.asarray(homes, dtype=float).reshape(-1, 2)
+    for k, (s, h) in enumerate(zip(starts, homes)):
         vid = k + 1
         alt = altitude_for(vid, base_altitude_m, fcfg.altitude_layer_m)
+        mine = umap if not np.any(h) else local_map(umap, h)
         if fleet:
-            cfg = dataclasses.replace(fcfg, vehicle_id=vid)
-            node = FleetNode(cfg, hub.connect(str(vid)), umap, altitude_m=alt)
-            node.observe(s, 0.0)
-            src = FleetWaypoints(node, umap, pcfg, s, claim_radius_m=cfg.claim_radius_m,
+            cfg = dataclasses.replace(fcfg, vehicle_id=vid, home_ned=(float(h[0]), float(h[1]), 0.0))
+            node = FleetNode(cfg, hub.connect(str(vid)), mine, altitude_m=alt)
+            node.observe(s - h, 0.0)
+            src = FleetWaypoints(node, mine, pcfg, s - h, claim_radius_m=cfg.claim_radius_m,
                                  min_separation_m=cfg.min_separation_m,
                                  separation_buffer_m=cfg.separation_buffer_m)
         else:
-            node, src = None, WaypointGenerator(umap, pcfg, start=tuple(s))
-        flyers.append(_Flyer(vid, src, node, s, alt))
+            node, src = None, WaypointGenerator(mine, pcfg, start=tuple(s - h))
+        flyers.append(_Flyer(vid, src, node, s, alt, h))
     raster = CoverageRaster(umap, radius)
     kill = dict(kill or {})
     times, scores = [0.0], [0.0]

@@ -122,3 +122,61 @@ def test_the_committed_path_on_the_wire_is_what_lies_ahead():
     segs = b.others_segments()  # from its position through what lies ahead
     np.testing.assert_allclose(segs[0, 0], wps[1], atol=1e-5)
     assert len(segs) == 3
+
+
+def test_a_fleet_of_two_homes_flies_in_one_shared_frame():
+    from companion.evaluation.metrics import CoverageRaster
+    from testkit.bench.fleet_sim import local_map, simulate
+
+    gm = GaussianMixture.from_std([0.5, 0.5], [[-6.0, -6.0], [6.0, 6.0]], [[2.0, 2.0], [2.0, 2.0]],
+                                  bounds=(-12.0, 12.0, -12.0, 12.0))
+    starts = np.array([[-10.0, -10.0], [10.0, 10.0]])
+    np.testing.assert_allclose(local_map(gm, starts[1]).value([[0.0, 0.0]]), gm.value([[10.0, 10.0]]))
+    got = {}
+
+    def probe(t, members):
+        got[t] = {vid: (node, src) for vid, (node, src, alive) in members.items()}
+
+    r = simulate(gm, starts, homes=starts, t_end=30.0, on_step=probe)
+    (n1, s1), (n2, s2) = got[max(got)][1], got[max(got)][2]
+    # the same tasks in the shared frame: the auction talks about the same places
+    np.testing.assert_allclose(n1.tasks + starts[0], n2.tasks + starts[1], atol=1e-6)
+    # each took the peak nearest to its own launch point
+    assert np.hypot(*(r.paths[1][1][-1] - [-6.0, -6.0])) < 6.0 and np.hypot(*(r.paths[2][1][-1] - [6.0, 6.0])) < 6.0
+    # what member 2 flew, member 1 holds as covered where member 2 was (in member 1's frame)
+    assert s1.merged > 20
+    flown2 = r.paths[2][1][len(r.paths[2][1]) // 2]
+    assert float(s1.gen.field.evaluate((flown2 - starts[0]).reshape(1, 2))[0]) > 0.5
+    assert float(s1.gen.field.evaluate((np.array([6.0, -6.0]) - starts[0]).reshape(1, 2))[0]) < 0.1
+    # and the fleet's union beats each member alone
+    whole = CoverageRaster(gm, 1.0)
+    for vid in (1, 2):
+        whole.stamp_path(r.paths[vid][1])
+    alone = CoverageRaster(gm, 1.0)
+    alone.stamp_path(r.paths[1][1])
+    assert whole.covered_fraction() > alone.covered_fraction() + 0.05
+
+
+def test_a_shared_frame_map_moves_into_the_members_frame():
+    from companion.fleet.frames import to_member_frame
+    from companion.maps.grid import GridMap
+
+    home = (10.0, -4.0, 1.0)
+    moved = to_member_frame(GM, home)
+    pts = np.array([[0.0, 0.0], [3.0, -2.0]])
+    np.testing.assert_allclose(moved.value(pts - [10.0, -4.0]), GM.value(pts))
+    assert moved.bounds == (-40.0, 20.0, -26.0, 34.0)
+    grid = GridMap(np.arange(36.0).reshape(6, 6) + 1.0, origin=(0.0, 0.0), resolution=2.0)
+    g2 = to_member_frame(grid, home)
+    np.testing.assert_allclose(g2.value(pts + [1.0, 3.0] - [10.0, -4.0]), grid.value(pts + [1.0, 3.0]))
+    assert to_member_frame(GM, (0.0, 0.0, 5.0)) is GM  # only north and east move a map
+
+    class Other:
+        bounds = (0.0, 1.0, 0.0, 1.0)
+
+    try:
+        to_member_frame(Other(), home)
+    except ValueError as exc:
+        assert "fleet.home_ned" in str(exc)
+    else:
+        raise AssertionError("an unknown map kind was moved")
