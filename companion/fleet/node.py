@@ -189,13 +189,20 @@ class FleetNode:
 
     def others_segments(self) -> np.ndarray:
         """Every other live member's committed path as segments (m, 2, 2): from its last
-        position through its announced waypoints."""
+        position through its announced waypoints, and its track predicted from its velocity
+        until two publish periods after now (a leg decided now is flown before its next
+        message can tell of a new waypoint)."""
         segs = []
         with self._lock:
+            now = self._now_s
             for p in self.live_peers():
-                path = np.concatenate([np.asarray(p.position_ned[:2], dtype=float).reshape(1, 2), p.plan.reshape(-1, 2)])
+                x = np.asarray(p.position_ned[:2], dtype=float).reshape(1, 2)
+                path = np.concatenate([x, p.plan.reshape(-1, 2)])
                 if len(path) >= 2:
                     segs.append(np.stack([path[:-1], path[1:]], 1))
+                age = 0.0 if now is None else max(now - p.last_heard_s, 0.0)
+                ahead = x + np.asarray(p.velocity, dtype=float) * (age + 2.0 / self.cfg.publish_rate_hz)
+                segs.append(np.stack([x, ahead], 1))
         return np.concatenate(segs) if segs else np.zeros((0, 2, 2))
 
     def member_starts(self) -> dict[int, np.ndarray]:

@@ -100,7 +100,8 @@ def deconflict_step(prev, xy, others, clearance: float, bounds=None, max_leg_m: 
     ``xy`` by the least of 15, -15, 30, ... 180 degrees (the same side first on every member:
     two members meeting head on both turn the same way and pass) that keeps ``clearance`` from
     every point and, from one already nearer, comes no closer on the leg and ends farther by
-    half the leg (it backs out); if none does, the one that breaks it least. Clipped to
+    half the leg (it backs out); if none does, it holds where it is if that is clear, else takes
+    the leg that breaks it least. Clipped to
     ``bounds``. ``paths`` (k, 2, 2): the others' committed paths as segments; the leg keeps
     ``clearance`` from them too (from one already nearer: no closer)."""
     a = np.asarray(prev, dtype=float).reshape(2)
@@ -146,6 +147,8 @@ def deconflict_step(prev, xy, others, clearance: float, bounds=None, max_leg_m: 
             return c
         if score > best_score:
             best, best_score = c, score
+    if np.all(d_a >= clearance) and seg_score(a) >= 0.0:
+        return a.copy()  # clear where it is and no heading keeps it clear: it holds (the others move on)
     return best
 
 

@@ -119,9 +119,32 @@ def test_the_committed_path_on_the_wire_is_what_lies_ahead():
     a.step(1.0)
     b.step(1.0)
     np.testing.assert_allclose(b.peers[1].plan, wps[1:], atol=1e-5)
-    segs = b.others_segments()  # from its position through what lies ahead
+    segs = b.others_segments()  # from its position through what lies ahead, then its track
     np.testing.assert_allclose(segs[0, 0], wps[1], atol=1e-5)
-    assert len(segs) == 3
+    np.testing.assert_allclose(segs[:3, 1], wps[1:], atol=1e-5)
+    assert len(segs) == 4
+
+
+def test_a_moving_members_predicted_track_is_part_of_its_committed_path():
+    hub = MemoryHub()
+    a = FleetNode(FleetConfig(vehicle_id=1), hub.connect("1"), GM)
+    b = FleetNode(FleetConfig(vehicle_id=2), hub.connect("2"), GM)
+    a.observe((0.0, 0.0))
+    for k in range(11):  # b flies north at 1 m/s, publishing at 2 Hz
+        b.observe((-10.0 + 0.1 * k, 3.0))
+        b.step(0.1 * k)
+        a.step(0.1 * k)
+    track = a.others_segments()[-1]
+    np.testing.assert_allclose(track[0], (-9.0, 3.0), atol=1e-5)
+    np.testing.assert_allclose(track[1], (-9.0 + 1.0 * (0.0 + 1.0), 3.0), atol=1e-4)  # two periods ahead
+    # a leg that ends 2.46 m from the track's end (2.7 m and more from b's announced points) is
+    # clear against the points alone, and turned against the track; one clear of both is kept
+    path = a.others_segments()
+    np.testing.assert_array_equal(deconflict_step((-7.0, 0.0), (-7.0, 0.75), a.others_points(), 2.5), (-7.0, 0.75))
+    got = deconflict_step((-7.0, 0.0), (-7.0, 0.75), a.others_points(), 2.5, paths=path)
+    assert not np.allclose(got, (-7.0, 0.75))
+    np.testing.assert_array_equal(deconflict_step((5.0, 0.0), (5.0, 0.75), a.others_points(), 2.5, paths=path),
+                                  (5.0, 0.75))
 
 
 def test_a_fleet_of_two_homes_flies_in_one_shared_frame():
