@@ -203,3 +203,12 @@ def test_a_shared_frame_map_moves_into_the_members_frame():
         assert "fleet.home_ned" in str(exc)
     else:
         raise AssertionError("an unknown map kind was moved")
+
+
+def test_a_member_boxed_in_but_clear_holds_where_it_is():
+    a = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
+    ring = 2.6 * np.stack([np.cos(a), np.sin(a)], -1)  # every heading leads within 2.5 m of one
+    np.testing.assert_array_equal(deconflict_step((0.0, 0.0), (0.75, 0.0), ring, 2.5), (0.0, 0.0))
+    # already too close to one: it backs out (a move, not a hold)
+    got = deconflict_step((0.0, 0.0), (0.75, 0.0), [[1.0, 0.0]], 2.5)
+    assert got[0] < 0.0
