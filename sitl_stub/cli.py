@@ -138,7 +138,7 @@ async def _serve(args, cfg, key) -> int:
     stub = StubServer(cfg, url=args.url, instance=args.instance, speed=args.speed,
                       lockstep=args.lockstep, signing_key=key, log_path=args.log,
                       tlog_path=args.tlog,
-                      duration_s=args.duration)
+                      duration_s=args.duration, exclusive_loop=True)
     live = None
     if args.live:
         from sitl_stub.live import LiveSampler, sample_forever

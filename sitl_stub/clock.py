@@ -108,6 +108,8 @@ class Lockstep:
         self._expect_ms: int | None = None
         self._published: collections.deque[int] = collections.deque(maxlen=128)
         self._streak = 0
+        self.last_stamp_ms: int | None = None
+        self._blocking = self._released = False
         self.waits = 0
         self.timeouts = 0
         self.stale = 0
@@ -136,19 +138,28 @@ class Lockstep:
         duplicate, would otherwise leave the simulation a tick ahead of the client for the rest
         of the flight. A client stamping with its own clock (MAVSDK) releases any wait.
         """
+        self.last_stamp_ms = stamp_ms
         if stamp_ms is not None and stamp_ms > 0 and self._ours(stamp_ms):
             self._streak += 1
         else:
             self._streak = 0
         w = self._waiter
-        if w is None or w.done():
+        if (w is None or w.done()) and not self._blocking:
             return
         expect = self._expect_ms
         if (self._streak >= self.STAMPED_STREAK and expect is not None
                 and stamp_ms < expect - self.TOLERANCE_MS):
             self.stale += 1
             return
-        w.set_result(None)
+        if self._blocking:
+            self._released = True
+        else:
+            w.set_result(None)
+
+    def answered(self, stamp_ms: int) -> bool:
+        """The last setpoint carried the stamp of the pose stamped ``stamp_ms``."""
+        last = self.last_stamp_ms
+        return last is not None and abs(last - stamp_ms) <= self.TOLERANCE_MS
 
     async def wait(self, expect_ms: int | None = None) -> bool:
         """Wait for ``notify`` answering the pose stamped ``expect_ms``; False on timeout."""
@@ -162,12 +173,32 @@ class Lockstep:
         finally:
             handle.cancel()
             self._waiter = None
+        return self._count(ok is not False, t0)
+
+    def wait_blocking(self, expect_ms: int | None, readable, read) -> bool:
+        """``wait`` without the event loop, for a server that is its loop's only task:
+        ``readable(timeout_s)`` blocks until input waits (False: none came), ``read()``
+        handles it (its setpoints call ``notify``); False on timeout."""
+        self._expect_ms = expect_ms
+        self._blocking, self._released = True, False
+        t0 = time.perf_counter()
+        deadline = t0 + self.timeout_s
+        try:
+            while not self._released:
+                left = deadline - time.perf_counter()
+                if left <= 0.0 or not readable(left):
+                    break
+                read()
+        finally:
+            self._blocking = False
+        return self._count(self._released, t0)
+
+    def _count(self, ok: bool, t0: float) -> bool:
         self.waits += 1
         self.wait_time_s += time.perf_counter() - t0
-        if ok is False:
+        if not ok:
             self.timeouts += 1
-            return False
-        return True
+        return ok
 
 
 def _expire(fut: asyncio.Future) -> None:

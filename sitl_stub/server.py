@@ -38,20 +38,21 @@ from sitl_stub.commands import CommandHandler
 from sitl_stub.config import SimConfig, load_sim_config
 from sitl_stub.groundtruth import LOG_RATE_HZ, GroundTruthLog
 from sitl_stub.inbound import Inbound
+from sitl_stub.outbox import Outbox, SocketReader
 from sitl_stub.ownership import Ownership
 from sitl_stub.params import ParamStore
+from sitl_stub.publisher import Publisher
 from sitl_stub.router import Router
 from sitl_stub.sim import Simulation
 from sitl_stub.streams import StreamSchedule
 from sitl_stub.tlog import TlogWriter
-from sitl_stub.telemetry import LOCKSTEP_STREAMS, NAMED_COUNTERS, POSE_STREAMS, STREAMS, Telemetry
+from sitl_stub.telemetry import LOCKSTEP_STREAMS, STREAMS, Telemetry
 from sitl_stub.urls import resolve_endpoint
 
 __all__ = ["StubServer", "EndpointError"]
 
 M = mavlink2
 _MAX_CHUNK_S = 0.05
-_DATAGRAM_BYTES = 1400
 
 
 class EndpointError(InputError):
@@ -66,7 +67,7 @@ class _Protocol(asyncio.DatagramProtocol):
         self.server._on_datagram(data, addr)
 
     def error_received(self, exc):
-        self.server.tx_errors += 1
+        self.server.outbox.tx_errors += 1
 
 
 class StubServer:
@@ -78,10 +79,12 @@ class StubServer:
                  tlog_path=None,
                  bind_port: int | None = None, remote: tuple | None = None,
                  bind_host: str | None = None, duration_s: float | None = None,
-                 signing_clock=time.time):
+                 signing_clock=time.time, exclusive_loop: bool = False):
         """``signing_key``: key bytes, a key file (state kept in ``<file>.state``) or a
         ``SigningConfig``; ``signing_clock``: Unix seconds for signing stamps (tests);
-        ``tlog_path``: record every frame sent and accepted, stamped in sim time."""
+        ``tlog_path``: record every frame sent and accepted, stamped in sim time;
+        ``exclusive_loop``: the server is its event loop's only task (``sitl-stub``), so a
+        lockstep wait may block on the socket instead of passing through the loop."""
         if not 0 <= instance <= 200:
             raise InputError(f"instance must be within 0..200, got {instance}")
         if not (speed > 0.0):
@@ -102,8 +105,8 @@ class StubServer:
         self.inbound = Inbound(self.sysid, 1, signing_key, clock=signing_clock)
         self.codec = self.inbound.codec
         self.mav = self.codec.mav       # sequence number and ids shared with the fast packer
-        self._fast = {} if signing_key is not None else self.telemetry.fast_frames(
-            FrameWriter(self.mav))
+        self.publisher = Publisher(self, {} if signing_key is not None else
+                                   self.telemetry.fast_frames(FrameWriter(self.mav)))
         self.speed = speed
         self.duration_s = duration_s      # stop simulating at this sim time (None: never)
         self.clock = SimClock(speed)
@@ -119,10 +122,10 @@ class StubServer:
                      if tlog_path is not None else None)
         rates = self.cfg.telemetry
         self.streams = StreamSchedule({n: getattr(rates, n) for n in STREAMS}, LOCKSTEP_STREAMS)
-        self.setpoints_received = self.tx_errors = self.pose_ticks = 0
-        self._sock = self._transport = self._task = None
-        self._tx: list = []
-        self._tx_len = 0
+        self.setpoints_received = self.pose_ticks = 0
+        self._sock = self._transport = self._task = self._reader = None
+        self.outbox = Outbox(lambda: self.sim.time_s, self.tlog)
+        self._exclusive = exclusive_loop
         self._stopping = False
         self._last_hb_wall = 0.0
         self.error: BaseException | None = None
@@ -140,7 +143,8 @@ class StubServer:
                                 f"{self.bind_addr[1]} ({exc.strerror or exc})") from exc
         sock.setblocking(False)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
-        self._sock = sock
+        self._sock = self.outbox.sock = sock
+        self._reader = SocketReader(sock, self._on_datagram)
         loop = asyncio.get_running_loop()
         self._transport, _ = await loop.create_datagram_endpoint(lambda: _Protocol(self),
                                                                  sock=sock)
@@ -192,6 +196,11 @@ class StubServer:
         return f"udpin://{self.remote[0]}:{self.remote[1]}"
 
     @property
+    def tx_errors(self) -> int:
+        """Datagrams the socket refused (sending, or an ICMP error of an earlier send)."""
+        return self.outbox.tx_errors + (self._reader.errors if self._reader is not None else 0)
+
+    @property
     def armed(self) -> bool:
         return self.sim.autopilot.armed
 
@@ -240,30 +249,14 @@ class StubServer:
     # -- output ---------------------------------------------------------------------------------
     def send(self, msg) -> None:
         """Pack (and sign) ``msg`` and queue it for the current remote (see ``flush``)."""
-        self._queue(self.codec.encode(msg))
+        self.outbox.queue(self.codec.encode(msg), self.remote)
 
     def _queue(self, frame: bytes) -> None:
-        """Frames are bundled into datagrams of up to ~1.4 kB, as PX4's UDP link does."""
-        self._tx.append(frame)
-        self._tx_len += len(frame)
-        if self.tlog is not None:
-            self.tlog.write(frame, self.sim.time_s)
-        if self._tx_len > _DATAGRAM_BYTES:
-            self.flush()
+        self.outbox.queue(frame, self.remote)
 
     def flush(self) -> None:
         """Send the queued frames as one datagram to the current remote."""
-        if not self._tx:
-            return
-        data = b"".join(self._tx)
-        self._tx.clear()
-        self._tx_len = 0
-        if self.remote is None or self._sock is None:
-            return
-        try:
-            self._sock.sendto(data, self.remote)
-        except OSError:
-            self.tx_errors += 1
+        self.outbox.flush(self.remote)
 
     def say(self, severity: int, text: str) -> None:
         """STATUSTEXT, as PX4's mavlink_log_* would."""
@@ -271,37 +264,7 @@ class StubServer:
 
     def send_stream(self, name: str) -> None:
         """Build and send one message of stream ``name`` now."""
-        tel = self.telemetry
-        if name == "counters":
-            for k in NAMED_COUNTERS:
-                self.send(tel.named_value_int(NAMED_COUNTERS[k], self.inbound.counters[k]))
-            self.send(tel.named_value_int("SETPOINTS", self.setpoints_received))
-            return
-        if tel.pose is None and (name in POSE_STREAMS or name in ("attitude",
-                                                                  "global_position_int")):
-            tel.sample_pose()
-        fast = self._fast.get(name)
-        if fast is not None:
-            self._queue(fast())
-        else:
-            self.send(getattr(tel, name)())
-
-    def _publish_due(self, t: float) -> bool:
-        """Send every stream due at sim time ``t``; True if a lockstep pose went out."""
-        self.telemetry.pose = None
-        pose = False
-        lockstep_poses = self.streams.lockstep
-        for name in self.streams.due(t):
-            self.send_stream(name)
-            if name in lockstep_poses:
-                pose = True
-                if self.lockstep is not None:
-                    self.flush()    # the pose a lockstep client answers leaves first
-        if pose:
-            self.pose_ticks += 1
-            if self.lockstep is not None:
-                self.lockstep.published(self.telemetry.ms())
-        return pose
+        self.publisher.send_stream(name)
 
     def set_interval(self, name: str, interval_s: float) -> None:
         """Stream period (s), 0 = off (see ``StreamSchedule``)."""
@@ -367,7 +330,7 @@ class StubServer:
                 sim.run_steps(n)
             t = sim.time_s
             count = ap.setpoint_count
-            pose = self._publish_due(t)
+            pose = self.publisher.publish_due(t)
             if log is not None and t >= next_log - 1e-9:
                 log.append(sim)
                 next_log += log_period
@@ -380,12 +343,24 @@ class StubServer:
                 ap.statustext.clear()
             if pose:  # one datagram per pose: frames in between wait for it or the next yield
                 self.flush()
+            engaging = False
+            if pose and lockstep is not None and not self._lockstep_engaged:
+                # Before the stream, the loop reads its socket only when it yields (every
+                # ``yield_every_s`` of wall time, tens of poses at full speed): a first setpoint
+                # read at once engages lockstep at the next pose, not tens of poses later.
+                self._reader.read_pending()
+                engaging = self._lockstep_engaged
             if pose and lockstep is not None and self._lockstep_engaged:
+                ms = self.telemetry.ms()
                 if not ap.offboard_signal(t):
                     self._lockstep_engaged = False
-                elif ap.setpoint_count == count:
-                    ok = await lockstep.wait(self.telemetry.ms())
-                    clock.mark_yielded()
+                elif ap.setpoint_count == count or (engaging and not lockstep.answered(ms)):
+                    if self._exclusive:   # no loop pass: it still runs every yield_every_s
+                        reader = self._reader
+                        ok = lockstep.wait_blocking(ms, reader.wait_readable, reader.read_pending)
+                    else:
+                        ok = await lockstep.wait(ms)
+                        clock.mark_yielded()
                     if not ok:
                         self._lockstep_engaged = False
             clock.real_time(lockstep is not None and not self._lockstep_engaged and ap.mode == "OFFBOARD", t)
