@@ -20,6 +20,7 @@ from sitl_stub.config import SimConfig
 from sitl_stub.dynamics import Dynamics
 from sitl_stub.inner_loop import AttitudeController, Mixer, PositionController, RateController
 from sitl_stub.model import hover_thrust
+from sitl_stub.rate_loop import run_rate_loop, run_rate_loop_reference
 
 __all__ = ["Simulation", "POSITION_RATE_HZ"]
 
@@ -57,6 +58,7 @@ class Simulation:
         self.motor_cmd = [0.0, 0.0, 0.0, 0.0]
         self.state = self.dyn.state()
         self.on_ground = True
+        self.reference_rate_loop = False   # True: one controller call per step (tests)
 
     @property
     def time_s(self) -> float:
@@ -67,52 +69,29 @@ class Simulation:
     def run_steps(self, n: int) -> None:
         """Advance ``n`` physics steps, running the flight stack at its rates.
 
-        The inner loop binds everything it touches to locals and reads MuJoCo's ``qpos`` /
-        ``qvel`` directly (q FRD->NED = (w, x, -y, -z), rates FRD = (p, -q, -r)); this is the
-        hot path (one pass per physics step)."""
+        Between two position-loop ticks the setpoints are constant and the physics-rate loop
+        runs fused (``rate_loop.run_rate_loop``; ``reference_rate_loop`` selects the one call
+        per controller per step it is checked against); with the motors off nothing runs
+        between position ticks and the physics is batched (``mj_step`` with ``nstep``)."""
         dyn = self.dyn
         pos_div = self.pos_div
-        att_div = self.att_div
         model, data = dyn.model, dyn.data
-        qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
         step = mujoco.mj_step
-        att_update = self.att.update
-        rate_update = self.rate.update
-        mix = self.mixer.mix
+        rate_loop = run_rate_loop_reference if self.reference_rate_loop else run_rate_loop
         k = self.step_count
         while n > 0:
             if k % pos_div == 0:
                 self.step_count = k
                 self.state = dyn.state()
                 self._outer(self.state)
+            m = min(n, pos_div - (k % pos_div))
             if not self.motors_on:
-                # Motors off: nothing runs between position ticks, batch the physics.
-                m = min(n, pos_div - (k % pos_div))
                 step(model, data, m)
                 k += m
-                n -= m
-                continue
-            # Until the next position tick the setpoints are constant.
-            m = min(n, pos_div - (k % pos_div))
-            direct = self.direct_rates
-            q_sp = self.q_sp
-            thrust = self.thrust_sp
-            landed = self.autopilot.landed
-            rate_sp = self.rate_sp
-            u = self.motor_cmd
-            for _ in range(m):
-                w, x, y, z = qpos[3:7].tolist()
-                p, q, r = qvel[3:6].tolist()
-                if direct is not None:
-                    rate_sp = direct
-                elif k % att_div == 0:
-                    rate_sp = att_update((w, x, -y, -z), q_sp)
-                u = mix(rate_update((p, -q, -r), rate_sp, landed), thrust)
-                ctrl[0], ctrl[1], ctrl[2], ctrl[3] = u
-                step(model, data)
-                k += 1
-            self.rate_sp = rate_sp
-            self.motor_cmd = u
+            else:
+                k, self.rate_sp, self.motor_cmd = rate_loop(
+                    self, k, m, self.direct_rates, self.q_sp, self.thrust_sp,
+                    self.autopilot.landed, self.rate_sp)
             n -= m
         self.step_count = k
         self.state = dyn.state()
