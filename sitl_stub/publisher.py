@@ -43,9 +43,12 @@ class Publisher:
         """Send every stream due at sim time ``t``; True if a lockstep pose went out."""
         srv = self.server
         srv.telemetry.pose = None
+        names = srv.streams.due(t)
+        if not names:
+            return False
         pose = False
         lockstep_poses = srv.streams.lockstep
-        for name in srv.streams.due(t):
+        for name in names:
             self.send_stream(name)
             if name in lockstep_poses:
                 pose = True

@@ -32,6 +32,7 @@ class StreamSchedule:
         self._candidates = tuple(lockstep_candidates)
         self._requested: set = set()
         self.lockstep = frozenset(self._candidates[:1])
+        self._next = self._earliest()     # the earliest next_due of the active streams
 
     def set_interval(self, name: str, interval_s: float, now: float) -> None:
         """New period for ``name`` (0 = off), next message on the period's grid after ``now``."""
@@ -42,25 +43,32 @@ class StreamSchedule:
             (self._requested.add if interval_s > 0 else self._requested.discard)(name)
             self.lockstep = frozenset(self._requested or self._candidates[:1])
         self._active = [(n, self.interval[n]) for n in self._order if self.interval[n] > 0.0]
+        self._next = self._earliest()
+
+    def _earliest(self) -> float:
+        nd = self.next_due
+        return min((nd[n] for n, _ in self._active), default=math.inf)
 
     def next_time(self, horizon: float) -> float:
         """Earliest due time of an active stream, or ``horizon`` if later."""
-        t = horizon
-        nd = self.next_due
-        for name, _ in self._active:
-            if nd[name] < t:
-                t = nd[name]
-        return t
+        t = self._next
+        return t if t < horizon else horizon
 
     def due(self, t: float) -> list:
         """Names due at ``t`` (in declaration order); advances their next due time."""
+        if self._next > t + 1e-9:        # nothing due: no pass over the streams
+            return []
         out = []
         nd = self.next_due
+        earliest = math.inf
         for name, interval in self._active:
-            if nd[name] > t + 1e-9:
-                continue
-            due = nd[name] + interval
-            nd[name] = due if due > t else t + interval
-            self.sent[name] += 1
-            out.append(name)
+            nxt = nd[name]
+            if nxt <= t + 1e-9:
+                due = nxt + interval
+                nxt = nd[name] = due if due > t else t + interval
+                self.sent[name] += 1
+                out.append(name)
+            if nxt < earliest:
+                earliest = nxt
+        self._next = earliest
         return out

@@ -17,6 +17,7 @@ from sitl_stub.autopilot import AttitudeSetpoint, Mode
 from sitl_stub.config import SimConfig, load_sim_config
 from sitl_stub.groundtruth import COLUMNS, GroundTruthLog
 from sitl_stub.sim import Simulation
+from sitl_stub.streams import StreamSchedule
 
 
 def _fly(sim: Simulation, rows=None) -> list:
@@ -103,3 +104,43 @@ def test_an_empty_ground_truth_log_saves(tmp_path):
     log = GroundTruthLog(tmp_path / "gt.csv")
     assert log.array().shape == (0, len(COLUMNS))
     assert log.save().read_text().splitlines()[-1] == ",".join(COLUMNS)
+
+
+class _ScanSchedule(StreamSchedule):
+    """``StreamSchedule`` as it was: every call scans all the streams."""
+
+    def next_time(self, horizon):
+        t = horizon
+        for name, _ in self._active:
+            t = min(t, self.next_due[name])
+        return t
+
+    def due(self, t):
+        out = []
+        for name, interval in self._active:
+            if self.next_due[name] > t + 1e-9:
+                continue
+            nxt = self.next_due[name] + interval
+            self.next_due[name] = nxt if nxt > t else t + interval
+            self.sent[name] += 1
+            out.append(name)
+        return out
+
+
+def test_the_stream_schedule_keeps_its_earliest_due_time_right():
+    rates = {"heartbeat": 1.0, "attitude": 20.0, "local_position_ned": 50.0, "odometry": 30.0,
+             "gps_raw_int": 0.0, "system_time": 3.0}
+    fast, scan = StreamSchedule(rates, ("local_position_ned",)), _ScanSchedule(rates)
+    rng = np.random.default_rng(4)
+    t = 0.0
+    for i in range(20000):
+        if i % 500 == 250:          # a client changes a rate (or switches a stream off / on)
+            name = str(rng.choice(list(rates)))
+            interval = float(rng.choice([0.0, 0.01, 0.033, 0.5]))
+            fast.set_interval(name, interval, t)
+            scan.set_interval(name, interval, t)
+        horizon = t + 0.05
+        assert fast.next_time(horizon) == scan.next_time(horizon)
+        t = fast.next_time(horizon) if i % 3 else t + 0.004     # sometimes between events
+        assert fast.due(t) == scan.due(t)
+    assert fast.sent == scan.sent and sum(fast.sent.values()) > 15000
