@@ -5,7 +5,8 @@ when its loop yields (every 2 ms of wall time, tens of poses); the second setpoi
 a pose 16-64 periods after the first. A client process that reads every pose, stays silent for a
 while, then answers the newest pose of each read with a stamped SET_ATTITUDE_TARGET (as the
 companion does) must see its setpoints, counted from the stub's ``.tlog``, at most 3 pose
-periods apart from the first one on.
+periods apart from the first one on; with the event-loop wait (in-process servers) and with the
+blocking one of ``sitl-stub`` (``exclusive_loop``).
 """
 
 import asyncio
@@ -13,6 +14,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from pymavlink import mavutil
 
 from sitl_stub.config import SimConfig
@@ -64,11 +66,11 @@ def _setpoint_stamps(tlog) -> np.ndarray:
     return np.asarray(stamps, dtype=float)
 
 
-async def _fly(tmp_path, silent: int, answers: int):
+async def _fly(tmp_path, silent: int, answers: int, exclusive: bool):
     port = free_udp_port()
     tlog = tmp_path / "stub.tlog"
     async with StubServer(SimConfig(), bind_port=0, remote=("127.0.0.1", port), speed=float("inf"),
-                          lockstep=True, tlog_path=tlog) as stub:
+                          lockstep=True, tlog_path=tlog, exclusive_loop=exclusive) as stub:
         proc = await asyncio.create_subprocess_exec(
             sys.executable, "-c", _CLIENT, str(stub.port), str(port), str(silent), str(answers),
             stdout=subprocess.PIPE)
@@ -77,10 +79,14 @@ async def _fly(tmp_path, silent: int, answers: int):
     return _setpoint_stamps(tlog), out.decode().split(), counters
 
 
-async def test_the_second_setpoint_answers_a_pose_at_most_three_periods_later(tmp_path):
-    stamps, out, counters = await _fly(tmp_path, silent=150, answers=300)
+@pytest.mark.parametrize("exclusive", [False, True], ids=["event-loop wait", "blocking wait"])
+async def test_the_second_setpoint_answers_a_pose_at_most_three_periods_later(tmp_path, exclusive):
+    stamps, out, counters = await _fly(tmp_path, silent=150, answers=300, exclusive=exclusive)
     assert out[1] == "300" and stamps.size == 300
     gaps = np.diff(stamps) / 20.0          # LOCAL_POSITION_NED at 50 Hz
     assert gaps[:5].max() <= 3.0, gaps[:10]
     assert gaps.max() <= 3.0, gaps
-    assert counters["lockstep_waits"] >= 250 and counters["lockstep_timeouts"] == 0
+    # every answer released its wait; with the blocking wait, the one for the pose after the
+    # client's last answer may end by its timeout before this test's coroutine runs again
+    assert counters["lockstep_waits"] >= 250
+    assert counters["lockstep_timeouts"] <= (1 if exclusive else 0)
