@@ -5,7 +5,8 @@
   overshoot, 5 % settling) of the PX4-like inner loop;
 - real-time factor with no client (telemetry at 50 Hz, vehicle hovering, ``speed = inf``);
 - real-time factor in lockstep with a client process answering every pose with one
-  SET_ATTITUDE_TARGET, and the telemetry rate error (sim time from ``time_boot_ms``);
+  SET_ATTITUDE_TARGET, the stub's CPU per pose, and the telemetry rate error (sim time from
+  ``time_boot_ms``);
 - wall-clock telemetry rate error at ``--speed 20``.
 """
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import resource
 import socket
 import subprocess
 import sys
@@ -201,18 +203,29 @@ print("timeout")
 """
 
 
+def _process_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 async def _rtf_lockstep(sim_seconds: float) -> dict:
+    """The stub as ``sitl-stub`` runs it (``exclusive_loop``: blocking lockstep waits), in this
+    process; its CPU per answered pose from the 50th setpoint on (the client is another
+    process)."""
     from sitl_stub.server import StubServer
     probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     probe.bind(("127.0.0.1", 0))
     cport = probe.getsockname()[1]
     probe.close()
     async with StubServer(SimConfig(), bind_port=0, remote=("127.0.0.1", cport),
-                          speed=float("inf"), lockstep=True) as stub:
+                          speed=float("inf"), lockstep=True, exclusive_loop=True) as stub:
         proc = await asyncio.create_subprocess_exec(
             sys.executable, "-c", _CLIENT, str(stub.port), str(sim_seconds), str(cport),
             stdout=subprocess.PIPE)
+        await stub.wait_until(lambda s: s.setpoints_received >= 50, 60, poll_s=0.001)
+        cpu0, n0 = _process_cpu_s(), stub.setpoints_received
         out, _ = await proc.communicate()
+        cpu1, n1 = _process_cpu_s(), stub.setpoints_received
         counters = stub.counters
     parts = out.decode().split()
     if len(parts) != 3:
@@ -220,6 +233,7 @@ async def _rtf_lockstep(sim_seconds: float) -> dict:
     span, wall, n = float(parts[0]), float(parts[1]), int(parts[2])
     rate = n / span
     return {"rtf": span / wall, "pose_rate_hz": rate, "rate_error_pct": abs(rate - 50.0) / 50 * 100,
+            "stub_cpu_us_per_pose": (cpu1 - cpu0) / max(1, n1 - n0) * 1e6,
             "lockstep_waits": counters.get("lockstep_waits"),
             "lockstep_timeouts": counters.get("lockstep_timeouts"), "setpoints": counters["setpoints"]}
 
@@ -274,7 +288,8 @@ def run_all(quick: bool = False, out=print) -> dict:
     else:
         out(f"RTF lockstep, client answering every pose: {b['rtf']:.1f}x, pose rate "
             f"{b['pose_rate_hz']:.3f} Hz sim (error {b['rate_error_pct']:.3f} %), "
-            f"waits {b['lockstep_waits']}, timeouts {b['lockstep_timeouts']}")
+            f"waits {b['lockstep_waits']}, timeouts {b['lockstep_timeouts']} (the last pose's, "
+            f"after the client left), stub CPU {b['stub_cpu_us_per_pose']:.0f} us per pose")
     for speed in ((20.0,) if quick else (1.0, 20.0)):
         c = asyncio.run(_wall_rate(speed, 2.0 if quick else 5.0))
         res[f"wall_rate_speed_{speed:g}"] = c

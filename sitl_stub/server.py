@@ -15,8 +15,11 @@ message due, a 100 Hz log row), publishes, and sleeps as the clock says; datagra
 between events.  In lockstep, each pose the client ticks on (``StreamSchedule.lockstep``) waits
 (at most ``lockstep_timeout_s`` wall) for the next setpoint while a setpoint stream is alive; a
 timeout releases lockstep until the next setpoint and, in OFFBOARD, paces the simulation at real
-time (``clock``).  Outgoing frames go in datagrams of up to ~1.4 kB (as PX4's UDP link), flushed
-with each pose: a client wakes once per pose, not once per event (issue 13).
+time (``clock``).  Before a stream engages lockstep the socket is read after every pose, so the
+first setpoint engages it at the next pose (issue 13); ``exclusive_loop`` (``sitl-stub``) waits
+for each answer in a blocking ``poll`` on the socket (``outbox.SocketReader``) instead of an
+event-loop pass.  Outgoing frames go in datagrams of up to ~1.4 kB (as PX4's UDP link), all the
+frames of a pose in one (``outbox.Outbox``): a client wakes once per pose, not once per event.
 """
 
 from __future__ import annotations
@@ -250,9 +253,6 @@ class StubServer:
     def send(self, msg) -> None:
         """Pack (and sign) ``msg`` and queue it for the current remote (see ``flush``)."""
         self.outbox.queue(self.codec.encode(msg), self.remote)
-
-    def _queue(self, frame: bytes) -> None:
-        self.outbox.queue(frame, self.remote)
 
     def flush(self) -> None:
         """Send the queued frames as one datagram to the current remote."""
