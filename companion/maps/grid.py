@@ -12,6 +12,21 @@ from mavwire.safefile import FileStamp
 
 __all__ = ["GridMap"]
 
+_STENCIL = np.arange(4)
+
+
+def _immutable_float64(values) -> bool:
+    """True for a native float64 array that is a read-only view of a ``bytes`` object."""
+    if not (isinstance(values, np.ndarray) and values.dtype == np.float64 and values.dtype.isnative
+            and not values.flags.writeable):
+        return False
+    base = values.base
+    while isinstance(base, np.ndarray):
+        base = base.base
+    if isinstance(base, memoryview):
+        base = base.obj
+    return isinstance(base, bytes)
+
 
 class GridMap:
     """Definition 8: ``values[i, j] = h(origin + (i D, j D))``, i along north, j along east.
@@ -22,7 +37,10 @@ class GridMap:
     """
 
     def __init__(self, values, origin=(0.0, 0.0), resolution: float = 1.0):
-        v = np.array(values, dtype=float)
+        if _immutable_float64(values):
+            v = values  # a read-only view of a file's bytes (``maps.readers``): nobody can change it
+        else:
+            v = np.array(values, dtype=float)  # our own copy (the caller's array may change)
         if v.ndim != 2:
             raise MapError(f"grid map: values must be a 2-D array, got {v.ndim} dimension(s) of shape {v.shape}")
         if v.shape[0] < 4 or v.shape[1] < 4:
@@ -46,8 +64,9 @@ class GridMap:
         self.resolution = res
         n0, n1 = v.shape
         self.bounds: Bounds = (o[0], o[0] + (n0 - 1) * res, o[1], o[1] + (n1 - 1) * res)
-        # Padded copy so a 4x4 stencil never leaves the array (edge cells repeated).
-        self._padded = np.pad(v, 2, mode="edge")
+        # A 4x4 stencil reads edge cells repeated past the border (indices clamped, no padded
+        # copy: a 5000^2 grid would hold 400 MB instead of 200).
+        self._rows_max, self._cols_max = n0 - 1, n1 - 1
         self.source: object | None = None  # the mixture this grid was sampled from, if any
         self.file_stamp: FileStamp | None = None  # set by load_map: what file this grid was read from
 
@@ -74,10 +93,10 @@ class GridMap:
 
     def _patch(self, i, j) -> np.ndarray:
         """Values of the 4x4 nodes (i-1..i+2, j-1..j+2) around each cell, shape (..., 4, 4)."""
-        r = np.arange(4)
-        rows = (i + 1)[..., None, None] + r[:, None]
-        cols = (j + 1)[..., None, None] + r[None, :]
-        return self._padded[rows, cols]
+        r = _STENCIL
+        rows = np.clip((i - 1)[..., None, None] + r[:, None], 0, self._rows_max)
+        cols = np.clip((j - 1)[..., None, None] + r[None, :], 0, self._cols_max)
+        return self.values[rows, cols]
 
     @staticmethod
     def _blend(c00, c10, c01, c11, s, t):

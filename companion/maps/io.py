@@ -72,7 +72,7 @@ def grid_from_bounds(values, bounds, what: str = "grid", limits: MapLimits | Non
             f"for {v.shape[0]}x{v.shape[1]} values over bounds {list(b)})"
         )
     try:
-        return GridMap(v.astype(float), (b[0], b[2]), res_n)
+        return GridMap(v, (b[0], b[2]), res_n)  # GridMap takes its own float copy
     except MapError as exc:
         raise MapError(f"{what}: {str(exc).removeprefix('grid map: ')}") from None
 

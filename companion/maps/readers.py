@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import io
 import zipfile
+import zlib
 
 import numpy as np
 
@@ -23,6 +24,7 @@ _NUMERIC_KINDS = "iuf"
 _KIND_NAMES = {"c": "complex numbers", "U": "strings", "S": "byte strings", "O": "Python objects",
                "b": "booleans", "V": "raw or structured records", "M": "dates", "m": "time deltas"}
 _MAX_NPZ_MEMBERS = 8
+_MAX_HEADER_BYTES = 1 << 20  # a .npy header is a few hundred bytes; a longer one is refused
 
 
 def _check_dtype(dtype: np.dtype, what: str) -> None:
@@ -32,10 +34,12 @@ def _check_dtype(dtype: np.dtype, what: str) -> None:
         raise MapError(f"{what}: holds {_KIND_NAMES.get(dtype.kind, dtype.str)}, not real numbers")
 
 
-def parse_npy(data: bytes, what: str, limits: MapLimits, max_cells: int | None = None) -> np.ndarray:
-    """A numeric array from the bytes of a ``.npy`` file (header checked before loading)."""
+def parse_npy(data: bytes | memoryview, what: str, limits: MapLimits, max_cells: int | None = None) -> np.ndarray:
+    """A numeric array from the bytes of a ``.npy`` file (header checked before loading).
+
+    The array is a read-only view of ``data`` (no copy: a 200 MB grid is not held twice)."""
     max_cells = limits.max_grid_cells if max_cells is None else max_cells
-    f = io.BytesIO(data)
+    f = io.BytesIO(bytes(data[:_MAX_HEADER_BYTES]))  # the header only (BytesIO would copy a view)
     try:
         major, _minor = np.lib.format.read_magic(f)
         if major == 1:
@@ -54,13 +58,30 @@ def parse_npy(data: bytes, what: str, limits: MapLimits, max_cells: int | None =
         raise MapError(f"{what}: not a readable .npy array (truncated: {len(data) - f.tell()} bytes of data "
                        f"for {'x'.join(map(str, shape)) or 'a scalar'} {dtype.name} values)")
     try:
-        return np.load(io.BytesIO(data), allow_pickle=False)
-    except (ValueError, EOFError, OSError) as exc:
+        flat = np.frombuffer(data, dtype=dtype, count=cells, offset=f.tell())
+        return flat.reshape(shape, order="F" if fortran else "C")
+    except (ValueError, TypeError) as exc:
         raise MapError(f"{what}: not a readable .npy array ({_first_line(exc)})") from None
 
 
+def _member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, data: bytes) -> bytes | memoryview:
+    """The bytes of one archive member: a view of ``data`` when it is stored uncompressed
+    (``np.savez``) and its CRC matches, else read (and decompressed) by ``zipfile``."""
+    if info.compress_type != zipfile.ZIP_STORED or info.flag_bits & 0x1:
+        return zf.read(info)
+    head = data[info.header_offset:info.header_offset + 30]
+    if len(head) < 30 or head[:4] != b"PK\x03\x04":
+        raise zipfile.BadZipFile(f"bad local header of {info.filename!r}")
+    start = info.header_offset + 30 + int.from_bytes(head[26:28], "little") + int.from_bytes(head[28:30], "little")
+    body = memoryview(data)[start:start + info.compress_size]
+    if len(body) != info.file_size or zlib.crc32(body) != info.CRC:
+        raise zipfile.BadZipFile(f"bad CRC or size of {info.filename!r}")
+    return body
+
+
 def parse_npz(data: bytes, what: str, limits: MapLimits) -> tuple[np.ndarray, np.ndarray | None]:
-    """Arrays ``values`` and ``bounds`` (or None) from the bytes of a ``.npz`` archive."""
+    """Arrays ``values`` and ``bounds`` (or None) from the bytes of a ``.npz`` archive (views of
+    ``data`` for members stored uncompressed, CRC checked)."""
     try:
         zf = zipfile.ZipFile(io.BytesIO(data))
     except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
@@ -81,7 +102,7 @@ def parse_npz(data: bytes, what: str, limits: MapLimits) -> tuple[np.ndarray, np
             if info.file_size > cells * 16 + 4096:
                 raise MapError(f"{what}: array '{name}' of {info.file_size} bytes is more than allowed")
             try:
-                raw = zf.read(info)
+                raw = _member(zf, info, data)
             except (zipfile.BadZipFile, ValueError, OSError, EOFError, NotImplementedError, RuntimeError) as exc:
                 raise MapError(f"{what}: not a readable .npz archive ({_first_line(exc)})") from None
             out[name] = parse_npy(raw, f"{what}: array '{name}'", limits, cells)

@@ -69,20 +69,34 @@ def _rss_bytes(pid: int) -> float:
 
 
 class ProcSampler:
-    """Samples (monotonic s, process CPU s, main-thread CPU s, RSS bytes) of ``pid`` in a thread."""
+    """Samples (monotonic s, process CPU s, main-thread CPU s, RSS bytes) of ``pid`` in a thread;
+    ``threads=True`` also the CPU s of each thread by its OS name (``threads_at``)."""
 
-    def __init__(self, pid: int, period_s: float = 0.01) -> None:
-        self.pid, self.period_s = pid, period_s
+    def __init__(self, pid: int, period_s: float = 0.01, threads: bool = False) -> None:
+        self.pid, self.period_s, self.threads = pid, period_s, threads
         self.rows: list[tuple[float, float, float, float]] = []
+        self.by_thread: list[dict[str, float]] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="bench-latency-sampler", daemon=True)
         self._thread.start()
+
+    def _tasks(self) -> dict[str, float]:
+        out: dict[str, float] = {}
+        for task in Path(f"/proc/{self.pid}/task").iterdir():
+            try:
+                name = (task / "comm").read_text().strip()
+                out[name] = out.get(name, 0.0) + _cpu_s(str(task / "stat"))
+            except (OSError, ValueError, IndexError):
+                continue  # the thread ended between listing and reading
+        return out
 
     def _run(self) -> None:
         proc, main = f"/proc/{self.pid}/stat", f"/proc/{self.pid}/task/{self.pid}/stat"
         while not self._stop.is_set():
             try:
                 self.rows.append((time.monotonic(), _cpu_s(proc), _cpu_s(main), _rss_bytes(self.pid)))
+                if self.threads:
+                    self.by_thread.append(self._tasks())
             except (OSError, ValueError, IndexError):
                 return  # the process is gone
             self._stop.wait(self.period_s)
@@ -91,6 +105,19 @@ class ProcSampler:
         self._stop.set()
         self._thread.join()
         return np.array(self.rows, dtype=float).reshape(-1, 4)
+
+    def threads_at(self, a: float, b: float, ticks: int) -> dict[str, float]:
+        """µs of CPU per tick of each named thread between monotonic ``a`` and ``b``."""
+        t = np.array([r[0] for r in self.rows[:len(self.by_thread)]])
+        names = sorted({n for d in self.by_thread for n in d})
+        out = {}
+        for name in names:
+            last, col = 0.0, []
+            for d in self.by_thread:
+                last = d.get(name, last)   # a thread not started yet: 0; ended: its last figure
+                col.append(last)
+            out[name] = (np.interp(b, t, col) - np.interp(a, t, col)) / max(ticks, 1) * 1e6
+        return out
 
 
 def tlog_frames(path: Path, skip_component: int = 191) -> list[bytes]:
@@ -188,8 +215,10 @@ def _interp(rows: np.ndarray, col: int, t: float) -> float:
     return float(np.interp(t, rows[:, 0], rows[:, col])) if len(rows) else math.nan
 
 
-def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> dict:
-    """One flight of ``case``; the figures of one table row."""
+def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, profile: bool = False) -> dict:
+    """One flight of ``case``; the figures of one table row. The companion runs through
+    ``testkit.bench.profiled`` (threads named for the per-thread CPU; ``profile``: the event
+    loop under cProfile, ``event-loop.pstats`` in the flight's folder)."""
     log_dir = out / f"{case.name}-{backend}"
     log_dir.mkdir(parents=True, exist_ok=True)
     scen_path = log_dir / "scenario.json"     # JSON is YAML: the scenario reader takes it
@@ -198,11 +227,12 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> 
     row: dict = {"case": case.name, "backend": backend, "limit": "-"}
     with StubProcess(stub_speed, case.lockstep, log_file=log_dir / "ground_truth.npz",
                      output=log_dir / "stub.out") as stub:
-        cmd = script("companion") + ["run", "--url", stub.companion_url, "--scenario", str(scen_path),
+        prof = ["--pstats", str(log_dir / "event-loop.pstats")] if profile else []
+        cmd = [sys.executable, "-m", "testkit.bench.profiled", *prof, "run", "--url", stub.companion_url, "--scenario", str(scen_path),
                                      "--log-dir", str(log_dir), "--backend", backend] + case.extra.get("args", [])
         with open(log_dir / "companion.out", "w") as sink:
             proc = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-            sampler, stub_sampler = ProcSampler(proc.pid), ProcSampler(stub.proc.pid)
+            sampler, stub_sampler = ProcSampler(proc.pid, threads=True), ProcSampler(stub.proc.pid)
             viewer = case.extra["viewer"]() if "viewer" in case.extra else None
             limit = CpuLimit(proc.pid, case.cpu_fraction) if case.cpu_fraction else None
             try:
@@ -240,6 +270,7 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> 
             row["stub_us"] = (_interp(stub_rows, 1, b) - _interp(stub_rows, 1, a)) / n * 1e6
             row["rss10"], row["rss90"] = (_interp(rows, 3, a + f * (b - a)) for f in (0.1, 0.9))
             row["survey_ticks"] = int(sent.size)
+            row["threads_us"] = sampler.threads_at(a, b, n)
     return row
 
 
@@ -266,6 +297,23 @@ def print_table(rows: list[dict]) -> None:
               f"{_f(r.get('rtf'), '.0f', 'x'):>7}"
               f"{_f(rss10 and rss10 / 2**20, '.0f', 'M'):>8}{_f(rss90 and rss90 / 2**20, '.0f', 'M'):>8}"
               f"{_f(drift and drift * 100, '+.1f', '%'):>7}  {r['limit']}", flush=True)
+
+
+def print_threads(row: dict, profile: bool, top: int = 25) -> None:
+    """The per-thread CPU per survey tick of one flight; with ``profile`` the event loop's top
+    functions (own and cumulative CPU, µs per survey tick; cProfile's overhead included)."""
+    threads = row.get("threads_us") or {}
+    print(f"  {row['case']}/{row['backend']} CPU per survey tick by thread: " + ", ".join(
+        f"{k} {v:.0f} us" for k, v in sorted(threads.items(), key=lambda kv: -kv[1]) if v >= 0.5), flush=True)
+    path = Path(row["log_dir"]) / "event-loop.pstats"
+    if profile and path.is_file():
+        import pstats
+        st = pstats.Stats(str(path))
+        ticks = max(row.get("survey_ticks") or 1, 1)
+        items = sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:top]   # (cc, nc, tt, ct, callers)
+        for (file, line, fn), (_cc, nc, tt, ct, _callers) in items:
+            print(f"    {tt / ticks * 1e6:7.1f} us own {ct / ticks * 1e6:7.1f} us cum {nc / ticks:6.2f} calls"
+                  f"  {Path(file).name}:{line} {fn}")
 
 
 def goal_lines(rows: list[dict]) -> list[str]:
@@ -309,6 +357,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--short-survey-s", type=float, default=40.0, help="survey of the other cases (default 40)")
     parser.add_argument("--speed", type=float, default=math.inf, help="stub speed cap in lockstep (default inf)")
     parser.add_argument("--timeout-s", type=float, default=900.0, help="wall limit per flight (default 900)")
+    parser.add_argument("--profile", action="store_true",
+                        help="the event loop under cProfile: its top functions printed (slows the loop)")
     parser.add_argument("--out", metavar="DIR", help="keep the flight logs here (default: a temporary folder)")
 
 
@@ -327,7 +377,8 @@ def main(args: argparse.Namespace) -> int:
     for case in track(cases, "latency cases"):
         for backend in backends:
             print(f"  flying {case.name} with {backend} ...", file=sys.stderr, flush=True)
-            rows.append(fly(case, backend, out, args.speed, args.timeout_s))
+            rows.append(fly(case, backend, out, args.speed, args.timeout_s, args.profile))
+            print_threads(rows[-1], args.profile)
             tlog = Path(rows[-1]["log_dir"]) / "flight.tlog"
             if len(rows) == 1 and tlog.is_file():
                 frames = tlog_frames(tlog)
