@@ -203,10 +203,13 @@ class HoverThrustEstimator:
         self, dt: float, thrust_vertical: float, accel_z_ned: float, noise_scale: float = 1.0
     ) -> float:
         """One filter step; returns the new hover-thrust estimate. ``noise_scale`` multiplies
-        the variance of ``accel_noise`` (e.g. window / dt for a one-tick velocity difference)."""
+        the variance of ``accel_noise`` (e.g. window / dt for a one-tick velocity difference);
+        +inf (a velocity difference over a denormal dt) is a measurement without information:
+        no correction, whatever ``accel_z_ned`` (then often infinite) says."""
+        blind = noise_scale == math.inf
         if not (
-            math.isfinite(dt) and math.isfinite(thrust_vertical) and math.isfinite(accel_z_ned)
-            and math.isfinite(noise_scale)
+            math.isfinite(dt) and math.isfinite(thrust_vertical)
+            and (blind or (math.isfinite(accel_z_ned) and math.isfinite(noise_scale)))
         ):
             raise ValueError(
                 f"hover estimator input: not finite: {(dt, thrust_vertical, accel_z_ned)!r}"
@@ -216,7 +219,7 @@ class HoverThrustEstimator:
         th = self._theta
         q = self.process_noise * th * th  # h random walk mapped onto theta
         self.variance = min(self.variance + q * q * dt, 1e4)
-        if thrust_vertical <= 0.0:
+        if thrust_vertical <= 0.0 or blind:
             return self.hover_thrust
         jac = -self.g * thrust_vertical  # d a_z / d theta
         r = accel_z_ned - (self.g - self.g * thrust_vertical * th)

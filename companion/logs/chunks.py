@@ -72,6 +72,18 @@ class RowChunks:
             return self.hand_over()
         return True
 
+    def put_row(self, row) -> bool:
+        """Write one whole row (``ROW_WIDTH`` numbers in ``TICK_COLUMNS`` order) in one step;
+        False as ``put``. A row of another length is a ``ValueError``."""
+        try:
+            self.chunk[self.row] = row
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"tick row: expected {ROW_WIDTH} numbers in TICK_COLUMNS order ({exc})") from None
+        self.row += 1
+        if self.row == self.chunk_ticks:
+            return self.hand_over()
+        return True
+
     def hand_over(self) -> bool:
         """Give the rows written so far to the consumer; False when they were dropped (too far behind)."""
         if not self.row:

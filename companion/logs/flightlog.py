@@ -61,7 +61,7 @@ class FlightLog:
     """Writes one flight's log folder ``directory`` (created if missing).
 
     ``tick(**fields)`` records one control tick (names from ``TICK_COLUMNS``; missing ones are
-    0, an unknown one is a ``ValueError`` at once). ``spool_path`` overrides where full chunks
+    0, an unknown one is a ``ValueError`` at once); ``tick_row(row)`` the same from a whole row. ``spool_path`` overrides where full chunks
     go (tests point it at ``/dev/full``).
     """
 
@@ -100,6 +100,17 @@ class FlightLog:
             self._dropped += self._rows.chunk_ticks
             self._stop(f"tick log writer to {self._spool_path} fell behind (disk too slow); "
                        "ticks are no longer recorded, the flight goes on", values.get("t"))
+
+    def tick_row(self, row) -> None:
+        """Record one control tick given as a whole row (``ROW_WIDTH`` numbers in
+        ``TICK_COLUMNS`` order, vehicle time first): what ``tick`` does, in one step."""
+        if self._stopped or self._rows.failure is not None:
+            self._drop(row[0])
+            return
+        if not self._rows.put_row(row):
+            self._dropped += self._rows.chunk_ticks
+            self._stop(f"tick log writer to {self._spool_path} fell behind (disk too slow); "
+                       "ticks are no longer recorded, the flight goes on", row[0])
 
     def _drop(self, t) -> None:
         self._dropped += 1

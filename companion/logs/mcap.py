@@ -148,6 +148,18 @@ class McapLog:
                 self._next_flush = now + self._flush_period
                 self._rows.hand_over()
 
+    def tick_row(self, row) -> None:
+        """Record one control tick given as a whole row (as ``FlightLog.tick_row``)."""
+        self._last_t = row[0]
+        if self._rows.failure is None and not self._rows.put_row(row) and not self._behind:
+            self._behind = True
+            self.errors.append(f"{self.path}: the MCAP writer fell behind; ticks were dropped")
+        if self._flush_period is not None:
+            now = time.monotonic()
+            if now >= self._next_flush:
+                self._next_flush = now + self._flush_period
+                self._rows.hand_over()
+
     def event(self, kind: str, message: str, vehicle_time_s: float | None = None, **extra) -> dict:
         """Log a phase change, failsafe or link problem (at the last tick's time when not given)."""
         t = self._last_t if vehicle_time_s is None else float(vehicle_time_s)

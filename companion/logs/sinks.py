@@ -17,6 +17,7 @@ __all__ = ["LogSink", "LogSinks"]
 
 class LogSink(Protocol):
     def tick(self, **values) -> None: ...
+    def tick_row(self, row) -> None: ...
     def event(self, kind: str, message: str, vehicle_time_s: float | None = None, **extra) -> dict: ...
     def waypoint(self, ned, state: str, vehicle_time_s: float) -> None: ...
     def map_used(self, vehicle_time_s: float, umap) -> None: ...
@@ -33,6 +34,10 @@ class LogSinks:
     def tick(self, **values) -> None:
         for s in self.sinks:
             s.tick(**values)
+
+    def tick_row(self, row) -> None:
+        for s in self.sinks:
+            s.tick_row(row)
 
     def event(self, kind: str, message: str, vehicle_time_s: float | None = None, **extra) -> dict:
         rec = self.primary.event(kind, message, vehicle_time_s, **extra)

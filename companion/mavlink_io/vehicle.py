@@ -16,8 +16,8 @@ only used for link health (``heartbeat_age()``, ``pose_age()``) and command time
 
 Decoding: only ``READ_IDS`` are decoded; every other frame takes the codec's fast path
 (checked, counted in ``rx_unread``, no Python object; the ``.tlog`` still gets it). With
-``pose_source="local_position"`` LOCAL_POSITION_NED and ATTITUDE_QUATERNION take it too and
-are read from their checked frames with one ``struct`` unpack each; a listener of other ids
+``pose_source="local_position"`` ODOMETRY (PX4 streams it; unused) and LOCAL_POSITION_NED and
+ATTITUDE_QUATERNION take it too, the last two read from their checked frames with one ``struct`` unpack each; a listener of other ids
 (``add_message_listener(listener, ids)``) gets them decoded. Unsigned setpoints are packed
 straight from their values (``mavwire.packing``), signed ones by the codec.
 
@@ -108,7 +108,7 @@ class Vehicle(PoseStreams):
             self.config.command_in_progress_timeout_s)
         self._param_client = ParamClient(self.dialect, transport.send, self._target, self.config)
         self._raw_pose = self.config.pose_source == "local_position"
-        transport.codec.wanted = READ_IDS - _RAW_POSE_IDS if self._raw_pose else READ_IDS
+        transport.codec.wanted = READ_IDS - _RAW_POSE_IDS - {_ODOMETRY} if self._raw_pose else READ_IDS
         transport.set_message_handler(self._on_message)
         transport.add_frame_observer(self._on_frame)
         if isinstance(transport, MavlinkTransport):  # listeners: newest pose of each read

@@ -13,7 +13,8 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-from companion.logs.flightlog import STATE_CODES, FlightLog
+from companion.logs.columns import ROW_WIDTH, STATE_CODES
+from companion.logs.flightlog import FlightLog
 from companion.mission.tick import TickRecord
 
 __all__ = ["TickLog", "WaypointFeed", "SurveyFeed"]
@@ -29,20 +30,24 @@ class TickLog:
         self.planner_state = planner_state
 
     def on_tick(self, r: TickRecord) -> None:
+        """One row in ``TICK_COLUMNS`` order, written in one step (``tick_row``)."""
         pose, cmd = r.pose, r.command
+        p, v, q = pose.position_ned, pose.velocity_ned, pose.q_wxyz
         if cmd is None:
-            self.log.tick(t=pose.time_s, position=pose.position_ned, velocity=pose.velocity_ned,
-                          q=pose.q_wxyz, airborne=1.0 if r.airborne else 0.0)
+            self.log.tick_row((pose.time_s, p[0], p[1], p[2], v[0], v[1], v[2], q[0], q[1], q[2], q[3])
+                              + _IDLE_TAIL[r.airborne])
             return
-        self.log.tick(
-            t=pose.time_s, position=pose.position_ned, velocity=pose.velocity_ned, q=pose.q_wxyz,
-            target_position=cmd.target_position, target_velocity=cmd.target_velocity,
-            position_error=cmd.position_error, gamma=cmd.gamma, gamma_max=cmd.gamma_max,
-            planner_state=STATE_CODES.get(self.planner_state(), 0), u_des=cmd.u_des,
-            rpy=(cmd.roll, cmd.pitch, cmd.yaw), thrust=r.thrust_sent,
-            hover_thrust=cmd.hover_thrust, tick_us=r.tick_us, latency_us=r.latency_us,
-            sent_wall_s=r.sent_wall_s, surveying=1.0 if r.surveying else 0.0, streaming=1.0,
-            airborne=1.0)
+        tp, tv, u = cmd.target_position, cmd.target_velocity, cmd.u_des
+        self.log.tick_row((
+            pose.time_s, p[0], p[1], p[2], v[0], v[1], v[2], q[0], q[1], q[2], q[3],
+            tp[0], tp[1], tp[2], tv[0], tv[1], tv[2], cmd.position_error, cmd.gamma, cmd.gamma_max,
+            STATE_CODES.get(self.planner_state(), 0), u[0], u[1], u[2], cmd.roll, cmd.pitch, cmd.yaw,
+            r.thrust_sent, cmd.hover_thrust, r.tick_us, r.latency_us, 1.0 if r.surveying else 0.0, 1.0,
+            1.0, r.sent_wall_s))
+
+
+# The columns after ``q`` of a tick that sent nothing: zeros, then airborne and sent_wall_s.
+_IDLE_TAIL = {flag: (0.0,) * (ROW_WIDTH - 13) + (1.0 if flag else 0.0, 0.0) for flag in (False, True)}
 
 
 class WaypointFeed:
