@@ -36,6 +36,8 @@ from companion.logs.chunks import RowChunks
 from companion.logs.columns import ROW_WIDTH, STATE_CODES, TICK_COLUMNS, column_slices
 from companion.logs.logdir import check_log_dir
 from companion.logs.record import FlightRecord, read_flight_log
+from companion.maps.grid import GridMap
+from companion.maps.mixture import GaussianMixture
 
 __all__ = ["TICK_COLUMNS", "STATE_CODES", "FlightLog", "check_log_dir", "read_flight_log", "FlightRecord", "SPOOL_NAME", "map_raster"]
 
@@ -256,8 +258,31 @@ class FlightLog:
 
 
 def map_raster(umap):
-    """The map as a ``GridMap``: itself when it is one, else sampled 400 cells across."""
+    """The map as a ``GridMap``: itself when it is one, else sampled 400 cells across
+    (``discretize``; a mixture of axis-aligned Gaussians as ``mixture_raster``)."""
     if hasattr(umap, "values"):
         return umap
     b = umap.bounds
-    return umap.discretize(max(b[1] - b[0], b[3] - b[2]) / 400.0)
+    res = max(b[1] - b[0], b[3] - b[2]) / 400.0
+    if isinstance(umap, GaussianMixture) and not np.any(umap.covariances[:, 0, 1]):
+        return mixture_raster(umap, res)
+    return umap.discretize(res)
+
+
+def mixture_raster(umap: GaussianMixture, resolution: float) -> GridMap:
+    """Eq. 2.26 on the grid of ``umap.discretize(resolution)`` for axis-aligned covariances:
+    each term ``c_k exp(-dn^2/2s_n^2) exp(-de^2/2s_e^2)`` is an outer product, so the raster is
+    one matrix product (north x K)(K x east) instead of K exponentials per cell (a 1000-term
+    map: 4.5 s of the log's thread to ~0.05 s; equal to ``discretize`` to rounding)."""
+    b = umap.bounds
+    n_north = int(np.floor((b[1] - b[0]) / resolution + 1e-9)) + 1
+    n_east = int(np.floor((b[3] - b[2]) / resolution + 1e-9)) + 1
+    north = b[0] + resolution * np.arange(n_north)
+    east = b[2] + resolution * np.arange(n_east)
+    cov, mu = umap.covariances, umap.means
+    coef = umap.weights / (2.0 * np.pi * np.sqrt(cov[:, 0, 0] * cov[:, 1, 1]))
+    a = np.exp(-0.5 * (north[:, None] - mu[None, :, 0]) ** 2 / cov[None, :, 0, 0])
+    e = np.exp(-0.5 * (east[:, None] - mu[None, :, 1]) ** 2 / cov[None, :, 1, 1])
+    grid = GridMap((a * coef) @ e.T, (b[0], b[2]), resolution)
+    grid.source = umap  # as discretize: the oracle of a sampled mixture is the mixture's
+    return grid

@@ -62,6 +62,34 @@ SPLINE_SEGMENTS = 64  # the last segments drawn (the plan near the vehicle; boun
 HOLD_S = 100e-6  # longest run of message encoding between two releases of the interpreter
 
 
+#: the JSON messages made of tick columns (their keys in order; "rpy" split into roll, pitch, yaw)
+JSON_FIELDS = {"tick": tuple(TICK_COLUMNS),
+               "setpoint": ("roll", "pitch", "yaw", "thrust", "hover_thrust", "u_des"),
+               "error": ("position_error", "target_position", "gamma", "gamma_max")}
+
+
+def _json_of(kind: str, values: dict) -> dict:
+    """The message ``kind`` as a dict of the tick's ``values`` (the reference encoding)."""
+    rpy = dict(zip(("roll", "pitch", "yaw"), values["rpy"]))
+    return {k: rpy[k] if k in rpy else values[k] for k in JSON_FIELDS[kind]}
+
+
+def json_encoder(kind: str):
+    """``encode(row)``: ``json.dumps`` of the message ``kind`` from a row of finite floats (a list,
+    ``TICK_COLUMNS`` order) with one ``%`` format: the same text, a few microseconds less per
+    message (the log's thread spent most of its time in ``json.dumps``)."""
+    parts, index = [], []
+    starts = {name: (a, w) for name, a, w in _layout()}
+    starts.update({k: (starts["rpy"][0] + n, 1) for n, k in enumerate(("roll", "pitch", "yaw"))})
+    for key in JSON_FIELDS[kind]:
+        a, w = starts[key]
+        parts.append(f"{json.dumps(key)}: " + ("%r" if w == 1 else "[" + ", ".join(["%r"] * w) + "]"))
+        index.extend(range(a, a + w))
+    fmt = "{" + ", ".join(parts) + "}"
+    pick = tuple(index)
+    return lambda row: fmt % tuple([row[i] for i in pick])
+
+
 def _layout() -> list[tuple[str, int, int]]:
     """(name, first index in the row, width) of each tick column."""
     out, start = [], 0
@@ -69,6 +97,9 @@ def _layout() -> list[tuple[str, int, int]]:
         out.append((name, start, width))
         start += width
     return out
+
+
+_ENCODERS = {kind: json_encoder(kind) for kind in JSON_FIELDS}
 
 
 class _Every:
@@ -215,7 +246,9 @@ class McapLog:
         clock = time.perf_counter
         last_yield = clock()
         every = self._every
-        for row in rows.tolist():
+        finite = np.isfinite(rows).all(axis=1).tolist()
+        enc = _ENCODERS
+        for row, fin in zip(rows.tolist(), finite):
             values = {k: (row[a] if w == 1 else row[a : a + w]) for k, a, w in layout}
             t = values["t"]
             ns = to_ns(t)
@@ -224,14 +257,12 @@ class McapLog:
             if every["tf"](t):
                 ch.log_tf(ns)
             ch.pose.log(foxglove_pose(st, p, values["q"]), log_time=ns)
-            ch.tick.log(values, log_time=ns)
+            ch.tick.log(enc["tick"](row) if fin else values, log_time=ns)
             if values["streaming"] > 0.5:
                 roll, pitch, yaw = values["rpy"]
                 ch.attitude.log(foxglove_pose(st, p, quaternion_from_euler(roll, pitch, yaw)), log_time=ns)
-                ch.setpoint.log({"roll": roll, "pitch": pitch, "yaw": yaw, "thrust": values["thrust"],
-                                 "hover_thrust": values["hover_thrust"], "u_des": values["u_des"]}, log_time=ns)
-                ch.error.log({"position_error": values["position_error"], "target_position": values["target_position"],
-                              "gamma": values["gamma"], "gamma_max": values["gamma_max"]}, log_time=ns)
+                ch.setpoint.log(enc["setpoint"](row) if fin else _json_of("setpoint", values), log_time=ns)
+                ch.error.log(enc["error"](row) if fin else _json_of("error", values), log_time=ns)
             phase = tick_phase(values["airborne"], values["streaming"], values["surveying"])
             if phase != self._phase:
                 self._phase = phase
