@@ -14,11 +14,11 @@ Pose (see ``pose.py`` for assembly and validity): ``async for pose in vehicle.po
 its datagram (``mavwire.rxtime``: latency starts at the socket); the wall clock is otherwise
 only used for link health (``heartbeat_age()``, ``pose_age()``) and command timeouts.
 
-Decoding: only ``READ_IDS`` are decoded; every other frame takes the codec's fast path
-(checked, counted in ``rx_unread``, no Python object; the ``.tlog`` still gets it). With
-``pose_source="local_position"`` ODOMETRY (PX4 streams it; unused) and LOCAL_POSITION_NED and
-ATTITUDE_QUATERNION take it too, the last two read from their checked frames with one ``struct`` unpack each; a listener of other ids
-(``add_message_listener(listener, ids)``) gets them decoded. Unsigned setpoints are packed
+Decoding: only ``READ_IDS`` (and ODOMETRY with ``pose_source="odometry"``) are decoded; every
+other frame takes the codec's fast path (checked, counted in ``rx_unread``, no Python object;
+the ``.tlog`` still gets it). With ``pose_source="local_position"`` LOCAL_POSITION_NED and
+ATTITUDE_QUATERNION take it too and are read from their checked frames with one ``struct``
+unpack each; a listener of other ids (``add_message_listener(listener, ids)``) gets them decoded. Unsigned setpoints are packed
 straight from their values (``mavwire.packing``), signed ones by the codec.
 
 Commands (``arm``, ``disarm``, ``set_mode``, ``takeoff``, ``land``, ``hold``, ``command_long``)
@@ -63,7 +63,7 @@ _ODOMETRY, _EXT_SYS_STATE, _HOME_POSITION, _GPI, _PARAM_VALUE = 331, 245, 242, 3
 _RAW_POSE_IDS = frozenset({_LPN, _ATT_Q})
 #: Message ids the vehicle reads (everything else takes the codec's fast path).
 READ_IDS = frozenset({_HEARTBEAT, _STATUSTEXT, _COMMAND_ACK, _EXT_SYS_STATE, _HOME_POSITION,
-                      _GPI, _PARAM_VALUE, _ATTITUDE_TARGET, _ODOMETRY}) | _RAW_POSE_IDS
+                      _GPI, _PARAM_VALUE, _ATTITUDE_TARGET}) | _RAW_POSE_IDS
 
 
 class Vehicle(PoseStreams):
@@ -108,7 +108,7 @@ class Vehicle(PoseStreams):
             self.config.command_in_progress_timeout_s)
         self._param_client = ParamClient(self.dialect, transport.send, self._target, self.config)
         self._raw_pose = self.config.pose_source == "local_position"
-        transport.codec.wanted = READ_IDS - _RAW_POSE_IDS - {_ODOMETRY} if self._raw_pose else READ_IDS
+        transport.codec.wanted = READ_IDS - _RAW_POSE_IDS if self._raw_pose else READ_IDS | {_ODOMETRY}
         transport.set_message_handler(self._on_message)
         transport.add_frame_observer(self._on_frame)
         if isinstance(transport, MavlinkTransport):  # listeners: newest pose of each read

@@ -9,8 +9,12 @@ case and backend, and prints side by side:
   planner worker included) and of ``/proc/<pid>/task/<pid>/stat`` (the event-loop thread that
   runs the tick), sampled every 10 ms and interpolated at the first and last survey setpoint
   (``sent_wall_s``, the same monotonic clock), divided by the survey ticks;
+- each thread's CPU per survey tick (``testkit.bench.profiled`` names them); with ``--profile``
+  the event loop's top functions over the survey (cProfile, timed by thread CPU);
 - the stub's CPU per tick (whole process, the same way); the real-time factor
-  (``report.json``) and ``VmRSS`` at 10 % and 90 % of the survey.
+  (``report.json``) and the peak ``VmRSS`` over 5-15 % and 85-95 % of the survey (the
+  planner's mixture evaluations allocate and free tens of MB: one sample lands anywhere on
+  that sawtooth).
 
 Cases: ``thesis`` (the default scenario, lockstep, a long survey), ``mixture1000`` (a seeded
 1000-component random map) and ``grid5000`` (a 5000 x 5000 grid): maps the planner is genuinely
@@ -26,12 +30,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,81 +47,18 @@ from companion.scenario import builtin_path
 from mavwire.codec import MavlinkCodec
 from testkit.bench.live_view import live_case, live_goal_lines
 from testkit.bench.cpu_limit import CpuLimit
-from testkit.launch import StubProcess, script
+from testkit.bench.proc_sampler import ProcSampler, interp as _interp, rss_peak as _rss_peak
+from testkit.launch import StubProcess
 from companion.live.progress import track
 
 CASES = ("thesis", "mixture1000", "grid5000", "cpu", "live")
 GOALS = {"gap_p99_9": 1.5, "gap_max": 3.0, "cpu_tick_us": 100.0, "mavsdk_ratio": 2.0, "rtf": 100.0,
          "rss_drift": 0.10}
-_TCK = os.sysconf("SC_CLK_TCK")
 _LPN, _ATT_Q = 32, 31
 _POSE_IDS = frozenset({_LPN, _ATT_Q})
 
 
 # ---------------------------------------------------------------------------------- measuring
-def _cpu_s(stat_path: str) -> float:
-    text = Path(stat_path).read_text()
-    f = text[text.rindex(")") + 2:].split()
-    return (int(f[11]) + int(f[12])) / _TCK      # utime, stime (fields 14, 15)
-
-
-def _rss_bytes(pid: int) -> float:
-    rss = [ln for ln in Path(f"/proc/{pid}/status").read_text().splitlines() if ln.startswith("VmRSS:")]
-    return float(rss[0].split()[1]) * 1024.0 if rss else math.nan
-
-
-class ProcSampler:
-    """Samples (monotonic s, process CPU s, main-thread CPU s, RSS bytes) of ``pid`` in a thread;
-    ``threads=True`` also the CPU s of each thread by its OS name (``threads_at``)."""
-
-    def __init__(self, pid: int, period_s: float = 0.01, threads: bool = False) -> None:
-        self.pid, self.period_s, self.threads = pid, period_s, threads
-        self.rows: list[tuple[float, float, float, float]] = []
-        self.by_thread: list[dict[str, float]] = []
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="bench-latency-sampler", daemon=True)
-        self._thread.start()
-
-    def _tasks(self) -> dict[str, float]:
-        out: dict[str, float] = {}
-        for task in Path(f"/proc/{self.pid}/task").iterdir():
-            try:
-                name = (task / "comm").read_text().strip()
-                out[name] = out.get(name, 0.0) + _cpu_s(str(task / "stat"))
-            except (OSError, ValueError, IndexError):
-                continue  # the thread ended between listing and reading
-        return out
-
-    def _run(self) -> None:
-        proc, main = f"/proc/{self.pid}/stat", f"/proc/{self.pid}/task/{self.pid}/stat"
-        while not self._stop.is_set():
-            try:
-                self.rows.append((time.monotonic(), _cpu_s(proc), _cpu_s(main), _rss_bytes(self.pid)))
-                if self.threads:
-                    self.by_thread.append(self._tasks())
-            except (OSError, ValueError, IndexError):
-                return  # the process is gone
-            self._stop.wait(self.period_s)
-
-    def stop(self) -> np.ndarray:
-        self._stop.set()
-        self._thread.join()
-        return np.array(self.rows, dtype=float).reshape(-1, 4)
-
-    def threads_at(self, a: float, b: float, ticks: int) -> dict[str, float]:
-        """µs of CPU per tick of each named thread between monotonic ``a`` and ``b``."""
-        t = np.array([r[0] for r in self.rows[:len(self.by_thread)]])
-        names = sorted({n for d in self.by_thread for n in d})
-        out = {}
-        for name in names:
-            last, col = 0.0, []
-            for d in self.by_thread:
-                last = d.get(name, last)   # a thread not started yet: 0; ended: its last figure
-                col.append(last)
-            out[name] = (np.interp(b, t, col) - np.interp(a, t, col)) / max(ticks, 1) * 1e6
-        return out
-
-
 def tlog_frames(path: Path, skip_component: int = 191) -> list[bytes]:
     """Frames of a ``.tlog`` not sent by ``skip_component`` (the companion's own)."""
     data, out, pos = path.read_bytes(), [], 0
@@ -211,10 +150,6 @@ def build_cases(names: list[str], out: Path, survey_s: float, short_s: float, fr
     return [made[n]() for n in names]
 
 
-def _interp(rows: np.ndarray, col: int, t: float) -> float:
-    return float(np.interp(t, rows[:, 0], rows[:, col])) if len(rows) else math.nan
-
-
 def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, profile: bool = False) -> dict:
     """One flight of ``case``; the figures of one table row. The companion runs through
     ``testkit.bench.profiled`` (threads named for the per-thread CPU; ``profile``: the event
@@ -268,7 +203,8 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, pro
             row["cpu_tick_us"] = (_interp(rows, 1, b) - _interp(rows, 1, a)) / n * 1e6
             row["cpu_main_us"] = (_interp(rows, 2, b) - _interp(rows, 2, a)) / n * 1e6
             row["stub_us"] = (_interp(stub_rows, 1, b) - _interp(stub_rows, 1, a)) / n * 1e6
-            row["rss10"], row["rss90"] = (_interp(rows, 3, a + f * (b - a)) for f in (0.1, 0.9))
+            row["rss10"], row["rss90"] = (_rss_peak(rows, a + (f - 0.05) * (b - a), a + (f + 0.05) * (b - a))
+                                          for f in (0.1, 0.9))
             row["survey_ticks"] = int(sent.size)
             row["threads_us"] = sampler.threads_at(a, b, n)
     return row

@@ -8,11 +8,12 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as M
 
-from testkit.bench.latency import (CpuLimit, ProcSampler, _cpu_s, goal_lines, receive_us_per_pose,
-                                   tlog_frames)
+from testkit.bench.latency import CpuLimit, ProcSampler, goal_lines, receive_us_per_pose, tlog_frames
+from testkit.bench.proc_sampler import _cpu_s, rss_peak
 
 _BUSY = [sys.executable, "-c", "while True: pass"]
 
@@ -115,3 +116,9 @@ def test_goal_lines_name_the_worst_row_and_say_met_or_missed():
     assert "MAVSDK / pymavlink: 2.5 " in lines[4] and "MISSED" in lines[4]
     assert "thesis scenario: 90 " in lines[5] and "MISSED" in lines[5]
     assert "0.15" in lines[6] and "[thesis/mavsdk]" in lines[6] and "MISSED" in lines[6]
+
+
+def test_rss_peak_is_the_window_maximum():
+    rows = np.array([[t, 0.0, 0.0, 100.0 + (30.0 if k % 3 == 0 else 0.0)] for k, t in enumerate(np.arange(0, 10, 0.5))])
+    assert rss_peak(rows, 2.0, 4.0) == 130.0          # a sample at 3.0 s holds the peak
+    assert rss_peak(rows, 1.1, 1.4) == 115.0          # none inside: interpolated at 1.25 s (100 -> 130)
