@@ -12,6 +12,12 @@ so they carry our signature and sequence numbers; incoming signed frames are ver
 codec and passed to MAVSDK with the signature block stripped (re-packed unsigned, same
 source ids and sequence), because MAVSDK itself has no key. The accepted frames of one read
 (``set_batch_end_handler``) reach MAVSDK in one call.
+
+Frames of ``NOT_FOR_MAVSDK`` are not passed (issue 13): the pose and sensor streams the backend
+reads from the raw frames itself, which no MAVSDK plugin it uses needs (armed, flight mode,
+landed state and status text come from HEARTBEAT, EXTENDED_SYS_STATE and STATUSTEXT; commands,
+parameters and offboard from their acks). MAVSDK's core parsed ~6 frames per pose for nothing;
+most reads now make no call into it at all.
 """
 
 from __future__ import annotations
@@ -22,7 +28,10 @@ from typing import Any
 
 from companion.mavlink_io.transport import MavlinkTransport
 
-__all__ = ["RawBridge"]
+__all__ = ["RawBridge", "NOT_FOR_MAVSDK"]
+
+#: ATTITUDE, ATTITUDE_QUATERNION, LOCAL_POSITION_NED, HIGHRES_IMU, ODOMETRY (ids, common.xml)
+NOT_FOR_MAVSDK = frozenset({30, 31, 32, 105, 331})
 
 log = logging.getLogger(__name__)
 
@@ -81,7 +90,10 @@ class RawBridge:
     def _observe(self, direction: str, _wall: float, frame: bytes) -> None:
         if direction != "rx" or self.closed:
             return
-        if frame[0] == 0xFD and frame[2] & 0x01:
+        v2 = frame[0] == 0xFD
+        if (frame[7] | (frame[8] << 8) | (frame[9] << 16) if v2 else frame[5]) in NOT_FOR_MAVSDK:
+            return
+        if v2 and frame[2] & 0x01:
             frame = self._unsigned_copy(frame)
             if frame is None:
                 return

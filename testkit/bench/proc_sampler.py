@@ -11,7 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ProcSampler", "interp", "rss_peak"]
+__all__ = ["ProcSampler", "interp", "rss_peak", "MAIN_NAME"]
+
+MAIN_NAME = "event-loop"  # what ``testkit.bench.profiled`` names the main thread
 
 _TCK = os.sysconf("SC_CLK_TCK")
 
@@ -44,6 +46,8 @@ class ProcSampler:
         for task in Path(f"/proc/{self.pid}/task").iterdir():
             try:
                 name = (task / "comm").read_text().strip()
+                if task.name != str(self.pid) and name == MAIN_NAME:
+                    name = "native"   # a C/C++ thread (MAVSDK's core) inherits its creator's name
                 out[name] = out.get(name, 0.0) + _cpu_s(str(task / "stat"))
             except (OSError, ValueError, IndexError):
                 continue  # the thread ended between listing and reading
