@@ -77,6 +77,7 @@ class MavlinkCodec:
         self._rx.robust_parsing = True
         self._tx = self.dialect.MAVLink(_Sink(), source_system, source_component)
         self._map = self.dialect.mavlink_map
+        self._table: dict[int, tuple[int, bytes]] = {}   # id -> (largest payload, CRC_EXTRA byte)
         self._MAVError = self.dialect.MAVError
         self.signing = signing
         self.session = (SigningSession(signing, source_system, source_component, signing_clock)
@@ -140,6 +141,7 @@ class MavlinkCodec:
             self.unread = []
         wanted = self.wanted
         session = self.session
+        table = self._table
         n = len(buf)
         pos = 0
         while pos < n:
@@ -178,21 +180,23 @@ class MavlinkCodec:
                 msg_id = buf[pos + 7] | (buf[pos + 8] << 8) | (buf[pos + 9] << 16)
             else:
                 msg_id = buf[pos + 5]
-            msgtype = self._map.get(msg_id)
-            if msgtype is None:
-                self.dropped["unknown_message"] += 1
-                pos += flen
-                continue
-            if plen > msgtype.unpacker.size:
+            info = table.get(msg_id)
+            if info is None:
+                info = self._info(msg_id)
+                if info is None:
+                    self.dropped["unknown_message"] += 1
+                    pos += flen
+                    continue
+            if plen > info[0]:
                 self.dropped["oversized"] += 1
                 pos += 1
                 continue
-            frame = bytes(buf[pos:pos + flen])
+            # one whole-datagram frame is the datagram itself (no copy)
+            frame = buf if flen == n and type(buf) is bytes else bytes(buf[pos:pos + flen])
             if wanted is not None and msg_id not in wanted and _mcrf4xx is not None:
                 msg = None          # nobody reads it: check the CRC, build no object
                 end = hlen + plen
-                if _mcrf4xx(frame[1:end] + bytes((msgtype.crc_extra,))) != \
-                        frame[end] | (frame[end + 1] << 8):
+                if _mcrf4xx(info[1], _mcrf4xx(frame[1:end])) != frame[end] | (frame[end + 1] << 8):
                     self.dropped["bad_crc"] += 1
                     pos += 1
                     continue
@@ -222,6 +226,14 @@ class MavlinkCodec:
         if not datagram:
             del self._stream[:pos]
         return out
+
+    def _info(self, msg_id: int) -> tuple[int, bytes] | None:
+        """(largest payload, CRC_EXTRA byte) of a message id of the dialect, kept in a table."""
+        msgtype = self._map.get(msg_id)
+        if msgtype is None:
+            return None
+        info = self._table[msg_id] = (msgtype.unpacker.size, bytes((msgtype.crc_extra,)))
+        return info
 
     def reset_stream(self) -> None:
         """Forget buffered stream bytes (after a reconnect)."""

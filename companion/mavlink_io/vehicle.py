@@ -213,8 +213,8 @@ class Vehicle(PoseStreams):
         """LOCAL_POSITION_NED / ATTITUDE_QUATERNION from their checked, undecoded frames."""
         if direction != "rx" or not self._raw_pose:
             return
-        mid, src = frame_source(frame)
-        if (mid == _LPN or mid == _ATT_Q) and self._from_autopilot(mid, src, None):
+        mid = frame[7] | (frame[8] << 8) | (frame[9] << 16) if frame[0] == 0xFD else frame[5]
+        if (mid == _LPN or mid == _ATT_Q) and self._from_autopilot(mid, frame_source(frame)[1], None):
             if mid == _ATT_Q:
                 self._assembler.attitude_frame(frame)
                 return
