@@ -9,8 +9,12 @@ case and backend, and prints side by side:
   planner worker included) and of ``/proc/<pid>/task/<pid>/stat`` (the event-loop thread that
   runs the tick), sampled every 10 ms and interpolated at the first and last survey setpoint
   (``sent_wall_s``, the same monotonic clock), divided by the survey ticks;
+- each thread's CPU per survey tick (``testkit.bench.profiled`` names them); with ``--profile``
+  the event loop's top functions over the survey (cProfile, timed by thread CPU);
 - the stub's CPU per tick (whole process, the same way); the real-time factor
-  (``report.json``) and ``VmRSS`` at 10 % and 90 % of the survey.
+  (``report.json``) and the peak ``VmRSS`` over 5-15 % and 85-95 % of the survey (the
+  planner's mixture evaluations allocate and free tens of MB: one sample lands anywhere on
+  that sawtooth).
 
 Cases: ``thesis`` (the default scenario, lockstep, a long survey), ``mixture1000`` (a seeded
 1000-component random map) and ``grid5000`` (a 5000 x 5000 grid): maps the planner is genuinely
@@ -26,12 +30,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,54 +47,18 @@ from companion.scenario import builtin_path
 from mavwire.codec import MavlinkCodec
 from testkit.bench.live_view import live_case, live_goal_lines
 from testkit.bench.cpu_limit import CpuLimit
-from testkit.launch import StubProcess, script
+from testkit.bench.proc_sampler import ProcSampler, interp as _interp, rss_peak as _rss_peak
+from testkit.launch import StubProcess
 from companion.live.progress import track
 
 CASES = ("thesis", "mixture1000", "grid5000", "cpu", "live")
 GOALS = {"gap_p99_9": 1.5, "gap_max": 3.0, "cpu_tick_us": 100.0, "mavsdk_ratio": 2.0, "rtf": 100.0,
          "rss_drift": 0.10}
-_TCK = os.sysconf("SC_CLK_TCK")
 _LPN, _ATT_Q = 32, 31
 _POSE_IDS = frozenset({_LPN, _ATT_Q})
 
 
 # ---------------------------------------------------------------------------------- measuring
-def _cpu_s(stat_path: str) -> float:
-    text = Path(stat_path).read_text()
-    f = text[text.rindex(")") + 2:].split()
-    return (int(f[11]) + int(f[12])) / _TCK      # utime, stime (fields 14, 15)
-
-
-def _rss_bytes(pid: int) -> float:
-    rss = [ln for ln in Path(f"/proc/{pid}/status").read_text().splitlines() if ln.startswith("VmRSS:")]
-    return float(rss[0].split()[1]) * 1024.0 if rss else math.nan
-
-
-class ProcSampler:
-    """Samples (monotonic s, process CPU s, main-thread CPU s, RSS bytes) of ``pid`` in a thread."""
-
-    def __init__(self, pid: int, period_s: float = 0.01) -> None:
-        self.pid, self.period_s = pid, period_s
-        self.rows: list[tuple[float, float, float, float]] = []
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="bench-latency-sampler", daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        proc, main = f"/proc/{self.pid}/stat", f"/proc/{self.pid}/task/{self.pid}/stat"
-        while not self._stop.is_set():
-            try:
-                self.rows.append((time.monotonic(), _cpu_s(proc), _cpu_s(main), _rss_bytes(self.pid)))
-            except (OSError, ValueError, IndexError):
-                return  # the process is gone
-            self._stop.wait(self.period_s)
-
-    def stop(self) -> np.ndarray:
-        self._stop.set()
-        self._thread.join()
-        return np.array(self.rows, dtype=float).reshape(-1, 4)
-
-
 def tlog_frames(path: Path, skip_component: int = 191) -> list[bytes]:
     """Frames of a ``.tlog`` not sent by ``skip_component`` (the companion's own)."""
     data, out, pos = path.read_bytes(), [], 0
@@ -184,12 +150,10 @@ def build_cases(names: list[str], out: Path, survey_s: float, short_s: float, fr
     return [made[n]() for n in names]
 
 
-def _interp(rows: np.ndarray, col: int, t: float) -> float:
-    return float(np.interp(t, rows[:, 0], rows[:, col])) if len(rows) else math.nan
-
-
-def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> dict:
-    """One flight of ``case``; the figures of one table row."""
+def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, profile: bool = False) -> dict:
+    """One flight of ``case``; the figures of one table row. The companion runs through
+    ``testkit.bench.profiled`` (threads named for the per-thread CPU; ``profile``: the event
+    loop under cProfile, ``event-loop.pstats`` in the flight's folder)."""
     log_dir = out / f"{case.name}-{backend}"
     log_dir.mkdir(parents=True, exist_ok=True)
     scen_path = log_dir / "scenario.json"     # JSON is YAML: the scenario reader takes it
@@ -198,11 +162,12 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> 
     row: dict = {"case": case.name, "backend": backend, "limit": "-"}
     with StubProcess(stub_speed, case.lockstep, log_file=log_dir / "ground_truth.npz",
                      output=log_dir / "stub.out") as stub:
-        cmd = script("companion") + ["run", "--url", stub.companion_url, "--scenario", str(scen_path),
+        prof = ["--pstats", str(log_dir / "event-loop.pstats")] if profile else []
+        cmd = [sys.executable, "-m", "testkit.bench.profiled", *prof, "run", "--url", stub.companion_url, "--scenario", str(scen_path),
                                      "--log-dir", str(log_dir), "--backend", backend] + case.extra.get("args", [])
         with open(log_dir / "companion.out", "w") as sink:
             proc = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-            sampler, stub_sampler = ProcSampler(proc.pid), ProcSampler(stub.proc.pid)
+            sampler, stub_sampler = ProcSampler(proc.pid, threads=True), ProcSampler(stub.proc.pid)
             viewer = case.extra["viewer"]() if "viewer" in case.extra else None
             limit = CpuLimit(proc.pid, case.cpu_fraction) if case.cpu_fraction else None
             try:
@@ -238,8 +203,10 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float) -> 
             row["cpu_tick_us"] = (_interp(rows, 1, b) - _interp(rows, 1, a)) / n * 1e6
             row["cpu_main_us"] = (_interp(rows, 2, b) - _interp(rows, 2, a)) / n * 1e6
             row["stub_us"] = (_interp(stub_rows, 1, b) - _interp(stub_rows, 1, a)) / n * 1e6
-            row["rss10"], row["rss90"] = (_interp(rows, 3, a + f * (b - a)) for f in (0.1, 0.9))
+            row["rss10"], row["rss90"] = (_rss_peak(rows, a + (f - 0.05) * (b - a), a + (f + 0.05) * (b - a))
+                                          for f in (0.1, 0.9))
             row["survey_ticks"] = int(sent.size)
+            row["threads_us"] = sampler.threads_at(a, b, n)
     return row
 
 
@@ -266,6 +233,23 @@ def print_table(rows: list[dict]) -> None:
               f"{_f(r.get('rtf'), '.0f', 'x'):>7}"
               f"{_f(rss10 and rss10 / 2**20, '.0f', 'M'):>8}{_f(rss90 and rss90 / 2**20, '.0f', 'M'):>8}"
               f"{_f(drift and drift * 100, '+.1f', '%'):>7}  {r['limit']}", flush=True)
+
+
+def print_threads(row: dict, profile: bool, top: int = 25) -> None:
+    """The per-thread CPU per survey tick of one flight; with ``profile`` the event loop's top
+    functions (own and cumulative CPU, µs per survey tick; cProfile's overhead included)."""
+    threads = row.get("threads_us") or {}
+    print(f"  {row['case']}/{row['backend']} CPU per survey tick by thread: " + ", ".join(
+        f"{k} {v:.0f} us" for k, v in sorted(threads.items(), key=lambda kv: -kv[1]) if v >= 0.5), flush=True)
+    path = Path(row["log_dir"]) / "event-loop.pstats"
+    if profile and path.is_file():
+        import pstats
+        st = pstats.Stats(str(path))
+        ticks = max(row.get("survey_ticks") or 1, 1)
+        items = sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:top]   # (cc, nc, tt, ct, callers)
+        for (file, line, fn), (_cc, nc, tt, ct, _callers) in items:
+            print(f"    {tt / ticks * 1e6:7.1f} us own {ct / ticks * 1e6:7.1f} us cum {nc / ticks:6.2f} calls"
+                  f"  {Path(file).name}:{line} {fn}")
 
 
 def goal_lines(rows: list[dict]) -> list[str]:
@@ -309,6 +293,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--short-survey-s", type=float, default=40.0, help="survey of the other cases (default 40)")
     parser.add_argument("--speed", type=float, default=math.inf, help="stub speed cap in lockstep (default inf)")
     parser.add_argument("--timeout-s", type=float, default=900.0, help="wall limit per flight (default 900)")
+    parser.add_argument("--profile", action="store_true",
+                        help="the event loop under cProfile: its top functions printed (slows the loop)")
     parser.add_argument("--out", metavar="DIR", help="keep the flight logs here (default: a temporary folder)")
 
 
@@ -327,7 +313,8 @@ def main(args: argparse.Namespace) -> int:
     for case in track(cases, "latency cases"):
         for backend in backends:
             print(f"  flying {case.name} with {backend} ...", file=sys.stderr, flush=True)
-            rows.append(fly(case, backend, out, args.speed, args.timeout_s))
+            rows.append(fly(case, backend, out, args.speed, args.timeout_s, args.profile))
+            print_threads(rows[-1], args.profile)
             tlog = Path(rows[-1]["log_dir"]) / "flight.tlog"
             if len(rows) == 1 and tlog.is_file():
                 frames = tlog_frames(tlog)
