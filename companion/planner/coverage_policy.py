@@ -29,6 +29,7 @@ import numpy as np
 
 from companion.planner.peaks import Candidates
 from companion.planner.replan_choice import CLIMB, HORIZON_SWATHS, Replan, choose
+from companion.planner.replan_strategies import ergodic_sequence, greedy_sequence, local_grid
 from companion.planner.residual import ResidualMap
 from companion.planner.spiral import ClvSpiral, StadiumSpiral
 from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
@@ -36,6 +37,10 @@ from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
 __all__ = ["CoveragePolicy", "REPLAN_GRID"]
 
 REPLAN_GRID = 16  # nodes a side of the residual sampling a replan picks far jump targets from
+GREEDY_DEPTH = 6  # waypoints of the replan's greedy sequence
+GREEDY_REACH_SWATHS = 2.0  # how far (swaths) the greedy sequence looks for its next sample
+GREEDY_SPACING_SWATHS = 0.5  # the spacing (swaths) of the residual samples it looks at
+SPREAD_SWATHS = HORIZON_SWATHS  # the length (swaths) of the replan's ergodic sequence
 
 
 class CoveragePolicy:
@@ -62,19 +67,30 @@ class CoveragePolicy:
         computed later, at the first stop, as before)."""
         cfg = machine.config
         b = machine.umap.bounds
-        nn, ee = np.meshgrid(np.linspace(b[0], b[1], REPLAN_GRID), np.linspace(b[2], b[3], REPLAN_GRID), indexing="ij")
+        north, east = np.linspace(b[0], b[1], REPLAN_GRID), np.linspace(b[2], b[3], REPLAN_GRID)
+        nn, ee = np.meshgrid(north, east, indexing="ij")
         pts = np.stack([nn.ravel(), ee.ravel()], axis=1)
-        vals = np.asarray(machine.surface.value(pts), dtype=float)
+        step = cfg.waypoint_spacing_m or cfg.spiral_speed
+        swath, max_turn = machine.footprint.swath, math.radians(cfg.replan_max_turn_deg)
+        near = local_grid(x, b, GREEDY_DEPTH * step + GREEDY_REACH_SWATHS * swath, GREEDY_SPACING_SWATHS * swath)
+        both = np.asarray(machine.surface.value(np.vstack([pts, near])), dtype=float)  # one evaluation
+        vals, near_vals = both[: len(pts)], both[len(pts) :]
         ok = (np.asarray(machine.field.evaluate(pts), dtype=float) < 0.5) & (vals > 0)
         if not np.any(ok):
             return CLIMB
         score = np.where(ok, vals / (np.hypot(*(pts - x).T) + cfg.coverage_transit_horizon_m), -np.inf)
         order = np.argsort(-score, kind="stable")[: int(ok.sum())]
-        step = cfg.waypoint_spacing_m or cfg.spiral_speed
-        return choose(machine.surface, x, heading, swath=machine.footprint.swath,
-                      horizon=HORIZON_SWATHS * machine.footprint.swath, max_turn=math.radians(cfg.replan_max_turn_deg),
+        sequences = {}
+        if GREEDY_DEPTH > 0:
+            sequences["greedy"] = greedy_sequence(x, heading, near, near_vals, b, radius=0.5 * swath,
+                                                  reach=GREEDY_REACH_SWATHS * swath, max_turn=max_turn, step=step,
+                                                  depth=GREEDY_DEPTH)
+        if SPREAD_SWATHS > 0:
+            sequences["spread"] = ergodic_sequence(x, heading, north, east, vals.reshape(nn.shape), b,
+                                                   max_turn=max_turn, step=step, length=SPREAD_SWATHS * swath)
+        return choose(machine.surface, x, heading, swath=swath, horizon=HORIZON_SWATHS * swath, max_turn=max_turn,
                       step=step, spacing=step, climb_length=max(cfg.max_step_m, step), candidates=pts[order],
-                      h_best=float(vals[ok].max()), spiral_ahead=spiral_ahead)
+                      h_best=float(vals[ok].max()), spiral_ahead=spiral_ahead, sequences=sequences)
 
     # -- the step cap ------------------------------------------------------------------------
     def cap_step(self, machine, prev: np.ndarray, x: np.ndarray, step: float) -> np.ndarray:

@@ -53,6 +53,7 @@ class Replan:
 
     path: np.ndarray | None
     keep_spiral: bool
+    kind: str = "climb"  # which option won: climb, spiral, jump or a sequence's name
 
 
 CLIMB = Replan(None, True)
@@ -182,10 +183,13 @@ def _rates(surface, x, ends: np.ndarray, counts: np.ndarray, swath: float, horiz
 
 def choose(surface, x, heading, *, swath: float, horizon: float, max_turn: float, step: float,
            spacing: float, climb_length: float, candidates: np.ndarray, h_best: float,
-           spiral_ahead: np.ndarray | None = None, margin: float = 0.0, weak: float = 0.05) -> Replan:
+           spiral_ahead: np.ndarray | None = None, margin: float = 0.0, weak: float = 0.05,
+           sequences: dict | None = None) -> Replan:
     """The replan's choice (module docstring) at ``x`` flying along ``heading``: ``candidates``
     (n, 2) the map's candidate points (best first), ``h_best`` the best residual among them,
-    ``spiral_ahead`` (m, 2) the next points of the spiral the replan caught (None: none)."""
+    ``spiral_ahead`` (m, 2) the next points of the spiral the replan caught (None: none),
+    ``sequences`` more paths by name (each (k, 2) waypoints after ``x``, turn-limited already;
+    None or empty ones are skipped) competing as the jumps do (``replan_strategies``)."""
     x = np.asarray(x, dtype=float).reshape(2)
     g = np.asarray(surface.gradient(x), dtype=float)
     gn = math.hypot(*g)
@@ -207,7 +211,11 @@ def choose(surface, x, heading, *, swath: float, horizon: float, max_turn: float
     if spiral_ahead is not None and len(spiral_ahead):
         ahead = np.asarray(spiral_ahead, dtype=float).reshape(-1, 2)
         pts, counts, kinds = np.vstack([ahead, pts]), np.concatenate([[len(ahead)], counts]), ["spiral"] + kinds
-    jumps = [i for i, k in enumerate(kinds) if k == "jump"]
+    more = {k: np.asarray(q, dtype=float).reshape(-1, 2) for k, q in (sequences or {}).items() if q is not None and len(q)}
+    if more:
+        pts, counts = np.vstack([pts, *more.values()]), np.concatenate([counts, [len(q) for q in more.values()]])
+        kinds = kinds + list(more)
+    jumps = [i for i, k in enumerate(kinds) if k not in ("spiral", "climb")]
     if not jumps:
         return CLIMB
     rates = _rates(surface, x, pts, counts, swath, horizon * np.asarray(HORIZON_FRACTIONS))
@@ -215,7 +223,7 @@ def choose(surface, x, heading, *, swath: float, horizon: float, max_turn: float
     rates = (rates / np.maximum(rates.max(axis=1, keepdims=True), 1e-300)).min(axis=0)
     best = max(jumps, key=lambda i: rates[i])
     for i, kind in enumerate(kinds):  # the spiral first, then the climb
-        if kind != "jump" and rates[i] >= (1.0 - margin) * rates[best]:
-            return Replan(None, kind == "spiral")
+        if kind in ("spiral", "climb") and rates[i] >= (1.0 - margin) * rates[best]:
+            return Replan(None, kind == "spiral", kind)
     start = int(np.sum(counts[:best]))
-    return Replan(pts[start : start + counts[best]].copy(), False)
+    return Replan(pts[start : start + counts[best]].copy(), False, kinds[best])

@@ -22,6 +22,16 @@ from companion.planner import WaypointGenerator
 from companion.scenario import builtin_path, load_scenario
 
 COMMITTED = 3
+TIE_GAIN = 0.005  # a miss where all three gain less than this share of the map is a near-tie
+TIE_SHARE = 0.99  # and so is one where the flown gain is at least this share of the best baseline's
+
+
+def near_tie(w: dict) -> bool:
+    """A missed window (``flown`` below ``greedy`` or ``ergodic``) that is a near-tie: all three
+    gain under ``TIE_GAIN`` of the map, or the flown gain is within 1 % of the best baseline's.
+    Reported apart; the goal stays flown >= both."""
+    best = max(w["greedy"], w["ergodic"])
+    return w["flown"] < best and (max(w["flown"], best) < TIE_GAIN or w["flown"] >= TIE_SHARE * best)
 
 
 def _fly(gen: WaypointGenerator, wps: list, length: float) -> None:
@@ -58,24 +68,30 @@ def planner_windows(scenario: str, kind: str, count: int, seed: int, next_map, s
 
 
 def run(scenarios, kinds, counts, seeds, next_map, score_window) -> int:
-    """Print per (scenario, kind, count) the windows met over ``seeds``, the worst and median
-    flown / best-baseline ratio; returns 0 if every window is met, else 1."""
+    """Print per (scenario, kind, count) the windows met over ``seeds``, the missed ones that
+    are near-ties (``near_tie``), the worst and median flown / best-baseline ratio; returns 0 if
+    every window is met, else 1."""
     print(f"planner only (waypoints as the path), seeds {','.join(map(str, seeds))}")
-    head = f"{'scenario':<18}{'maps':>10}{'windows met':>13}{'worst':>8}{'median':>8}"
+    head = f"{'scenario':<18}{'maps':>10}{'windows met':>13}{'near-ties':>11}{'worst':>8}{'median':>8}"
     print(head)
     print("-" * len(head))
     ratios: list[float] = []
+    ties = 0
     for scenario in scenarios:
         for kind in kinds:
             for count in counts:
-                r = [w["flown"] / max(w["greedy"], w["ergodic"], 1e-12)
-                     for seed in seeds for w in planner_windows(scenario, kind, count, seed, next_map, score_window)]
+                ws = [w for seed in seeds for w in planner_windows(scenario, kind, count, seed, next_map, score_window)]
+                r = [w["flown"] / max(w["greedy"], w["ergodic"], 1e-12) for w in ws]
+                tie = sum(near_tie(w) for w in ws)
                 ratios += r
+                ties += tie
                 met = sum(x >= 1.0 for x in r)
-                print(f"{scenario:<18}{f'{kind} x{count}':>10}{f'{met}/{len(r)}':>13}{min(r):>8.2f}{float(np.median(r)):>8.2f}",
-                      flush=True)
+                print(f"{scenario:<18}{f'{kind} x{count}':>10}{f'{met}/{len(r)}':>13}{tie:>11}{min(r):>8.2f}"
+                      f"{float(np.median(r)):>8.2f}", flush=True)
     a = np.array(ratios)
     met = int((a >= 1.0).sum())
     print(f"windows: {met}/{a.size} at least as good as both baselines ({100.0 * met / a.size:.0f} %), flown/best "
           f"baseline worst {a.min():.2f}, 10th percentile {np.percentile(a, 10):.2f}, median {np.median(a):.2f}")
+    print(f"missed: {a.size - met}, of which near-ties {ties} (all three gain < {100 * TIE_GAIN:g} % of the map, "
+          f"or flown within {100 * (1 - TIE_SHARE):g} % of the best baseline); the goal stays flown >= both")
     return 0 if met == a.size else 1

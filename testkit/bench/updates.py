@@ -42,6 +42,7 @@ from companion.evaluation.metrics import CoverageRaster, polyline_length
 from companion.maps import GaussianMixture, random_mixture
 from companion.maps.publish import write_atomically
 from companion.scenario import builtin_path, load_scenario
+from testkit.bench.update_windows import near_tie
 from testkit.launch import CompanionProcess, StubProcess
 from companion.live.progress import track
 
@@ -256,7 +257,7 @@ def main(args: argparse.Namespace) -> int:
     print(head)
     print("-" * len(head))
     all_ok = True
-    n_windows = n_met = 0
+    n_windows = n_met = n_ties = 0
     worst = None
     for i, (scenario, kind, count) in track(list(enumerate(plan, 1)), "update flights"):
         label = "estimator" if kind == "estimator" else f"{kind} x{count}"
@@ -273,6 +274,7 @@ def main(args: argparse.Namespace) -> int:
         all_ok &= ok
         n_windows += len(wins)
         n_met += beats
+        n_ties += sum(near_tie(w) for w in wins)
         worst = ratio if worst is None or (ratio is not None and ratio < worst) else worst
         changes = "-" if kind == "estimator" else str(res["changes"])
         print(f"{scenario:<18}{label:>10}{res['code']:>5}{changes:>8}{res['received']:>6}{_fmt(rmse, '.3f'):>8}"
@@ -282,9 +284,11 @@ def main(args: argparse.Namespace) -> int:
             if w is not None:
                 print(f"    window {k + 1}: {w['length_m']:.1f} m (prefix {w['prefix_m']:.1f} m)  gain flown "
                       f"{w['flown']:.4f}  greedy {w['greedy']:.4f}  ergodic {w['ergodic']:.4f}"
-                      + ("" if w["flown"] >= max(w["greedy"], w["ergodic"]) else "  <- below a baseline"))
+                      + ("" if w["flown"] >= max(w["greedy"], w["ergodic"]) else
+                         "  <- below a baseline" + (" (near-tie)" if near_tie(w) else "")))
     print(f"windows: {n_met}/{n_windows} at least as good as both baselines, worst flown/best baseline "
-          f"{_fmt(worst, '.2f')}")
+          f"{_fmt(worst, '.2f')}; of the {n_windows - n_met} missed, {n_ties} near-ties (all three gain < 0.5 % "
+          "of the map, or flown within 1 % of the best baseline; still missed)")
     print(f"goals: one update taken per change, RMSE <= {GOALS['rmse']} m and max <= {GOALS['max']} m through "
           "every update, after each update the flown path scores on the new map at least as well as greedy and "
           "ergodic over the same length (worst flown/best baseline >= 1)")

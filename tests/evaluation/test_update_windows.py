@@ -95,3 +95,13 @@ def test_score_window_charges_the_baselines_the_prefix_heading():
     assert fair["flown"] == free["flown"]
     assert fair["greedy"] < free["greedy"]
     assert fair["ergodic"] < free["ergodic"]
+
+
+def test_near_ties_are_misses_by_a_hair_or_on_next_to_nothing():
+    from testkit.bench.update_windows import near_tie
+
+    assert not near_tie({"flown": 0.05, "greedy": 0.04, "ergodic": 0.05})  # met: no tie to report
+    assert near_tie({"flown": 0.0495, "greedy": 0.05, "ergodic": 0.03})  # within 1 % of the best
+    assert not near_tie({"flown": 0.048, "greedy": 0.05, "ergodic": 0.03})  # 4 % short
+    assert near_tie({"flown": 0.001, "greedy": 0.004, "ergodic": 0.002})  # all under 0.5 % of the map
+    assert not near_tie({"flown": 0.001, "greedy": 0.006, "ergodic": 0.002})

@@ -1,0 +1,144 @@
+"""Issue 12: two more options for a replan's choice, a greedy sequence and an ergodic spread.
+
+``replan_choice.choose`` compares paths from the replan point by residual mass per metre. Its
+climb, spiral and jumps all head for one place; these two build a path step by step over a
+sampling of the new map's residual (``h_res``, coverage carried, the committed path included):
+
+* ``greedy_sequence``: a few ``step`` m waypoints, each toward the richest uncovered sample
+  within ``reach`` of the current waypoint (the whole sampling if none is left there), the
+  heading turned by at most ``max_turn`` per waypoint; the samples within ``radius`` of each
+  segment flown are then covered (its own footprint is never headed for twice).
+* ``ergodic_sequence``: Spectral Multiscale Coverage (Mathew & Mezić 2011, the law of
+  ``evaluation.baselines.ergodic_run``) over the residual sampled on a grid of the bounds,
+  ``x' = -B / |B|``, ``B = sum_k Lambda_k S_k grad f_k(x)``, ``Lambda_k = (1 + |k|^2)^-1.5``,
+  integrated every ``step / SUBSTEPS`` m with the heading turned by at most ``max_turn /
+  SUBSTEPS`` per sub-step (so at most ``max_turn`` per waypoint): the path spreads its time
+  over the residual's peaks in proportion to their mass instead of climbing the nearest.
+
+Both are computed from the new map and the committed prefix only (no window length: the
+next update's time is unknown); the choice scores them as it scores the others, and after one
+of them the machine climbs afresh at its end. Pure numerics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["SUBSTEPS", "local_grid", "greedy_sequence", "ergodic_sequence"]
+
+SUBSTEPS = 4  # SMC integration steps per waypoint
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=float).reshape(2)
+    n = math.hypot(v[0], v[1])
+    if not n > 0:
+        raise ValueError(f"a heading must be a non-zero (north, east) vector, got {v!r}")
+    return v / n
+
+
+def _turn_toward(h: np.ndarray, d: np.ndarray, limit: float) -> np.ndarray:
+    """Unit heading ``h`` turned toward direction ``d`` by at most ``limit`` rad."""
+    ang = math.atan2(h[0] * d[1] - h[1] * d[0], h[0] * d[0] + h[1] * d[1])
+    a = max(-limit, min(limit, ang))
+    c, s = math.cos(a), math.sin(a)
+    return np.array([c * h[0] - s * h[1], s * h[0] + c * h[1]])
+
+
+def _clip(p: np.ndarray, bounds) -> np.ndarray:
+    return np.array([min(max(p[0], bounds[0]), bounds[1]), min(max(p[1], bounds[2]), bounds[3])])
+
+
+def local_grid(x, bounds, half_width: float, spacing: float) -> np.ndarray:
+    """The (n, 2) nodes ``spacing`` m apart of the square of ``half_width`` m around ``x``,
+    inside ``bounds`` (north_min, north_max, east_min, east_max)."""
+    x = np.asarray(x, dtype=float).reshape(2)
+    if not (spacing > 0 and half_width >= 0):
+        raise ValueError(f"need spacing > 0 and half_width >= 0, got {spacing}, {half_width}")
+    k = int(math.floor(half_width / spacing + 1e-9))
+    off = spacing * np.arange(-k, k + 1)
+    n, e = x[0] + off, x[1] + off
+    n = n[(n >= bounds[0]) & (n <= bounds[1])]
+    e = e[(e >= bounds[2]) & (e <= bounds[3])]
+    nn, ee = np.meshgrid(n, e, indexing="ij")
+    return np.stack([nn.ravel(), ee.ravel()], axis=1)
+
+
+def _near_segment(pts: np.ndarray, p: np.ndarray, q: np.ndarray, radius: float) -> np.ndarray:
+    """Which of ``pts`` lie within ``radius`` of the segment ``p``-``q``."""
+    d = q - p
+    dd = float(d @ d)
+    t = np.clip(((pts - p) @ d) / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(pts))
+    r = pts - (p + t[:, None] * d)
+    return r[:, 0] ** 2 + r[:, 1] ** 2 <= radius * radius
+
+
+def greedy_sequence(x, heading, pts, vals, bounds, *, radius: float, reach: float, max_turn: float,
+                    step: float, depth: int) -> np.ndarray | None:
+    """``depth`` waypoints (k, 2) after ``x`` (module docstring) over samples ``pts`` (n, 2) of
+    the residual ``vals`` (n,); None if no sample has residual left."""
+    p = np.asarray(x, dtype=float).reshape(2)
+    h = _unit(heading)
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    v = np.where(np.asarray(vals, dtype=float).reshape(-1) > 0, np.asarray(vals, dtype=float).reshape(-1), 0.0)
+    out = []
+    for _ in range(depth):
+        d = pts - p
+        dist2 = d[:, 0] ** 2 + d[:, 1] ** 2
+        near = np.where((dist2 <= reach * reach) & (v > 0), v, 0.0)
+        k = int(np.argmax(near)) if near.max() > 0 else int(np.argmax(v))
+        if not v[k] > 0:
+            break
+        to = pts[k] - p
+        if math.hypot(to[0], to[1]) > 1e-9:
+            h = _turn_toward(h, to, max_turn)
+        q = _clip(p + step * h, bounds)
+        if math.hypot(*(q - p)) < 1e-9:  # pinned at the bounds
+            break
+        v[_near_segment(pts, p, q, radius)] = 0.0
+        h = (q - p) / math.hypot(*(q - p))
+        out.append(q)
+        p = q
+    return np.array(out) if out else None
+
+
+def ergodic_sequence(x, heading, north, east, vals, bounds, *, max_turn: float, step: float, length: float,
+                     n_coefficients: int = 8) -> np.ndarray | None:
+    """SMC waypoints (k, 2), ``step`` m apart over ``length`` m, from ``x`` leaving along
+    ``heading`` (module docstring), over the residual ``vals`` (len(north), len(east)) sampled
+    at the grid ``north`` x ``east``; None if no residual is left."""
+    b = [float(v) for v in bounds]
+    p = np.asarray(x, dtype=float).reshape(2)
+    h = _unit(heading)
+    mass = np.maximum(np.asarray(vals, dtype=float), 0.0)
+    total = float(mass.sum())
+    if not total > 0:
+        return None
+    L1, L2 = b[1] - b[0], b[3] - b[2]
+    ks = np.arange(n_coefficients)
+    w1, w2 = ks * math.pi / L1, ks * math.pi / L2
+    h1 = np.where(ks == 0, 1.0, math.sqrt(0.5)) * math.sqrt(L1)
+    h2 = np.where(ks == 0, 1.0, math.sqrt(0.5)) * math.sqrt(L2)
+    norm = 1.0 / np.outer(h1, h2)
+    c1 = np.cos(np.outer(w1, np.asarray(north, dtype=float) - b[0]))
+    c2 = np.cos(np.outer(w2, np.asarray(east, dtype=float) - b[2]))
+    mu = (c1 @ (mass / total) @ c2.T) * norm
+    lam = (1.0 + ks[:, None] ** 2 + ks[None, :] ** 2) ** -1.5
+    dt = step / SUBSTEPS
+    z = np.zeros_like(mu)
+    t, out = 0.0, []
+    for n in range(int(math.floor(length / step + 1e-9)) * SUBSTEPS):
+        a1, a2 = w1 * (p[0] - b[0]), w2 * (p[1] - b[2])
+        ca1, ca2 = np.cos(a1), np.cos(a2)
+        z += dt * np.outer(ca1, ca2)
+        t += dt
+        ls = lam * norm * (norm * z - t * mu)
+        grad = np.array([-(w1 * np.sin(a1)) @ ls @ ca2, -ca1 @ ls @ (w2 * np.sin(a2))])
+        if math.hypot(grad[0], grad[1]) > 1e-15:
+            h = _turn_toward(h, -grad, max_turn / SUBSTEPS)
+        p = _clip(p + dt * h, b)
+        if (n + 1) % SUBSTEPS == 0:
+            out.append(p.copy())
+    return np.array(out) if out else None
