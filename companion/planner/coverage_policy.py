@@ -37,10 +37,13 @@ from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
 __all__ = ["CoveragePolicy", "REPLAN_GRID"]
 
 REPLAN_GRID = 16  # nodes a side of the residual sampling a replan picks far jump targets from
-GREEDY_DEPTH = 6  # waypoints of the replan's greedy sequence
+GREEDY_DEPTH = 6  # waypoints of the replan's greedy sequence (0: none)
 GREEDY_REACH_SWATHS = 2.0  # how far (swaths) the greedy sequence looks for its next sample
 GREEDY_SPACING_SWATHS = 0.5  # the spacing (swaths) of the residual samples it looks at
-SPREAD_SWATHS = HORIZON_SWATHS  # the length (swaths) of the replan's ergodic sequence
+# The length (swaths) of the replan's ergodic spread (0: none). Off: measured over seeds 1-8,
+# 20-25 and 30-37 of `companion bench updates --offline` it changed no window's outcome
+# beyond noise (README "Map updates"), and it costs 0.3 ms of the replan's CPU time.
+SPREAD_SWATHS = 0.0
 
 
 class CoveragePolicy:
@@ -61,10 +64,12 @@ class CoveragePolicy:
         self.candidates = Candidates(umap)
 
     def after_replan(self, machine, x: np.ndarray, heading: np.ndarray, spiral_ahead) -> Replan:
-        """Climb, keep the spiral or jump (``replan_choice.choose``); the far jump targets are
-        the uncovered nodes of a ``REPLAN_GRID``-square sampling of the residual with the best
-        ``residual / (distance + T)`` (cheap at a replan: the map's candidate points are
-        computed later, at the first stop, as before)."""
+        """Climb, keep the spiral, jump or fly a greedy sequence (``replan_choice.choose``); the
+        far jump targets are the uncovered nodes of a ``REPLAN_GRID``-square sampling of the
+        residual with the best ``residual / (distance + T)`` (cheap at a replan: the map's
+        candidate points are computed later, at the first stop, as before). The greedy
+        sequence (``replan_strategies.greedy_sequence``) looks at the residual sampled every
+        ``GREEDY_SPACING_SWATHS`` swaths around ``x``, in the same evaluation as that grid."""
         cfg = machine.config
         b = machine.umap.bounds
         north, east = np.linspace(b[0], b[1], REPLAN_GRID), np.linspace(b[2], b[3], REPLAN_GRID)
@@ -72,7 +77,8 @@ class CoveragePolicy:
         pts = np.stack([nn.ravel(), ee.ravel()], axis=1)
         step = cfg.waypoint_spacing_m or cfg.spiral_speed
         swath, max_turn = machine.footprint.swath, math.radians(cfg.replan_max_turn_deg)
-        near = local_grid(x, b, GREEDY_DEPTH * step + GREEDY_REACH_SWATHS * swath, GREEDY_SPACING_SWATHS * swath)
+        near = local_grid(x, b, GREEDY_DEPTH * step + GREEDY_REACH_SWATHS * swath, GREEDY_SPACING_SWATHS * swath) \
+            if GREEDY_DEPTH > 0 else np.zeros((0, 2))
         both = np.asarray(machine.surface.value(np.vstack([pts, near])), dtype=float)  # one evaluation
         vals, near_vals = both[: len(pts)], both[len(pts) :]
         ok = (np.asarray(machine.field.evaluate(pts), dtype=float) < 0.5) & (vals > 0)

@@ -12,9 +12,11 @@ where ``M_H(P)`` is the residual mass under the swath (``w`` wide) of the first 
 ``P`` (sampled; self-overlap not subtracted), ``|P|`` its length, and the second term the rest
 of the horizon flown at the end's residual (a short path's end is where the next climb starts).
 The options: **climb** (a straight path up the residual's gradient, as long as an optimizer
-step), **keep the spiral** (its next points, when the replan caught one) and **jump** to a point
+step), **keep the spiral** (its next points, when the replan caught one), **jump** to a point
 of rings around the replan point (16 headings, 1, 2 and 4 swaths out) or to one of the best
-far points (``candidates``). The window an option is judged on lasts until the next update,
+far points (``candidates``), and the policy's **sequences** (named paths built step by step
+over the residual, ``replan_strategies``: the coverage policy's greedy sequence), which compete
+as the jumps do and are flown the same way: then a fresh climb at their end. The window an option is judged on lasts until the next update,
 which is unknown, so each option is scored at the horizons ``H/2`` and ``H``
 (``HORIZON_FRACTIONS``) by its rate's share of the best option's at that horizon, and keeps its
 worst share (a robust best: an option strong only if the window is long, or only if it is short,

@@ -11,9 +11,10 @@ sampling of the new map's residual (``h_res``, coverage carried, the committed p
 * ``ergodic_sequence``: Spectral Multiscale Coverage (Mathew & Mezić 2011, the law of
   ``evaluation.baselines.ergodic_run``) over the residual sampled on a grid of the bounds,
   ``x' = -B / |B|``, ``B = sum_k Lambda_k S_k grad f_k(x)``, ``Lambda_k = (1 + |k|^2)^-1.5``,
-  integrated every ``step / SUBSTEPS`` m with the heading turned by at most ``max_turn /
-  SUBSTEPS`` per sub-step (so at most ``max_turn`` per waypoint): the path spreads its time
-  over the residual's peaks in proportion to their mass instead of climbing the nearest.
+  steered once per ``step`` m waypoint (the heading turned toward ``-B`` by at most
+  ``max_turn``), the time integrals ``S_k`` taken over each leg at ``SUBSTEPS`` midpoints: the
+  path spreads its time over the residual's peaks in proportion to their mass instead of
+  climbing the nearest.
 
 Both are computed from the new map and the committed prefix only (no window length: the
 next update's time is unknown); the choice scores them as it scores the others, and after one
@@ -28,7 +29,7 @@ import numpy as np
 
 __all__ = ["SUBSTEPS", "local_grid", "greedy_sequence", "ergodic_sequence"]
 
-SUBSTEPS = 4  # SMC integration steps per waypoint
+SUBSTEPS = 4  # midpoints per leg of the SMC time integrals
 
 
 def _unit(v) -> np.ndarray:
@@ -66,15 +67,6 @@ def local_grid(x, bounds, half_width: float, spacing: float) -> np.ndarray:
     return np.stack([nn.ravel(), ee.ravel()], axis=1)
 
 
-def _near_segment(pts: np.ndarray, p: np.ndarray, q: np.ndarray, radius: float) -> np.ndarray:
-    """Which of ``pts`` lie within ``radius`` of the segment ``p``-``q``."""
-    d = q - p
-    dd = float(d @ d)
-    t = np.clip(((pts - p) @ d) / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(pts))
-    r = pts - (p + t[:, None] * d)
-    return r[:, 0] ** 2 + r[:, 1] ** 2 <= radius * radius
-
-
 def greedy_sequence(x, heading, pts, vals, bounds, *, radius: float, reach: float, max_turn: float,
                     step: float, depth: int) -> np.ndarray | None:
     """``depth`` waypoints (k, 2) after ``x`` (module docstring) over samples ``pts`` (n, 2) of
@@ -83,22 +75,29 @@ def greedy_sequence(x, heading, pts, vals, bounds, *, radius: float, reach: floa
     h = _unit(heading)
     pts = np.asarray(pts, dtype=float).reshape(-1, 2)
     v = np.where(np.asarray(vals, dtype=float).reshape(-1) > 0, np.asarray(vals, dtype=float).reshape(-1), 0.0)
+    pn, pe = pts[:, 0].copy(), pts[:, 1].copy()
+    reach2, r2 = reach * reach, radius * radius
     out = []
     for _ in range(depth):
-        d = pts - p
-        dist2 = d[:, 0] ** 2 + d[:, 1] ** 2
-        near = np.where((dist2 <= reach * reach) & (v > 0), v, 0.0)
-        k = int(np.argmax(near)) if near.max() > 0 else int(np.argmax(v))
-        if not v[k] > 0:
-            break
+        dn, de = pn - p[0], pe - p[1]
+        near = np.where(dn * dn + de * de <= reach2, v, 0.0)
+        k = int(np.argmax(near))
+        if not near[k] > 0:
+            k = int(np.argmax(v))
+            if not v[k] > 0:
+                break
         to = pts[k] - p
         if math.hypot(to[0], to[1]) > 1e-9:
             h = _turn_toward(h, to, max_turn)
         q = _clip(p + step * h, bounds)
-        if math.hypot(*(q - p)) < 1e-9:  # pinned at the bounds
+        d = q - p
+        dd = float(d @ d)
+        if dd < 1e-18:  # pinned at the bounds
             break
-        v[_near_segment(pts, p, q, radius)] = 0.0
-        h = (q - p) / math.hypot(*(q - p))
+        t = np.clip((dn * d[0] + de * d[1]) / dd, 0.0, 1.0)  # the footprint of the leg p-q
+        en, ee = dn - t * d[0], de - t * d[1]
+        v[en * en + ee * ee <= r2] = 0.0
+        h = d / math.sqrt(dd)
         out.append(q)
         p = q
     return np.array(out) if out else None
@@ -126,19 +125,24 @@ def ergodic_sequence(x, heading, north, east, vals, bounds, *, max_turn: float, 
     c2 = np.cos(np.outer(w2, np.asarray(east, dtype=float) - b[2]))
     mu = (c1 @ (mass / total) @ c2.T) * norm
     lam = (1.0 + ks[:, None] ** 2 + ks[None, :] ** 2) ** -1.5
-    dt = step / SUBSTEPS
+    a, bm = lam * norm * norm, lam * norm * mu  # Lambda_k S_k / h_k = a Z - t bm (Z: the unnormalized integrals)
+    frac = (np.arange(SUBSTEPS) + 0.5) / SUBSTEPS
     z = np.zeros_like(mu)
     t, out = 0.0, []
-    for n in range(int(math.floor(length / step + 1e-9)) * SUBSTEPS):
+    for _ in range(int(math.floor(length / step + 1e-9))):
         a1, a2 = w1 * (p[0] - b[0]), w2 * (p[1] - b[2])
         ca1, ca2 = np.cos(a1), np.cos(a2)
-        z += dt * np.outer(ca1, ca2)
-        t += dt
-        ls = lam * norm * (norm * z - t * mu)
+        ls = a * z - t * bm
         grad = np.array([-(w1 * np.sin(a1)) @ ls @ ca2, -ca1 @ ls @ (w2 * np.sin(a2))])
+        if t == 0.0 or math.hypot(grad[0], grad[1]) <= 1e-15:  # at the start S = 0: one sub-step's worth
+            ls = a * (step / SUBSTEPS) * np.outer(ca1, ca2) - (step / SUBSTEPS) * bm
+            grad = np.array([-(w1 * np.sin(a1)) @ ls @ ca2, -ca1 @ ls @ (w2 * np.sin(a2))])
         if math.hypot(grad[0], grad[1]) > 1e-15:
-            h = _turn_toward(h, -grad, max_turn / SUBSTEPS)
-        p = _clip(p + dt * h, b)
-        if (n + 1) % SUBSTEPS == 0:
-            out.append(p.copy())
+            h = _turn_toward(h, -grad, max_turn)
+        q = _clip(p + step * h, b)
+        seg = p + frac[:, None] * (q - p)[None, :]  # the leg's time integral, midpoint rule
+        z += (step / SUBSTEPS) * (np.cos(np.outer(seg[:, 0] - b[0], w1)).T @ np.cos(np.outer(seg[:, 1] - b[2], w2)))
+        t += step
+        p = q
+        out.append(p.copy())
     return np.array(out) if out else None
