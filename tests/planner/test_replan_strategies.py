@@ -113,3 +113,38 @@ def test_choose_takes_a_sequence_that_sweeps_more_and_names_it():
     assert picked.kind == "along" and np.array_equal(picked.path, along)
     assert not picked.keep_spiral
     assert choose(surface, x, heading, **kw, sequences={"off": off}).kind == plain.kind  # no better: not taken
+
+
+def test_a_replan_that_takes_the_greedy_sequence_flies_it_turn_limited():
+    """Real replans (coverage mode, random 15-Gaussian maps): whenever the policy's choice is
+    the greedy sequence, the generator emits exactly its waypoints next, 1 m apart, each turning
+    by at most the limit from the committed heading on (the mission layer is not involved)."""
+    from companion.maps import random_mixture
+    from companion.planner import WaypointGenerator
+    from companion.planner.settings import PlannerConfig
+    import companion.planner.coverage_policy as cp
+
+    cfg = PlannerConfig(mode="coverage")
+    bounds = (-15.0, 15.0, -15.0, 15.0)
+    rng = np.random.default_rng(7)
+    taken = 0
+    for k in range(12):
+        gen = WaypointGenerator(random_mixture(15, rng, bounds=bounds), cfg, start=tuple(rng.uniform(-10, 10, 2)))
+        flown = [gen.next_waypoint().xy.copy() for _ in range(int(rng.integers(15, 60)))]
+        picked = []
+        choose = cp.choose
+        try:
+            cp.choose = lambda *a, **kw: picked.append(choose(*a, **kw)) or picked[-1]
+            gen.update_map(random_mixture(15, rng, bounds=bounds), committed=flown[-3:])
+        finally:
+            cp.choose = choose
+        if not picked or picked[0].kind != "greedy":
+            continue
+        taken += 1
+        path = picked[0].path
+        out = np.array([gen.next_waypoint().xy for _ in range(len(path))])
+        assert np.allclose(out, path)
+        heading = flown[-1] - flown[-2]
+        assert max(turns(flown[-1], heading, path)) <= math.radians(cfg.replan_max_turn_deg) + 1e-6
+        assert np.allclose(np.hypot(*np.diff(np.vstack([flown[-1], path]), axis=0).T), 1.0)
+    assert taken >= 1  # the option is taken on some of these maps
