@@ -169,7 +169,6 @@ def prepare(args: argparse.Namespace) -> Prepared:
                 umap = to_member_frame(umap, fleet.home_ned)
             except ValueError as exc:
                 raise InputError(str(exc)) from None
-            map_path = None  # a reloaded file would be in the fleet's frame: not watched
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
     check_log_dir(log_dir)  # under a file, a link loop, unwritable, no room: one line, exit 2
@@ -199,11 +198,10 @@ def _fleet(args: argparse.Namespace, config: CompanionConfig, umap):
     return cfg
 
 
-def _survey(prep: Prepared, log: FlightLog, member=None):
-    """The one owner of the map, the planner and the coverage (map sources built here);
-    ``member``: a ``companion.fleet.member.FleetMember`` (issue 18) or None."""
-    from companion.mission import Survey
-
+def map_sources(prep: Prepared):
+    """``(map_source, estimator)`` of a flight: the simulated estimator (``--estimator``), a
+    watched map file (moved into a fleet member's frame at each reload when it has a
+    ``home_ned``), or neither."""
     map_source = estimator = None
     if prep.umap is not None and prep.estimator:
         from companion.maps.sources import EstimatorConfig, SimulatedEstimator
@@ -215,7 +213,25 @@ def _survey(prep: Prepared, log: FlightLog, member=None):
     elif prep.umap is not None and prep.map_path is not None:
         from companion.maps.sources import FileMapSource
 
-        map_source = FileMapSource(prep.map_path, initial=prep.umap, limits=prep.config.maps)
+        home = prep.config.fleet.home_ned
+        loader = None
+        if any(home[:2]):  # the file is in the fleet's frame: each reload is moved into this member's
+            from companion.fleet.frames import to_member_frame
+            from companion.maps.io import parse_map
+
+            def loader(data, path, limits):
+                return to_member_frame(parse_map(data, path, limits), home)
+
+        map_source = FileMapSource(prep.map_path, loader=loader, initial=prep.umap, limits=prep.config.maps)
+    return map_source, estimator
+
+
+def _survey(prep: Prepared, log: FlightLog, member=None):
+    """The one owner of the map, the planner and the coverage (map sources built here);
+    ``member``: a ``companion.fleet.member.FleetMember`` (issue 18) or None."""
+    from companion.mission import Survey
+
+    map_source, estimator = map_sources(prep)
     m = prep.config.mission
     return Survey(log, prep.config.planner, umap=prep.umap, waypoints=prep.waypoints,
                   start_xy=prep.start, map_source=map_source, estimator=estimator,
