@@ -36,6 +36,7 @@ import numpy as np
 
 from companion.evaluation.metrics import CoverageRaster, densify_polyline, polyline_length, truncate_polyline
 from companion.planner.replan_choice import lead_in_points
+from companion.planner.smc_basis import smc_coefficients
 from companion.sensor import Footprint, as_footprint
 
 __all__ = ["lawnmower", "lawnmower_length", "greedy", "ergodic", "ergodic_run", "ErgodicRun", "random_walk"]
@@ -251,19 +252,8 @@ def _smc_coefficients(raster: CoverageRaster, k: int):
     ``||f_k||_2 = 1`` over the domain; ``mu_k = sum_cells p(x) f_k(x)`` with p the residual
     mass (``_target_mass``) normalized to a probability per cell. Returns (w1, w2, norm (k, k),
     mu (k, k))."""
-    b = raster.bounds
-    L1, L2 = b[1] - b[0], b[3] - b[2]
-    ks = np.arange(k)
-    w1, w2 = ks * math.pi / L1, ks * math.pi / L2
-    h1 = np.where(ks == 0, 1.0, math.sqrt(0.5)) * math.sqrt(L1)
-    h2 = np.where(ks == 0, 1.0, math.sqrt(0.5)) * math.sqrt(L2)
-    norm = 1.0 / np.outer(h1, h2)
-    c1 = np.cos(np.outer(w1, raster.north - b[0]))  # (k, n0)
-    c2 = np.cos(np.outer(w2, raster.east - b[2]))  # (k, n1)
     target = _target_mass(raster)
-    p = target / float(target.sum())
-    mu = (c1 @ p @ c2.T) * norm
-    return w1, w2, norm, mu
+    return smc_coefficients(raster.bounds, raster.north, raster.east, target / float(target.sum()), k)
 
 
 def ergodic(

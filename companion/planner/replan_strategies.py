@@ -27,6 +27,8 @@ import math
 
 import numpy as np
 
+from companion.planner.smc_basis import smc_coefficients
+
 __all__ = ["SUBSTEPS", "local_grid", "greedy_sequence", "ergodic_sequence"]
 
 SUBSTEPS = 4  # midpoints per leg of the SMC time integrals
@@ -115,15 +117,8 @@ def ergodic_sequence(x, heading, north, east, vals, bounds, *, max_turn: float, 
     total = float(mass.sum())
     if not total > 0:
         return None
-    L1, L2 = b[1] - b[0], b[3] - b[2]
     ks = np.arange(n_coefficients)
-    w1, w2 = ks * math.pi / L1, ks * math.pi / L2
-    h1 = np.where(ks == 0, 1.0, math.sqrt(0.5)) * math.sqrt(L1)
-    h2 = np.where(ks == 0, 1.0, math.sqrt(0.5)) * math.sqrt(L2)
-    norm = 1.0 / np.outer(h1, h2)
-    c1 = np.cos(np.outer(w1, np.asarray(north, dtype=float) - b[0]))
-    c2 = np.cos(np.outer(w2, np.asarray(east, dtype=float) - b[2]))
-    mu = (c1 @ (mass / total) @ c2.T) * norm
+    w1, w2, norm, mu = smc_coefficients(b, north, east, mass / total, n_coefficients)
     lam = (1.0 + ks[:, None] ** 2 + ks[None, :] ** 2) ** -1.5
     a, bm = lam * norm * norm, lam * norm * mu  # Lambda_k S_k / h_k = a Z - t bm (Z: the unnormalized integrals)
     frac = (np.arange(SUBSTEPS) + 0.5) / SUBSTEPS
