@@ -11,8 +11,7 @@ disc). The union of footprints counts an area once; a new map starts a new union
 (``mission_scores``). The footprint's rim is anti-aliased (``Footprint.weights``), so the area
 of one disc on the raster is within about 1 % of ``pi r^2``.
 
-The baselines (lawnmower, greedy, ergodic) live in ``companion.evaluation.baselines`` (which
-imports this module, never the other way). Pure numpy, deterministic, no I/O.
+The baselines live in ``companion.evaluation.baselines``. Pure numpy, deterministic, no I/O.
 """
 
 from __future__ import annotations
@@ -22,7 +21,7 @@ from typing import Iterable
 
 import numpy as np
 
-from companion.sensor import Footprint, PoseSensor, as_footprint
+from companion.sensor import ArcClock, Footprint, PassLooks, PoseSensor, as_footprint, crossing_gap, looks_of
 
 __all__ = [
     "CoverageRaster", "surveillance_score", "trajectory_score", "score_curve", "upper_bound", "mission_scores",
@@ -121,9 +120,10 @@ class CoverageRaster:
     they are at most ``cell`` on a side. Cell centres sample the map (midpoint rule).
 
     Issue 15: with a ``PoseSensor`` (a camera, a range sensor) the covered share of a cell is
-    the detection probability of the best look at it (**choice**: the looks of one pass are
-    not independent, so they are not compounded), and the score is the expected detected
-    mass; a path (``stamp_path``, ``score_curve``) is flown level at the sensor's altitude
+    its detection probability and the score is the expected detected mass: ``looks: passes``
+    (default) the best look of each pass, passes compounded (``companion.sensor.looks``; the
+    clock is the arc length stamped, ``reset`` restarts it), ``looks: best`` the best look of
+    all; a path (``stamp_path``, ``score_curve``) is flown level at the sensor's altitude
     with the yaw along the path at ``speed`` m/s; ``stamp_poses`` stamps the poses flown.
     """
 
@@ -160,6 +160,9 @@ class CoverageRaster:
         if not self.total_mass > 0:
             raise ValueError("the map has zero mass over the raster")
         self.coverage = np.zeros(self.shape)  # covered share of each cell, in [0, 1]
+        passes = looks_of(fp) == "passes"
+        self.looks = PassLooks(self.coverage.size, crossing_gap(fp)) if passes else None
+        self.clock = ArcClock()
         self._sorted_mass: np.ndarray | None = None
         half = fp.reach + self._edge
         self._win = (int(math.ceil(2 * half / self.cell_north)) + 2, int(math.ceil(2 * half / self.cell_east)) + 2)
@@ -172,6 +175,9 @@ class CoverageRaster:
     def reset(self) -> None:
         """Forget what was covered (a new map starts a new union, SPEC §1)."""
         self.coverage[:] = 0.0
+        self.clock.reset()
+        if self.looks is not None:
+            self.looks.reset()
 
     def footprint(self, points) -> tuple[np.ndarray, np.ndarray]:
         """Flat cell indices and covered shares of the footprints at ``points`` (M, 2) (unreduced)."""
@@ -208,6 +214,7 @@ class CoverageRaster:
         if not (np.all(np.isfinite(h)) and np.all(np.isfinite(att)) and np.all(np.isfinite(v))):
             raise ValueError("poses must be finite (altitude, roll, pitch, yaw, speed)")
         cov = self.coverage.reshape(-1)
+        arc = self.clock.times(pts)
         half = max(self.sensor.reach_at(h, att), self.radius) + self._edge
         win = (int(math.ceil(2 * half / self.cell_north)) + 2, int(math.ceil(2 * half / self.cell_east)) + 2)
         step = max(1, _STAMP_ELEMENTS // (win[0] * win[1]))
@@ -216,7 +223,11 @@ class CoverageRaster:
             flat, dn, de, ok = self._window(pts[sl], win)
             w = self.sensor.weights_at(dn, de, self._edge, h[sl, None, None], att[sl, None, None, :], v[sl, None, None])
             mask = (w > 0) & ok
-            np.maximum.at(cov, flat[mask], w[mask])
+            if self.looks is None:
+                np.maximum.at(cov, flat[mask], w[mask])
+            else:  # passes: each pass's best look, passes compounded
+                cells = self.looks.add(flat[mask], np.broadcast_to(arc[sl, None, None], mask.shape)[mask], w[mask])
+                cov[cells] = self.looks.probability(cells)
 
     def _window(self, pts, win):
         """Flat cell indices, offsets (M, wn, 1), (M, 1, we) and validity of a ``win`` window
@@ -283,16 +294,14 @@ class CoverageRaster:
 # -- scores --------------------------------------------------------------------------------
 def surveillance_score(umap, points_xy, radius: float, cell: float | None = None) -> float:
     """SPEC §1 over waypoint discs: mass under the union of discs C(phi_n, r) / total mass."""
-    raster = CoverageRaster(umap, radius, cell)
-    raster.stamp_points(points_xy)
+    (raster := CoverageRaster(umap, radius, cell)).stamp_points(points_xy)
     return raster.covered_fraction()
 
 
 def trajectory_score(umap, trajectory_xy, radius: float, cell: float | None = None) -> float:
     """SPEC §1 over the flown trajectory: the sensor sees continuously, so the positions
     (N, 2) are joined by straight segments and sampled closer than half a cell."""
-    raster = CoverageRaster(umap, radius, cell)
-    raster.stamp_path(trajectory_xy)
+    (raster := CoverageRaster(umap, radius, cell)).stamp_path(trajectory_xy)
     return raster.covered_fraction()
 
 

@@ -1,37 +1,26 @@
 """Coverage mode: the residual map, the uncertainty the sensor has not covered yet.
 
-Eq. 1.2 counts an area once per map. The ``coverage`` planning mode (SPEC §5 leaves it open;
-our choice, issue 4) runs the waypoint state machine on
+Eq. 1.2 counts an area once per map. The ``coverage`` mode (SPEC §5 leaves it open; our
+choice, issue 4) runs the waypoint state machine on ``h_res(x) = h(x) * (1 - c(x))``, ``c`` a
+smooth coverage field in [0, 1]: 1 under what the sensor (a ``companion.sensor.Footprint``;
+the disc of radius ``r``) has swept, 0 away from it, on a raster of cell ``s`` = half the
+swath over the map bounds: a node is 1 when the footprint swept it along a covered segment
+(``Footprint.swept``; for the disc ``c`` is about 1/2 at distance ``r`` and its integral
+across a straight swath is ``2 r`` to within a cell), and ``c`` is the uniform cubic B-spline
+blend of the 4x4 nodes around a point (C2: analytic bounded derivatives, smooth walls about
+two cells wide). Marking and queries touch only nodes nearby; the raster is ``np.zeros``
+(pages committed where written), so a 2000x2000-cell map costs nothing up front. Segments are
+queued (``add_segment``) and become visible on ``commit()``, which the waypoint generator calls
+when it restarts the optimizer (the surface being climbed must not change under it).
+``ResidualMap`` implements the map interface, so ``HybridOptimizer`` and the fit run on it.
 
-    h_res(x) = h(x) * (1 - c(x))
-
-where ``c`` is a smooth coverage field in [0, 1]: 1 under what the sensor (a
-``companion.sensor.Footprint``; the disc of radius ``r``) has swept, 0 away from it. ``c``
-lives on a raster of cell ``s`` = half the swath (``r``) over the map bounds: a node is 1 when
-the footprint swept it along a covered path segment (``Footprint.swept``; for the disc, within
-``r`` of the segment: ``c`` is about 1/2 at distance ``r``, and its integral across a straight
-swath is ``2 r`` to within a cell), and ``c`` is the uniform cubic
-B-spline blend of the 4x4 nodes around a point (a C2 function: values, gradients and Hessians
-are analytic and bounded, so the optimizers and the supervisor see smooth walls about two
-cells wide instead of a step). Marking a segment and every query touch only a few nodes
-around it, never the whole raster; the raster is allocated with ``np.zeros`` (pages are
-committed only where coverage is written), so a 2000x2000-cell map costs nothing up front.
-
-Segments are first queued (``add_segment``) and become visible on ``commit()``: the
-waypoint generator commits when it restarts the optimizer, so that the surface an optimizer
-is climbing does not change under it (otherwise the footprint of the current point would
-push every iterate off the peak it is climbing).
-
-``ResidualMap`` implements the map interface (``value``, ``gradient``, ``second_differences``,
-``hessian``, ``value_gradient_hessian``, ``bounds``), so ``HybridOptimizer`` and the spiral
-fit run on it unchanged.
-
-Issue 15: a node holds the detection probability of the best look at it as a share of the
-best the sensor can do (``peak``, its highest weight: 1 for a disc; in steps of 1/255; a
-``Footprint.swept`` that answers True/False marks 1). The score keeps the best look at each
-point (``CoverageRaster``), so ``h_res`` is the mass another look could still add: 0 where the
-sensor already looked as well as it can, a share where it saw only with its rim. ``sweep_pose`` marks the footprint of the pose actually flown (altitude, attitude,
-speed; ``companion.sensor.footprint_at``) instead of the plan's.
+Issue 15 (nodes in steps of 1/255; a ``swept`` answering True/False marks 1): with a
+sensor's ``looks: passes`` (``companion.sensor.looks``) a node holds the detection
+probability ``P`` of its passes compounded, so ``h_res = h (1 - P)`` is the mass still
+undetected (after a weak look it is not 0: a reason to come back); the plan's and the flown
+footprints are separate layers (``LayeredLooks``). With ``looks: best`` (and the disc) a node
+holds the best look as a share of the best the sensor can do (``peak``). ``sweep_pose`` marks
+the footprint of the pose actually flown (``companion.sensor.footprint_at``).
 """
 
 from __future__ import annotations
@@ -40,7 +29,7 @@ import math
 
 import numpy as np
 
-from companion.sensor import Footprint, as_footprint, footprint_at, rpy_from_quaternion
+from companion.sensor import Footprint, LayeredLooks, as_footprint, crossing_gap, footprint_at, looks_of, rpy_from_quaternion
 
 __all__ = ["CoverageField", "ResidualMap"]
 
@@ -82,6 +71,8 @@ class CoverageField:
         g = np.linspace(-r, r, 81)
         peak = float(np.max(self.footprint.weights(g[:, None], g[None, :], g[1] - g[0])))
         self.peak = peak if peak > 0 else 1.0  # the best detection probability of one look
+        passes = looks_of(self.footprint) == "passes"
+        self._scale = 1.0 if passes else self.peak  # a node's level: P (passes), else a share of peak
         self.radius = r
         s = float(cell) if cell is not None else 0.5 * self.footprint.swath
         n_min, n_max, e_min, e_max = (float(b) for b in bounds)
@@ -96,6 +87,7 @@ class CoverageField:
         self.origin = np.array([n_min - margin * s, e_min - margin * s])
         self.shape = (n0, n1)
         self.raster = np.zeros(self.shape, dtype=np.uint8)
+        self.looks = LayeredLooks(n0 * n1, crossing_gap(self.footprint)) if passes else None
         self._pending: list[tuple[np.ndarray, np.ndarray]] = []
         self._pending_posed: list[tuple[np.ndarray, np.ndarray, Footprint]] = []
         self.segments_committed = 0
@@ -145,9 +137,14 @@ class CoverageField:
         """Rasterize the queued segments: the nodes the footprint swept become covered (short
         segments in one batch, long ones one by one; the same nodes either way)."""
         for p, q, fp in self._pending_posed:
-            self._mark(p, q, fp)
+            self._mark(p, q, fp, LayeredLooks.FLOWN)
         self.segments_committed += len(self._pending_posed)
         self._pending_posed.clear()
+        if self.looks is not None:  # passes: in order, segment by segment
+            for p, q in self._pending:
+                self._mark(p, q)
+            self.segments_committed += len(self._pending)
+            self._pending.clear()
         if not self._pending:
             return
         P = np.array([p for p, _ in self._pending])
@@ -174,13 +171,13 @@ class CoverageField:
         ej = self.origin[1] + self.cell * kj
         dn = ni[:, :, None] - P[:, 0, None, None]
         de = ej[:, None, :] - P[:, 1, None, None]
-        level = _levels(self.footprint.swept(dn, de, (Q - P)[:, None, None, :]) / self.peak) * window
+        level = _levels(self.footprint.swept(dn, de, (Q - P)[:, None, None, :]) / self._scale) * window
         inside = level > 0
         ii = np.broadcast_to(ki[:, :, None], inside.shape)[inside]
         jj = np.broadcast_to(kj[:, None, :], inside.shape)[inside]
         np.maximum.at(self.raster, (ii, jj), level[inside])
 
-    def _mark(self, p: np.ndarray, q: np.ndarray, footprint: Footprint | None = None) -> None:
+    def _mark(self, p: np.ndarray, q: np.ndarray, footprint: Footprint | None = None, layer: int = 0) -> None:
         fp = self.footprint if footprint is None else footprint
         s, r = self.cell, fp.reach
         lo = np.floor((np.minimum(p, q) - r - self.origin) / s).astype(int)
@@ -191,9 +188,14 @@ class CoverageField:
             return
         ni = self.origin[0] + s * np.arange(lo[0], hi[0] + 1)
         ej = self.origin[1] + s * np.arange(lo[1], hi[1] + 1)
-        level = _levels(np.asarray(fp.swept(ni[:, None] - p[0], ej[None, :] - p[1], q - p), dtype=float) / self.peak)
+        seen = np.asarray(fp.swept(ni[:, None] - p[0], ej[None, :] - p[1], q - p), dtype=float) / self._scale
+        if self.looks is not None:
+            flat = np.arange(lo[0], hi[0] + 1)[:, None] * self.shape[1] + np.arange(lo[1], hi[1] + 1)[None, :]
+            cells, P = self.looks.look(layer, flat, np.clip(seen, 0.0, 1.0), math.hypot(*(q - p)))
+            self.raster.reshape(-1)[cells] = _levels(P)
+            return
         view = self.raster[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1]
-        np.maximum(view, level, out=view)
+        np.maximum(view, _levels(seen), out=view)
 
     def carry_from(self, other: "CoverageField", changed=None) -> None:
         """Issue 12 item 3 (eq. 1.2's union across the flight): what ``other`` (a field of an
@@ -204,6 +206,7 @@ class CoverageField:
         same = other.shape == self.shape and other.cell == self.cell and np.array_equal(other.origin, self.origin)
         if same and changed is None:
             self.raster = other.raster
+            self.looks = other.looks if self.looks is not None and other.looks is not None else self._seeded()
             return
         if same:
             src = other.raster.copy()
@@ -222,6 +225,13 @@ class CoverageField:
                 drop = np.asarray(changed(pts), dtype=bool).reshape(i.shape)
                 src[i[drop], j[drop]] = 0
         np.maximum(self.raster, src, out=self.raster)
+        self.looks = self._seeded()
+
+    def _seeded(self) -> LayeredLooks | None:
+        """Passes: the raster's probabilities as finished passes (a map carried over)."""
+        if self.looks is not None:
+            self.looks.seed(self.raster.reshape(-1) * (1.0 / _FULL))
+        return self.looks
 
     # -- queries -------------------------------------------------------------------------------
     def _locate(self, pts: np.ndarray):
@@ -277,10 +287,8 @@ class CoverageField:
     def _rows(t: float):
         """``_bspline_rows`` for one fraction, in plain floats (no numpy overhead)."""
         t2, t3, u = t * t, t * t * t, 1.0 - t
-        w = (u * u * u / 6.0, (3 * t3 - 6 * t2 + 4) / 6.0, (-3 * t3 + 3 * t2 + 3 * t + 1) / 6.0, t3 / 6.0)
-        d = (-0.5 * u * u, 1.5 * t2 - 2 * t, -1.5 * t2 + t + 0.5, 0.5 * t2)
-        s = (u, 3 * t - 2, 1 - 3 * t, t)
-        return w, d, s
+        return ((u * u * u / 6.0, (3 * t3 - 6 * t2 + 4) / 6.0, (-3 * t3 + 3 * t2 + 3 * t + 1) / 6.0, t3 / 6.0),
+                (-0.5 * u * u, 1.5 * t2 - 2 * t, -1.5 * t2 + t + 0.5, 0.5 * t2), (u, 3 * t - 2, 1 - 3 * t, t))
 
     def value_at(self, x) -> float:
         """Fast single-point ``c(x)``."""

@@ -17,6 +17,7 @@ from companion.sensor.camera import Camera, CameraView
 from companion.sensor.detection import Detection
 from companion.sensor.disc import Disc
 from companion.sensor.footprint import Footprint
+from companion.sensor.looks import ArcClock, LayeredLooks, PassLooks, crossing_gap, looks_of
 from companion.sensor.pose import PoseSensor, footprint_at, max_useful_speed, rpy_from_quaternion
 from companion.sensor.range_sensor import RangeSensor
 
@@ -24,6 +25,7 @@ __all__ = [
     "Footprint", "Disc", "as_footprint", "Camera", "CameraView", "Detection", "RangeSensor",
     "PoseSensor", "footprint_at", "max_useful_speed", "rpy_from_quaternion", "best_altitude",
     "effective_width", "equal_area_disc", "altitude_for_budget", "predicted_detection",
+    "looks_of", "PassLooks", "LayeredLooks", "ArcClock", "crossing_gap",
 ]
 
 

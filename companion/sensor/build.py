@@ -27,9 +27,9 @@ def survey_altitude(cfg: SensorConfig, mission_altitude_m: float) -> float:
 def _model(cfg: SensorConfig, altitude_m: float, disc_radius_m: float):
     det = Detection(**cfg.detection_kwargs())
     if cfg.model == "camera":
-        return Camera(cfg.hfov_deg, cfg.vfov_deg, cfg.mount_pitch_deg, cfg.gimballed, det, altitude_m, cfg.max_range_m)
+        return Camera(cfg.hfov_deg, cfg.vfov_deg, cfg.mount_pitch_deg, cfg.gimballed, det, altitude_m, cfg.max_range_m, cfg.looks)
     if cfg.model == "range":
-        return RangeSensor(cfg.range_radius_m, cfg.range_max_altitude_m, det, altitude_m)
+        return RangeSensor(cfg.range_radius_m, cfg.range_max_altitude_m, det, altitude_m, cfg.looks)
     return Disc(disc_radius_m)
 
 

@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from companion.sensor.detection import Detection
+from companion.sensor.looks import check_looks
 from companion.sensor.polygon import counter_clockwise, rotate_ne, shoelace_area, signed_inside
 from companion.sensor.pose import rotation_rpy
 
@@ -56,7 +57,8 @@ class Camera:
     (body right), ``vfov_deg`` along (body forward)."""
 
     def __init__(self, hfov_deg: float, vfov_deg: float, mount_pitch_deg: float = 0.0, gimballed: bool = False,
-                 detection: Detection | None = None, altitude_m: float = 1.0, max_range_m: float = 100.0):
+                 detection: Detection | None = None, altitude_m: float = 1.0, max_range_m: float = 100.0,
+                 looks: str = "passes"):
         for name, v, lo, hi in (("hfov_deg", hfov_deg, 0.0, 179.0), ("vfov_deg", vfov_deg, 0.0, 179.0),
                                 ("mount_pitch_deg", mount_pitch_deg, -90.0, 90.0)):
             if not (math.isfinite(float(v)) and lo <= float(v) <= hi) or (name != "mount_pitch_deg" and v <= 0):
@@ -72,6 +74,7 @@ class Camera:
         self.detection = detection if detection is not None else Detection()
         self._altitude = float(altitude_m)
         self.max_range_m = float(max_range_m)
+        self.looks = check_looks(looks)
         self._view = CameraView(self, self._altitude, (0.0, 0.0, 0.0), 0.0)
 
     def __repr__(self) -> str:
@@ -93,7 +96,7 @@ class Camera:
 
     def at_altitude(self, altitude_m: float) -> "Camera":
         return Camera(math.degrees(self.hfov), math.degrees(self.vfov), math.degrees(self.mount_pitch),
-                      self.gimballed, self.detection, altitude_m, self.max_range_m)
+                      self.gimballed, self.detection, altitude_m, self.max_range_m, self.looks)
 
     def weights_at(self, d_north, d_east, edge: float, altitude_m, rpy, speed) -> np.ndarray:
         h = np.asarray(altitude_m, dtype=float)

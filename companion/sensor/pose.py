@@ -29,8 +29,12 @@ class PoseSensor(Protocol):
     * ``weights_at(d_north, d_east, edge, altitude_m, rpy, speed)``: ``Footprint.weights`` for
       many poses at once (``altitude_m``, ``speed`` (...), ``rpy`` (..., 3) broadcasting with
       the offsets' leading axes), the score's stamp of a flown trajectory;
-    * ``reach_at(altitude_m, rpy)``: the farthest ground distance seen from any of those poses.
+    * ``reach_at(altitude_m, rpy)``: the farthest ground distance seen from any of those poses;
+    * ``looks``: ``passes`` or ``best``, how its looks at a point add up (``sensor.looks``).
     """
+
+    @property
+    def looks(self) -> str: ...
 
     @property
     def altitude_m(self) -> float: ...

@@ -13,6 +13,7 @@ import numpy as np
 
 from companion.sensor.detection import Detection
 from companion.sensor.disc import Disc
+from companion.sensor.looks import check_looks
 
 __all__ = ["RangeSensor", "RangeView"]
 
@@ -47,12 +48,13 @@ class RangeSensor(RangeView):
     """A gas/smoke sensor flown at ``altitude_m`` (module docstring)."""
 
     def __init__(self, radius_m: float, max_altitude_m: float, detection: Detection | None = None,
-                 altitude_m: float | None = None):
+                 altitude_m: float | None = None, looks: str = "passes"):
         if not (math.isfinite(float(max_altitude_m)) and max_altitude_m > 0):
             raise ValueError(f"range sensor max_altitude_m must be > 0, got {max_altitude_m!r}")
         self.radius_m = float(radius_m)
         self.max_altitude_m = float(max_altitude_m)
         self.detection = detection if detection is not None else Detection()
+        self.looks = check_looks(looks)
         self._altitude = float(max_altitude_m if altitude_m is None else altitude_m)
         if not (math.isfinite(self._altitude) and self._altitude > 0):
             raise ValueError(f"range sensor altitude_m must be > 0, got {altitude_m!r}")
@@ -86,4 +88,4 @@ class RangeSensor(RangeView):
         return RangeView(self.radius_m, self._p(float(altitude_m), speed))
 
     def at_altitude(self, altitude_m: float) -> "RangeSensor":
-        return RangeSensor(self.radius_m, self.max_altitude_m, self.detection, altitude_m)
+        return RangeSensor(self.radius_m, self.max_altitude_m, self.detection, altitude_m, self.looks)

@@ -33,7 +33,10 @@ class SensorConfig:
     ``hold`` (a gimbal: ``follower.yaw_deg`` held), ``peak`` (towards the map's highest peak),
     within ``yaw_rate_deg_s`` and ``yaw_accel_deg_s2`` (0: unlimited), the setpoint led by ``yaw_lead_s`` (the autopilot's yaw lag, PX4
     about ``1 / MC_YAW_P``) and ``yaw_lead_accel_s2`` (its rate loop; ``companion.follower.yaw.YawPlanner``). ``cap_speed`` caps
-    ``follower.v_des`` at the sensor's useful speed."""
+    ``follower.v_des`` at the sensor's useful speed. ``looks`` (a camera or range sensor; the
+    disc is always ``best``): ``passes`` (default: the best look within a pass, independent
+    passes compound, ``P = 1 - prod (1 - p_pass)``) or ``best`` (the best look of the flight),
+    in the score and the planner's residual (``companion.sensor.looks``)."""
 
     model: Literal["disc", "camera", "range"] = "disc"
     hfov_deg: float = field(default=60.0, metadata=_rng(0.0, 179.0, True))
@@ -57,6 +60,7 @@ class SensorConfig:
     yaw_accel_deg_s2: float = field(default=0.0, metadata=_rng(0.0, 100_000.0))
     yaw_lead_accel_s2: float = field(default=0.0, metadata=_rng(0.0, 5.0))
     cap_speed: bool = True
+    looks: Literal["passes", "best"] = "passes"
 
     def detection_kwargs(self) -> dict:
         """The ``Detection`` arguments (0 means "off": infinite)."""

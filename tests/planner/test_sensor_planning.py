@@ -15,9 +15,9 @@ BOUNDS = (-10.0, 10.0, -10.0, 10.0)
 
 
 def test_residual_holds_the_detection_probability_of_the_look_as_a_share_of_the_best():
-    """p = 0.6 / (1 + (R / 2)^2) at 2 m: 0.3 below the camera (the best look, ``peak``); at
-    the rim 1.15 m across, R^2 = 4 + 1.33: p = 0.6 / 2.33 = 0.257, 0.857 of the best."""
-    cam = Camera(60, 45, 0.0, detection=Detection(p_max=0.6, half_range_m=2.0), altitude_m=2.0)
+    """``looks: best``: p = 0.6 / (1 + (R / 2)^2) at 2 m: 0.3 below the camera (the best look,
+    ``peak``); at the rim 1.15 m across, R^2 = 4 + 1.33: p = 0.6 / 2.33 = 0.257, 0.857 of it."""
+    cam = Camera(60, 45, 0.0, detection=Detection(p_max=0.6, half_range_m=2.0), altitude_m=2.0, looks="best")
     f = CoverageField(BOUNDS, cam, cell=0.05)
     assert f.peak == pytest.approx(0.3, rel=1e-3)
     f.add_segment([0.0, 0.0], [4.0, 0.0])

@@ -42,15 +42,20 @@ def test_plot_footprints_writes_a_png(tmp_path, sensor):
 
 def test_plan_with_a_camera_config_adds_the_model_score(tmp_path, capsys):
     cfg = tmp_path / "c.yaml"
-    cfg.write_text("sensor:\n  model: camera\n  mount_pitch_deg: 30\n  half_range_m: 3\n  altitude_m: 1.5\n")
-    out = tmp_path / "o"
-    assert main(["plan", "--out", str(out), "--budget", "40", "--config", str(cfg), "--quiet"]) == 0
-    score = np.genfromtxt(out / "score.csv", delimiter=",", names=True)
-    assert "model_score" in score.dtype.names
-    assert np.all(np.diff(score["model_score"]) >= -1e-12)
-    # p < 1 and a swath of 1.73 m: below the thesis disc (r = 1 m, path_score)
-    assert 0 < score["model_score"][-1] < score["path_score"][-1]
-    assert "expected detected with Camera" in capsys.readouterr().out
+    text = "sensor:\n  model: camera\n  mount_pitch_deg: 30\n  half_range_m: 3\n  altitude_m: 1.5\n"
+    final = {}
+    for looks in ("best", "passes"):
+        cfg.write_text(text + f"  looks: {looks}\n")
+        out = tmp_path / looks
+        assert main(["plan", "--out", str(out), "--budget", "40", "--config", str(cfg), "--quiet"]) == 0
+        score = np.genfromtxt(out / "score.csv", delimiter=",", names=True)
+        assert "model_score" in score.dtype.names
+        assert np.all(np.diff(score["model_score"]) >= -1e-12)
+        final[looks] = score["model_score"][-1]
+        if looks == "best":  # p < 1, one look per point counted: below the thesis disc (r = 1 m)
+            assert 0 < final[looks] < score["path_score"][-1]
+        assert "expected detected with Camera" in capsys.readouterr().out
+    assert final["passes"] > final["best"]  # independent passes compound (the plan comes back)
 
 
 def test_plan_refuses_a_blind_range_sensor(tmp_path, capsys):
