@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["YawPlanner", "wrap_angle", "YAW_MODES", "yaw_planner", "plan_from_setpoints"]
+__all__ = ["YawPlanner", "wrap_angle", "YAW_MODES", "yaw_planner", "plan_from_setpoints", "PeakTarget", "highest_peak"]
 
 YAW_MODES = ("path", "hold", "peak")
 
@@ -89,7 +89,8 @@ class YawPlanner:
         else:
             h = None
             if peak_ne is not None and position_ne is not None:
-                d = (float(peak_ne[0]) - float(position_ne[0]), float(peak_ne[1]) - float(position_ne[1]))
+                pn, pe = (peak_ne.ne if isinstance(peak_ne, PeakTarget) else peak_ne)[:2]
+                d = (float(pn) - float(position_ne[0]), float(pe) - float(position_ne[1]))
                 if math.hypot(*d) >= self.peak_min_distance:
                     h = _heading(d)
         return self.target if h is None else h
@@ -144,6 +145,41 @@ def plan_from_setpoints(setpoints, times, lead_s: float, lead_accel_s2: float = 
         out[k] = (sp[k] + (a + b) * out[k - 1] + b * dt * rate) / (1.0 + a + b)
         rate = (out[k] - out[k - 1]) / dt
     return out
+
+
+def highest_peak(umap, samples: int = 101) -> tuple[float, float]:
+    """The (north, east) of ``umap``'s highest value on a ``samples`` x ``samples`` grid over
+    its bounds (the ``peak`` mode's target)."""
+    import numpy as np
+
+    b = umap.bounds
+    n, e = np.meshgrid(np.linspace(b[0], b[1], samples), np.linspace(b[2], b[3], samples), indexing="ij")
+    pts = np.stack([n.ravel(), e.ravel()], axis=-1)
+    k = int(np.argmax(np.asarray(umap.value(pts), dtype=float)))
+    return float(pts[k, 0]), float(pts[k, 1])
+
+
+class PeakTarget:
+    """The ``peak`` mode's target as a live (north, east) pair: ``YawPlanner.update`` reads
+    ``[0]`` and ``[1]`` each tick; ``choose(umap)`` re-chooses it on a new map (the highest
+    peak of that map), so the nose follows the maps the flight receives."""
+
+    def __init__(self, umap):
+        self.ne = highest_peak(umap)
+        self.maps = 1
+
+    def choose(self, umap) -> None:
+        self.ne = highest_peak(umap)  # one assignment: a reader sees the old pair or the new
+        self.maps += 1
+
+    def __getitem__(self, i: int) -> float:
+        return self.ne[i]
+
+    def __len__(self) -> int:
+        return 2
+
+    def __repr__(self) -> str:
+        return f"PeakTarget({self.ne[0]:.3f}, {self.ne[1]:.3f}; map {self.maps})"
 
 
 def yaw_planner(config, q_wxyz) -> YawPlanner | None:

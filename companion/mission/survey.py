@@ -16,6 +16,7 @@ import numpy as np
 
 from companion.config import PlannerConfig
 from companion.evaluation.metrics import CoverageRaster
+from companion.follower.yaw import PeakTarget
 from companion.logs.flightlog import FlightLog
 from companion.mission.waypoints import FixedWaypoints, WaypointSource
 from companion.mission.worker import SurveyWorker
@@ -61,6 +62,7 @@ class Survey:
         self.start: np.ndarray | None = None
         self.coverage = None
         self._last_xy: tuple[float, float] | None = None
+        self._peak: PeakTarget | None = None
         #: a georeferenced map placed from the vehicle's home in the connect phase (``place_map``)
         self.pending_map = pending_map
         if umap is not None:
@@ -124,16 +126,15 @@ class Survey:
         if self.coverage is not None and pos[2] < 0:
             self.coverage.stamp_poses(pos[None, :2], -pos[2], rpy_from_quaternion(q_wxyz)[None, :], speed)
 
-    def highest_peak(self) -> tuple[float, float] | None:
-        """The (north, east) of the map's highest value on a 101 x 101 grid over its bounds
-        (the ``peak`` yaw mode's target); None without a map."""
+    def highest_peak(self) -> PeakTarget | None:
+        """The ``peak`` yaw mode's target: the (north, east) of the map's highest value on a
+        101 x 101 grid over its bounds, as a live ``PeakTarget`` re-chosen on every new map
+        (``drain``); None without a map."""
         if self.umap is None:
             return None
-        b = self.umap.bounds
-        n, e = np.meshgrid(np.linspace(b[0], b[1], 101), np.linspace(b[2], b[3], 101), indexing="ij")
-        pts = np.stack([n.ravel(), e.ravel()], axis=-1)
-        k = int(np.argmax(np.asarray(self.umap.value(pts), dtype=float)))
-        return float(pts[k, 0]), float(pts[k, 1])
+        if self._peak is None:
+            self._peak = PeakTarget(self.umap)
+        return self._peak
 
     def covered_fraction(self) -> float:
         return 0.0 if self.coverage is None else self.coverage.covered_fraction()
@@ -147,6 +148,8 @@ class Survey:
                 say_event("map", item)
                 continue
             self.umap = item
+            if self._peak is not None:  # the peak yaw mode points at the new map's highest peak
+                self._peak.choose(item)
             if self.coverage is not None:  # a new map starts a new union (eq. 1.2)
                 self.coverage = CoverageRaster(item, self.sensor)
             self.log.map_used(vehicle_time_s, item)

@@ -66,6 +66,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sensor", choices=("disc", "down", "forward", "range", "all"), default=None,
                         help="issue 15: the sensor-aware plan against the sensor-blind one with this sensor model")
     parser.add_argument("--speed", type=float, default=0.7, help="with --sensor: ground speed (m/s) the score assumes")
+    parser.add_argument("--looks", choices=("passes", "best", "both"), default="both",
+                        help="with --sensor: how looks add up in the score and the aware plan (default both, in turn)")
 
 
 def field_scorer(repeats: int = 3) -> int:

@@ -18,6 +18,11 @@ Models (the thesis scale: maps of 20-30 m, the disc r = 1 m): ``disc`` (r = 1 m)
 (camera 60x45 deg, mount 0 deg, at 1.5 m, detection half range 3 m, incidence exponent 1);
 ``forward`` (the same camera pitched 30 deg forward); ``range`` (gas sensor: r = 0.5 m,
 p = 0.9, below 2 m, flown at 1 m).
+
+``--looks``: how looks add up (``companion.sensor.looks``), in the score of every method and
+in the aware planner's residual: ``passes`` (the default model: best look within a pass,
+passes compounded), ``best`` (the best look of the flight: the earlier figures) or ``both``
+(each in turn, the default). The disc is ``best`` either way.
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower
 from companion.evaluation.metrics import CoverageRaster, polyline_length
 from testkit.bench.coverage import draw_path
 from companion.sensor import (Camera, Detection, Disc, PoseSensor, RangeSensor, altitude_for_budget, best_altitude,
-                              equal_area_disc)
+                              equal_area_disc, looks_of)
 from companion.live.progress import track
 
 __all__ = ["SENSORS", "sensor_model", "run_sensor", "main_sensor"]
@@ -44,17 +49,17 @@ ALTITUDE_LIMITS = (0.5, 5.0)  # m: the survey altitudes the aware plan may choos
 FRACTIONS = (0.10, 0.25, 0.50, 1.00)
 
 
-def sensor_model(name: str):
-    """The bench's sensor models (module docstring)."""
+def sensor_model(name: str, looks: str = "passes"):
+    """The bench's sensor models (module docstring) with ``looks`` (``passes`` or ``best``)."""
     det = Detection(p_max=1.0, half_range_m=3.0, incidence_exponent=1.0, max_useful_speed=2.0)
     if name == "disc":
         return Disc(1.0)
     if name == "down":
-        return Camera(60.0, 45.0, 0.0, False, det, altitude_m=1.5)
+        return Camera(60.0, 45.0, 0.0, False, det, altitude_m=1.5, looks=looks)
     if name == "forward":
-        return Camera(60.0, 45.0, 30.0, False, det, altitude_m=1.5)
+        return Camera(60.0, 45.0, 30.0, False, det, altitude_m=1.5, looks=looks)
     if name == "range":
-        return RangeSensor(0.5, 2.0, Detection(p_max=0.9, max_useful_speed=1.0), altitude_m=1.0)
+        return RangeSensor(0.5, 2.0, Detection(p_max=0.9, max_useful_speed=1.0), altitude_m=1.0, looks=looks)
     raise ValueError(f"unknown sensor {name!r} (one of {', '.join(SENSORS)})")
 
 
@@ -143,8 +148,8 @@ def summarize(records, sensor_name: str, sensor, out=print) -> dict:
     """The table (mean score per method and budget) and the issue's goals."""
     chosen = flown_sensor("aware_wmax", sensor)
     hs = np.mean([r["aware_altitudes_m"] for r in records], axis=0)
-    out(f"\nsensor {sensor_name}: {sensor!r}; aware_wmax flies {chosen!r}; aware's altitudes (mean per budget) "
-        f"{', '.join(f'{h:.2f}' for h in hs)} m; {len(records)} runs; expected detected mass / total mass (mean)")
+    out(f"\nsensor {sensor_name}, looks: {looks_of(sensor)}: {sensor!r}; aware_wmax flies {chosen!r}; aware's altitudes "
+        f"(mean per budget) {', '.join(f'{h:.2f}' for h in hs)} m; {len(records)} runs; expected detected mass / total mass (mean)")
     head = f"{'method':<11}" + "".join(f"{f'{int(100 * f)} %':>10}" for f in FRACTIONS)
     out(head)
     out("-" * len(head))
@@ -176,14 +181,17 @@ def main_sensor(args, cases) -> int:
     from pathlib import Path
 
     names = SENSORS if args.sensor == "all" else (args.sensor,)
+    looks = ("passes", "best") if args.looks == "both" else (args.looks,)
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     for name in names:
-        sensor = sensor_model(name)
-        t0 = time.perf_counter()
-        records = run_sensor(cases, sensor, args.speed, args.waypoint_cap)
-        summary = summarize(records, name, sensor)
-        summary["runs"] = records
-        (out_dir / f"sensor_{name}.json").write_text(json.dumps(summary, indent=1))
-        print(f"wrote {out_dir / f'sensor_{name}.json'} ({time.perf_counter() - t0:.0f} s)")
+        for rule in looks if name != "disc" else ("best",):
+            sensor = sensor_model(name, rule)
+            t0 = time.perf_counter()
+            records = run_sensor(cases, sensor, args.speed, args.waypoint_cap)
+            summary = summarize(records, name, sensor)
+            summary["runs"], summary["looks"] = records, looks_of(sensor)
+            path = out_dir / (f"sensor_{name}.json" if name == "disc" else f"sensor_{name}_{rule}.json")
+            path.write_text(json.dumps(summary, indent=1))
+            print(f"wrote {path} ({time.perf_counter() - t0:.0f} s)")
     return 0

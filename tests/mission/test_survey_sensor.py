@@ -63,7 +63,7 @@ def test_the_pose_flown_reaches_the_planner_and_the_coverage_with_the_camera(tmp
         nl = survey.coverage.coverage.reshape(survey.coverage.shape)
         assert not np.allclose(ne, nl) and other.covered_fraction() > 0
         other.close()
-        assert survey.highest_peak() == pytest.approx((2.04, 0.96), abs=0.13)  # the 0.7 peak, on the grid
+        assert tuple(survey.highest_peak()) == pytest.approx((2.04, 0.96), abs=0.13)  # the 0.7 peak, on the grid
     finally:
         survey.close()
 
@@ -86,3 +86,30 @@ def test_survey_feed_sends_position_attitude_and_ground_speed():
     ((pos, q, speed, t),) = got
     assert pos == (1.0, 2.0, -1.5) and q == (1.0, 0.0, 0.0, 0.0) and t == 2.0
     assert speed == pytest.approx(0.5)  # horizontal: hypot(0.3, 0.4)
+
+
+def test_the_peak_yaw_target_is_rechosen_on_a_new_map(tmp_path):
+    """The ``peak`` mode's target is live: a new map through ``drain`` moves it to that map's
+    highest peak, and the yaw planner (nose from (0, 0)) turns from north-east-ish towards it."""
+    from companion.follower.yaw import YawPlanner
+
+    survey = Survey(FlightLog(tmp_path), CompanionConfig().planner, umap=_map(), start_xy=(0.0, 0.0))
+    target = survey.highest_peak()
+    assert tuple(target) == pytest.approx((2.04, 0.96), abs=0.13)
+    yaw = YawPlanner("peak", max_rate_deg_s=1e6)
+    assert yaw.update(0.1, None, (0.0, 0.0), target) == pytest.approx(math.atan2(0.96, 2.04), abs=0.06)
+    second = GaussianMixture.from_std([1.0], [[-4.0, 0.0]], [[1.0, 1.0]], bounds=(-6.0, 6.0, -6.0, 6.0))
+
+    class _Worker:
+        def events(self):
+            return [("map", second)]
+
+        def close(self):
+            pass
+
+    survey.worker = _Worker()
+    said = []
+    survey.drain(3.0, lambda kind, msg: said.append(kind))
+    assert said == ["map"] and survey.highest_peak() is target
+    assert tuple(target) == pytest.approx((-4.0, 0.0), abs=0.13) and target.maps == 2
+    assert abs(yaw.update(0.1, None, (0.0, 0.0), target)) == pytest.approx(math.pi, abs=1e-6)  # south
