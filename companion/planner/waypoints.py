@@ -44,12 +44,13 @@ from companion.planner.lead_in import LeadIn, committed_points, travel_direction
 from companion.planner.oracle import map_oracle
 from companion.planner.plan_record import PlanRecord, Waypoint
 from companion.planner.replan_choice import CLIMB
+from companion.planner.revisit import RevisitPolicy
 from companion.planner.residual import CoverageField
 from companion.planner.settings import PlannerConfig, scale_lengths
 from companion.planner.spiral import ClvSpiral, StadiumSpiral, fit_cell, fit_quadratic
 from companion.planner.stop_policy import Finish, Jump, StopPolicy
 from companion.planner.thesis_policy import ThesisPolicy
-from companion.sensor import Footprint, as_footprint
+from companion.sensor import Footprint, as_footprint, looks_of
 
 __all__ = ["Waypoint", "WaypointGenerator", "GLOBAL", "LOCAL", "SPIRAL_FIT", "SPIRAL", "STATES", "policy_for"]
 
@@ -57,12 +58,12 @@ GLOBAL, LOCAL, SPIRAL_FIT, SPIRAL = "GLOBAL", "LOCAL", "SPIRAL_FIT", "SPIRAL"
 STATES = (GLOBAL, LOCAL, SPIRAL_FIT, SPIRAL)
 
 
-def policy_for(mode: str) -> StopPolicy:
-    """The stop policy of ``PlannerConfig.mode``."""
+def policy_for(mode: str, footprint=None) -> StopPolicy:
+    """The stop policy of ``PlannerConfig.mode`` (coverage with ``looks: passes``: ``RevisitPolicy``)."""
     if mode == "thesis":
         return ThesisPolicy()
     if mode == "coverage":
-        return CoveragePolicy()
+        return RevisitPolicy() if looks_of(footprint) == "passes" else CoveragePolicy()
     raise ValueError(f"planner.mode: expected coverage or thesis, got {mode!r}")
 
 
@@ -78,7 +79,7 @@ class WaypointGenerator:
                  footprint: Footprint | float | None = None, policy: StopPolicy | None = None):
         self.footprint = as_footprint((config or PlannerConfig()).sensor_radius_m if footprint is None else footprint)
         self.config = scale_lengths(config or PlannerConfig(), self.footprint.swath)  # lengths per swath (issue 19)
-        self.policy = policy if policy is not None else policy_for(self.config.mode)
+        self.policy = policy if policy is not None else policy_for(self.config.mode, self.footprint)
         self.record = PlanRecord()
         self._queue: deque[tuple[np.ndarray, str]] = deque()
         self._index = 0
