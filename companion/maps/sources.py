@@ -37,7 +37,7 @@ from companion.maps.checks import check_map
 from companion.maps.grid import GridMap
 from companion.maps.limits import MapLimits
 from companion.maps.mixture import GaussianMixture
-from companion.sensor import as_footprint, footprint_at, rpy_from_quaternion
+from companion.sensor import PassLooks, as_footprint, crossing_gap, footprint_at, looks_of, rpy_from_quaternion
 from mavwire.safefile import file_identity, read_regular_file
 
 __all__ = ["check_map", "MapSource", "FileMapSource", "EstimatorConfig", "SimulatedEstimator"]
@@ -213,7 +213,11 @@ class SimulatedEstimator:
     model's detection probabilities (a cell is multiplied by ``1 - p_detect * p``; set
     ``p_detect`` to 1 to use the model's probability alone); ``observe_pose`` observes with the
     footprint of the pose flown (altitude, attitude, speed), ``observe`` with the model's
-    default pose (level at its altitude, yaw along the path).
+    default pose (level at its altitude, yaw along the path). With the model's ``looks:
+    passes`` (``companion.sensor.looks``) the looks add up as in the score: the best look
+    within a pass, passes compounded, across publications too (a period multiplies a cell by
+    ``1 - p_detect * d``, ``d`` the detection its looks added: ``1 - (1 - P) / (1 - P_before)``),
+    so hovering is one look and the same flight detects the same wherever the periods fall.
     """
 
     def __init__(
@@ -252,6 +256,10 @@ class SimulatedEstimator:
         self._pending_map: GridMap | None = None
         self._swept = np.zeros(grid.values.shape)  # footprint union since the last publication
         self._last_xy: np.ndarray | None = None
+        passes = self.sensor is not None and looks_of(self.sensor) == "passes"
+        self._looks = PassLooks(grid.values.size, crossing_gap(self.sensor)) if passes else None
+        self._arc = 0.0  # the passes' clock: the arc length swept (m)
+        self._p_published = np.zeros(grid.values.size)  # the passes' P at the last publication
 
     # -- input -------------------------------------------------------------------------
     def observe(self, xy, t: float):
@@ -308,6 +316,14 @@ class SimulatedEstimator:
         ab = p - a
         if footprint is not None:
             w = np.asarray(footprint.swept(nn - a[0], ee - a[1], ab), dtype=float)
+            if self._looks is not None:
+                flat = np.arange(i0, i1)[:, None] * self._swept.shape[1] + np.arange(j0, j1)[None, :]
+                length = math.hypot(*ab)
+                cells = self._looks.add(flat, self._arc + 0.5 * length, np.clip(w, 0.0, 1.0))
+                self._arc += length
+                before = np.maximum(1.0 - self._p_published[cells], 1e-12)
+                self._swept.reshape(-1)[cells] = np.clip(1.0 - (1.0 - self._looks.probability(cells)) / before, 0.0, 1.0)
+                return
             block = self._swept[i0:i1, j0:j1]
             np.maximum(block, w, out=block)
             return
@@ -331,6 +347,8 @@ class SimulatedEstimator:
             values = values * np.clip(1.0 + cfg.noise_std * self.rng.standard_normal(values.shape), 0.0, None)
         self._t_last = t
         self._swept[:] = 0.0
+        if self._looks is not None:
+            self._p_published = self._looks.probability()
         if self._last_xy is not None:  # the current position starts the next period's sweep
             last, self._last_xy = self._last_xy, None
             self._sweep(last, self._last_fp)

@@ -36,3 +36,25 @@ def test_range_sensor_estimator_sees_nothing_from_too_high_and_refuses_bad_poses
     assert all(o is None for o in outs)  # nothing seen: nothing published
     assert est.observe_pose([0.0, 0.0, float("nan")], [0.0, 0.0, 0.0], 0.2, 3.0) is None
     assert "refused pose" in est.last_error
+
+
+def test_estimator_compounds_passes_not_periods():
+    """A gas sensor with p = 0.5 (r = 1 m) flown once across the centre halves the map there,
+    whether a publication falls in the middle of the pass (period 0.5 s) or not (10 s); flown
+    back (a second pass) it leaves 1/4. With ``looks: best`` the return adds nothing."""
+    def fly(period, looks, back):
+        cfg = EstimatorConfig(period_s=period, p_detect=1.0, regrow_time_s=math.inf, resolution_m=0.1)
+        est = SimulatedEstimator(PRIOR, cfg, sensor=RangeSensor(1.0, 2.0, Detection(p_max=0.5), altitude_m=1.0,
+                                                                looks=looks))
+        es = np.linspace(-4.0, 4.0, 81)
+        es = np.concatenate([es, es[::-1]]) if back else es
+        for k, e in enumerate(es):
+            est.observe_pose([0.0, e, -1.0], [0.0, 0.0, 0.0], 0.3, 0.05 * k)
+        est.observe_pose([0.0, es[-1], -1.0], [0.0, 0.0, 0.0], 0.3, 100.0)  # publish what is left
+        return _value(est.current, 0.0, 0.0) / _value(PRIOR, 0.0, 0.0)
+
+    assert fly(0.5, "passes", False) == pytest.approx(0.5, abs=0.01)
+    assert fly(10.0, "passes", False) == pytest.approx(0.5, abs=0.01)
+    assert fly(0.5, "passes", True) == pytest.approx(0.25, abs=0.01)
+    assert fly(10.0, "passes", True) == pytest.approx(0.25, abs=0.01)
+    assert fly(10.0, "best", True) == pytest.approx(0.5, abs=0.01)
