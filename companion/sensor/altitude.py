@@ -2,8 +2,8 @@
 metre flown. Pure numerics.
 
 Flying level and straight at altitude ``h`` a ground point at cross-track offset ``y`` is
-detected with the best probability any look gives it, ``P(y) = max_x w_h(x, y)`` (the looks
-of one pass are not independent: the score keeps the best, ``CoverageRaster``); the expected
+detected with the best probability any look of that pass gives it, ``P(y) = max_x w_h(x, y)``
+(the looks of one pass are not independent: ``companion.sensor.looks``); the expected
 detection per metre flown is the effective sweep width ``W(h) = integral P(y) dy`` (m: a disc
 of radius r gives 2 r). Higher sees wider but worse.
 """

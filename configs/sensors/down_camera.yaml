@@ -10,3 +10,4 @@ sensor:
   incidence_exponent: 1.0  # times cos(incidence)
   max_useful_speed: 2.0    # m/s: motion blur above it
   altitude_m: 1.5
+  looks: passes            # best look within a pass, independent passes compound (or: best)

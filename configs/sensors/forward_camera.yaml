@@ -16,3 +16,4 @@ sensor:
   yaw_accel_deg_s2: 30
   yaw_lead_s: 0.40         # the autopilot's yaw lag (PX4: about 1 / MC_YAW_P; the stub's)
   yaw_lead_accel_s2: 0.08
+  looks: passes            # best look within a pass, independent passes compound (or: best)

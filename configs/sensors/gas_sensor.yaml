@@ -8,3 +8,4 @@ sensor:
   range_max_altitude_m: 2.0
   p_max: 0.9
   max_useful_speed: 1.0
+  looks: passes            # best look within a pass, independent passes compound (or: best)

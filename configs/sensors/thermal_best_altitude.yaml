@@ -12,3 +12,4 @@ sensor:
   min_altitude_m: 10
   max_altitude_m: 120
   yaw_mode: hold           # a gimbal: the nose held at follower.yaw_deg
+  looks: passes            # best look within a pass, independent passes compound (or: best)

@@ -45,3 +45,13 @@ def test_run_refuses_a_range_sensor_flown_too_high(tmp_path, capsys):
     assert rc == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "range_max_altitude_m" in err[0]
+
+
+def test_sensor_looks_reaches_the_model():
+    from companion.sensor.build import build_sensor
+
+    assert SensorConfig().looks == "passes"
+    for model in ("camera", "range"):
+        for looks in ("passes", "best"):
+            s = build_sensor(SensorConfig(model=model, looks=looks, altitude_m=1.0), 1.0, 1.0)
+            assert s.looks == looks and s.at_altitude(1.2).looks == looks
