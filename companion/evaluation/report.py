@@ -10,8 +10,8 @@ pure function of the report: "pass" or "fail: <reason>".
 
 Issue 15: with a sensor model in the flight's config (``sensor:`` other than the disc) each
 map's score also has ``expected_detected``: the expected detected mass fraction with the model
-from the poses flown (altitude, attitude from the vehicle, ground speed; the best look at each
-point, ``CoverageRaster.stamp_poses``), beside the disc's ``trajectory`` figure for comparison,
+from the poses flown (altitude, attitude from the vehicle, ground speed; looks added by the
+model's ``sensor.looks``, ``CoverageRaster.stamp_poses``), beside the disc's ``trajectory`` figure for comparison,
 and ``write_report`` draws ``footprints.png``.
 """
 
