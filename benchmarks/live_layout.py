@@ -23,7 +23,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 
+from companion.logs.tick_wire import SETPOINT, TRACKING_ERROR, decode_ticks  # noqa: E402
 from testkit.protobuf_wire import fields, grid, pose, scene_cylinders, scene_lines  # noqa: E402
+
+PROTOBUF = {"/companion/tick": decode_ticks, "/setpoint": SETPOINT.decode, "/tracking/error": TRACKING_ERROR.decode}
 
 
 def read(path: Path) -> dict:
@@ -34,7 +37,7 @@ def read(path: Path) -> dict:
             if c.topic in ("/companion/tick", "/score", "/mission/phase", "/setpoint", "/tracking/error"):
                 key = {"/companion/tick": "tick", "/score": "score", "/mission/phase": "phase",
                        "/setpoint": "setpoint", "/tracking/error": "error"}[c.topic]
-                d[key].append((t, json.loads(m.data)))
+                d[key].append((t, PROTOBUF[c.topic](m.data) if c.topic in PROTOBUF else json.loads(m.data)))
             elif c.topic in ("/map", "/map/residual"):
                 d[c.topic] = grid(m.data)
             elif c.topic in ("/planner/spline", "/planner/waypoints"):

@@ -20,7 +20,7 @@ import numpy as np
 from foxglove import channels as fc
 from foxglove import messages as fm
 
-from companion.logs.columns import TICK_COLUMNS
+from companion.logs.tick_wire import SETPOINT, TICKS_SCHEMA_NAME, TRACKING_ERROR, ticks_descriptor
 
 __all__ = ["FlightChannels", "TOPICS", "RATE_LIMITED", "LIVE_RATE_HZ", "FRAME", "WORLD", "stamp", "to_ns", "pose_msg", "grid_msg", "line_entity",
            "log_level"]
@@ -33,7 +33,7 @@ TOPICS = {
     "/setpoint/attitude": "foxglove.PoseInFrame",
     "/setpoint": "companion.Setpoint",
     "/tracking/error": "companion.TrackingError",
-    "/companion/tick": "companion.Tick",
+    "/companion/tick": "companion.Ticks",
     "/vehicle/path": "foxglove.SceneUpdate",
     "/planner/waypoints": "foxglove.SceneUpdate",
     "/planner/spline": "foxglove.SceneUpdate",
@@ -46,7 +46,7 @@ TOPICS = {
     "/failsafes": "foxglove.Log",
 }
 #: what every tick (or more) publishes: to the live view at most LIVE_RATE_HZ each (the log gets all)
-RATE_LIMITED = ("pose", "attitude", "setpoint", "error", "tick", "footprint")
+RATE_LIMITED = ("pose", "attitude", "setpoint", "error", "footprint")
 LIVE_RATE_HZ = 30.0
 _S = math.sqrt(0.5)
 NED_IN_WORLD = (0.0, _S, _S, 0.0)  # [w, x, y, z]: 180 deg about (1, 1, 0)/sqrt 2 (N->y, E->x, D->-z)
@@ -124,20 +124,36 @@ class _Both:
             self.next_s = now + self.period_s
         self.live_channel.log(msg, log_time=log_time)
 
+    def log_bytes(self, data: bytes, log_time: int) -> None:
+        """``log`` of encoded bytes, past the SDK's Python type checks (a microsecond a message)."""
+        self.log_channel.base.log(data, log_time)
+        if self.live_channel is None:
+            return
+        if self.period_s > 0.0:
+            now = time.monotonic()
+            if now < self.next_s:
+                return
+            self.next_s = now + self.period_s
+        self.live_channel.base.log(data, log_time)
+
+
+def _proto(c: foxglove.Context, topic: str, message) -> foxglove.Channel:
+    """A channel of ``tick_wire.FixedMessage`` bytes, its ``FileDescriptorSet`` declared."""
+    return foxglove.Channel(topic, context=c, message_encoding="protobuf", schema=foxglove.Schema(
+        name=f"companion.{message.name}", encoding="protobuf", data=message.schema_data()))
+
 
 def _declare(c: foxglove.Context) -> dict:
     return {
         "tf": fc.FrameTransformsChannel("/tf", context=c),
-        "pose": fc.PoseInFrameChannel("/vehicle/pose", context=c),
-        "attitude": fc.PoseInFrameChannel("/setpoint/attitude", context=c),
-        "setpoint": foxglove.Channel("/setpoint", context=c, message_encoding="json", schema=_json_schema(
-            "companion.Setpoint", {"roll": _num("rad"), "pitch": _num("rad"), "yaw": _num("rad"),
-                                   "thrust": _num("0..1"), "hover_thrust": _num("0..1"), "u_des": _vec(3, "m/s^2 NED")})),
-        "error": foxglove.Channel("/tracking/error", context=c, message_encoding="json", schema=_json_schema(
-            "companion.TrackingError", {"position_error": _num("m"), "target_position": _vec(3, "NED m"),
-                                        "gamma": _num("path parameter"), "gamma_max": _num("path parameter")})),
-        "tick": foxglove.Channel("/companion/tick", context=c, message_encoding="json", schema=_json_schema(
-            "companion.Tick", {k: (_num(k) if w == 1 else _vec(w, k)) for k, w in TICK_COLUMNS.items()})),
+        # PoseInFrame bytes written by tick_wire.pose_messages, under the SDK's own schema
+        "pose": foxglove.Channel("/vehicle/pose", context=c, message_encoding="protobuf", schema=fm.PoseInFrame.get_schema()),
+        "attitude": foxglove.Channel("/setpoint/attitude", context=c, message_encoding="protobuf",
+                                     schema=fm.PoseInFrame.get_schema()),
+        "setpoint": _proto(c, "/setpoint", SETPOINT),  # roll, pitch, yaw (rad), thrust, hover_thrust (0..1), u_des (m/s^2 NED)
+        "error": _proto(c, "/tracking/error", TRACKING_ERROR),  # position_error (m), target_position (NED m), gamma, gamma_max
+        "tick": foxglove.Channel("/companion/tick", context=c, message_encoding="protobuf", schema=foxglove.Schema(
+            name=TICKS_SCHEMA_NAME, encoding="protobuf", data=ticks_descriptor())),
         "path": fc.SceneUpdateChannel("/vehicle/path", context=c),
         "waypoints": fc.SceneUpdateChannel("/planner/waypoints", context=c),
         "spline": fc.SceneUpdateChannel("/planner/spline", context=c),

@@ -3,7 +3,8 @@
 ``McapLog`` is an observer with FlightLog's methods (``tick(**fields)``, ``event``,
 ``waypoint``, ``map_used``, ``save``/``close``); the mission calls both. ``tick`` only writes a
 row into a preallocated chunk (as FlightLog does); a consumer thread turns rows into messages on
-the channels of ``companion.logs.channels``: ``context`` feeds the ``flight.mcap`` writer; with
+the channels of ``companion.logs.channels`` (the per-tick messages written a chunk at a time by numpy,
+``companion.logs.tick_wire``; the writer's CPU per tick cut 3x, README "Never late"): ``context`` feeds the ``flight.mcap`` writer; with
 ``live`` the same channels are declared on ``live_context`` too (the WebSocket server's, ``companion
 run --live``), the per-tick ones at most ``live_rate_hz`` each, everything else as logged; releasing the interpreter every ``HOLD_S`` of work so the control loop is never held up longer.
 With ``flush_period_s`` (live) the rows are also handed over every that many wall seconds, so
@@ -13,9 +14,11 @@ the view lags the flight by at most about that. Log times are vehicle times (ns)
 * ``/tf``                  foxglove.FrameTransforms, ``world`` -> ``ned``, every ``TF_PERIOD_S``
 * ``/vehicle/pose``        foxglove.PoseInFrame, every tick (frame ``ned``: x north, y east, z down)
 * ``/setpoint/attitude``   foxglove.PoseInFrame, commanded attitude at the vehicle, streaming ticks
-* ``/setpoint``            JSON ``companion.Setpoint``: roll, pitch, yaw (rad), thrust, hover_thrust, u_des
-* ``/tracking/error``      JSON ``companion.TrackingError``: position_error (m), target_position, gamma
-* ``/companion/tick``      JSON ``companion.Tick``: every column of ``TICK_COLUMNS``, every tick
+* ``/setpoint``            protobuf ``companion.Setpoint``: roll, pitch, yaw (rad), thrust, hover_thrust, u_des
+* ``/tracking/error``      protobuf ``companion.TrackingError``: position_error (m), target_position, gamma, gamma_max
+* ``/companion/tick``      protobuf ``companion.Ticks``: every column of ``TICK_COLUMNS`` for every tick, one
+                           message per chunk of rows (``chunk_ticks``, or fewer at a hand-over), stamped
+                           with its last tick's time (``tick_wire``; ``mcap_read`` reads it back)
 * ``/vehicle/path``        foxglove.SceneUpdate, a LinePrimitive segment of the flown path per 0.5 s
 * ``/planner/waypoints``   foxglove.SceneUpdate, the waypoints so far as a line strip, per waypoint
 * ``/planner/spline``      foxglove.SceneUpdate, the B-spline through them (the follower's path; its last ``SPLINE_SEGMENTS``), per waypoint
@@ -36,14 +39,14 @@ from pathlib import Path
 
 import foxglove
 import numpy as np
-from foxglove import messages as fm
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from companion.errors import InputError
-from companion.follower.attitude import quaternion_from_euler
 from companion.follower.bspline import BASIS_MATRIX, StreamingBSpline
-from companion.logs.channels import FRAME, LIVE_RATE_HZ, TOPICS, FlightChannels, grid_msg, line_entity, pose_msg, stamp, to_ns
+from companion.logs.channels import LIVE_RATE_HZ, TOPICS, FlightChannels, grid_msg, line_entity, to_ns
 from companion.logs.chunks import RowChunks
 from companion.logs.columns import TICK_COLUMNS
+from companion.logs.tick_wire import SETPOINT, TRACKING_ERROR, encode_ticks, pose_messages, quaternions_from_euler
 from companion.logs.flightlog import jsonable, map_raster
 from companion.logs.live_state import FlightTracker, LiveState, tick_phase
 
@@ -59,35 +62,8 @@ TF_PERIOD_S = 1.0
 LATCHED = ("/map", "/map/residual", "/planner/waypoints", "/planner/spline")
 SPLINE_SAMPLES = 8  # points per B-spline segment drawn
 SPLINE_SEGMENTS = 64  # the last segments drawn (the plan near the vehicle; bounded work per waypoint)
+COMPRESSIONS = {"default": None, "zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}
 HOLD_S = 100e-6  # longest run of message encoding between two releases of the interpreter
-
-
-#: the JSON messages made of tick columns (their keys in order; "rpy" split into roll, pitch, yaw)
-JSON_FIELDS = {"tick": tuple(TICK_COLUMNS),
-               "setpoint": ("roll", "pitch", "yaw", "thrust", "hover_thrust", "u_des"),
-               "error": ("position_error", "target_position", "gamma", "gamma_max")}
-
-
-def _json_of(kind: str, values: dict) -> dict:
-    """The message ``kind`` as a dict of the tick's ``values`` (the reference encoding)."""
-    rpy = dict(zip(("roll", "pitch", "yaw"), values["rpy"]))
-    return {k: rpy[k] if k in rpy else values[k] for k in JSON_FIELDS[kind]}
-
-
-def json_encoder(kind: str):
-    """``encode(row)``: ``json.dumps`` of the message ``kind`` from a row of finite floats (a list,
-    ``TICK_COLUMNS`` order) with one ``%`` format: the same text, a few microseconds less per
-    message (the log's thread spent most of its time in ``json.dumps``)."""
-    parts, index = [], []
-    starts = {name: (a, w) for name, a, w in _layout()}
-    starts.update({k: (starts["rpy"][0] + n, 1) for n, k in enumerate(("roll", "pitch", "yaw"))})
-    for key in JSON_FIELDS[kind]:
-        a, w = starts[key]
-        parts.append(f"{json.dumps(key)}: " + ("%r" if w == 1 else "[" + ", ".join(["%r"] * w) + "]"))
-        index.extend(range(a, a + w))
-    fmt = "{" + ", ".join(parts) + "}"
-    pick = tuple(index)
-    return lambda row: fmt % tuple([row[i] for i in pick])
 
 
 def _layout() -> list[tuple[str, int, int]]:
@@ -97,9 +73,6 @@ def _layout() -> list[tuple[str, int, int]]:
         out.append((name, start, width))
         start += width
     return out
-
-
-_ENCODERS = {kind: json_encoder(kind) for kind in JSON_FIELDS}
 
 
 class _Every:
@@ -123,13 +96,15 @@ class McapLog:
 
     def __init__(self, directory: str | Path, chunk_ticks: int = 64, path: str | Path | None = None, *,
                  write_file: bool = True, sensor_radius_m: float = 1.0, duration_s: float | None = None,
-                 flush_period_s: float | None = None, live: bool = False, live_rate_hz: float = LIVE_RATE_HZ):
+                 flush_period_s: float | None = None, live: bool = False, live_rate_hz: float = LIVE_RATE_HZ,
+                 compression: str = "default"):
         self.path = Path(path) if path is not None else Path(directory) / MCAP_NAME
         self.context = foxglove.Context()
         self._writer = None
         if write_file:
             try:
-                self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self.context)
+                self._writer = foxglove.open_mcap(self.path, allow_overwrite=True, context=self.context,
+                                                  writer_options=write_options(compression))
             except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types
                 raise InputError(f"{self.path}: cannot create the MCAP log ({exc})") from None
         self.live_context = foxglove.Context() if live else None  # the live server's
@@ -137,6 +112,7 @@ class McapLog:
         self.tracker = FlightTracker(sensor_radius_m, duration_s)
         self._radius = float(sensor_radius_m)
         self._layout = _layout()
+        self._cols = {k: (a if w == 1 else slice(a, a + w)) for k, a, w in self._layout}
         self._path_points: list = []
         self._path_t0: float | None = None
         self._segments = 0
@@ -241,42 +217,49 @@ class McapLog:
         if self._writer is None and self.live_context is None:  # nobody reads the messages: the state only
             self._track(rows)
             return
-        layout = self._layout
         ch = self.ch
         clock = time.perf_counter
         last_yield = clock()
-        every = self._every
-        finite = np.isfinite(rows).all(axis=1).tolist()
-        enc = _ENCODERS
-        for row, fin in zip(rows.tolist(), finite):
-            values = {k: (row[a] if w == 1 else row[a : a + w]) for k, a, w in layout}
-            t = values["t"]
-            ns = to_ns(t)
-            st = stamp(ns)
-            p = values["position"]
-            if every["tf"](t):
-                ch.log_tf(ns)
-            ch.pose.log(foxglove_pose(st, p, values["q"]), log_time=ns)
-            ch.tick.log(enc["tick"](row) if fin else values, log_time=ns)
-            if values["streaming"] > 0.5:
-                roll, pitch, yaw = values["rpy"]
-                ch.attitude.log(foxglove_pose(st, p, quaternion_from_euler(roll, pitch, yaw)), log_time=ns)
-                ch.setpoint.log(enc["setpoint"](row) if fin else _json_of("setpoint", values), log_time=ns)
-                ch.error.log(enc["error"](row) if fin else _json_of("error", values), log_time=ns)
-            phase = tick_phase(values["airborne"], values["streaming"], values["surveying"])
+        every_tf, every_footprint = self._every["tf"], self._every["footprint"]
+        c = self._cols
+        ns = np.maximum(np.round(rows[:, 0] * 1e9), 0.0).astype(np.int64).tolist()
+        p = rows[:, c["position"]]
+        poses = pose_messages(ns, p, rows[:, c["q"]])  # numpy writes a chunk's messages at once
+        on = rows[:, c["streaming"]] > 0.5
+        ons = np.flatnonzero(on)
+        sub = rows[ons]
+        att = iter(pose_messages([ns[i] for i in ons], p[ons], quaternions_from_euler(sub[:, c["rpy"]])))
+        cols = {k: sub[:, c[k]] for k in ("thrust", "hover_thrust", "u_des", "position_error", "target_position",
+                                          "gamma", "gamma_max")}
+        cols.update(roll=sub[:, c["rpy"]][:, 0], pitch=sub[:, c["rpy"]][:, 1], yaw=sub[:, c["rpy"]][:, 2])
+        setpoints, errors = iter(SETPOINT.encode(cols)), iter(TRACKING_ERROR.encode(cols))
+        flags = rows[:, [c["airborne"], c["streaming"], c["surveying"]]].tolist()
+        times, positions, on = rows[:, 0].tolist(), p.tolist(), on.tolist()
+        for k in range(len(times)):
+            t, n, pk = times[k], ns[k], positions[k]
+            if every_tf(t):
+                ch.log_tf(n)
+            ch.pose.log_bytes(poses[k], n)
+            if on[k]:
+                ch.attitude.log_bytes(next(att), n)
+                ch.setpoint.log_bytes(next(setpoints), n)
+                ch.error.log_bytes(next(errors), n)
+            airborne, streaming, surveying = flags[k]
+            phase = tick_phase(airborne, streaming, surveying)
             if phase != self._phase:
                 self._phase = phase
-                ch.phase.log({"phase": phase, "event": self._phase_event}, log_time=ns)
-            if values["airborne"] > 0.5 and every["footprint"](t):
-                ch.log_footprint(ns, p, self._radius)
+                ch.phase.log({"phase": phase, "event": self._phase_event}, log_time=n)
+            if airborne > 0.5 and every_footprint(t):
+                ch.log_footprint(n, pk, self._radius)
             if self._path_t0 is None:
                 self._path_t0 = t
-            self._path_points.append((t, p))
+            self._path_points.append((t, pk))
             if t - self._path_t0 >= PATH_PERIOD_S:
                 self._flush_path()
             if clock() - last_yield >= HOLD_S:
                 time.sleep(0)  # release the interpreter: the control thread waits at most ~HOLD_S
                 last_yield = clock()
+        ch.tick.log_bytes(encode_ticks(rows), ns[-1])  # the chunk's rows, stamped with its last tick
         self._track(rows)
 
     def _track(self, rows: np.ndarray) -> None:
@@ -352,6 +335,15 @@ class McapLog:
                 channel.live_channel.log(msg, log_time=ns)
 
 
+def write_options(compression: str) -> MCAPWriteOptions:
+    """The MCAP writer's options: chunk ``compression`` one of ``COMPRESSIONS``."""
+    if compression not in COMPRESSIONS:
+        raise ValueError(f"compression must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
+    if compression == "default":
+        return MCAPWriteOptions()
+    return MCAPWriteOptions(compression=COMPRESSIONS[compression])
+
+
 def spline_points(control: np.ndarray, samples: int, segments: int) -> np.ndarray:
     """Eq. 3.12: the uniform cubic B-spline of ``control`` (N, 3) over its last ``segments``
     complete segments, ``samples`` points each (and the end), vectorized; (M, 3)."""
@@ -365,10 +357,6 @@ def spline_points(control: np.ndarray, samples: int, segments: int) -> np.ndarra
     pts = np.einsum("sk,gkd->gsd", T, control[idx]).reshape(-1, 3)
     end = (np.array([1.0, 1.0, 1.0, 1.0]) @ BASIS_MATRIX / 6.0) @ control[n - 1 : n + 3]
     return np.vstack([pts, end])
-
-
-def foxglove_pose(st, p, q) -> fm.PoseInFrame:
-    return fm.PoseInFrame(timestamp=st, frame_id=FRAME, pose=pose_msg(p, q))
 
 
 def _known(**values) -> dict:

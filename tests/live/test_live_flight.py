@@ -79,6 +79,8 @@ def _log_agrees_with_ticks_and_tlog(log_dir):
     import numpy as np
     from pymavlink import mavutil
 
+    from companion.logs.mcap_read import read_mcap_ticks
+
     with np.load(log_dir / "ticks.npz") as z:
         t, streaming = z["t"], int((z["streaming"] > 0.5).sum())
     with open(log_dir / MCAP_NAME, "rb") as f:
@@ -86,7 +88,8 @@ def _log_agrees_with_ticks_and_tlog(log_dir):
         s = reader.get_summary()
         counts = {c.topic: s.statistics.channel_message_counts.get(cid, 0) for cid, c in s.channels.items()}
         pose_ns = [m.log_time for _s, _c, m in reader.iter_messages(topics=["/vehicle/pose"], log_time_order=True)]
-    assert counts["/vehicle/pose"] == counts["/companion/tick"] == len(t)
+    assert counts["/vehicle/pose"] == len(t)
+    assert len(read_mcap_ticks(log_dir / MCAP_NAME)["t"]) == len(t)  # every tick, in companion.Ticks batches
     np.testing.assert_array_equal(pose_ns, np.round(t * 1e9).astype(np.int64))
     tlog = mavutil.mavlink_connection(str(log_dir / "flight.tlog"), dialect="common")
     sent, lpn_ms = 0, []

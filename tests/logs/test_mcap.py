@@ -78,17 +78,22 @@ def test_every_channel_with_foxglove_schemas(flown):
     assert set(schemas) == set(TOPICS)
     for topic, (name, encoding, msg_encoding) in schemas.items():
         assert name == TOPICS[topic]
-        if name.startswith("foxglove."):
+        if name.startswith("foxglove.") or topic in PROTOBUF_OURS:
             assert (encoding, msg_encoding) == ("protobuf", "protobuf"), topic
         else:
             assert (encoding, msg_encoding) == ("jsonschema", "json"), topic
+
+
+PROTOBUF_OURS = ("/companion/tick", "/setpoint", "/tracking/error")  # companion.* schemas, FileDescriptorSets
 
 
 def test_counts_and_time_range_match_ticks(flown):
     s, counts, _ = _summary(flown / MCAP_NAME)
     ticks = read_flight_log(flown).ticks
     streaming = int((ticks["streaming"] > 0.5).sum())
-    assert counts["/vehicle/pose"] == counts["/companion/tick"] == len(ticks["t"]) == N
+    assert counts["/vehicle/pose"] == len(ticks["t"]) == N
+    # one batch per chunk of rows, or a part of one at a hand-over (3 events, 6 waypoints, 2 maps)
+    assert math.ceil(N / 32) <= counts["/companion/tick"] <= math.ceil(N / 32) + 3 + 6 + 2
     assert counts["/setpoint"] == counts["/setpoint/attitude"] == counts["/tracking/error"] == streaming == N - STREAM_FROM
     assert counts["/planner/waypoints"] == 6 and counts["/map"] == 2
     assert counts["/events"] == 3 and counts["/failsafes"] == 1
