@@ -147,7 +147,7 @@ class Handover:
         else:  # no recent command seen: continue from the attitude flown and the hover thrust
             m.tick.hold(tuple(float(c) for c in v.pose.q_wxyz), hover)
         m.tick.follower = f
-        m.tick.start_streaming()
+        m.tick.start_streaming(v.pose)  # dry ticks on the pose first: the first answer is not late
         t0 = v.pose.time_s  # the autopilot wants the stream before the switch (> 2 Hz)
         while v.pose.time_s - t0 < 0.5:
             await v.next_pose(_pose_timeout(m))

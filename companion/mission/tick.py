@@ -14,6 +14,7 @@ the follower so its estimators see the thrust actually sent).
 from __future__ import annotations
 
 import asyncio
+import copy
 import sys
 import time
 from dataclasses import dataclass
@@ -30,6 +31,8 @@ __all__ = ["ControlTick", "TickObserver", "TickRecord"]
 _LEVEL = (1.0, 0.0, 0.0, 0.0)
 #: GIL switch interval while the control loop runs (s): how long a pose may wait for a thread.
 GIL_SWITCH_S = 0.0005
+#: time step of the second dry tick of ``ControlTick.warm_up`` (s; a pose period at 50 Hz)
+WARM_PERIOD_S = 0.02
 
 
 @dataclass(slots=True)
@@ -79,9 +82,25 @@ class ControlTick:
         self._prev_t: float | None = None
         self._breached = False
 
-    def start_streaming(self) -> None:
+    def start_streaming(self, warm_pose=None) -> None:
+        """Answer poses from now on; with ``warm_pose`` (the vehicle's current pose) first
+        ``warm_up`` on it, so the first answered pose costs what the later ones do."""
+        if warm_pose is not None:
+            self.warm_up(warm_pose)
         self._prev_t = None
         self.streaming = True
+
+    def warm_up(self, pose, period_s: float = WARM_PERIOD_S) -> None:
+        """Dry ticks on ``pose`` whose output is discarded: a copy of the follower ticks once
+        with no time step (as the first answered pose does) and once ``period_s`` later, so its
+        first-call costs (numpy's first calls, caches and buffers made on first use) are paid
+        before the stream starts; the follower itself is untouched. (A ``gc.collect()`` here
+        was measured to make the first tick slower, 3.2x the later ones instead of 1.4x.)"""
+        if self.follower is None:
+            return
+        dry = copy.deepcopy(self.follower)
+        for dt in (0.0, period_s):
+            dry.tick(dt, pose.position_ned, pose.velocity_ned)
 
     def stop_streaming(self) -> None:
         self.streaming = False
