@@ -87,6 +87,19 @@ class _Every:
             return True
         return False
 
+    def rows(self, times: np.ndarray) -> list[int]:
+        """The indices of ``times`` (ascending) at which ``__call__`` would be True, in turn."""
+        out: list[int] = []
+        i, n = 0, len(times)
+        while i < n:
+            j = i if self.next is None else i + int(np.searchsorted(times[i:], self.next, side="left"))
+            if j >= n:
+                break
+            out.append(j)
+            self.next = float(times[j]) + self.period
+            i = j + 1
+        return out
+
 
 class McapLog:
     """Writes ``flight.mcap`` into ``directory`` (or to ``path``; nothing with ``write_file=False``:
@@ -220,47 +233,61 @@ class McapLog:
         ch = self.ch
         clock = time.perf_counter
         last_yield = clock()
-        every_tf, every_footprint = self._every["tf"], self._every["footprint"]
         c = self._cols
         ns = np.maximum(np.round(rows[:, 0] * 1e9), 0.0).astype(np.int64).tolist()
         p = rows[:, c["position"]]
-        poses = pose_messages(ns, p, rows[:, c["q"]])  # numpy writes a chunk's messages at once
         on = rows[:, c["streaming"]] > 0.5
         ons = np.flatnonzero(on)
         sub = rows[ons]
-        att = iter(pose_messages([ns[i] for i in ons], p[ons], quaternions_from_euler(sub[:, c["rpy"]])))
+        # numpy writes a chunk's messages at once: the poses, then the commanded attitudes
+        both = pose_messages(ns + [ns[i] for i in ons], np.vstack([p, p[ons]]),
+                             np.vstack([rows[:, c["q"]], quaternions_from_euler(sub[:, c["rpy"]])]))
+        poses, att = both[: len(ns)], iter(both[len(ns) :])
         cols = {k: sub[:, c[k]] for k in ("thrust", "hover_thrust", "u_des", "position_error", "target_position",
                                           "gamma", "gamma_max")}
         cols.update(roll=sub[:, c["rpy"]][:, 0], pitch=sub[:, c["rpy"]][:, 1], yaw=sub[:, c["rpy"]][:, 2])
         setpoints, errors = iter(SETPOINT.encode(cols)), iter(TRACKING_ERROR.encode(cols))
-        flags = rows[:, [c["airborne"], c["streaming"], c["surveying"]]].tolist()
-        times, positions, on = rows[:, 0].tolist(), p.tolist(), on.tolist()
-        for k in range(len(times)):
-            t, n, pk = times[k], ns[k], positions[k]
-            if every_tf(t):
-                ch.log_tf(n)
-            ch.pose.log_bytes(poses[k], n)
+        on = on.tolist()
+        for k, msg in enumerate(poses):  # the per-tick messages, in time order
+            n = ns[k]
+            ch.pose.log_bytes(msg, n)
             if on[k]:
                 ch.attitude.log_bytes(next(att), n)
                 ch.setpoint.log_bytes(next(setpoints), n)
                 ch.error.log_bytes(next(errors), n)
-            airborne, streaming, surveying = flags[k]
-            phase = tick_phase(airborne, streaming, surveying)
-            if phase != self._phase:
-                self._phase = phase
-                ch.phase.log({"phase": phase, "event": self._phase_event}, log_time=n)
-            if airborne > 0.5 and every_footprint(t):
-                ch.log_footprint(n, pk, self._radius)
-            if self._path_t0 is None:
-                self._path_t0 = t
-            self._path_points.append((t, pk))
-            if t - self._path_t0 >= PATH_PERIOD_S:
-                self._flush_path()
             if clock() - last_yield >= HOLD_S:
                 time.sleep(0)  # release the interpreter: the control thread waits at most ~HOLD_S
                 last_yield = clock()
+        self._emit_sparse(rows, ns)
         ch.tick.log_bytes(encode_ticks(rows), ns[-1])  # the chunk's rows, stamped with its last tick
         self._track(rows)
+
+    def _emit_sparse(self, rows: np.ndarray, ns: list[int]) -> None:
+        """What a chunk's ticks publish now and then: /tf, footprints, path segments, phases."""
+        ch, c = self.ch, self._cols
+        times = rows[:, 0]
+        for k in self._every["tf"].rows(times):
+            ch.log_tf(ns[k])
+        air = np.flatnonzero(rows[:, c["airborne"]] > 0.5)
+        for k in air[self._every["footprint"].rows(times[air])].tolist():
+            ch.log_footprint(ns[k], rows[k, c["position"]].tolist(), self._radius)
+        flags = rows[:, [c["airborne"], c["streaming"], c["surveying"]]]
+        changed = np.flatnonzero(np.r_[True, (flags[1:] != flags[:-1]).any(axis=1)])
+        for k in changed.tolist():
+            phase = tick_phase(*flags[k].tolist())
+            if phase != self._phase:
+                self._phase = phase
+                ch.phase.log({"phase": phase, "event": self._phase_event}, log_time=ns[k])
+        if self._path_t0 is None:
+            self._path_t0 = float(times[0])
+        tl, pl = times.tolist(), rows[:, c["position"]].tolist()
+        i = 0
+        while i < len(tl):  # the path: a segment each PATH_PERIOD_S of ticks
+            j = i + int(np.searchsorted(times[i:], self._path_t0 + PATH_PERIOD_S, side="left"))
+            self._path_points.extend(zip(tl[i : j + 1], pl[i : j + 1]))
+            if j < len(tl):
+                self._flush_path()
+            i = j + 1
 
     def _track(self, rows: np.ndarray) -> None:
         """The flight so far (score, RMSE, residual) from a chunk of rows, and its messages."""
