@@ -6,10 +6,7 @@ and the RMSE so far (over the survey from the first convergence, ``||e|| <= 0.1 
 report's), the waypoints so far, failsafes, and the coverage of the current map (SPEC §1: the
 union of the footprints of the flown survey path) with its residual ``h (1 - c)``.
 ``snapshot()`` is a frozen ``LiveState``, replaced whole (a reader in another thread — the
-status line — sees one consistent state). The survey path is stamped on the coverage raster
-``stamp_rows`` ticks at a time (a stamp costs about the same for 1 or 64 points; issue 13), and
-whenever ``flush()`` (the writer, before a score or a residual), a new map or the residual asks:
-between two, the snapshot's score lags the flight by at most ``stamp_rows`` ticks.
+status line — sees one consistent state).
 """
 
 from __future__ import annotations
@@ -24,7 +21,6 @@ from companion.evaluation.metrics import CoverageRaster
 __all__ = ["LiveState", "FlightTracker", "CONVERGED_M"]
 
 CONVERGED_M = 0.1  # as companion.evaluation.report.CONVERGED_M
-STAMP_ROWS = 64  # survey ticks gathered before they are stamped on the coverage raster
 
 
 @dataclass(frozen=True)
@@ -56,11 +52,8 @@ class FlightTracker:
     """See the module docstring. ``sensor`` is the footprint radius (m) or a ``Footprint``;
     ``duration_s`` the planned survey time (None: unknown)."""
 
-    def __init__(self, sensor=1.0, duration_s: float | None = None, stamp_rows: int = STAMP_ROWS) -> None:
+    def __init__(self, sensor=1.0, duration_s: float | None = None) -> None:
         self.sensor = sensor
-        self.stamp_rows = int(stamp_rows)
-        self._pending: list[np.ndarray] = []  # survey xy not stamped yet (one polyline)
-        self._pending_n = 0
         self.duration_s = duration_s
         self.raster: CoverageRaster | None = None
         self._past_score = 0.0  # sum of the scores of the maps before the current one
@@ -79,7 +72,6 @@ class FlightTracker:
         self._state = LiveState(**{**self._state.__dict__, **kw})
 
     def new_map(self, umap) -> None:
-        self.flush()  # the path flown so far covers the map it was flown over
         if self.raster is not None:
             self._past_score += self.raster.covered_fraction()
         try:
@@ -117,13 +109,13 @@ class FlightTracker:
             self._sq += float(np.sum(e * e))
             self._n += int(e.size)
             if self.raster is not None:
-                self._pending.append(np.asarray(position)[surv, :2])
-                self._pending_n += int(surv.sum())
-                if self._pending_n >= self.stamp_rows:
-                    self._stamp()
+                xy = np.asarray(position)[surv, :2]
+                if self._last_xy is not None:
+                    xy = np.vstack([self._last_xy, xy])
+                self.raster.stamp_path(xy if len(xy) > 1 else np.vstack([xy, xy]))
+                self._last_xy = xy[-1]
         else:
-            self._stamp()
-            self._last_xy = None  # the next survey path starts afresh
+            self._last_xy = None
         survey_t = 0.0 if self._survey_t0 is None else self._survey_t1 - self._survey_t0
         left = None if self.duration_s is None or self._survey_t0 is None else max(0.0, self.duration_s - survey_t)
         score = None if self.raster is None else self.raster.covered_fraction()
@@ -134,27 +126,8 @@ class FlightTracker:
                   rmse_m=math.sqrt(self._sq / self._n) if self._n else None,
                   score=score, score_total=None if score is None else self._past_score + score)
 
-    def _stamp(self) -> None:
-        """The pending survey path onto the raster, joined to what was stamped before."""
-        if not self._pending or self.raster is None:
-            self._pending, self._pending_n = [], 0
-            return
-        xy = np.vstack(([self._last_xy[None, :]] if self._last_xy is not None else []) + self._pending)
-        self.raster.stamp_path(xy if len(xy) > 1 else np.vstack([xy, xy]))
-        self._last_xy = xy[-1]
-        self._pending, self._pending_n = [], 0
-
-    def flush(self) -> None:
-        """Stamp what is pending and bring the snapshot's score up to date (the writer's thread)."""
-        if not self._pending:
-            return
-        self._stamp()
-        score = self.raster.covered_fraction() if self.raster is not None else None
-        self._set(score=score, score_total=None if score is None else self._past_score + score)
-
     def residual(self):
         """(values [north, east], origin (n, e), cell (n, e)) of ``h (1 - c)``, or None."""
-        self.flush()
         r = self.raster
         if r is None:
             return None

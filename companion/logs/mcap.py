@@ -212,7 +212,6 @@ class McapLog:
             self.errors.append(f"{self.path}: MCAP log stopped ({self._rows.failure})")
         try:
             self._flush_path(force=True)
-            self.tracker.flush()
             final = self.tracker.snapshot()
             if final.t is not None and final.survey_time_s > 0:  # the flight's last word: score and residual
                 self._emit_score(final, to_ns(final.t))
@@ -300,8 +299,7 @@ class McapLog:
             return
         ns = to_ns(s.t)
         if s.phase == "survey" and self._every["score"](s.t):
-            self.tracker.flush()  # the path of the last ticks stamped: the score as of now
-            self._emit_score(self.tracker.snapshot(), ns)
+            self._emit_score(s, ns)
         if s.phase == "survey" and self._every["residual"](s.t):
             self._emit_residual(s.t)
 
