@@ -88,7 +88,10 @@ class _Every:
         return False
 
     def rows(self, times: np.ndarray) -> list[int]:
-        """The indices of ``times`` (ascending) at which ``__call__`` would be True, in turn."""
+        """The indices of ``times`` at which ``__call__`` would be True, in turn (found by
+        bisection when ``times`` never decrease, else tick by tick)."""
+        if len(times) > 1 and bool((np.diff(times) < 0.0).any()):  # the vehicle's clock went back
+            return [k for k, t in enumerate(times.tolist()) if self(t)]
         out: list[int] = []
         i, n = 0, len(times)
         while i < n:
@@ -281,6 +284,12 @@ class McapLog:
         if self._path_t0 is None:
             self._path_t0 = float(times[0])
         tl, pl = times.tolist(), rows[:, c["position"]].tolist()
+        if len(tl) > 1 and bool((np.diff(times) < 0.0).any()):  # the vehicle's clock went back: tick by tick
+            for t, pk in zip(tl, pl):
+                self._path_points.append((t, pk))
+                if t - self._path_t0 >= PATH_PERIOD_S:
+                    self._flush_path()
+            return
         i = 0
         while i < len(tl):  # the path: a segment each PATH_PERIOD_S of ticks
             j = i + int(np.searchsorted(times[i:], self._path_t0 + PATH_PERIOD_S, side="left"))

@@ -98,3 +98,21 @@ def test_quaternions_as_the_scalar_eq_3_39():
     rpy = rng.uniform(-math.pi, math.pi, size=(100, 3))
     ref = np.array([quaternion_from_euler(*r) for r in rpy.tolist()])
     np.testing.assert_allclose(quaternions_from_euler(rpy), ref, atol=1e-15)
+
+
+def test_every_rows_fires_where_the_per_tick_check_does():
+    """The writer finds a chunk's /tf, footprint and score rows at once (``_Every.rows``): the
+    same rows as asking every tick in turn, across chunks."""
+    from companion.logs.mcap import _Every
+
+    rng = np.random.default_rng(4)
+    times = np.cumsum(rng.uniform(0.001, 0.05, 3000))
+    times[1000:1010] = times[999]  # repeated times
+    times[2000:] -= 30.0  # the vehicle's clock went back
+    for period in (0.0, 0.02, 0.2, 1.0):
+        per_tick, batched = _Every(period), _Every(period)
+        want = [k for k, t in enumerate(times.tolist()) if per_tick(t)]
+        got = []
+        for a in range(0, len(times), 37):
+            got += [a + k for k in batched.rows(times[a:a + 37])]
+        assert got == want, period
