@@ -3,8 +3,8 @@
     python benchmarks/live_layout.py RUN_DIR [--out docs/live_layout.png]
 
 Foxglove cannot run here, so this reads ``RUN_DIR/flight.mcap`` (the channels ``companion run
---live`` serves) with the ``mcap`` reader — JSON channels as JSON, Foxglove's protobuf messages
-with ``testkit.protobuf_wire`` — and draws each panel of ``companion layout`` as it looks at
+--live`` serves) with the ``mcap`` reader — JSON channels as JSON, ours in protobuf with ``companion.logs.tick_wire``,
+Foxglove's protobuf messages with ``testkit.protobuf_wire`` — and draws each panel of ``companion layout`` as it looks at
 the end of the flight: the 3D view (map grid, flown path, planned spline, waypoints, pose,
 footprint), the top view of the residual map, the plots (tracking error and RMSE, score,
 thrust), the phase transitions and the event log. A faithful sketch, not a screenshot.
