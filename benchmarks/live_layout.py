@@ -3,8 +3,8 @@
     python benchmarks/live_layout.py RUN_DIR [--out docs/live_layout.png]
 
 Foxglove cannot run here, so this reads ``RUN_DIR/flight.mcap`` (the channels ``companion run
---live`` serves) with the ``mcap`` reader — JSON channels as JSON, Foxglove's protobuf messages
-with ``testkit.protobuf_wire`` — and draws each panel of ``companion layout`` as it looks at
+--live`` serves) with the ``mcap`` reader — JSON channels as JSON, ours in protobuf with ``companion.logs.tick_wire``,
+Foxglove's protobuf messages with ``testkit.protobuf_wire`` — and draws each panel of ``companion layout`` as it looks at
 the end of the flight: the 3D view (map grid, flown path, planned spline, waypoints, pose,
 footprint), the top view of the residual map, the plots (tracking error and RMSE, score,
 thrust), the phase transitions and the event log. A faithful sketch, not a screenshot.
@@ -23,7 +23,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 
+from companion.logs.tick_wire import SETPOINT, TRACKING_ERROR, decode_ticks  # noqa: E402
 from testkit.protobuf_wire import fields, grid, pose, scene_cylinders, scene_lines  # noqa: E402
+
+PROTOBUF = {"/companion/tick": decode_ticks, "/setpoint": SETPOINT.decode, "/tracking/error": TRACKING_ERROR.decode}
 
 
 def read(path: Path) -> dict:
@@ -34,7 +37,7 @@ def read(path: Path) -> dict:
             if c.topic in ("/companion/tick", "/score", "/mission/phase", "/setpoint", "/tracking/error"):
                 key = {"/companion/tick": "tick", "/score": "score", "/mission/phase": "phase",
                        "/setpoint": "setpoint", "/tracking/error": "error"}[c.topic]
-                d[key].append((t, json.loads(m.data)))
+                d[key].append((t, PROTOBUF[c.topic](m.data) if c.topic in PROTOBUF else json.loads(m.data)))
             elif c.topic in ("/map", "/map/residual"):
                 d[c.topic] = grid(m.data)
             elif c.topic in ("/planner/spline", "/planner/waypoints"):
