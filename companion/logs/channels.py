@@ -115,26 +115,25 @@ class _Both:
 
     def log(self, msg, log_time: int) -> None:
         self.log_channel.log(msg, log_time=log_time)
-        if self.live_channel is None:
-            return
-        if self.period_s > 0.0:
-            now = time.monotonic()
-            if now < self.next_s:
-                return
-            self.next_s = now + self.period_s
-        self.live_channel.log(msg, log_time=log_time)
+        if self._live_due():
+            self.live_channel.log(msg, log_time=log_time)
 
     def log_bytes(self, data: bytes, log_time: int) -> None:
         """``log`` of encoded bytes, past the SDK's Python type checks (a microsecond a message)."""
         self.log_channel.base.log(data, log_time)
+        if self._live_due():
+            self.live_channel.base.log(data, log_time)
+
+    def _live_due(self) -> bool:
+        """Whether the live view takes this message: there is one, and its period has passed."""
         if self.live_channel is None:
-            return
+            return False
         if self.period_s > 0.0:
             now = time.monotonic()
             if now < self.next_s:
-                return
+                return False
             self.next_s = now + self.period_s
-        self.live_channel.base.log(data, log_time)
+        return True
 
 
 def _proto(c: foxglove.Context, topic: str, message) -> foxglove.Channel:

@@ -162,19 +162,16 @@ class McapLog:
     def tick(self, **values) -> None:
         """Record one control tick (same fields as ``FlightLog.tick``)."""
         self._last_t = values.get("t", self._last_t)
-        if self._rows.failure is None and not self._rows.put(values) and not self._behind:
-            self._behind = True
-            self.errors.append(f"{self.path}: the MCAP writer fell behind; ticks were dropped")
-        if self._flush_period is not None:
-            now = time.monotonic()
-            if now >= self._next_flush:
-                self._next_flush = now + self._flush_period
-                self._rows.hand_over()
+        self._after_put(self._rows.failure is not None or self._rows.put(values))
 
     def tick_row(self, row) -> None:
         """Record one control tick given as a whole row (as ``FlightLog.tick_row``)."""
         self._last_t = row[0]
-        if self._rows.failure is None and not self._rows.put_row(row) and not self._behind:
+        self._after_put(self._rows.failure is not None or self._rows.put_row(row))
+
+    def _after_put(self, kept: bool) -> None:
+        """Note a dropped row once, and hand the rows over every flush period (live)."""
+        if not kept and not self._behind:
             self._behind = True
             self.errors.append(f"{self.path}: the MCAP writer fell behind; ticks were dropped")
         if self._flush_period is not None:
