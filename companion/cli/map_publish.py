@@ -18,6 +18,15 @@ Two forms:
   log data (once data came), after ``--max-maps`` publications, or on Ctrl-C.
   The companion buffers its ``flight.tlog`` (64 KiB), so positions reach the estimator a few
   seconds late; the maps are still stamped with the vehicle time they describe.
+* A fleet (issue 18): ``--flight-log DIR`` once per member, ``DIR@N,E`` placing that member's
+  home in the fleet's shared frame (else the ``home_ned`` of ``DIR/fleet.yaml`` when there is
+  one, else 0,0): one estimator observes every member's positions (moved into the shared
+  frame, each member's track swept on its own) and publishes one map in the shared frame
+  (``--from`` is in it) that every member watches (``companion run --fleet F --map PATH``
+  moves each version into its own frame). Its clock is the slowest live member's vehicle time
+  (``companion.fleet.estimator_clock``): a member's observations are applied in time order
+  once every member still sending has reached their time; a member silent for ``--idle-exit``
+  seconds no longer holds the clock; the estimator stops when all are.
 
 Exit status: 0 on success, 2 on bad input (one line on stderr naming the file).
 """
@@ -46,7 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     est = parser.add_argument_group("simulated estimator")
     est.add_argument("--estimator", action="store_true", help="run the simulated estimator, publishing every period")
     est.add_argument("--from", dest="prior", metavar="MAP", help="the prior map of the estimator")
-    est.add_argument("--flight-log", metavar="DIR", help="the flight log folder of `companion run` (its flight.tlog is read)")
+    est.add_argument("--flight-log", metavar="DIR[@N,E]", action="append",
+                     help="the flight log folder of `companion run` (its flight.tlog is read); once per fleet member, "
+                          "@N,E: that member's home in the fleet's frame (default: DIR/fleet.yaml's home_ned, or 0,0)")
     est.add_argument("--period", type=float, default=5.0, help="vehicle seconds between publications (default 5)")
     est.add_argument("--p-detect", type=float, default=0.8, help="detection probability under the footprint (default 0.8)")
     est.add_argument("--regrow", type=float, default=60.0, help="time constant (s) of the regrowth toward the prior (default 60)")
@@ -155,18 +166,38 @@ def _write_geotiff_atomically(path: Path, grid, home) -> None:
     os.replace(tmp, path)
 
 
+def _member_log(text: str) -> tuple[Path, tuple[float, float]]:
+    """``DIR`` or ``DIR@N,E`` of ``--flight-log``: the folder and the member's home (shared frame)."""
+    folder, sep, tail = text.rpartition("@")
+    if sep:
+        try:
+            home = tuple(float(v) for v in tail.split(","))
+        except ValueError:
+            home = ()
+        if len(home) != 2 or not all(abs(v) <= 1e5 for v in home):  # also refuses NaN
+            raise InputError(f"--flight-log {text}: expected DIR@N,E with the home's north, east in metres")
+        log_dir = Path(folder)
+    else:
+        log_dir, home = Path(text), (0.0, 0.0)
+        if (log_dir / "fleet.yaml").is_file():
+            from companion.fleet.member import load_fleet_file
+
+            home = tuple(load_fleet_file(log_dir / "fleet.yaml").home_ned[:2])
+    if log_dir.exists() and not log_dir.is_dir():
+        raise InputError(f"--flight-log {log_dir}: not a folder")
+    return log_dir, (float(home[0]), float(home[1]))
+
+
 def _run_estimator(args) -> int:
     from companion.maps import load_map
     from companion.maps.publish import grid_npz_bytes, write_atomically
     from companion.maps.sources import SimulatedEstimator
 
-    if args.map is not None or args.prior is None or args.flight_log is None:
+    if args.map is not None or args.prior is None or not args.flight_log:
         raise InputError("map-publish --estimator: give --from MAP and --flight-log DIR (and no positional MAP)")
     if Path(args.to).suffix.lower() != ".npz":
         raise InputError(f"--to {args.to}: the estimator publishes .npz grids (name the file *.npz)")
-    log_dir = Path(args.flight_log)
-    if log_dir.exists() and not log_dir.is_dir():
-        raise InputError(f"--flight-log {log_dir}: not a folder")
+    members = [_member_log(text) for text in args.flight_log]
     cfg = _estimator_config(args)
     say = (lambda _m: None) if args.quiet else (lambda m: print(m, flush=True))
     home = None if args.home is None else parse_home(args.home)
@@ -182,25 +213,45 @@ def _run_estimator(args) -> int:
     if not Path(args.to).exists():
         publish(est.current)
         say(f"map-publish: prior {args.prior} -> {args.to}")
-    tlog = TlogPositions(log_dir / "flight.tlog")
-    last_data, started, t_fed = time.monotonic(), False, None
+    return _follow(args, est, members, publish, say)
+
+
+def _follow(args, est, members, publish, say) -> int:
+    """Feed ``est`` from the members' logs on the fleet clock until they all stop."""
+    from companion.fleet.estimator_clock import FleetClock
+
+    tlogs = [TlogPositions(d / "flight.tlog") for d, _ in members]
+    fleet = " (fleet clock: the slowest member's time)" if len(members) > 1 else ""
+    clock = FleetClock(range(len(members)), args.idle_exit, time.monotonic())
+    last_data, started, t_fed = time.monotonic(), False, [None] * len(members)
+
+    def feed(observations) -> bool:  # True when --max-maps is reached
+        for t, k, north, east in observations:
+            new = est.observe((north, east), t, track=k)
+            if new is not None:
+                publish(new)
+                say(f"map-publish: estimated map {est.published} at t={t:.1f} s (vehicle){fleet} -> {args.to}")
+                if args.max_maps and est.published >= args.max_maps:
+                    return True
+        return False
+
     try:
         while True:
-            positions = tlog.read()
             now = time.monotonic()
-            if positions:
-                last_data, started = now, True
-            for t, north, east in positions:
-                if t_fed is not None and t < t_fed + 0.05:
-                    continue  # ~20 Hz is plenty for the footprint
-                t_fed = t
-                new = est.observe((north, east), t)
-                if new is not None:
-                    publish(new)
-                    say(f"map-publish: estimated map {est.published} at t={t:.1f} s (vehicle) -> {args.to}")
-                    if args.max_maps and est.published >= args.max_maps:
-                        return 0
+            for k, (tlog, (_, home)) in enumerate(zip(tlogs, members)):
+                kept = []
+                for t, north, east in tlog.read():
+                    if t_fed[k] is not None and t < t_fed[k] + 0.05:
+                        continue  # ~20 Hz is plenty for the footprint
+                    t_fed[k] = t
+                    kept.append((t, north + home[0], east + home[1]))  # into the fleet's shared frame
+                if kept:
+                    last_data, started = now, True
+                clock.add(k, kept, now)
+            if feed(clock.release(now)):
+                return 0
             if started and now - last_data > args.idle_exit:
+                feed(clock.flush())
                 say(f"map-publish: no new flight log data for {args.idle_exit:g} s; {est.published} maps published")
                 return 0
             time.sleep(0.1)

@@ -194,7 +194,10 @@ def _fleet(args: argparse.Namespace, config: CompanionConfig, umap):
     if umap is None:
         raise InputError("--fleet: a fleet surveys a map (a scenario with fixed waypoints has none)")
     if args.estimator:
-        raise InputError("--fleet: --estimator is not supported in a fleet (one shared map version at a time)")
+        raise InputError("--fleet: --estimator runs once for the whole fleet, not in each member: run `companion "
+                         "map-publish --estimator --from MAP --to FLEET.npz --flight-log DIR1 --flight-log DIR2@N,E ...` "
+                         "(one estimator, every member's log) and fly each member with --map FLEET.npz "
+                         "(or: companion demo --vehicles N --estimator)")
     return cfg
 
 

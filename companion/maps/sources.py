@@ -255,22 +255,23 @@ class SimulatedEstimator:
         self._t_last = float(t0)
         self._pending_map: GridMap | None = None
         self._swept = np.zeros(grid.values.shape)  # footprint union since the last publication
-        self._last_xy: np.ndarray | None = None
+        self._last_xy: dict = {}  # per track (a fleet member's id; 0 for one vehicle): its last position
         passes = self.sensor is not None and looks_of(self.sensor) == "passes"
         self._looks = PassLooks(grid.values.size, crossing_gap(self.sensor)) if passes else None
         self._arc = 0.0  # the passes' clock: the arc length swept (m)
         self._p_published = np.zeros(grid.values.size)  # the passes' P at the last publication
 
     # -- input -------------------------------------------------------------------------
-    def observe(self, xy, t: float):
+    def observe(self, xy, t: float, track: int = 0):
         """Record the sensor at ``xy`` (north, east) at time ``t`` (s); returns the newly
         published map when this observation closes a period, else None. Non-finite input is
-        refused (``last_error``) and changes nothing."""
+        refused (``last_error``) and changes nothing. ``track``: whose sensor (issue 18, one
+        estimator for a fleet): the footprint is swept from that track's previous position."""
         p = np.asarray(xy, dtype=float).reshape(-1)
         if p.shape != (2,) or not np.all(np.isfinite(p)) or not math.isfinite(t):
             self.last_error = f"estimator: refused observation {xy!r} at t={t!r} (not a finite position and time)"
             return None
-        self._sweep(p, self.sensor)
+        self._sweep(p, self.sensor, track)
         if t - self._t_last >= self.config.period_s:
             return self._publish(t)
         return None
@@ -299,12 +300,12 @@ class SimulatedEstimator:
         return m
 
     # -- numerics ------------------------------------------------------------------------
-    def _sweep(self, p: np.ndarray, footprint=None) -> None:
-        """Add the footprint of the segment from the previous position to ``p`` to the union
-        (``footprint``: a sensor model's, else the smooth disc of the config)."""
+    def _sweep(self, p: np.ndarray, footprint=None, track: int = 0) -> None:
+        """Add the footprint of the segment from ``track``'s previous position to ``p`` to the
+        union (``footprint``: a sensor model's, else the smooth disc of the config)."""
         cfg = self.config
-        a = p if self._last_xy is None else self._last_xy
-        self._last_xy = p
+        a = self._last_xy.get(track, p)
+        self._last_xy[track] = p
         self._last_fp = footprint
         reach = cfg.sensor_radius_m + 0.5 * cfg.edge_m if footprint is None else footprint.reach
         lo, hi = np.minimum(a, p) - reach, np.maximum(a, p) + reach
@@ -349,9 +350,9 @@ class SimulatedEstimator:
         self._swept[:] = 0.0
         if self._looks is not None:
             self._p_published = self._looks.probability()
-        if self._last_xy is not None:  # the current position starts the next period's sweep
-            last, self._last_xy = self._last_xy, None
-            self._sweep(last, self._last_fp)
+        last, self._last_xy = self._last_xy, {}
+        for track, xy in last.items():  # each track's current position starts the next period's sweep
+            self._sweep(xy, self._last_fp, track)
         if not np.any(np.abs(values - self._values) > _SAME_MAP_RTOL * float(self._values.max())):
             return None  # nothing changed (nothing swept, regrowth below rounding): not an update
         try:
