@@ -1,7 +1,7 @@
 """``sitl-stub``: run the MuJoCo PX4-like vehicle as a MAVLink endpoint (or its benchmark).
 
     sitl-stub [--url URL] [--instance I] [--speed N] [--lockstep] [--config FILE]
-              [--airframe NAME | --vehicle FILE] [--wind N,E[,D]] [--gusts SIGMA]
+              [--airframe NAME | --vehicle FILE] [--wind N,E[,D]] [--gusts SIGMA] [--home-offset N,E]
               [--log FILE] [--tlog FILE] [--signing-key FILE] [--duration S] [--bench [--quick]]
               [--px4-compat-report]
     sitl-stub --list-airframes
@@ -71,6 +71,16 @@ def _wind(text: str) -> tuple:
     return tuple(values + [0.0] * (3 - len(values)))
 
 
+def _home_offset(text: str) -> tuple:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 2 or not all(abs(v) <= 1e5 for v in values):  # also refuses NaN
+        raise argparse.ArgumentTypeError(f"--home-offset must be N,E in metres (within +-100 km), got {text!r}")
+    return values
+
+
 def _gusts(text: str) -> float:
     try:
         value = float(text)
@@ -111,6 +121,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="print the airframes (mass, hover thrust, time constants, drag) and exit")
     p.add_argument("--wind", type=_wind, help="steady wind N,E[,D] in m/s (NED)")
     p.add_argument("--gusts", type=_gusts, help="Dryden-like gusts, sigma in m/s per axis")
+    p.add_argument("--home-offset", type=_home_offset, metavar="N,E",
+                   help="this instance's home N,E metres from the configured home (its local NED origin; "
+                        "a multi-vehicle SITL spawns instances apart)")
     p.add_argument("--log", help="ground truth at 100 Hz to FILE (.npz or .csv)")
     p.add_argument("--tlog", help="record every frame sent and accepted to FILE (.tlog, "
                                    "stamped in simulated time)")
@@ -201,6 +214,9 @@ def main(argv=None) -> int:
             overrides["wind_gust_std"] = args.gusts
         cfg = load_sim_config(args.config, airframe=args.airframe, vehicle=args.vehicle,
                               overrides={"disturbances": overrides} if overrides else None)
+        if args.home_offset is not None:
+            from sitl_stub.config import offset_home
+            cfg = offset_home(cfg, *args.home_offset)
         key = load_signing_key(args.signing_key) if args.signing_key else None
         resolve_endpoint(args.url, args.instance)
         if args.live:

@@ -19,6 +19,7 @@ from mavwire.typed_config import ConfigError, from_dict, load_config_file
 from mavwire.typed_config import value_range as _rng
 
 __all__ = [
+    "offset_home",
     "ConfigError",
     "VehicleParams",
     "ControlParams",
@@ -217,3 +218,20 @@ def load_sim_config(path: str | Path | None = None, *, airframe: str | None = No
         return sim_config_from_dict(data)
     except ConfigError as exc:
         raise ConfigError(f"{where}: {exc}") from exc
+
+
+def offset_home(cfg: SimConfig, north_m: float, east_m: float) -> SimConfig:
+    """``cfg`` with its home moved ``north_m``, ``east_m`` from the configured one (the spherical
+    earth of the stub's GLOBAL_POSITION_INT), as PX4's multi-vehicle SITL spawns instances apart:
+    the instance's local NED origin is its own home."""
+    import dataclasses
+    import math
+
+    from sitl_stub.telemetry import EARTH_RADIUS_M
+
+    ap = cfg.autopilot
+    lat = ap.home_lat_deg + math.degrees(north_m / EARTH_RADIUS_M)
+    lon = ap.home_lon_deg + math.degrees(east_m / (EARTH_RADIUS_M * math.cos(math.radians(ap.home_lat_deg))))
+    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+        raise ConfigError(f"--home-offset {north_m:g},{east_m:g}: the home leaves the globe ({lat:.6f}, {lon:.6f})")
+    return dataclasses.replace(cfg, autopilot=dataclasses.replace(ap, home_lat_deg=lat, home_lon_deg=lon))

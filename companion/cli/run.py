@@ -128,10 +128,6 @@ def prepare(args: argparse.Namespace) -> Prepared:
         raise InputError(f"{args.scenario or args.map}: map too large to load into memory") from None
     if args.start is not None:
         start = _parse_start(args.start)
-    if umap is not None and start is not None:
-        b = umap.bounds
-        if not (b[0] <= start[0] <= b[1] and b[2] <= start[1] <= b[3]):
-            raise InputError(f"--start {start.tolist()} is outside the map bounds {list(b)}")
     if args.duration is not None:
         if not (np.isfinite(args.duration) and 0 < args.duration <= MAX_DURATION_S):
             raise InputError(f"--duration: expected seconds in (0, {MAX_DURATION_S:g}], got {args.duration}")
@@ -169,6 +165,11 @@ def prepare(args: argparse.Namespace) -> Prepared:
                 umap = to_member_frame(umap, fleet.home_ned)
             except ValueError as exc:
                 raise InputError(str(exc)) from None
+    if umap is not None and start is not None:  # the start is in the vehicle's frame (a member's own)
+        b = umap.bounds
+        if not (b[0] <= start[0] <= b[1] and b[2] <= start[1] <= b[3]):
+            raise InputError(f"--start {start.tolist()} is outside the map bounds {list(b)}"
+                             f"{' (in the frame of this member)' if fleet is not None and any(fleet.home_ned[:2]) else ''}")
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
     check_log_dir(log_dir)  # under a file, a link loop, unwritable, no room: one line, exit 2

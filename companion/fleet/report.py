@@ -7,7 +7,8 @@ fleet: the surveillance score of the union of the members' survey paths on the f
 map, the smallest measured separations between any two members while both were airborne, on
 the shared wall clock of their setpoints (all airborne time, and while both surveyed), and how
 often both minima were broken at once) and
-``fleet.png`` (top view: the map and every member's path).
+``fleet.png`` (top view: the map and every member's path). Each member's positions (and the
+map) are moved from its own frame into the fleet's shared frame by its ``fleet.home_ned``.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 from companion.errors import InputError
 from companion.evaluation.metrics import CoverageRaster
 from companion.evaluation.report import write_report
+from companion.fleet.frames import to_member_frame
 from companion.logs.record import read_flight_log
 
 __all__ = ["is_fleet_folder", "write_fleet_report"]
@@ -95,16 +97,19 @@ def write_fleet_report(folder: str | Path, *, recompute: bool = True, plots: boo
         radius = float(cfg.get("planner", {}).get("sensor_radius_m", radius))
         min_h = float(cfg.get("fleet", {}).get("min_separation_m", min_h))
         min_v = float(cfg.get("fleet", {}).get("vertical_separation_m", min_v))
+        home = np.zeros(3)
+        home[:] = np.asarray(cfg.get("fleet", {}).get("home_ned", (0.0, 0.0, 0.0)), dtype=float).reshape(-1)[:3]
         if umap is None and rec.maps:
-            umap = rec.maps[0][1]
+            umap = to_member_frame(rec.maps[0][1], -home)  # back into the shared frame
         t = rec.ticks
+        position = np.asarray(t["position"], dtype=float) + home  # the member's frame -> the shared one
         fly = (t["airborne"] > 0.5) & (t["sent_wall_s"] > 0)
         if np.count_nonzero(fly) >= 2:
-            tracks[k] = (t["sent_wall_s"][fly], t["position"][fly])
+            tracks[k] = (t["sent_wall_s"][fly], position[fly])
         surv = t["surveying"] > 0.5
         if np.count_nonzero(surv & fly) >= 2:
-            survey_tracks[k] = (t["sent_wall_s"][surv & fly], t["position"][surv & fly])
-        paths[k] = t["position"][surv][:, :2]
+            survey_tracks[k] = (t["sent_wall_s"][surv & fly], position[surv & fly])
+        paths[k] = position[surv][:, :2]
         score = rep.get("surveillance_score") or {}
         per[k] = {"verdict": rep.get("verdict"), "score": score.get("trajectory"),
                   "flight_time_s": rep.get("flight_time_s"), "tracking_rmse_m": rep.get("tracking_rmse_m"),
