@@ -91,3 +91,21 @@ def test_demo_refuses_a_bad_spread_and_run_points_a_fleet_estimator_at_map_publi
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "map-publish --estimator" in err[0] and "--flight-log" in err[0]
+
+
+def test_the_stub_home_offset_moves_the_geodetic_home_and_bad_offsets_exit_2(capsys):
+    from sitl_stub.cli import main as stub_main
+    from sitl_stub.config import SimConfig, offset_home
+
+    base = SimConfig().autopilot
+    moved = offset_home(SimConfig(), 10.0, -20.0).autopilot
+    assert math.radians(moved.home_lat_deg - base.home_lat_deg) * EARTH_R == pytest.approx(10.0, rel=1e-9)
+    assert math.radians(moved.home_lon_deg - base.home_lon_deg) * EARTH_R * math.cos(math.radians(base.home_lat_deg)) \
+        == pytest.approx(-20.0, rel=1e-9)
+    for bad in ("1", "x,2", "nan,0", "0,1e6"):
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as exc:
+            stub_main(["--home-offset", bad, "--duration", "1"])
+        assert exc.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--home-offset" in err[0], err
