@@ -122,3 +122,25 @@ def test_a_bad_member_home_is_refused_with_exit_2(tmp_path, capsys):
                      "--flight-log", bad]) == 2
         err = capsys.readouterr().err.splitlines()
         assert len(err) == 1 and "--flight-log" in err[0] and "N,E" in err[0], err
+
+
+def test_each_track_is_swept_on_its_own():
+    from companion.maps.sources import EstimatorConfig, SimulatedEstimator
+
+    def run(tracks):
+        est = SimulatedEstimator(load_map_text(PRIOR), EstimatorConfig(period_s=1.0, regrow_time_s=1e9))
+        for k in range(10):  # two vehicles hovering 10 m apart, observed alternately
+            est.observe((0.0, -5.0), 0.1 * k, track=tracks[0])
+            est.observe((0.0, 5.0), 0.1 * k + 0.05, track=tracks[1])
+        assert est.observe((0.0, 5.0), 1.5, track=tracks[1]) is not None
+        return est.current.value(np.array([[0.0, 0.0], [0.0, -5.0], [0.0, 5.0]]))
+
+    prior = load_map_text(PRIOR).value(np.array([[0.0, 0.0], [0.0, -5.0], [0.0, 5.0]]))
+    apart, one = run((0, 1)), run((0, 0))
+    assert apart[0] == pytest.approx(prior[0], rel=1e-6)  # nothing swept between the two vehicles
+    assert np.all(apart[1:] < 0.3 * prior[1:])
+    assert one[0] < 0.3 * prior[0]  # one track: the jumps between them are swept as flown legs
+
+
+def load_map_text(text):
+    return parse_map(text.encode(), "prior.yaml", None)
