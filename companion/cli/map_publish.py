@@ -206,7 +206,7 @@ def _run_estimator(args) -> int:
     est = SimulatedEstimator(prior, cfg)
 
     def publish(grid) -> None:
-        write_atomically(args.to, grid_npz_bytes(grid))
+        write_atomically(args.to, grid_npz_bytes(grid, version=est.published))  # 0: the prior
         if home is not None:  # the same map, georeferenced, for a GIS or a ground station
             _write_geotiff_atomically(Path(args.to).with_suffix(".tif"), grid, home)
 

@@ -22,9 +22,12 @@ def to_member_frame(umap, home_ned):
         return umap
     if isinstance(umap, GaussianMixture):
         b = umap.bounds
-        return GaussianMixture(umap.weights, np.asarray(umap.means) - h, umap.covariances,
-                               (b[0] - h[0], b[1] - h[0], b[2] - h[1], b[3] - h[1]))
-    if isinstance(umap, GridMap):
-        return GridMap(umap.values, np.asarray(umap.origin) - h, umap.resolution)
-    raise ValueError(f"fleet.home_ned: a {type(umap).__name__} map cannot be moved into the member's frame "
-                     "(give a Gaussian mixture or a grid, or a georeferenced map placed from the vehicle's home)")
+        moved = GaussianMixture(umap.weights, np.asarray(umap.means) - h, umap.covariances,
+                                (b[0] - h[0], b[1] - h[0], b[2] - h[1], b[3] - h[1]))
+    elif isinstance(umap, GridMap):
+        moved = GridMap(umap.values, np.asarray(umap.origin) - h, umap.resolution)
+    else:
+        raise ValueError(f"fleet.home_ned: a {type(umap).__name__} map cannot be moved into the member's frame "
+                         "(give a Gaussian mixture or a grid, or a georeferenced map placed from the vehicle's home)")
+    moved.version = umap.version  # the publisher's number stays the fleet's
+    return moved

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from mavwire.typed_config import CONFIG_YAML_LIMITS, ConfigError, from_dict
 from mavwire.yamlsafe import load_yaml_file
-from companion.fleet.node import FleetNode
+from companion.fleet.node import FleetNode, next_map_version
 from companion.fleet.runner import FleetRunner
 from companion.fleet.settings import FleetConfig
 from companion.fleet.source import FleetWaypoints
@@ -52,7 +52,7 @@ class FleetMember:
         self.cfg = cfg
         self.planner_config = planner_config
         self.umap = umap
-        self.node = FleetNode(cfg, bus, umap, altitude_m=altitude_m)
+        self.node = FleetNode(cfg, bus, umap, altitude_m=altitude_m, map_version=next_map_version(umap, -1))  # a late joiner: the file's
         self.runner = FleetRunner(self.node)
         self.source: FleetWaypoints | None = None
         self.runner.start()

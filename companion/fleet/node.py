@@ -24,9 +24,19 @@ from companion.fleet.bus import FleetBus
 from companion.fleet.ledger import FleetCoverage
 from companion.fleet.messages import FLAG_DONE, FleetMessage, FleetMessageError, decode, encode
 from companion.fleet.settings import FleetConfig
+from companion.maps.grid import GridMap
+from companion.maps.mixture import GaussianMixture
 from companion.planner.peaks import local_maxima
 
-__all__ = ["FleetNode", "Peer", "fleet_tasks"]
+__all__ = ["FleetNode", "Peer", "fleet_tasks", "next_map_version"]
+
+
+def next_map_version(umap, current: int) -> int:
+    """The fleet's version of a new map ``umap`` taken at version ``current``: the publisher's
+    number when the file carried one above ``current`` (every member reloading the one
+    estimator's file then agrees, even one that missed a publication), else ``current + 1``."""
+    v = umap.version if isinstance(umap, (GridMap, GaussianMixture)) else None
+    return int(v) if v is not None and v > current else current + 1
 
 
 def fleet_tasks(umap, radius: float, regions: bool) -> np.ndarray:

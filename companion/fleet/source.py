@@ -20,6 +20,7 @@ import dataclasses
 
 import numpy as np
 
+from companion.fleet.node import next_map_version
 from companion.fleet.policy import FleetPolicy
 from companion.fleet.separation import deconflict_step
 from companion.planner.waypoints import WaypointGenerator
@@ -106,4 +107,4 @@ class FleetWaypoints:
     def update_map(self, new_map, committed=None) -> None:
         self._merge()
         self.gen.update_map(new_map, committed=committed)
-        self.node.set_map(new_map, self.node.map_version + 1)
+        self.node.set_map(new_map, next_map_version(new_map, self.node.map_version))

@@ -69,6 +69,7 @@ class GridMap:
         self._rows_max, self._cols_max = n0 - 1, n1 - 1
         self.source: object | None = None  # the mixture this grid was sampled from, if any
         self.file_stamp: FileStamp | None = None  # set by load_map: what file this grid was read from
+        self.version: int | None = None  # the publisher's number of this map (a .npz's 'version'), if it gave one
 
     def __repr__(self) -> str:
         return f"GridMap({self.values.shape[0]}x{self.values.shape[1]}, D={self.resolution}, bounds={list(self.bounds)})"

@@ -69,6 +69,7 @@ class GaussianMixture:
             bounds = (lo[0], hi[0], lo[1], hi[1])
         self.bounds = _check_bounds(bounds, "gaussian mixture")
         self.file_stamp: FileStamp | None = None  # set by load_map: what file it was read from
+        self.version: int | None = None  # the publisher's number of this map, if it gave one
 
     @classmethod
     def from_std(cls, weights, means, stds, bounds: Bounds | None = None) -> "GaussianMixture":

@@ -62,10 +62,12 @@ def write_atomically(path, data: bytes) -> None:
         os.close(dfd)
 
 
-def grid_npz_bytes(grid: GridMap) -> bytes:
-    """The ``.npz`` file of ``grid``: arrays ``values`` and ``bounds``."""
+def grid_npz_bytes(grid: GridMap, version: int | None = None) -> bytes:
+    """The ``.npz`` file of ``grid``: arrays ``values`` and ``bounds``, and ``version`` (the
+    publisher's number of this map: a fleet's members agree on it) when given."""
     buf = io.BytesIO()
-    np.savez(buf, values=grid.values, bounds=np.array(grid.bounds, dtype=float))
+    extra = {} if version is None else {"version": np.int64(int(version))}
+    np.savez(buf, values=grid.values, bounds=np.array(grid.bounds, dtype=float), **extra)
     return buf.getvalue()
 
 

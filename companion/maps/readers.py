@@ -18,7 +18,7 @@ import numpy as np
 from companion.errors import MapError
 from companion.maps.limits import MapLimits
 
-__all__ = ["parse_npy", "parse_npz", "parse_csv"]
+__all__ = ["parse_npy", "parse_npz", "parse_csv", "npz_version"]
 
 _NUMERIC_KINDS = "iuf"
 _KIND_NAMES = {"c": "complex numbers", "U": "strings", "S": "byte strings", "O": "Python objects",
@@ -110,6 +110,28 @@ def parse_npz(data: bytes, what: str, limits: MapLimits) -> tuple[np.ndarray, np
     if bounds is not None and bounds.size != 4:
         raise MapError(f"{what}: array 'bounds' must hold 4 numbers [north_min, north_max, east_min, east_max], got {bounds.size}")
     return out["values"], bounds
+
+
+MAX_VERSION = 2**31 - 1
+
+
+def npz_version(data: bytes, what: str) -> int | None:
+    """The publisher's number of the map in a ``.npz`` archive: its optional scalar integer
+    array ``version`` (``companion map-publish`` writes one), or None without it."""
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as zf:
+            info = next((i for i in zf.infolist() if i.filename.removesuffix(".npy") == "version"), None)
+            if info is None:
+                return None
+            if info.file_size > 4096:
+                raise MapError(f"{what}: array 'version' of {info.file_size} bytes (a map's version is one integer)")
+            raw = _member(zf, info, data)
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError, NotImplementedError, RuntimeError) as exc:
+        raise MapError(f"{what}: not a readable .npz archive ({_first_line(exc)})") from None
+    arr = np.load(io.BytesIO(bytes(raw)), allow_pickle=False)
+    if arr.shape != () or arr.dtype.kind not in "iu" or not 0 <= int(arr) <= MAX_VERSION:
+        raise MapError(f"{what}: 'version' must be one integer in 0..{MAX_VERSION}, got {arr.dtype} of shape {arr.shape}")
+    return int(arr)
 
 
 def parse_csv(data: bytes, what: str, limits: MapLimits) -> tuple[np.ndarray, list[float] | None]:
