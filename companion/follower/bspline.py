@@ -65,6 +65,7 @@ class StreamingBSpline:
         self._ys: list[float] = []
         self._zs: list[float] = []
         self._waypoints = 0
+        self.generation = 0  # +1 on every clear(): segment caches check it (fast_tick)
         if waypoints is not None:
             for p in waypoints:
                 self.append(p)
@@ -91,6 +92,7 @@ class StreamingBSpline:
         self._ys.clear()
         self._zs.clear()
         self._waypoints = 0
+        self.generation += 1
 
     # -- queries -------------------------------------------------------------------------------
     @property

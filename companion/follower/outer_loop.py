@@ -26,51 +26,22 @@ ValueError; outputs are always finite. Yaw: constant, or a ``YawPlanner``'s (iss
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
-
 from companion.config import FollowerConfig
-from companion.follower.attitude import HoverThrustEstimator, acceleration_to_attitude
+from companion.follower.attitude import HoverThrustEstimator
 from companion.follower.bspline import StreamingBSpline
+from companion.follower.command import FollowerCommand
 from companion.follower.drag import DragEstimator
 from companion.follower.estimator_feed import EstimatorFeed
-from companion.follower.handover import HandoverBlend, command_effect
+from companion.follower.fast_tick import FastTick
+from companion.follower.handover import HandoverBlend
 from companion.follower.identification import InnerLoopAdaptation
 from companion.follower.inner_loop_model import InnerLoopModel
 from companion.follower.path_following import PathFollower
+from companion.follower.reference_tick import reference_tick
 from companion.follower.virtual_target import VirtualTarget
 from companion.follower.yaw import YawPlanner
 
 __all__ = ["Follower", "FollowerCommand"]
-
-
-class FollowerCommand(NamedTuple):
-    """The result of one ``Follower.tick``; angles in radians, NED metres and seconds."""
-
-    quaternion: tuple[float, float, float, float]  # (w, x, y, z), body FRD -> NED
-    thrust: float  # normalized 0..1
-    roll: float
-    pitch: float
-    yaw: float
-    u_des: tuple[float, float, float]  # desired acceleration after saturation, m/s^2
-    target_position: tuple[float, float, float]  # p_d(gamma)
-    target_velocity: tuple[float, float, float]
-    position_error: float  # ||p - p_d(gamma)||, m (eq. 3.32)
-    gamma: float
-    gamma_max: float
-    waiting_at_end: bool
-    hover_thrust: float  # the estimate used for this command
-    saturated: bool  # ||u_des|| hit max_acceleration
-
-
-def _vec(name: str, v) -> tuple[float, float, float]:
-    try:
-        x, y, z = v
-        x, y, z = float(x), float(y), float(z)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected 3 numbers (north, east, down), got {v!r}") from exc
-    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-        raise ValueError(f"{name}: not finite: {(x, y, z)!r}")
-    return (x, y, z)
 
 
 class Follower:
@@ -151,6 +122,7 @@ class Follower:
         self._yaw, self.yaw_planner, self.yaw_peak = math.radians(cfg.yaw_deg), yaw_planner, None  # issue 15
         self._max_tilt = math.radians(cfg.max_tilt_deg)
         self.reset(clear_path=True, reset_hover=True)
+        self._fast = FastTick(self)
 
     # -- path -----------------------------------------------------------------------------------
     def append_waypoint(self, p_ned) -> None:
@@ -252,133 +224,14 @@ class Follower:
         ``position_ned`` (m) and ``velocity_ned`` (m/s) are the vehicle's estimate;
         ``accel_ned`` (m/s^2, kinematic, NED) is optional: without it the hover-thrust
         estimator uses the difference of successive velocities. With no waypoint yet, the
-        current position becomes the first waypoint (hold).
+        current position becomes the first waypoint (hold). Runs ``FastTick`` (issue 13).
         """
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ValueError(f"dt: expected a number of seconds, got {dt!r}") from None
-        if not (math.isfinite(dt) and dt >= 0.0):
-            raise ValueError(f"dt: expected a finite number of seconds >= 0, got {dt!r}")
-        p = _vec("position_ned", position_ned)
-        v = _vec("velocity_ned", velocity_ned)
-        a_meas = None if accel_ned is None else _vec("accel_ned", accel_ned)
-        if self.spline.num_waypoints == 0:
-            self.spline.append(p)
-        ho = self._handover
-        if ho is not None and not ho.started:  # a hovering vehicle's thrust is its hover
-            self._seed_hover_from(ho.hover_seed(v))
-        ad = self.adaptation
-        if ad is not None:
-            self._t += dt
-            h = self.hover_thrust  # settled: within 2 % of its 1 s average
-            self._h_slow += min(dt, 1.0) * (h - self._h_slow)
-            kd = self.drag.k if self.drag is not None else 0.0
-            if ad.observe(self._t, v, kd, abs(h - self._h_slow) < 0.02 * h):
-                self._use_inner_loop(*ad.in_use)
-        model = self.model
-        before = model.state[:]
-        model.advance(dt)
-        # Eq. 3.26: the error against the last computed target drives sigma.
-        prev = self._prev_target
-        if prev is None:
-            prev = self.spline.evaluate(self.target.gamma).position
-        err_prev = math.sqrt(
-            (p[0] - prev[0]) ** 2 + (p[1] - prev[1]) ** 2 + (p[2] - prev[2]) ** 2
-        )
-        st = self.target.advance(dt, err_prev)
-        self.feed.update(dt, v, a_meas, before, model.state)
-        pd = st.point.position
-        if self.compensated:
-            ref_now = self.target.reference()
-            horizon = self._delay + 0.5 * dt
-            p_hat, v_hat, a_hat = model.predict(p, v, horizon)
-            tau_d = self._tau_d
-            lead = horizon + tau_d
-            ref_l = self.target.preview(lead)  # where the lag makes the command count
-            # The reference at t + horizon: third-order Taylor from now, with the jerk of the
-            # chord to the look-ahead (one spline evaluation less than a second preview).
-            r0p, r0v, a0 = ref_now.position, ref_now.velocity, ref_now.acceleration
-            al = ref_l.acceleration
-            il = 1.0 / lead if lead > 0.0 else 0.0
-            j0, j1, j2 = (al[0] - a0[0]) * il, (al[1] - a0[1]) * il, (al[2] - a0[2]) * il
-            h1, h2 = horizon, 0.5 * horizon * horizon
-            h3 = h2 * horizon / 3.0
-            rp = (
-                r0p[0] + r0v[0] * h1 + a0[0] * h2 + j0 * h3,
-                r0p[1] + r0v[1] * h1 + a0[1] * h2 + j1 * h3,
-                r0p[2] + r0v[2] * h1 + a0[2] * h2 + j2 * h3,
-            )
-            rv = (
-                r0v[0] + a0[0] * h1 + j0 * h2,
-                r0v[1] + a0[1] * h1 + j1 * h2,
-                r0v[2] + a0[2] * h1 + j2 * h2,
-            )
-            ah = (a0[0] + j0 * h1, a0[1] + j1 * h1, a0[2] + j2 * h1)
-            w = self._tau_t / tau_d if tau_d > 0.0 else 0.0
-            kd = self.drag.k if self.drag is not None else 0.0
-            vl = ref_l.velocity
-            ff = (al[0] + kd * vl[0], al[1] + kd * vl[1], ah[2] + w * (al[2] - ah[2]))
-            e_p = (p_hat[0] - rp[0], p_hat[1] - rp[1], p_hat[2] - rp[2])
-            e_v = (v_hat[0] - rv[0], v_hat[1] - rv[1], v_hat[2] - rv[2])
-            e_a = (
-                a_hat[0] - kd * v_hat[0] - ah[0],
-                a_hat[1] - kd * v_hat[1] - ah[1],
-                a_hat[2] - ah[2],
-            )
-            u = self.law.control(e_p, e_v, ff, dt, e_a)
-            target_velocity = ref_now.velocity
-        else:
-            # Eq. 3.36 with h(gamma) of eq. 3.35, the reference velocity p_d' v_d (eq. 3.33).
-            d1 = st.point.d1
-            vd = st.v_d
-            target_velocity = (d1[0] * vd, d1[1] * vd, d1[2] * vd)
-            hx, hy, hz = st.h
-            ff = (hx * vd, hy * vd, hz * vd)
-            e_p = (p[0] - pd[0], p[1] - pd[1], p[2] - pd[2])
-            tv_ = target_velocity
-            e_v = (v[0] - tv_[0], v[1] - tv_[1], v[2] - tv_[2])
-            u = self.law.control(e_p, e_v, ff, dt)
-        hover = self.hover_thrust
-        att = acceleration_to_attitude(
-            u,
-            self._yaw if self.yaw_planner is None else self.yaw_planner.update(dt, target_velocity[:2], p[:2], self.yaw_peak),
-            self.mass,
-            hover,
-            max_tilt=self._max_tilt,
-            thrust_min=self.config.thrust_min,
-            thrust_max=self.config.thrust_max,
-        )
-        quat, thrust = att.quaternion, att.thrust
-        tv = thrust * math.cos(att.roll) * math.cos(att.pitch)
-        acc = att.acceleration_ned
-        if self._handover is not None:
-            quat, thrust = self._handover.apply(dt, quat, thrust)
-            if self._handover.done:
-                self._handover = None
-            else:  # what the blended command does (eq. 3.38 with the estimate)
-                acc, tv = command_effect(quat, thrust, hover)
-        model.push((acc[0], acc[1], acc[2], tv))
-        if ad is not None:
-            ad.command(self._t, acc)
-        self._prev_target = pd
-        err = math.sqrt((p[0] - pd[0]) ** 2 + (p[1] - pd[1]) ** 2 + (p[2] - pd[2]) ** 2)
-        return FollowerCommand(
-            quat,
-            thrust,
-            att.roll,
-            att.pitch,
-            att.yaw,
-            u,
-            pd,
-            target_velocity,
-            err,
-            st.gamma,
-            self.spline.gamma_max,
-            st.waiting_at_end,
-            hover,
-            self.law.saturated,
-        )
+        return self._fast(dt, position_ned, velocity_ned, accel_ned)
+
+    def tick_reference(self, dt: float, position_ned, velocity_ned, accel_ned=None) -> FollowerCommand:
+        """``tick`` through each part's class (``reference_tick``): the same outputs to
+        rounding; what the fast tick is tested against."""
+        return reference_tick(self, dt, position_ned, velocity_ned, accel_ned)
 
     @property
     def inner_loop(self) -> tuple[float, float, float, bool]:
