@@ -55,6 +55,7 @@ class BrakingEnvelope:
         """Forget the sampled segments (the path was cleared)."""
         # Per segment: (sample t's, arc offsets, suffix envelopes, segment length).
         self._segments: list[tuple[list[float], list[float], list[float], float]] = []
+        self._ahead_key: tuple | None = None  # limit_cached's segment: (i, N, its ahead list)
 
     def _speed_at(self, gamma: float) -> tuple[float, tuple]:
         pt = self.spline.evaluate(gamma)
@@ -146,3 +147,61 @@ class BrakingEnvelope:
             dist += seg[3]
             j += 1
         return math.sqrt(best) if best < math.inf else math.inf
+
+    def limit_cached(self, gamma: float) -> float:
+        """``limit(gamma)`` with what depends only on the segment (its samples and the
+        segments ahead within the braking reach) gathered once per segment and path length
+        (issue 13): the same arithmetic in the same order, so the same value."""
+        sp = self.spline
+        n = len(sp._xs)
+        if n < 4:
+            return self.limit(gamma)
+        i = min(int(gamma), n - 4)
+        key = self._ahead_key
+        if key is None or key[0] != i or key[1] != n or key[2] is not self._segments:
+            key = self._gather(i, n)
+        seg, ahead = key[3], key[4]
+        ts, offs, env, length = seg
+        t = gamma - i
+        k = bisect_right(ts, t)
+        two_a = 2.0 * self.a
+        reach2 = self.v_des * self.v_des
+        best = math.inf
+        if k < len(ts):
+            t0 = ts[k - 1] if k > 0 else 0.0
+            o0 = offs[k - 1] if k > 0 else 0.0
+            span = ts[k] - t0
+            cur = o0 + (offs[k] - o0) * ((t - t0) / span if span > 0.0 else 0.0)
+            best = env[k] + two_a * (offs[k] - cur)
+        else:
+            cur = length
+        dist = length - cur
+        for e0, seg_len in ahead:
+            if not (two_a * dist < reach2 and two_a * dist < best):
+                break
+            if e0 is None:  # the end of the path: stop on it
+                best = min(best, two_a * dist)
+                break
+            best = min(best, e0 + two_a * dist)
+            dist += seg_len
+        return math.sqrt(best) if best < math.inf else math.inf
+
+    def _gather(self, i: int, n: int) -> tuple:
+        """Segment ``i``'s samples and ``(E_j, length_j)`` of the segments after it while
+        their start is within the braking reach (``(None, 0)`` for the path's end)."""
+        gmax = float(n - 3)
+        two_a, reach2 = 2.0 * self.a, self.v_des * self.v_des
+        seg = self._segment(i)
+        ahead = []
+        j, dist = i + 1, 0.0
+        while two_a * dist < reach2:  # limit's walk reaches no further (dist only grows)
+            if j >= gmax:
+                ahead.append((None, 0.0))
+                break
+            sj = self._segment(j)
+            ahead.append((sj[2][0], sj[3]))
+            dist += sj[3]
+            j += 1
+        key = (i, n, self._segments, seg, tuple(ahead))
+        self._ahead_key = key
+        return key

@@ -142,7 +142,7 @@ class FastTick:
         dv_d = v_d * log_rate
         env = tg._envelope
         if env is not None and q > TINY:
-            lim_c = env.limit(gamma)
+            lim_c = env.limit_cached(gamma)
             if lim_c < v_d * q:
                 a = tg.braking_deceleration
                 h = 0.5 * a * dt

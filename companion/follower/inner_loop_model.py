@@ -47,7 +47,11 @@ class InnerLoopModel:
 
     def push(self, values) -> None:
         """A command sent now; it acts from ``now + delay``."""
-        self._queue.append((self.t + self.delay, tuple(float(v) for v in values)))
+        if len(values) == 4:  # the tick's case, without a generator (hot path)
+            vals = (float(values[0]), float(values[1]), float(values[2]), float(values[3]))
+        else:
+            vals = tuple(float(v) for v in values)
+        self._queue.append((self.t + self.delay, vals))
         if self.delay <= 0.0:
             self._pop_due(self.t)
 
@@ -92,34 +96,63 @@ class InnerLoopModel:
         Uses the realized acceleration of the model and the commands already sent; commands
         not yet sent are assumed to repeat the last one. Returns three 3-tuples.
         """
+        t = self.t
+        t_end = t + horizon
+        taus = self.taus
+        if not self._queue and t < t_end - 1e-12 and taus[0] > 0.0 and taus[1] > 0.0 and taus[2] > 0.0:
+            return self._predict_one_step(position, velocity, t_end - t)
         p = [float(position[0]), float(position[1]), float(position[2])]
         v = [float(velocity[0]), float(velocity[1]), float(velocity[2])]
         a = self.state[:3]
         u = self.active[:3]
-        t = self.t
-        t_end = t + horizon
         pending = iter(self._queue)
         nxt = next(pending, None)
-        taus = self.taus
         while t < t_end - 1e-12:
             t_stop = t_end if nxt is None else min(nxt[0], t_end)
             h = t_stop - t
             if h > 0.0:
+                e_prev, tau_prev = None, None  # x and y share their tau: one exp for both
                 for k in range(3):
                     tau = taus[k]
                     d = a[k] - u[k]
+                    uk = u[k]
                     if tau > 0.0:
-                        e = math.exp(-h / tau)
+                        if tau != tau_prev:
+                            e_prev, tau_prev = math.exp(-h / tau), tau
+                        e = e_prev
                         one_e = tau * (1.0 - e)
-                        p[k] += v[k] * h + 0.5 * u[k] * h * h + d * tau * (h - one_e)
-                        v[k] += u[k] * h + d * one_e
-                        a[k] = u[k] + d * e
+                        p[k] += v[k] * h + 0.5 * uk * h * h + d * tau * (h - one_e)
+                        v[k] += uk * h + d * one_e
+                        a[k] = uk + d * e
                     else:
-                        p[k] += v[k] * h + 0.5 * u[k] * h * h
-                        v[k] += u[k] * h
-                        a[k] = u[k]
+                        p[k] += v[k] * h + 0.5 * uk * h * h
+                        v[k] += uk * h
+                        a[k] = uk
                 t = t_stop
             if nxt is not None and nxt[0] <= t + 1e-9:
                 u = list(nxt[1][:3])
                 nxt = next(pending, None)
         return (p[0], p[1], p[2]), (v[0], v[1], v[2]), (a[0], a[1], a[2])
+
+    def _predict_one_step(self, position, velocity, h: float):
+        """``predict`` when no command is pending and every lag is > 0: one step of ``h``
+        seconds, the loop's arithmetic written out per axis (hot path, issue 13)."""
+        ta, tb, tc = self.taus[0], self.taus[1], self.taus[2]
+        x, act = self.state, self.active
+        ea = math.exp(-h / ta)
+        eb = ea if tb == ta else math.exp(-h / tb)
+        ec = eb if tc == tb else math.exp(-h / tc)
+        p0, p1, p2 = float(position[0]), float(position[1]), float(position[2])
+        v0, v1, v2 = float(velocity[0]), float(velocity[1]), float(velocity[2])
+        u0, u1, u2 = act[0], act[1], act[2]
+        d0, d1, d2 = x[0] - u0, x[1] - u1, x[2] - u2
+        o0, o1, o2 = ta * (1.0 - ea), tb * (1.0 - eb), tc * (1.0 - ec)
+        return (
+            (
+                p0 + (v0 * h + 0.5 * u0 * h * h + d0 * ta * (h - o0)),
+                p1 + (v1 * h + 0.5 * u1 * h * h + d1 * tb * (h - o1)),
+                p2 + (v2 * h + 0.5 * u2 * h * h + d2 * tc * (h - o2)),
+            ),
+            (v0 + (u0 * h + d0 * o0), v1 + (u1 * h + d1 * o1), v2 + (u2 * h + d2 * o2)),
+            (u0 + d0 * ea, u1 + d1 * eb, u2 + d2 * ec),
+        )

@@ -112,41 +112,55 @@ class PathFollower:
         """
         if not (math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f"dt: expected a finite number >= 0, got {dt!r}")
-        gp, gv, ga, ki = self._gp, self._gv, self._ga, self.ki
+        # Written out per axis (hot path, issue 13); the same operations as the loop form.
+        gp0, gp1, gp2 = self._gp
+        gv0, gv1, gv2 = self._gv
+        ki0, ki1, ki2 = self.ki
         integ = self.integral
-        u = [0.0, 0.0, 0.0]
+        p0, p1, p2 = e_p
+        v0, v1, v2 = e_v
         scale = 1.0
         if self.approach_speed > 0.0:
             kp, kv = self.kp, self.kv
-            r = [kp[k] / kv[k] * e_p[k] for k in range(3)]
-            rn = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+            r0, r1, r2 = kp[0] / kv[0] * p0, kp[1] / kv[1] * p1, kp[2] / kv[2] * p2
+            rn = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
             if rn > self.approach_speed:
                 scale = self.approach_speed / rn
-        for k in range(3):
-            v = feedforward[k] - scale * gp[k] * e_p[k] - gv[k] * e_v[k] - ki[k] * integ[k]
-            if e_a is not None:
-                v -= ga[k] * e_a[k]
-            if scale < 1.0:  # the lag term of the (limited) position part
-                v += (1.0 - scale) * self.lag[k] * self.kp[k] * e_v[k]
-            u[k] = v
-        n = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+        u0 = feedforward[0] - scale * gp0 * p0 - gv0 * v0 - ki0 * integ[0]
+        u1 = feedforward[1] - scale * gp1 * p1 - gv1 * v1 - ki1 * integ[1]
+        u2 = feedforward[2] - scale * gp2 * p2 - gv2 * v2 - ki2 * integ[2]
+        if e_a is not None:
+            ga = self._ga
+            u0 -= ga[0] * e_a[0]
+            u1 -= ga[1] * e_a[1]
+            u2 -= ga[2] * e_a[2]
+        if scale < 1.0:  # the lag term of the (limited) position part
+            lag, kp = self.lag, self.kp
+            u0 += (1.0 - scale) * lag[0] * kp[0] * v0
+            u1 += (1.0 - scale) * lag[1] * kp[1] * v1
+            u2 += (1.0 - scale) * lag[2] * kp[2] * v2
+        n = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
         if not math.isfinite(n):
             raise ValueError(f"path following: non-finite acceleration from e_p={e_p!r}")
         amax = self.max_acceleration
         saturated = n > amax
         if saturated:
             s = amax / n
-            u = [u[0] * s, u[1] * s, u[2] * s]
+            u0, u1, u2 = u0 * s, u1 * s, u2 * s
         self.saturated = saturated
         # Conditional integration (anti-windup): skip an axis whose integral term would push
         # the unsaturated command further out (its -Ki*de has the sign of u).
-        lim = self.integral_limit
         self.approach_limited = scale < 1.0
         if scale < 1.0:
-            return (u[0], u[1], u[2])
-        for k in range(3):
-            de = e_p[k] * dt
-            if saturated and ki[k] > 0.0 and (-de) * u[k] > 0.0:
-                continue
-            integ[k] = min(max(integ[k] + de, -lim), lim)
-        return (u[0], u[1], u[2])
+            return (u0, u1, u2)
+        lim = self.integral_limit
+        de = p0 * dt
+        if not (saturated and ki0 > 0.0 and (-de) * u0 > 0.0):
+            integ[0] = min(max(integ[0] + de, -lim), lim)
+        de = p1 * dt
+        if not (saturated and ki1 > 0.0 and (-de) * u1 > 0.0):
+            integ[1] = min(max(integ[1] + de, -lim), lim)
+        de = p2 * dt
+        if not (saturated and ki2 > 0.0 and (-de) * u2 > 0.0):
+            integ[2] = min(max(integ[2] + de, -lim), lim)
+        return (u0, u1, u2)
