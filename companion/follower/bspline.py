@@ -10,8 +10,8 @@ SPEC §6 erratum: the first waypoint is entered 3 times (not 4), so the path sta
 tangent toward the next waypoint. ``gamma`` runs over ``[0, gamma_max]``, ``gamma_max = N - 3``
 (the end of the last complete segment). Control points may be appended while the path is flown.
 
-The hot path (``evaluate``) works on plain Python floats: at most a few hundred flops per call,
-no numpy allocation, so a control tick stays far below 100 microseconds.
+The hot path (``evaluate``) works on plain Python floats: each segment's coefficients in the
+power basis are computed once, then one Horner pass per call; no numpy allocation.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ class StreamingBSpline:
         self._ys: list[float] = []
         self._zs: list[float] = []
         self._waypoints = 0
-        self.generation = 0  # +1 on every clear(): segment caches check it (fast_tick)
+        self._coef: dict[int, tuple] = {}  # segment_coefficients, per segment
         if waypoints is not None:
             for p in waypoints:
                 self.append(p)
@@ -92,7 +92,7 @@ class StreamingBSpline:
         self._ys.clear()
         self._zs.clear()
         self._waypoints = 0
-        self.generation += 1
+        self._coef.clear()
 
     # -- queries -------------------------------------------------------------------------------
     @property
@@ -145,48 +145,36 @@ class StreamingBSpline:
             p = (self._xs[0], self._ys[0], self._zs[0])
             z = (0.0, 0.0, 0.0)
             return SplinePoint(p, z, z, z)
-        t2 = t * t
-        t3 = t2 * t
-        s = 1.0 / 6.0
-        # [t^3 t^2 t 1] M / 6 and its derivatives, expanded (eq. 3.12-3.14).
-        b0 = s * (-t3 + 3.0 * t2 - 3.0 * t + 1.0)
-        b1 = s * (3.0 * t3 - 6.0 * t2 + 4.0)
-        b2 = s * (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0)
-        b3 = s * t3
-        d0 = 0.5 * (-t2 + 2.0 * t - 1.0)
-        d1 = 0.5 * (3.0 * t2 - 4.0 * t)
-        d2 = 0.5 * (-3.0 * t2 + 2.0 * t + 1.0)
-        d3 = 0.5 * t2
-        a0 = 1.0 - t
-        a1 = 3.0 * t - 2.0
-        a2 = 1.0 - 3.0 * t
-        a3 = t
-        xs, ys, zs = self._xs, self._ys, self._zs
-        x0, x1, x2, x3 = xs[i], xs[i + 1], xs[i + 2], xs[i + 3]
-        y0, y1, y2, y3 = ys[i], ys[i + 1], ys[i + 2], ys[i + 3]
-        z0, z1, z2, z3 = zs[i], zs[i + 1], zs[i + 2], zs[i + 3]
+        (a0, a1, a2, a3, a4, a5, a6, b0, b1, b2, b3, b4, b5, b6,
+         e0, e1, e2, e3, e4, e5, e6) = self.segment_coefficients(i)
+        # Eq. 3.12-3.14 in the power basis, Horner's scheme (issue 13; FastTick does the same).
         return SplinePoint(
-            (
-                b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3,
-                b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3,
-                b0 * z0 + b1 * z1 + b2 * z2 + b3 * z3,
-            ),
-            (
-                d0 * x0 + d1 * x1 + d2 * x2 + d3 * x3,
-                d0 * y0 + d1 * y1 + d2 * y2 + d3 * y3,
-                d0 * z0 + d1 * z1 + d2 * z2 + d3 * z3,
-            ),
-            (
-                a0 * x0 + a1 * x1 + a2 * x2 + a3 * x3,
-                a0 * y0 + a1 * y1 + a2 * y2 + a3 * y3,
-                a0 * z0 + a1 * z1 + a2 * z2 + a3 * z3,
-            ),
-            (
-                -x0 + 3.0 * (x1 - x2) + x3,
-                -y0 + 3.0 * (y1 - y2) + y3,
-                -z0 + 3.0 * (z1 - z2) + z3,
-            ),
+            (((a3 * t + a2) * t + a1) * t + a0, ((b3 * t + b2) * t + b1) * t + b0,
+             ((e3 * t + e2) * t + e1) * t + e0),
+            ((a6 * t + a4) * t + a1, (b6 * t + b4) * t + b1, (e6 * t + e4) * t + e1),
+            (a5 * t + a4, b5 * t + b4, e5 * t + e4),
+            (a5, b5, e5),
         )
+
+    def segment_coefficients(self, i: int) -> tuple:
+        """Eq. 3.12 of segment ``i`` (``0 <= i <= N - 4``) in the power basis, per axis (x, y,
+        z) 7 floats: ``c0, c1, c2, c3`` of ``C(t) = c0 + c1 t + c2 t^2 + c3 t^3``, then ``2 c2``,
+        ``6 c3`` (the third derivative) and ``3 c3``. Computed once per segment (a segment never
+        changes once its four control points exist); the last 64 are kept."""
+        c = self._coef.get(i)
+        if c is not None:
+            return c
+        if len(self._coef) >= 64:
+            self._coef.clear()
+        out: list[float] = []
+        for xs in (self._xs, self._ys, self._zs):
+            x0, x1, x2, x3 = xs[i], xs[i + 1], xs[i + 2], xs[i + 3]
+            k3 = -x0 + 3.0 * (x1 - x2) + x3
+            k2 = x0 - 2.0 * x1 + x2
+            out += ((x0 + 4.0 * x1 + x2) / 6.0, 0.5 * (x2 - x0), 0.5 * k2, k3 / 6.0, k2, k3, 0.5 * k3)
+        c = tuple(out)
+        self._coef[i] = c
+        return c
 
     def position(self, gamma: float) -> Vec3:
         """Eq. 3.12: C(gamma) only (cheaper than ``evaluate``), gamma clamped."""

@@ -4,8 +4,9 @@
 What differs from the reference composition, nothing else:
 
 * The spline (eq. 3.12–3.14) is evaluated from the current segment's coefficients in the power
-  basis, computed once when the target enters a segment and kept as floats: position, first,
-  second and third derivative in one Horner pass, no ``SplinePoint`` between the parts.
+  basis (``StreamingBSpline.segment_coefficients``, computed once per segment and kept as
+  floats): position and three derivatives in one Horner pass, the same arithmetic as
+  ``StreamingBSpline.evaluate``, with no ``SplinePoint`` between the parts.
 * The target's advance (eq. 3.27–3.31), its reference and its look-ahead (``preview``) share
   those coefficients; the speed profile (eq. 3.31, ``speed_profile``) and the braking check
   (``BrakingEnvelope``) are written out on floats once per evaluation point, the sigmoid's
@@ -16,7 +17,8 @@ What differs from the reference composition, nothing else:
 The cases it does not restructure go to ``reference_tick`` before anything is changed: the
 thesis law, a path of fewer than four control points, the first tick after ``reset``, a
 ``gamma`` step refined on the chord, the target reaching the end of the path, a vanishing
-``||p_d'||``. Results equal the reference to rounding (the power basis; tested to 1e-9).
+``||p_d'||``. Every operation is the reference's in the same order: the outputs are the same
+floats (tested).
 """
 
 from __future__ import annotations
@@ -45,8 +47,7 @@ class FastTick:
         self.f = f
         t = f.target
         self._k_sigma = 1.0 / (1.0 + math.exp(-t.sigmoid_c))  # eq. 3.28's constant term
-        self._seg_gen = -1
-        self._segs: dict[int, tuple] = {}
+        self._coef = f.spline._coef  # StreamingBSpline.segment_coefficients' cache
         cfg = f.config
         self._thrust_min, self._thrust_max = cfg.thrust_min, cfg.thrust_max
         self._tan_tilt, self._cos_tilt = math.tan(f._max_tilt), math.cos(f._max_tilt)
@@ -58,23 +59,6 @@ class FastTick:
             )
 
     # -- the spline ----------------------------------------------------------------------------
-    def _coeffs(self, i: int) -> tuple:
-        """Eq. 3.12 in the power basis for segment ``i``: per axis ``c0, c1, c2, c3`` of
-        ``C(t) = c0 + c1 t + c2 t^2 + c3 t^3``, then ``2 c2``, ``C''' = 6 c3`` and ``3 c3``."""
-        sp = self.f.spline
-        if sp.generation != self._seg_gen or len(self._segs) > 16:
-            self._segs.clear()
-            self._seg_gen = sp.generation
-        out = []
-        for xs in (sp._xs, sp._ys, sp._zs):
-            x0, x1, x2, x3 = xs[i], xs[i + 1], xs[i + 2], xs[i + 3]
-            k3 = -x0 + 3.0 * (x1 - x2) + x3  # the third derivative, as bspline.evaluate has it
-            k2 = x0 - 2.0 * x1 + x2
-            out += ((x0 + 4.0 * x1 + x2) / 6.0, 0.5 * (x2 - x0), 0.5 * k2, k3 / 6.0, k2, k3, 0.5 * k3)
-        c = tuple(out)
-        self._segs[i] = c
-        return c
-
     def _eval(self, gamma: float):
         """``(px, py, pz, d1x, d1y, d1z, d2x, d2y, d2z, d3x, d3y, d3z)`` at ``gamma`` (within
         ``[0, gamma_max]``, four control points or more)."""
@@ -82,9 +66,9 @@ class FastTick:
         g = min(max(gamma, 0.0), float(n - 3))
         i = min(int(g), n - 4)
         t = g - i
-        c = self._segs.get(i) if self.f.spline.generation == self._seg_gen else None
+        c = self._coef.get(i)
         if c is None:
-            c = self._coeffs(i)
+            c = self.f.spline.segment_coefficients(i)
         (a0, a1, a2, a3, a4, a5, a6, b0, b1, b2, b3, b4, b5, b6,
          e0, e1, e2, e3, e4, e5, e6) = c
         return (
