@@ -48,6 +48,11 @@ class FastTick:
         t = f.target
         self._k_sigma = 1.0 / (1.0 + math.exp(-t.sigmoid_c))  # eq. 3.28's constant term
         self._coef = f.spline._coef  # StreamingBSpline.segment_coefficients' cache
+        self._xs = f.spline._xs  # its control points' x (the list is kept across clear())
+        # The target's constants (VirtualTarget takes them once, when it is built).
+        self._v_des, self._kg, self._alat = t.v_des, t.curvature_gain, t.max_lateral_acceleration
+        self._env, self._brake = t._envelope, t.braking_deceleration
+        self._start_acc, self._max_rate = t.start_acceleration, t.max_speed_rate
         cfg = f.config
         self._thrust_min, self._thrust_max = cfg.thrust_min, cfg.thrust_max
         self._tan_tilt, self._cos_tilt = math.tan(f._max_tilt), math.cos(f._max_tilt)
@@ -62,7 +67,7 @@ class FastTick:
     def _eval(self, gamma: float):
         """``(px, py, pz, d1x, d1y, d1z, d2x, d2y, d2z, d3x, d3y, d3z)`` at ``gamma`` (within
         ``[0, gamma_max]``, four control points or more)."""
-        n = len(self.f.spline._xs)
+        n = len(self._xs)
         g = min(max(gamma, 0.0), float(n - 3))
         i = min(int(g), n - 4)
         t = g - i
@@ -88,8 +93,7 @@ class FastTick:
     def _profile(self, gamma, ev, dt):
         """``VirtualTarget._profile`` (eq. 3.31 with ``speed_profile``'s limits and the braking
         envelope) on floats; None where ``||p_d'||`` vanishes (the reference handles it)."""
-        tg = self.f.target
-        v_des = tg.v_des
+        v_des = self._v_des
         ax, ay, az, bx, by, bz, ex, ey, ez = ev[3:]
         q = math.sqrt(ax * ax + ay * ay + az * az)
         if q < TINY:
@@ -97,13 +101,13 @@ class FastTick:
         dq = (ax * bx + ay * by + az * bz) / q
         log_rate = -dq / q
         scale = 1.0
-        kg = tg.curvature_gain
+        kg = self._kg
         if kg > 0.0:
             w = math.sqrt(bx * bx + by * by + bz * bz)
             dw = (bx * ex + by * ey + bz * ez) / w if w > TINY else 0.0
             scale /= 1.0 + kg * w
             log_rate -= kg * dw / (1.0 + kg * w)
-        alat = tg.max_lateral_acceleration
+        alat = self._alat
         if alat > 0.0:
             cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
             cn = math.sqrt(cx * cx + cy * cy + cz * cz)
@@ -124,11 +128,11 @@ class FastTick:
             log_rate -= 0.5 * x3 / (1.0 + xn) * k * dkappa
         v_d = v_des * scale / q
         dv_d = v_d * log_rate
-        env = tg._envelope
+        env = self._env
         if env is not None and q > TINY:
             lim_c = env.limit_cached(gamma)
             if lim_c < v_d * q:
-                a = tg.braking_deceleration
+                a = self._brake
                 h = 0.5 * a * dt
                 limit = math.sqrt(lim_c * lim_c + h * h) - h
                 dq = (ax * bx + ay * by + az * bz) / q
@@ -141,15 +145,14 @@ class FastTick:
 
     def _rates(self, ev, v_d, dv_d, q, sig, speed_cap, dt_cap, speed_floor):
         """``VirtualTarget._rates`` on floats: ``(gamma_dot, gamma_ddot, arc speed)``."""
-        tg = self.f.target
         gd = sig * v_d
-        speed = gd * q if q > TINY else sig * tg.v_des
+        speed = gd * q if q > TINY else sig * self._v_des
         rate = 0.0
         limited = False
         if speed_cap is not None and speed > speed_cap:
-            speed, rate, limited = speed_cap, tg.start_acceleration, True
+            speed, rate, limited = speed_cap, self._start_acc, True
         elif speed_floor is not None and speed < speed_floor:
-            speed, rate, limited = speed_floor, -tg.max_speed_rate, True
+            speed, rate, limited = speed_floor, -self._max_rate, True
         if limited:
             gd = speed / max(q, TINY)
         if dt_cap is not None and gd > dt_cap:
@@ -198,8 +201,8 @@ class FastTick:
         x = err_prev * err_prev - tg.sigmoid_c
         sig = 1.0 + (0.0 if x > 700.0 else 1.0 / (1.0 + math.exp(x))) - self._k_sigma
         speed0 = tg._speed
-        cap = speed0 + tg.start_acceleration * dt if tg.start_acceleration > 0.0 else None
-        floor = speed0 - tg.max_speed_rate * dt if tg._envelope is not None else None
+        cap = speed0 + self._start_acc * dt if self._start_acc > 0.0 else None
+        floor = speed0 - self._max_rate * dt if self._env is not None else None
         dt_cap = tg.max_gamma_step / dt if dt > 0.0 else None
         gd, gdd, speed = self._rates(ev, v_d, dv_d, q, sig, cap, dt_cap, floor)
         # From here on, the reference's order of updates.
@@ -249,8 +252,8 @@ class FastTick:
                     vl, al = ref_l.velocity, ref_l.acceleration
                     el = None
                 else:
-                    lcap = speed + tg.start_acceleration * lead if tg.start_acceleration > 0.0 else None
-                    lfloor = speed - tg.max_speed_rate * lead if tg._envelope is not None else None
+                    lcap = speed + self._start_acc * lead if self._start_acc > 0.0 else None
+                    lfloor = speed - self._max_rate * lead if self._env is not None else None
                     lgd, lgdd, _ = self._rates(el, pl[0], pl[1], pl[2], sig, lcap, None, lfloor)
             if el is not None:
                 lg2 = lgd * lgd

@@ -63,6 +63,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--robustness", action="store_true",
         help="also fly a mismatched vehicle: drag 1.0, tau_dir 0.15 s, delay 40 ms, noise",
     )
+    parser.add_argument(
+        "--tick-cpu", type=int, default=0, metavar="N",
+        help="only the tick's CPU (time.thread_time_ns): N ticks of Follower.tick and of "
+        "Follower.tick_reference on a survey spiral, interleaved (e.g. 20000)",
+    )
 
 
 def _goal(v_des: float):
@@ -250,7 +255,45 @@ def _identification_table(args, shapes) -> None:
     print()
 
 
+def _tick_cpu(ticks: int, rate_hz: float) -> None:
+    """Issue 13: CPU per ``Follower.tick`` (``FastTick``) and ``Follower.tick_reference`` on the
+    CLV survey spiral (Test 2's, 400 waypoints), default law, on the lagged point mass; the two
+    followers fly in alternating blocks of 500 ticks so they share the machine's load."""
+    from companion.follower import Follower
+
+    start, wps = thesis_test2_waypoints(count=400)
+    dt = 1.0 / rate_hz
+    clock = time.thread_time_ns
+    runs = {}
+    for name in ("tick", "tick_reference"):
+        fol = Follower(FollowerConfig(), mass_kg=1.0, hover_thrust=0.49)
+        fol.extend(wps)
+        runs[name] = (fol, getattr(fol, name), LaggedPointMass(position=start), np.zeros(ticks))
+    for k0 in range(0, ticks, 500):
+        for fol, tick, veh, ns in runs.values():
+            for k in range(k0, min(k0 + 500, ticks)):
+                p, v = veh.position.tolist(), veh.velocity.tolist()
+                t0 = clock()
+                cmd = tick(0.0 if k == 0 else dt, p, v)
+                ns[k] = clock() - t0
+                veh.command(cmd.quaternion, cmd.thrust)
+                veh.step(dt)
+    print(f"follower tick CPU (time.thread_time_ns), {ticks} ticks of the survey spiral at "
+          f"{rate_hz:g} Hz, FollowerConfig() defaults")
+    for name, (fol, _, _, ns) in runs.items():
+        print(f"  {name:15} median {np.median(ns) / 1000:6.1f} us  p99 "
+              f"{np.percentile(ns, 99) / 1000:6.1f} us  mean {ns.mean() / 1000:6.1f} us  "
+              f"(gamma {fol.gamma:.1f} of {fol.gamma_max:g})")
+
+
 def main(args) -> int:
+    if args.tick_cpu:
+        if not 100 <= args.tick_cpu <= 10_000_000:
+            raise InputError(f"bench follower: --tick-cpu must be in [100, 1e7], got {args.tick_cpu}")
+        if not (math.isfinite(args.rate) and args.rate > 0):
+            raise InputError(f"bench follower: --rate must be > 0, got {args.rate!r}")
+        _tick_cpu(args.tick_cpu, args.rate)
+        return 0
     speeds = _parse_list(args.speeds, kind=float, what="speed")
     shapes = _parse_list(args.shapes, SHAPES, what="shape")
     laws = _parse_list(args.laws, LAWS, what="law")
