@@ -74,7 +74,11 @@ class InnerLoopModel:
                 u = self.active
                 if h != self._fh or taus is not self._ftaus:  # one tick is usually one step
                     self._fh, self._ftaus = h, taus
-                    self._f = [_lag_factor(h, tau) for tau in taus]
+                    f0 = _lag_factor(h, taus[0])
+                    f1 = f0 if taus[1] == taus[0] else _lag_factor(h, taus[1])
+                    f2 = f1 if taus[2] == taus[1] else _lag_factor(h, taus[2])
+                    f3 = f2 if taus[3] == taus[2] else _lag_factor(h, taus[3])
+                    self._f = [f0, f1, f2, f3]  # equal taus share one exp (hot path)
                 f = self._f
                 x[0] += (u[0] - x[0]) * f[0]
                 x[1] += (u[1] - x[1]) * f[1]
