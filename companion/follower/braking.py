@@ -116,6 +116,13 @@ class BrakingEnvelope:
             self._sample(len(segs))
         return segs[j]
 
+    def prepare(self, j: int) -> None:
+        """Sample segment ``j`` now if it is the next one to sample (issue 13: the follower calls
+        it when a waypoint completes a segment, so the tick entering the segment does not pay
+        for it). Any other ``j`` is left to ``limit``: the cost stays one segment per call."""
+        if j == len(self._segments):
+            self._sample(j)
+
     def limit(self, gamma: float) -> float:
         """The braking limit (m/s) at ``gamma``; ``inf`` when nothing ahead binds."""
         gmax = self.spline.gamma_max

@@ -126,13 +126,19 @@ class Follower:
 
     # -- path -----------------------------------------------------------------------------------
     def append_waypoint(self, p_ned) -> None:
-        """Add a waypoint (NED, m) at the end of the path; the first one is where it starts."""
+        """Add a waypoint (NED, m) at the end of the path; the first one is where it starts.
+
+        The braking envelope samples the segment it completes now (the same values, sampled
+        here rather than on the tick that first reaches it: ~0.1 ms off that tick)."""
         self.spline.append(p_ned)
+        env = self.target._envelope
+        if env is not None:
+            env.prepare(self.spline.num_control_points - 4)
 
     def extend(self, points) -> None:
         """Add several waypoints in order."""
         for p in points:
-            self.spline.append(p)
+            self.append_waypoint(p)
 
     @property
     def num_waypoints(self) -> int:

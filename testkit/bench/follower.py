@@ -257,8 +257,9 @@ def _identification_table(args, shapes) -> None:
 
 def _tick_cpu(ticks: int, rate_hz: float) -> None:
     """Issue 13: CPU per ``Follower.tick`` (``FastTick``) and ``Follower.tick_reference`` on the
-    CLV survey spiral (Test 2's, 400 waypoints), default law, on the lagged point mass; the two
-    followers fly in alternating blocks of 500 ticks so they share the machine's load."""
+    CLV survey spiral (Test 2's, 400 waypoints), default law, on the lagged point mass. The
+    waypoints stream in as in a survey (appended while fewer than 3 segments are left, timed
+    apart); the two followers fly in alternating blocks of 500 ticks so they share the load."""
     from companion.follower import Follower
 
     start, wps = thesis_test2_waypoints(count=400)
@@ -267,10 +268,12 @@ def _tick_cpu(ticks: int, rate_hz: float) -> None:
     runs = {}
     for name in ("tick", "tick_reference"):
         fol = Follower(FollowerConfig(), mass_kg=1.0, hover_thrust=0.49)
-        fol.extend(wps)
-        runs[name] = (fol, getattr(fol, name), LaggedPointMass(position=start), np.zeros(ticks))
+        fol.extend(wps[:4])
+        runs[name] = [fol, getattr(fol, name), LaggedPointMass(position=start), np.zeros(ticks),
+                      [], 4]
     for k0 in range(0, ticks, 500):
-        for fol, tick, veh, ns in runs.values():
+        for run in runs.values():
+            fol, tick, veh, ns, appends, nxt = run
             for k in range(k0, min(k0 + 500, ticks)):
                 p, v = veh.position.tolist(), veh.velocity.tolist()
                 t0 = clock()
@@ -278,12 +281,20 @@ def _tick_cpu(ticks: int, rate_hz: float) -> None:
                 ns[k] = clock() - t0
                 veh.command(cmd.quaternion, cmd.thrust)
                 veh.step(dt)
+                if fol.remaining_segments < 3.0 and nxt < len(wps):  # as the survey feed does
+                    t0 = clock()
+                    fol.append_waypoint(wps[nxt])
+                    appends.append(clock() - t0)
+                    nxt += 1
+            run[5] = nxt
     print(f"follower tick CPU (time.thread_time_ns), {ticks} ticks of the survey spiral at "
-          f"{rate_hz:g} Hz, FollowerConfig() defaults")
-    for name, (fol, _, _, ns) in runs.items():
+          f"{rate_hz:g} Hz, FollowerConfig() defaults, waypoints streamed")
+    for name, (fol, _, _, ns, appends, _) in runs.items():
+        ap = np.array(appends, dtype=float)
         print(f"  {name:15} median {np.median(ns) / 1000:6.1f} us  p99 "
               f"{np.percentile(ns, 99) / 1000:6.1f} us  mean {ns.mean() / 1000:6.1f} us  "
-              f"(gamma {fol.gamma:.1f} of {fol.gamma_max:g})")
+              f"(gamma {fol.gamma:.1f} of {fol.gamma_max:g}); append_waypoint median "
+              f"{np.median(ap) / 1000 if ap.size else 0.0:.1f} us over {ap.size}")
 
 
 def main(args) -> int:

@@ -13,7 +13,7 @@ def test_tick_cpu_prints_both_paths(capsys):
         m = re.search(rf"^\s+{name}\s+median\s+([\d.]+) us\s+p99\s+([\d.]+) us", out, re.M)
         assert m, out
         assert 0.0 < float(m.group(1)) <= float(m.group(2))
-    gammas = re.findall(r"gamma ([\d.]+) of 399", out)
+    gammas = re.findall(r"gamma ([\d.]+) of ", out)
     assert len(gammas) == 2 and gammas[0] == gammas[1] and float(gammas[0]) > 0.5  # same flight
 
 
