@@ -150,3 +150,33 @@ def test_the_fast_tick_refuses_non_finite_input_like_the_reference():
             fol.tick(DT, bad, (0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="dt"):
         fol.tick(-1.0, (0.0, 0.0, -1.0), (0.0, 0.0, 0.0))
+
+
+def test_append_samples_the_completed_segment_and_the_tick_samples_none():
+    rng = np.random.default_rng(11)
+    wps = _random_path(rng, 25)
+    fol = _make({}, yaw=False)
+    env = fol.target._envelope
+    fol.extend(wps[:5])
+    assert len(env._segments) == fol.spline.num_control_points - 3  # every complete segment
+    veh = LaggedPointMass(position=wps[0], mass=1.3, hover_thrust=0.45)
+    nxt = 5
+    for k in range(1500):
+        before = len(env._segments)
+        cmd = fol.tick(0.0 if k == 0 else DT, veh.position.tolist(), veh.velocity.tolist())
+        assert len(env._segments) == before  # nothing sampled on the control path
+        veh.command(cmd.quaternion, cmd.thrust)
+        veh.step(DT)
+        if fol.remaining_segments < 3.0 and nxt < len(wps):
+            fol.append_waypoint(wps[nxt])
+            nxt += 1
+    assert nxt > 15 and fol.gamma > 10.0  # the streaming went on
+    lazy = BrakingEnvelope(fol.spline, env.v_des, env.a, env.curvature_gain,
+                           env.max_lateral_acceleration)
+    for g in rng.uniform(0.0, fol.gamma_max, 200):  # the same envelope as sampled lazily
+        assert lazy.limit(float(g)) == env.limit(float(g))
+    far = BrakingEnvelope(fol.spline, 0.7, 1.0)
+    far.prepare(3)  # not the next segment: left to limit()
+    assert far._segments == []
+    far.prepare(0)
+    assert len(far._segments) == 1
