@@ -9,8 +9,9 @@ What differs from the reference composition, nothing else:
   ``StreamingBSpline.evaluate``, with no ``SplinePoint`` between the parts.
 * The target's advance (eq. 3.27–3.31), its reference and its look-ahead (``preview``) share
   those coefficients; the speed profile (eq. 3.31, ``speed_profile``) and the braking check
-  (``BrakingEnvelope``) are written out on floats once per evaluation point, the sigmoid's
-  constant term (eq. 3.28) once per follower.
+  (``BrakingEnvelope.limit_cached``: the segment's part gathered once per segment) are
+  written out on floats once per evaluation point, the sigmoid's constant term (eq. 3.28)
+  once per follower.
 * The attitude conversion (eq. 3.40–3.46) skips the checks of constants validated when the
   follower was built.
 
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from companion.follower.attitude import quaternion_from_euler
+from companion.follower.attitude import GRAVITY, quaternion_from_euler
 from companion.follower.bspline import SplinePoint
 from companion.follower.command import FollowerCommand, finite_vec3
 from companion.follower.handover import command_effect
@@ -36,7 +37,7 @@ from companion.follower.virtual_target import _LARGE_STEP, TargetState
 __all__ = ["FastTick"]
 
 _LAT_EXP = -0.5 / LATERAL_SHARPNESS
-_G = 9.80665  # attitude.GRAVITY, the default of acceleration_to_attitude
+_G = GRAVITY  # the default g of acceleration_to_attitude
 
 
 class FastTick:
