@@ -3,10 +3,11 @@
 Pure: positions in, a breach or None out. Four limits, each a failsafe kind:
 
 * ``envelope_vertical``   |down - target down| beyond ``vertical_m`` (the path: the
-  follower's target position);
+  follower's target position, at the waypoints' planned altitude);
 * ``envelope_horizontal`` horizontal distance to the target beyond ``horizontal_m``;
 * ``geofence``            outside the map bounds grown by ``geofence_margin_m``;
-* ``ceiling``             higher than the mission altitude plus ``ceiling_margin_m``;
+* ``ceiling``             higher than the mission altitude plus ``ceiling_margin_m`` (raised
+  with the highest waypoint planned: ``raise_ceiling``, the altitude per peak of issue 15);
 * ``separation``          (a fleet, issue 18) another member closer than its
   ``min_separation_m`` horizontally and ``vertical_m`` vertically (``separation``: a declared
   ``companion.fleet.separation.SeparationSource``).
@@ -43,6 +44,11 @@ class Envelope:
             self.fence = (b[0] - m, b[1] + m, b[2] - m, b[3] + m)
         self.path_armed = False
         self.separation = separation
+
+    def raise_ceiling(self, ceiling_down_m: float) -> None:
+        """Issue 15 (altitude per peak): the ceiling follows the planned path up, never down
+        (the vehicle may still be above a lower waypoint appended ahead)."""
+        self.ceiling_down_m = min(self.ceiling_down_m, float(ceiling_down_m))
 
     def arm(self) -> None:
         """From now on the path limits (vertical, horizontal) count too."""

@@ -117,9 +117,16 @@ class Mission:
     def stopping(self) -> bool:
         return self.stop_event.is_set()
 
-    def append(self, xy, state: str) -> None:
-        """Put a waypoint on the follower's path at the mission altitude (and log it)."""
-        ned = (float(xy[0]), float(xy[1]), -self.config.mission.altitude_m)
+    def append(self, xy, state: str, altitude_m: float | None = None) -> None:
+        """Put a waypoint on the follower's path at ``altitude_m`` (None, or not a finite positive
+        number: the mission altitude; issue 15, the planner's altitude per peak) and log it; the envelope's ceiling rises
+        to stay ``ceiling_margin_m`` above the highest waypoint planned."""
+        h = self.config.mission.altitude_m if altitude_m is None else float(altitude_m)
+        if not (math.isfinite(h) and h > 0):  # never NaN on the path (the planner clamps; belt and braces)
+            h = self.config.mission.altitude_m
+        ned = (float(xy[0]), float(xy[1]), -h)
+        if self.tick.envelope is not None:
+            self.tick.envelope.raise_ceiling(-(h + self.config.mission.envelope.ceiling_margin_m))
         last = self.last_appended
         if state != "TRANSIT" and last is not None and math.dist(last, ned) < 1e-3:
             return  # the same point again (the survey's first waypoint is often its start)

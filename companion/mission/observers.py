@@ -54,7 +54,8 @@ class WaypointFeed:
     """While surveying, hands the next buffered waypoint to the path when < 3 segments remain.
 
     ``take()`` returns a waypoint or None (buffer empty); ``exhausted()`` is True when the
-    source has no more; ``append(xy, state)`` puts one on the path; ``late()`` is called once
+    source has no more; ``append(xy, state, altitude_m)`` puts one on the path (altitude
+    None: the mission's); ``late()`` is called once
     per episode of an empty buffer while the source is not exhausted.
     """
 
@@ -75,7 +76,7 @@ class WaypointFeed:
             return
         self._starved = False
         self.state = wp.state
-        self.append(wp.xy, wp.state)
+        self.append(wp.xy, wp.state, wp.altitude_m)
 
 
 class SurveyFeed:

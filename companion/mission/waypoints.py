@@ -13,7 +13,7 @@ __all__ = ["WaypointSource", "FixedWaypoints"]
 class WaypointSource(Protocol):
     """Where to look next (the planner's ``WaypointGenerator`` implements it)."""
 
-    def next_waypoint(self): ...  # -> object with .xy (north, east) and .state
+    def next_waypoint(self): ...  # -> object with .xy (north, east), .state and .altitude_m (None: the mission's)
 
     @property
     def done(self) -> bool: ...
@@ -33,6 +33,7 @@ class WaypointSource(Protocol):
 class _Waypoint:
     xy: np.ndarray
     state: str = "FIXED"
+    altitude_m: float | None = None  # the mission's (issue 15: the planner's may differ per peak)
 
 
 class FixedWaypoints:

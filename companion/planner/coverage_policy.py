@@ -160,7 +160,8 @@ class CoveragePolicy:
         if cfg.coverage_spiral == "stadium":
             # rings a swath apart everywhere: no gaps and no overlap
             half = self._stadium_half_length(machine, fit, center)
-            return StadiumSpiral(center, fit.shape, half, cfg.spiral_speed, machine.footprint.swath)
+            fp = machine.footprint if machine.altitudes is None else machine.altitudes.planned_footprint()
+            return StadiumSpiral(center, fit.shape, half, cfg.spiral_speed, fp.swath)  # rings a swath apart
         return ClvSpiral(center, fit.shape, cfg.spiral_speed, cfg.spiral_radius_step_m)
 
     def _stadium_half_length(self, machine, fit, center: np.ndarray) -> float:

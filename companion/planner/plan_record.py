@@ -13,12 +13,14 @@ __all__ = ["PlanRecord", "Waypoint"]
 @dataclass(frozen=True)
 class Waypoint:
     """One waypoint: ``xy`` (north, east) m (a read-only array), the state that produced it,
-    its running ``index`` and the ``map_index`` of the map it was planned on (0 = the first)."""
+    its running ``index``, the ``map_index`` of the map it was planned on (0 = the first) and
+    its planned ``altitude_m`` above the ground (None: the mission's; issue 15, per peak)."""
 
     xy: np.ndarray
     state: str
     index: int
     map_index: int
+    altitude_m: float | None = None
 
 
 class PlanRecord:

@@ -15,18 +15,16 @@ waypoint is the fitted centre) and 4 ``SPIRAL``.
   * h(center)``), or the spiral outgrew the map's diagonal.
 * ``update_map`` (SPEC §5): state 2 stays local only if the supervisor still says local at the
   last waypoint; states 3/4 go on spiralling only in a non-plateau region, else state 1. The
-  optimizer restarts on the new map at the last (``committed``) waypoint, the first point of the
-  new map's union (eq. 1.4; the scoring union of eq. 1.2 starts empty). Issue 12: the sensor's
-  coverage carries over unless the caller says the map changed, and with ``committed`` the plan
-  leaves in the direction of travel: the policy's ``after_replan`` climbs (``lead_in``), keeps
-  the spiral or jumps along a turn-limited path, by residual mass per metre (``replan_choice``).
+  optimizer restarts at the last (``committed``) waypoint, the first point of the new map's union
+  (eq. 1.4). Issue 12: coverage carries over unless the map changed there; with ``committed`` the
+  policy's ``after_replan`` climbs (``lead_in``), keeps the spiral or jumps (``replan_choice``).
 
 Spacing (choice): an iterate farther than ``waypoint_spacing_m`` is reached through evenly spaced
-intermediate waypoints; iterates within ``stall_distance_m`` of the last waypoint are not
-emitted; waypoints are clipped to the bounds (a clipped iterate restarts the optimizer there).
-``done``: the policy finished; ``next_waypoint`` then repeats the last waypoint until
-``update_map``. One call costs a few map queries, independent of the map's size (the coverage
-policy's candidate points: once per map, at its first stop).
+waypoints; iterates within ``stall_distance_m`` of the last waypoint are not emitted; waypoints
+are clipped to the bounds (a clipped iterate restarts the optimizer there). ``done``: the policy
+finished; then ``next_waypoint`` repeats the last waypoint. Issue 15, ``altitude_plan``
+(``altitude_plan.AltitudePlan``): a spiral (and a jump target) gets its own altitude, the
+waypoints carry ``altitude_m`` (slope-limited), the plan's footprint is seen from it.
 """
 
 from __future__ import annotations
@@ -37,6 +35,7 @@ from collections import deque
 import numpy as np
 
 from companion.maps import GridMap
+from companion.planner.altitude_plan import AltitudeField
 from companion.planner.coverage_policy import CoveragePolicy
 from companion.planner.hybrid import LOCAL as OPT_LOCAL
 from companion.planner.hybrid import HybridOptimizer
@@ -76,8 +75,9 @@ class WaypointGenerator:
     """
 
     def __init__(self, umap, config: PlannerConfig | None = None, start=(0.0, 0.0),
-                 footprint: Footprint | float | None = None, policy: StopPolicy | None = None):
+                 footprint: Footprint | float | None = None, policy: StopPolicy | None = None, altitude_plan=None):
         self.footprint = as_footprint((config or PlannerConfig()).sensor_radius_m if footprint is None else footprint)
+        self.altitudes = altitude_plan  # issue 15: an ``AltitudePlan`` (None: the footprint's altitude)
         self.config = scale_lengths(config or PlannerConfig(), self.footprint.swath)  # lengths per swath (issue 19)
         self.policy = policy if policy is not None else policy_for(self.config.mode, self.footprint)
         self.record = PlanRecord()
@@ -98,28 +98,14 @@ class WaypointGenerator:
         self._first = True
 
     # -- public ----------------------------------------------------------------------------
-    @property
-    def state(self) -> str:
-        """The machine's current state (that of the next waypoint it will compute)."""
-        return self._state
-
-    @property
-    def done(self) -> bool:
-        return self._done
-
-    @property
-    def surface(self):
-        """The map the machine climbs: the map itself (thesis) or the residual map (coverage)."""
-        return self._surface
-
+    state = property(lambda self: self._state, doc="The machine's state (that of the next waypoint it computes).")
+    done = property(lambda self: self._done, doc="The policy finished.")
+    surface = property(lambda self: self._surface, doc="The map climbed: the map (thesis) or the residual (coverage).")
     umap = property(lambda self: self._map, doc="The current map.")
     field = property(lambda self: self._field, doc="The coverage field of what the sensor swept (kept across maps).")
     last_xy = property(lambda self: self._last, doc="The last waypoint emitted (north, east).")
 
-    @property
-    def spiral(self) -> ClvSpiral | StadiumSpiral | None:
-        """The current (or last) spiral of this map, if any."""
-        return self._spiral
+    spiral = property(lambda self: self._spiral, doc="The current (or last) spiral of this map, if any.")
 
     def spiral_centres(self, map_index: int | None = None) -> np.ndarray:
         """Centres of the spirals flown on a map (default: the current one), shape (n, 2)."""
@@ -240,7 +226,7 @@ class WaypointGenerator:
         self.map_index += 1
         self.record.new_map()
         old = self._field
-        self._field = CoverageField(umap.bounds, self.footprint)
+        self._field = (CoverageField if self.altitudes is None else AltitudeField)(umap.bounds, self.footprint)
         if old is not None and not reset_coverage and self.policy.sweeps_observations:
             self._field.carry_from(old, changed)
         self._surface = self.policy.surface(umap, self._field)
@@ -282,8 +268,9 @@ class WaypointGenerator:
             else:
                 self._queue.appendleft((xy, state))  # the plan's waypoint, once the turn is made
                 xy = self.clip(turn)
-        if self.policy.sweeps_observations:  # the footprint of the path (coverage policy)
-            self._field.add_segment(xy if self._first else self._last, xy)  # type: ignore[union-attr]
+        alt = None if self.altitudes is None else self.altitudes.advance(0.0 if self._first else math.hypot(*(xy - self._last)))
+        if self.policy.sweeps_observations:  # the footprint of the path (coverage policy), at its altitude
+            self._field.add_segment(xy if self._first else self._last, xy, *(() if alt is None else (self.altitudes.footprint(alt),)))
         self._first = False
         if self._lead is not None:
             self._lead.flew(self._last, xy)
@@ -291,7 +278,7 @@ class WaypointGenerator:
         self.record.add_waypoint(xy)
         out = xy.copy()
         out.setflags(write=False)
-        wp = Waypoint(out, state, self._index, self.map_index)
+        wp = Waypoint(out, state, self._index, self.map_index, alt)
         self._index += 1
         self._last_wp = wp
         return wp
@@ -349,6 +336,8 @@ class WaypointGenerator:
             self._restart(target)
             return None  # next_waypoint() climbs from here
         self._reset_at = target
+        if self.altitudes is not None:  # climb or descend on the way (issue 15)
+            self.altitudes.aim(self._surface, target)
         spacing = self.config.waypoint_spacing_m or self.config.spiral_speed
         return self._emit_towards(target, GLOBAL, spacing)
 
@@ -363,6 +352,8 @@ class WaypointGenerator:
     def _start_spiral(self, x: np.ndarray, fit=None) -> None:
         fit = self.fit(x) if fit is None else fit
         center = self.clip(fit.center)
+        if self.altitudes is not None:  # the spiral's altitude (issue 15)
+            self.altitudes.aim(self._surface, center)
         self._spiral = self.policy.spiral(self, fit, center)
         self.record.add_spiral(self._spiral)
         self._gamma = 0

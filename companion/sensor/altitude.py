@@ -16,7 +16,7 @@ import numpy as np
 
 from companion.sensor.pose import PoseSensor
 
-__all__ = ["effective_width", "best_altitude", "altitude_for_budget", "predicted_detection"]
+__all__ = ["effective_width", "best_altitude", "altitude_for_budget", "predicted_detection", "AltitudeTable"]
 
 PLAN_EFFICIENCY = 0.7  # share of the swept area a planner lays on the densest ground (bench fit)
 
@@ -97,18 +97,40 @@ def predicted_detection(sensor, cell_mass, cell_area: float, length_m: float, al
     return _predicted(sensor, _densest_share(cell_mass), cell_area, length_m, altitude_m, speed, efficiency)
 
 
+class AltitudeTable:
+    """``altitude_for_budget``'s candidates with what depends on the altitude alone computed
+    once (``W(h) / swath(h)``, ``swath(h)``, ``area(h)``), for many maps and budgets (the
+    per-peak altitudes: ``companion.planner.altitude_plan``)."""
+
+    def __init__(self, sensor, limits, speed: float = 0.0, candidates: int = 46):
+        lo, hi = (float(v) for v in limits)
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+            raise ValueError(f"altitude limits must be 0 < low <= high, got {limits!r}")
+        self.fixed = lo if not isinstance(sensor, PoseSensor) or lo == hi else None
+        self.altitudes = np.linspace(lo, hi, candidates)
+        views = [] if self.fixed is not None else [sensor.at(h, (0.0, 0.0, 0.0), speed) for h in self.altitudes]
+        self.swath = np.array([float(v.swath) for v in views])
+        self.area = np.array([float(v.area) for v in views])
+        self.mean = np.array([effective_width(v) / float(v.swath) if v.swath > 0 else 0.0 for v in views])
+
+    def best(self, cell_mass, cell_area: float, length_m: float, efficiency: float = PLAN_EFFICIENCY) -> float:
+        """The candidate maximizing ``predicted_detection`` (the first of ties: the lowest)."""
+        if self.fixed is not None:
+            return self.fixed
+        share = _densest_share(cell_mass)
+        n = share.size - 1
+        cells = (efficiency * self.swath * max(float(length_m), 0.0) + self.area) / float(cell_area)
+        k = np.minimum(np.floor(cells).astype(np.intp), n)
+        nxt = share[np.minimum(k + 1, n)] - share[k]
+        covered = share[k] + np.where(k < n, nxt * (cells - k), 0.0)
+        scores = np.where(self.swath > 0, self.mean * np.minimum(1.0, covered), 0.0)
+        return float(self.altitudes[int(np.argmax(scores))])
+
+
 def altitude_for_budget(sensor, cell_mass, cell_area: float, length_m: float, limits, speed: float = 0.0,
                         candidates: int = 46) -> float:
     """Issue 15, altitude as a decision for a map and a path budget: the altitude in
     ``limits`` maximizing ``predicted_detection`` (higher sees wider but worse; a short path
     on a peaked map fills the densest ground either way, a long one saturates it and wants the
     best look). A pose-independent sensor: the lowest altitude."""
-    lo, hi = (float(v) for v in limits)
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
-        raise ValueError(f"altitude limits must be 0 < low <= high, got {limits!r}")
-    if not isinstance(sensor, PoseSensor) or lo == hi:
-        return lo
-    share = _densest_share(cell_mass)
-    hs = np.linspace(lo, hi, candidates)
-    scores = [_predicted(sensor, share, cell_area, length_m, h, speed, PLAN_EFFICIENCY) for h in hs]
-    return float(hs[int(np.argmax(scores))])
+    return AltitudeTable(sensor, limits, speed, candidates).best(cell_mass, cell_area, length_m)

@@ -25,6 +25,7 @@ POSE_PERIOD_S = 0.02
 class _Wp:
     xy: np.ndarray
     state: str = "GLOBAL"
+    altitude_m: float | None = None
 
 
 class SlowSource:
@@ -89,7 +90,7 @@ def test_a_slow_planner_never_delays_a_setpoint(tmp_path):
     late = []
     appended = []
 
-    def append(xy, state):
+    def append(xy, state, altitude_m=None):
         appended.append(xy)
         follower.append_waypoint((float(xy[0]), float(xy[1]), -1.0))
 
