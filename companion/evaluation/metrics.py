@@ -21,6 +21,8 @@ from typing import Iterable
 
 import numpy as np
 
+from companion.evaluation.polyline import (_as_path, densify_polyline, path_headings, polyline_length,  # noqa: F401
+                                           resample_polyline, split_altitude, truncate_polyline)
 from companion.sensor import ArcClock, Footprint, PassLooks, PoseSensor, as_footprint, crossing_gap, looks_of
 
 __all__ = [
@@ -31,82 +33,6 @@ __all__ = [
 
 # Points x stencil cells stamped per chunk; bounds the temporaries of a long trajectory.
 _STAMP_ELEMENTS = 1 << 20
-
-
-# -- polylines ---------------------------------------------------------------------------
-def _as_path(xy) -> np.ndarray:
-    pts = np.asarray(xy, dtype=float)
-    if pts.ndim == 1 and pts.shape == (2,):
-        pts = pts[None, :]
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise ValueError(f"a path must be an (N, 2) array of (north, east) metres, got shape {pts.shape}")
-    if not np.all(np.isfinite(pts)):
-        raise ValueError("a path contains NaN or infinite positions")
-    return pts
-
-
-def _arc_lengths(pts: np.ndarray) -> np.ndarray:
-    """Cumulative length (m) at each vertex of a polyline, starting at 0."""
-    if len(pts) < 2:
-        return np.zeros(len(pts))
-    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
-
-
-def polyline_length(xy) -> float:
-    """Length in metres of the polyline through the (N, 2) positions ``xy``."""
-    pts = _as_path(xy)
-    return float(_arc_lengths(pts)[-1]) if len(pts) else 0.0
-
-
-def resample_polyline(xy, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points every ``spacing`` metres (or closer) along a polyline, ends included.
-
-    Returns ``(points (M, 2), arc_length (M,))``; the samples are equally spaced in arc
-    length, so consecutive samples are at most ``spacing`` apart.
-    """
-    if not spacing > 0:
-        raise ValueError(f"spacing must be positive, got {spacing}")
-    pts = _as_path(xy)
-    s = _arc_lengths(pts)
-    if len(pts) == 0:
-        return pts.copy(), s
-    keep = np.concatenate([[True], np.diff(s) > 0])  # drop repeated vertices
-    pts, s = pts[keep], s[keep]
-    total = s[-1]
-    if total == 0:
-        return pts[:1].copy(), np.zeros(1)
-    n = int(math.ceil(total / spacing - 1e-9))
-    t = np.linspace(0.0, total, n + 1)
-    out = np.stack([np.interp(t, s, pts[:, 0]), np.interp(t, s, pts[:, 1])], axis=1)
-    return out, t
-
-
-def densify_polyline(xy, spacing: float) -> np.ndarray:
-    """The polyline's vertices with points inserted so that no two consecutive ones are more
-    than ``spacing`` metres apart; same shape and length as the polyline, corners kept."""
-    if not spacing > 0:
-        raise ValueError(f"spacing must be positive, got {spacing}")
-    pts = _as_path(xy)
-    if len(pts) < 2:
-        return pts.copy()
-    seg = np.diff(pts, axis=0)
-    n = np.maximum(1, np.ceil(np.hypot(*seg.T) / spacing - 1e-9).astype(np.intp))
-    owner = np.repeat(np.arange(len(seg)), n)
-    frac = (np.arange(owner.size) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
-    return np.vstack([pts[owner] + seg[owner] * frac[:, None], pts[-1:]])
-
-
-def truncate_polyline(xy, length: float) -> np.ndarray:
-    """The first ``length`` metres of a polyline (its vertices, with an interpolated end)."""
-    pts = _as_path(xy)
-    s = _arc_lengths(pts)
-    if len(pts) < 2 or length >= s[-1]:
-        return pts.copy()
-    length = max(0.0, float(length))
-    k = int(np.searchsorted(s, length, side="right"))  # s[k-1] <= length < s[k]
-    seg = s[k] - s[k - 1]
-    end = pts[k - 1] + (pts[k] - pts[k - 1]) * ((length - s[k - 1]) / seg)
-    return np.vstack([pts[:k], end[None, :]])
 
 
 # -- the coverage raster -----------------------------------------------------------------
@@ -243,20 +169,24 @@ class CoverageRaster:
         flat = ii[:, :, None] * self.shape[1] + jj[:, None, :]
         return flat, dn, de, ok
 
-    def stamp_samples(self, points, headings) -> None:
-        """Path samples (M, 2) with headings (M,) rad (a ``PoseSensor`` flies level at its
-        altitude, yaw along the path, at ``self.speed``; a plain footprint ignores them)."""
+    def stamp_samples(self, points, headings, altitude_m=None) -> None:
+        """Path samples (M, 2) with headings (M,) rad (a ``PoseSensor`` flies level at
+        ``altitude_m`` (M,) m, default its own altitude, yaw along the path, at
+        ``self.speed``; a plain footprint ignores them)."""
         if isinstance(self.sensor, PoseSensor):
             hd = np.asarray(headings, dtype=float)
             rpy = np.stack([np.zeros_like(hd), np.zeros_like(hd), hd], axis=-1)
-            self.stamp_poses(points, self.sensor.altitude_m, rpy, self.speed)
+            self.stamp_poses(points, self.sensor.altitude_m if altitude_m is None else altitude_m, rpy, self.speed)
         else:
             self.stamp_points(points)
 
     def stamp_path(self, path_xy) -> None:
-        """Add the area swept by the footprint moving along the polyline ``path_xy`` (N, 2)."""
+        """Add the area swept by the footprint moving along the polyline ``path_xy`` (N, 2), or
+        (N, 3) with the altitude flown (m) as its third column (issue 15: the footprint at each
+        point's altitude)."""
         pts, _ = resample_polyline(path_xy, self.sample_spacing)
-        self.stamp_samples(pts, path_headings(pts))
+        xy, alt = split_altitude(pts)
+        self.stamp_samples(xy, path_headings(xy), alt)
 
     def score_curve(self, path_xy, lengths) -> np.ndarray:
         """Stamp ``path_xy`` (on top of what is covered) and return the covered fraction after
@@ -314,22 +244,13 @@ def score_curve(umap, path_xy, radius: float, lengths, cell: float | None = None
     return CoverageRaster(umap, radius, cell).score_curve(path_xy, lengths)
 
 
-def path_headings(pts) -> np.ndarray:
-    """NED yaw (rad) along a sampled polyline (M, 2): of the step to the next sample (the last
-    keeps the previous one's; a single point: 0)."""
-    p = _as_path(pts)
-    if len(p) < 2:
-        return np.zeros(len(p))
-    d = np.diff(p, axis=0)
-    yaw = np.arctan2(d[:, 1], d[:, 0])
-    return np.concatenate([yaw, yaw[-1:]])
-
-
 def _curve_on(raster: CoverageRaster, path_xy, lengths) -> np.ndarray:
-    """Stamp ``path_xy`` on ``raster`` in order of arc length, reading the score at ``lengths``."""
+    """Stamp ``path_xy`` ((N, 2), or (N, 3) with the altitude) on ``raster`` in order of arc
+    length, reading the score at ``lengths`` (horizontal metres)."""
     ls = np.asarray(lengths, dtype=float)
     flat = ls.reshape(-1)
-    pts, s = resample_polyline(path_xy, raster.sample_spacing)
+    samples, s = resample_polyline(path_xy, raster.sample_spacing)
+    pts, alt = split_altitude(samples)
     yaw = path_headings(pts)
     out = np.empty(flat.shape)
     done = 0  # samples stamped so far
@@ -337,11 +258,12 @@ def _curve_on(raster: CoverageRaster, path_xy, lengths) -> np.ndarray:
         l = flat[idx]
         upto = int(np.searchsorted(s, l, side="right"))
         if upto > done:
-            raster.stamp_samples(pts[done:upto], yaw[done:upto])
+            raster.stamp_samples(pts[done:upto], yaw[done:upto], None if alt is None else alt[done:upto])
             done = upto
         if done < len(pts) and done > 0 and s[done - 1] < l:  # the interpolated end point
             a = (l - s[done - 1]) / (s[done] - s[done - 1])
-            raster.stamp_samples((pts[done - 1] + a * (pts[done] - pts[done - 1]))[None], yaw[done - 1 : done])
+            end = samples[done - 1] + a * (samples[done] - samples[done - 1])
+            raster.stamp_samples(end[None, :2], yaw[done - 1 : done], None if alt is None else end[2:])
         out[idx] = raster.covered_fraction()
     return out.reshape(ls.shape)
 
