@@ -7,7 +7,10 @@ flown at the altitude ``altitude_for_budget`` chooses within ``ALTITUDE_LIMITS``
 and that budget (residual map of detection probabilities, ring spacing from its footprint
 width at that altitude); ``aware_wmax`` the same at the altitude of most detection per metre
 (``best_altitude``, map- and budget-blind); ``aware_h0`` the same at the model's configured
-altitude (no altitude decision); ``blind`` is today's
+altitude (no altitude decision); ``aware_peak`` the same planner with an altitude per peak
+(``planner.altitude_plan.AltitudePlan`` within ``ALTITUDE_LIMITS``, slope ``PEAK_SLOPE``: its
+path carries the altitude flown and is scored with the footprint at each point's altitude);
+``blind`` is today's
 planner with the disc of the same area as the footprint at the configured altitude; ``lawnmower`` has lanes
 one footprint width apart; ``greedy`` and ``ergodic`` are the baselines. Every path is scored
 with the model at the altitude it is flown (level, yaw along the path, at ``--speed``) on one
@@ -35,7 +38,7 @@ import numpy as np
 
 from companion.config import PlannerConfig
 from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower_length
-from companion.evaluation.metrics import CoverageRaster, polyline_length
+from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
 from testkit.bench.coverage import draw_path
 from companion.sensor import (Camera, Detection, Disc, PoseSensor, RangeSensor, altitude_for_budget, best_altitude,
                               equal_area_disc, looks_of)
@@ -44,9 +47,10 @@ from companion.live.progress import track
 __all__ = ["SENSORS", "sensor_model", "run_sensor", "main_sensor"]
 
 SENSORS = ("disc", "down", "forward", "range")
-METHODS = ("aware", "aware_wmax", "aware_h0", "blind", "lawnmower", "greedy", "ergodic")
+METHODS = ("aware", "aware_peak", "aware_wmax", "aware_h0", "blind", "lawnmower", "greedy", "ergodic")
 ALTITUDE_LIMITS = (0.5, 5.0)  # m: the survey altitudes the aware plan may choose from
 FRACTIONS = (0.10, 0.25, 0.50, 1.00)
+PEAK_SLOPE = 0.25  # m of climb per m flown, aware_peak
 
 
 def sensor_model(name: str, looks: str = "passes"):
@@ -69,6 +73,29 @@ def _planner(umap, start, footprint, budget: float, cap: int):
     cfg = dataclasses.replace(PlannerConfig(), mode="coverage")
     gen = WaypointGenerator(umap, cfg, start=(float(start[0]), float(start[1])), footprint=footprint)
     return draw_path(gen, budget, cap)[0]
+
+
+def _peak_planner(umap, start, sensor, budget: float, cap: int, speed: float) -> np.ndarray:
+    """``aware_peak``'s path (N, 3): north, east and the altitude planned at each waypoint."""
+    from companion.planner.altitude_plan import AltitudePlan
+    from companion.planner.waypoints import WaypointGenerator
+
+    cfg = dataclasses.replace(PlannerConfig(), mode="coverage")
+    plan = AltitudePlan(sensor, ALTITUDE_LIMITS, max_slope=PEAK_SLOPE, speed=speed)
+    gen = WaypointGenerator(umap, cfg, start=(float(start[0]), float(start[1])), footprint=sensor, altitude_plan=plan)
+    wp = gen.next_waypoint()
+    pts, length, idle, calls = [(*wp.xy, wp.altitude_m)], 0.0, 0, 1
+    while length < budget and not gen.done and idle < 1000 and calls < cap:
+        wp = gen.next_waypoint()
+        calls += 1
+        step = float(np.hypot(*(np.asarray(wp.xy) - pts[-1][:2])))
+        if step == 0.0:
+            idle += 1
+            continue
+        idle = 0
+        pts.append((*wp.xy, wp.altitude_m))
+        length += step
+    return truncate_polyline(np.array(pts, dtype=float), budget)
 
 
 def flown_sensor(method: str, sensor):
@@ -133,8 +160,14 @@ def run_sensor(cases, sensor, speed: float, cap: int, log=None) -> list[dict]:
             rec = {"map": name, "start": [float(start[0]), float(start[1])], "full_length_m": full, "scores": {}}
             rec["scores"]["aware"], rec["aware_altitudes_m"] = _aware_scores(umap, start, sensor, lengths, full, cap, speed, cell)
             for method in METHODS[1:]:
-                path = fly(method, umap, start, sensor, full, cap)
-                raster = CoverageRaster(umap, flown_sensor(method, sensor), cell, speed=speed)
+                peak = method == "aware_peak" and isinstance(sensor, PoseSensor)
+                path = _peak_planner(umap, start, sensor, full, cap, speed) if peak else \
+                    fly("aware_h0" if method == "aware_peak" else method, umap, start, sensor, full, cap)
+                c = min(cell, sensor.at_altitude(ALTITUDE_LIMITS[0]).swath / 10.0) if peak else cell
+                raster = CoverageRaster(umap, flown_sensor(method, sensor), c, speed=speed)
+                if peak:
+                    rec["aware_peak_altitudes_m"] = [float(path[:, 2].min()), float(np.median(path[:, 2])),
+                                                     float(path[:, 2].max())]
                 rec["scores"][method] = raster.score_curve(path, lengths).tolist()
                 rec.setdefault("length_m", {})[method] = polyline_length(path)
             out.append(rec)
@@ -162,7 +195,16 @@ def summarize(records, sensor_name: str, sensor, out=print) -> dict:
     goals["aware_vs_blind_gain@25%"] = float(gain)
     verdict = ("met" if gain >= 0.15 else "MISSED") if camera else "(goal for cameras only)"
     out(f"aware vs blind at 25 %: {100 * gain:+.1f} % (goal >= +15 %): {verdict}")
-    for m in ("aware_wmax", "aware_h0"):
+    if any("aware_peak_altitudes_m" in r for r in records):
+        a = np.array([r["aware_peak_altitudes_m"] for r in records if "aware_peak_altitudes_m" in r])
+        out(f"aware_peak altitudes flown (mean of min / median / max per run): "
+            + " / ".join(f"{v:.2f}" for v in a.mean(axis=0)) + " m")
+    for k, f in enumerate(FRACTIONS):
+        d = means["aware_peak"][k] / means["aware"][k] - 1.0 if means["aware"][k] > 0 else float("inf")
+        goals[f"aware_peak_vs_aware@{int(100 * f)}%"] = float(d)
+    out("aware_peak vs aware: " + ", ".join(f"{int(100 * f)} % {100 * goals[f'aware_peak_vs_aware@{int(100 * f)}%']:+.1f} %"
+                                           for f in FRACTIONS))
+    for m in ("aware_peak", "aware_wmax", "aware_h0"):
         g0 = means[m][1] / means["blind"][1] - 1.0 if means["blind"][1] > 0 else float("inf")
         goals[f"{m}_vs_blind_gain@25%"] = float(g0)
         out(f"{m} vs blind at 25 %: {100 * g0:+.1f} %")
