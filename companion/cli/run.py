@@ -230,6 +230,7 @@ def _survey(prep: Prepared, log: FlightLog, member=None):
     """The one owner of the map, the planner and the coverage (map sources built here);
     ``member``: a ``companion.fleet.member.FleetMember`` (issue 18) or None."""
     from companion.mission import Survey
+    from companion.planner.altitude_plan import altitude_plan_for
 
     map_source, estimator = map_sources(prep)
     m = prep.config.mission
@@ -238,7 +239,8 @@ def _survey(prep: Prepared, log: FlightLog, member=None):
                   target_score=m.target_score, buffer=m.planner_buffer,
                   poll_period_s=m.map_poll_period_s, pending_map=prep.pending_map,
                   make_source=None if member is None else member.make_source,
-                  separation=None if member is None else member.node, sensor=prep.sensor)
+                  separation=None if member is None else member.node, sensor=prep.sensor,
+                  altitude_plan=altitude_plan_for(prep.config.sensor, prep.sensor, prep.config.follower.v_des))
 
 
 async def _open_vehicle(prep: Prepared, observer):

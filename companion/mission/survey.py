@@ -42,7 +42,7 @@ class Survey:
                  start_xy=None, map_source=None, estimator=None, target_score: float = 0.0,
                  buffer: int = 2, poll_period_s: float = 0.5,
                  make_source: Callable[[np.ndarray], WaypointSource] | None = None,
-                 pending_map=None, separation=None, sensor=None) -> None:
+                 pending_map=None, separation=None, sensor=None, altitude_plan=None) -> None:
         if umap is None and waypoints is None and make_source is None and pending_map is None:
             raise ValueError("a survey needs a map or a waypoint list")
         self.log = log
@@ -58,6 +58,7 @@ class Survey:
         self._make_source = make_source
         self.separation = separation
         self.sensor = as_footprint(planner.sensor_radius_m if sensor is None else sensor)
+        self.altitude_plan = altitude_plan  # issue 15: per-peak altitudes (planner.altitude_plan), or None
         self.worker: SurveyWorker | None = None
         self.start: np.ndarray | None = None
         self.coverage = None
@@ -88,7 +89,8 @@ class Survey:
         else:
             from companion.planner.waypoints import WaypointGenerator
 
-            source = WaypointGenerator(self.umap, self.planner_config, start=tuple(self.start), footprint=self.sensor)
+            source = WaypointGenerator(self.umap, self.planner_config, start=tuple(self.start), footprint=self.sensor,
+                                       altitude_plan=self.altitude_plan)
         first = None if source.done else source.next_waypoint()
         if first is not None and not np.all(np.isfinite(np.asarray(first.xy, dtype=float))):
             raise ValueError(f"the planner's first waypoint is not finite: {first.xy}")

@@ -28,7 +28,7 @@ from companion.sensor import PoseSensor
 from companion.sensor.altitude import AltitudeTable
 from companion.sensor.looks import LayeredLooks
 
-__all__ = ["AltitudePlan", "AltitudeField", "PEAK_RINGS"]
+__all__ = ["AltitudePlan", "AltitudeField", "PEAK_RINGS", "altitude_plan_for"]
 
 PEAK_RINGS = 3.0  # swaths (at the configured altitude) of ground a spiral is budgeted to cover
 _SAMPLES = 41  # nodes a side of the neighbourhood's sampling
@@ -38,7 +38,7 @@ class AltitudePlan:
     """Per-peak altitudes of ``sensor`` (a ``PoseSensor``) within ``limits = (low, high)`` m,
     the altitude changing by at most ``max_slope`` m per m flown and ``max_step_m`` per
     waypoint; ``speed`` the ground speed the detection model assumes. Starts at the sensor's
-    configured altitude (clipped to the limits)."""
+    configured altitude (the hand-over's) and moves into the limits at the bounded slope."""
 
     def __init__(self, sensor, limits, max_slope: float = 0.25, max_step_m: float = 0.5, speed: float = 0.0):
         if not isinstance(sensor, PoseSensor):
@@ -51,7 +51,7 @@ class AltitudePlan:
             raise ValueError(f"altitude rate limits must be positive, got slope {max_slope!r}, step {max_step_m!r}")
         self.sensor, self.limits = sensor, (lo, hi)
         self.max_slope, self.max_step_m, self.speed = float(max_slope), float(max_step_m), float(speed)
-        self.start_m = min(max(float(sensor.altitude_m), lo), hi)
+        self.start_m = float(sensor.altitude_m)  # where the survey starts (the hand-over's altitude)
         w0 = float(sensor.swath)
         self.peak_length_m = math.pi * (PEAK_RINGS * w0) ** 2 / w0
         top = sensor.at_altitude(hi)
@@ -103,6 +103,17 @@ class AltitudePlan:
         ``target_m`` by at most ``min(max_slope * horizontal_m, max_step_m)``."""
         dz = min(self.max_slope * max(float(horizontal_m), 0.0), self.max_step_m)
         return float(current_m + min(max(float(target_m) - current_m, -dz), dz))
+
+
+def altitude_plan_for(cfg, sensor, speed: float = 0.0) -> AltitudePlan | None:
+    """The ``AltitudePlan`` of a ``SensorConfig`` with ``altitude_per_peak`` (None without):
+    ``sensor`` (the model at its survey altitude) within ``min_altitude_m`` .. ``max_altitude_m``
+    at most ``altitude_slope`` m per m; ``ValueError`` naming the key for the disc."""
+    if not cfg.altitude_per_peak:
+        return None
+    if not isinstance(sensor, PoseSensor):
+        raise ValueError("sensor.altitude_per_peak: the disc sees the same at any altitude; use a camera or a range sensor")
+    return AltitudePlan(sensor, (cfg.min_altitude_m, cfg.max_altitude_m), max_slope=cfg.altitude_slope, speed=speed)
 
 
 class AltitudeField(CoverageField):

@@ -54,6 +54,8 @@ def flight_config(config):
     import dataclasses
 
     s = config.sensor
+    if s.altitude_per_peak and s.model == "disc":
+        raise ValueError("sensor.altitude_per_peak: the disc sees the same at any altitude; use a camera or a range sensor")
     sensor = build_sensor(s, config.planner.sensor_radius_m, config.mission.altitude_m)
     notes = []
     if s.model != "disc" and sensor.altitude_m != config.mission.altitude_m:

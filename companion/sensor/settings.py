@@ -28,7 +28,9 @@ class SensorConfig:
     ``incidence_exponent``, ``max_useful_speed`` (m/s; 0: none). ``altitude_m`` is the survey
     altitude the plan and score assume (0: ``mission.altitude_m``); with ``choose_altitude``
     the planner picks the altitude of most detection per metre (``best_altitude``) within
-    ``min_altitude_m`` .. ``max_altitude_m``. ``yaw_mode``: ``fixed`` (the thesis: the constant
+    ``min_altitude_m`` .. ``max_altitude_m``; with ``altitude_per_peak`` each spiral gets its own
+    altitude within them (``companion.planner.altitude_plan``), reached at most
+    ``altitude_slope`` m of climb per m flown. ``yaw_mode``: ``fixed`` (the thesis: the constant
     ``follower.yaw_deg``), ``path`` (a body-fixed forward camera looks where it flies),
     ``hold`` (a gimbal: ``follower.yaw_deg`` held), ``peak`` (towards the map's highest peak),
     within ``yaw_rate_deg_s`` and ``yaw_accel_deg_s2`` (0: unlimited), the setpoint led by ``yaw_lead_s`` (the autopilot's yaw lag, PX4
@@ -52,6 +54,8 @@ class SensorConfig:
     max_useful_speed: float = field(default=0.0, metadata=_rng(0.0, 1000.0))
     altitude_m: float = field(default=0.0, metadata=_rng(0.0, 10_000.0))
     choose_altitude: bool = False
+    altitude_per_peak: bool = False
+    altitude_slope: float = field(default=0.25, metadata=_rng(0.0, 10.0, True))
     min_altitude_m: float = field(default=0.5, metadata=_rng(0.0, 10_000.0, True))
     max_altitude_m: float = field(default=120.0, metadata=_rng(0.0, 10_000.0, True))
     yaw_mode: Literal["fixed", "path", "hold", "peak"] = "fixed"

@@ -116,3 +116,19 @@ def test_the_disc_has_no_altitude_to_choose():
         AltitudePlan(Disc(1.0), LIMITS)
     with pytest.raises(ValueError, match="min_altitude_m"):
         AltitudePlan(camera(), (2.0, 1.0))
+
+
+def test_the_config_switch_builds_the_plan_and_refuses_the_disc():
+    from companion.config import CompanionConfig
+    from companion.planner.altitude_plan import altitude_plan_for
+    from companion.sensor.build import flight_config
+    from companion.sensor.settings import SensorConfig
+
+    cfg = SensorConfig(model="camera", altitude_m=1.5, altitude_per_peak=True, min_altitude_m=0.8,
+                       max_altitude_m=3.0, altitude_slope=0.1)
+    plan = altitude_plan_for(cfg, camera(), 0.7)
+    assert plan.limits == (0.8, 3.0) and plan.max_slope == 0.1 and plan.start_m == 1.5
+    assert altitude_plan_for(dataclasses.replace(cfg, altitude_per_peak=False), camera()) is None
+    disc = dataclasses.replace(CompanionConfig(), sensor=SensorConfig(altitude_per_peak=True))
+    with pytest.raises(ValueError, match="sensor.altitude_per_peak"):
+        flight_config(disc)
