@@ -199,6 +199,9 @@ def _fleet(args: argparse.Namespace, config: CompanionConfig, umap):
                          "map-publish --estimator --from MAP --to FLEET.npz --flight-log DIR1 --flight-log DIR2@N,E ...` "
                          "(one estimator, every member's log) and fly each member with --map FLEET.npz "
                          "(or: companion demo --vehicles N --estimator)")
+    if config.sensor.altitude_per_peak:
+        raise InputError("--fleet: sensor.altitude_per_peak is not supported in a fleet (each member keeps its "
+                         "altitude layer, the second barrier of the separation): set it false")
     return cfg
 
 

@@ -53,3 +53,19 @@ def test_a_reloaded_map_file_is_moved_into_the_members_frame_too(tmp_path):
     pts = np.array([[0.0, 0.0], [5.0, 3.0], [-7.0, 2.0], [12.0, -6.0]])
     np.testing.assert_allclose(moved.value(pts - np.array(home[:2])), shared.value(pts))
     assert source.poll() is None  # once per change
+
+
+def test_altitude_per_peak_is_refused_in_a_fleet(tmp_path):
+    """Each member keeps its altitude layer (the separation's second barrier): a per-peak
+    altitude would move it out of its layer."""
+    import pytest
+
+    from companion.errors import InputError
+
+    scenario = str(run.builtin_path("scenarios", "down_camera_per_peak.yaml"))
+    parser = argparse.ArgumentParser()
+    run.add_arguments(parser)
+    alone = run.prepare(parser.parse_args(["--scenario", scenario, "--log-dir", str(tmp_path / "alone"), "--quiet"]))
+    assert alone.config.sensor.altitude_per_peak  # one vehicle: allowed
+    with pytest.raises(InputError, match="altitude_per_peak"):
+        _prepare(tmp_path, {"vehicle_id": 2}, "--scenario", scenario)
