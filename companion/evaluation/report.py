@@ -184,6 +184,24 @@ def yaw_tracking(ticks: dict, lead_s: float = 0.0, lead_accel_s2: float = 0.0) -
             "vs_setpoint_rms_deg": float(np.sqrt(np.mean(raw**2)))}
 
 
+def survey_altitude(ticks: dict) -> dict | None:
+    """Issue 15: the altitude flown over the survey ticks (m above home: ``-down``), its
+    ``min_m`` / ``median_m`` / ``max_m``, and the follower's target altitude's
+    (``target_min_m`` / ``target_max_m``; they differ with ``sensor.altitude_per_peak``), and
+    the altitude error from that target (``error_rms_m``, ``error_max_m``); None without two
+    measured survey ticks."""
+    sel = ticks["surveying"] > 0.5
+    z, zt = -ticks["position"][sel][:, 2], -ticks["target_position"][sel][:, 2]
+    ok = np.isfinite(z) & np.isfinite(zt)
+    if ok.sum() < 2:
+        return None
+    z, zt = z[ok], zt[ok]
+    e = np.abs(z - zt)
+    return {"min_m": float(z.min()), "median_m": float(np.median(z)), "max_m": float(z.max()),
+            "target_min_m": float(zt.min()), "target_max_m": float(zt.max()),
+            "error_rms_m": float(np.sqrt(np.mean(e**2))), "error_max_m": float(e.max())}
+
+
 def _scores(record: FlightRecord, radius: float, sensor=None) -> dict | None:
     """Per-map scores over the time each map was in force, and the whole-flight figure (eq. 1.2)."""
     if not record.maps:
@@ -281,6 +299,7 @@ def build_report(record: FlightRecord, sensor_radius_m: float | None = None) -> 
     sc = (meta.get("config") or {}).get("sensor") or {}
     leads = [sc.get(k) if isinstance(sc.get(k), (int, float)) else 0.0 for k in ("yaw_lead_s", "yaw_lead_accel_s2")]
     report["yaw_tracking"] = yaw_tracking(t, *(float(v) for v in leads))
+    report["survey_altitude"] = survey_altitude(t)
     score = _scores(record, radius, flight_sensor(meta))
     report["surveillance_score"] = score
     report["surveillance_scores"] = score["per_map"] if score else []
