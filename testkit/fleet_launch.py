@@ -43,10 +43,13 @@ def free_tcp_port() -> int:
 
 
 def _starts(start, n, bounds, spacing=3.0):
+    """``n`` starts ``spacing`` apart along east round ``start``, the row shifted (not each start
+    clipped: clipped ones ended 1 m apart at the map's edge) to lie within ``bounds``."""
     s = np.asarray(start, dtype=float)
-    offs = (np.arange(n) - (n - 1) / 2.0) * spacing
-    pts = np.stack([np.full(n, s[0]), np.clip(s[1] + offs, bounds[2], bounds[3])], -1)
-    return pts
+    east = s[1] + (np.arange(n) - (n - 1) / 2.0) * spacing
+    if east[-1] - east[0] <= bounds[3] - bounds[2]:
+        east = east + max(bounds[2] - east[0], 0.0) - max(east[-1] - bounds[3], 0.0)
+    return np.stack([np.full(n, s[0]), np.clip(east, bounds[2], bounds[3])], -1)
 
 
 def spread_homes(n: int, spread: float) -> np.ndarray:

@@ -22,7 +22,7 @@ import numpy as np
 from companion.fleet.allocation import BundleAuction, disc_samples, task_worth
 from companion.fleet.bus import FleetBus
 from companion.fleet.ledger import FleetCoverage
-from companion.fleet.messages import FLAG_DONE, FleetMessage, FleetMessageError, decode, encode
+from companion.fleet.messages import FLAG_DONE, MAX_PLAN, FleetMessage, FleetMessageError, decode, encode
 from companion.fleet.settings import FleetConfig
 from companion.maps.grid import GridMap
 from companion.maps.mixture import GaussianMixture
@@ -143,9 +143,10 @@ class FleetNode:
             self.coverage.observe_own(p)
 
     def set_plan(self, waypoints, done: bool = False) -> None:
-        """The committed path: the waypoints the follower is about to fly, nearest first (at most 8)."""
+        """The committed path: the waypoints the follower is about to fly, nearest first (at most
+        ``messages.MAX_PLAN``)."""
         with self._lock:
-            self.plan = np.asarray(waypoints, dtype=float).reshape(-1, 2)[:8]
+            self.plan = np.asarray(waypoints, dtype=float).reshape(-1, 2)[:MAX_PLAN]
             self.done = bool(done)
 
     def _queue_segment(self, p, q) -> None:

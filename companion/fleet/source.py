@@ -7,9 +7,12 @@ of the others' way (``separation.deconflict``) and announced to them (``FleetNod
 When the generator has finished and the auction changed since (a member lost or joined, a
 task freed), it replans on the same map from its last waypoint.
 
-It announces its committed path (``FleetNode.set_plan``): the waypoints handed out from the
-one nearest to the flown position on (the follower's next ones); each new waypoint's leg keeps
-the clearance from every other member's committed path, not only its points. All calls come
+It announces its committed path (``FleetNode.set_plan``): *every* waypoint it has given out
+that is not yet flown, from the leg the flown position is on (the nearest of the first legs
+ahead; a flight's follower holds about three legs and the survey's worker computes
+``planner_buffer`` more ahead, so a waypoint is flown several seconds after it was planned, and
+a committed path of the newest few only left the turns in between unseen); each new waypoint's
+leg keeps the clearance from every other member's committed path, not only its points. All calls come
 from one thread (the survey worker, or the bench's loop).
 """
 
@@ -22,10 +25,12 @@ import numpy as np
 
 from companion.fleet.node import next_map_version
 from companion.fleet.policy import FleetPolicy
-from companion.fleet.separation import deconflict_step
+from companion.fleet.separation import deconflict_step, segment_distances
 from companion.planner.waypoints import WaypointGenerator
 
-__all__ = ["FleetWaypoints"]
+__all__ = ["FleetWaypoints", "PLAN_AHEAD"]
+
+PLAN_AHEAD = 12  # waypoints of the committed path on the wire (a flight has about 8 given out and not flown)
 
 
 class FleetWaypoints:
@@ -40,7 +45,7 @@ class FleetWaypoints:
         self.gen = WaypointGenerator(umap, planner_config, start=tuple(np.asarray(start, dtype=float)[:2]),
                                      policy=self.policy)
         node.bind_coverage(lambda pts: self.gen.field.evaluate(pts))
-        self._recent: collections.deque = collections.deque(maxlen=4)
+        self._recent: collections.deque = collections.deque(maxlen=32)  # given out, not yet flown
         self._resumed_at = node.assignment_version
         self._hold = None  # the start, repeated until the node has settled its first auction
         self.merged = 0
@@ -62,13 +67,17 @@ class FleetWaypoints:
         return done
 
     def _announce(self, done: bool) -> None:
-        """The committed path to the node: the handed-out waypoints from the one nearest to the
-        flown position on."""
-        recent = list(self._recent)
-        if recent and self.node.position_xy is not None:
-            d = [float(np.hypot(*(np.asarray(q) - self.node.position_xy))) for q in recent]
-            recent = recent[int(np.argmin(d)):]
-        self.node.set_plan(recent, done=done)
+        """The committed path to the node: the waypoints given out and not flown, from the start
+        of the leg the flown position is on (the nearest of the first 8 legs; the later one on a
+        tie); the ones before it are dropped for good."""
+        pos = self.node.position_xy
+        if len(self._recent) >= 2 and pos is not None:
+            w = list(self._recent)[:9]
+            d = np.array([float(segment_distances(a, b, pos)[0]) for a, b in zip(w[:-1], w[1:])])
+            j = int(np.flatnonzero(d <= d.min() + 1e-9)[-1])
+            for _ in range(j):
+                self._recent.popleft()
+        self.node.set_plan(list(self._recent)[:PLAN_AHEAD], done=done)
 
     def next_waypoint(self):
         self._merge()
