@@ -67,17 +67,18 @@ class FleetWaypoints:
         return done
 
     def _announce(self, done: bool) -> None:
-        """The committed path to the node: the waypoints given out and not flown, from the start
-        of the leg the flown position is on (the nearest of the first 8 legs; the later one on a
-        tie); the ones before it are dropped for good."""
+        """The committed path to the node: the waypoints given out and not flown, from the end of
+        the leg the flown position is on (the nearest of the first 8 legs; the earlier one on a
+        tie; the peers join the position to it); the legs before it are dropped for good."""
         pos = self.node.position_xy
-        if len(self._recent) >= 2 and pos is not None:
-            w = list(self._recent)[:9]
+        ahead = list(self._recent)
+        if len(ahead) >= 2 and pos is not None:
+            w = ahead[:9]
             d = np.array([float(segment_distances(a, b, pos)[0]) for a, b in zip(w[:-1], w[1:])])
-            j = int(np.flatnonzero(d <= d.min() + 1e-9)[-1])
-            for _ in range(j):
-                self._recent.popleft()
-        self.node.set_plan(list(self._recent)[:PLAN_AHEAD], done=done)
+            for _ in range(int(np.argmin(d))):
+                self._recent.popleft()  # the start of the leg flown stays first (the next trim's leg)
+            ahead = list(self._recent)[1:]
+        self.node.set_plan(ahead[:PLAN_AHEAD], done=done)
 
     def next_waypoint(self):
         self._merge()

@@ -10,11 +10,15 @@ is the surveillance score (``CoverageRaster``) of the union of the flown paths, 
 ``score_every_s``; separations are sampled every step. ``homes``: each member's own local
 origin in the shared frame (``FleetConfig.home_ned``, north and east): its map is the shared
 one moved into its frame, it plans and observes there, its messages go through the shared
-frame; paths, separations and scores are in the shared frame.
+frame; paths, separations and scores are in the shared frame. ``ahead``: waypoints each member
+has given out beyond the one it flies to (0: it flies each one as it is planned; a flight's
+follower holds about three legs and the survey's worker ``planner_buffer`` more, so a waypoint
+there is flown several seconds after it was planned, the others' plans moving meanwhile).
 """
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 
@@ -78,8 +82,9 @@ def spread_launch(start, n: int, bounds) -> np.ndarray:
 
 
 class _Flyer:
-    def __init__(self, vid, source, node, start, altitude, home=(0.0, 0.0)):
+    def __init__(self, vid, source, node, start, altitude, home=(0.0, 0.0), ahead: int = 0):
         self.vid, self.source, self.node = vid, source, node
+        self.ahead, self.queue = int(ahead), collections.deque()
         self.home = np.asarray(home, dtype=float).reshape(2)
         self.pos = np.asarray(start, dtype=float).copy()
         self.altitude = altitude
@@ -90,9 +95,9 @@ class _Flyer:
         self.idle = 0
 
     def _next(self):
-        if self.source.done:
-            return None
-        return np.asarray(self.source.next_waypoint().xy, dtype=float).reshape(2) + self.home
+        while len(self.queue) <= self.ahead and not self.source.done:
+            self.queue.append(np.asarray(self.source.next_waypoint().xy, dtype=float).reshape(2) + self.home)
+        return self.queue.popleft() if self.queue else None
 
     def fly(self, t: float, dist: float) -> None:
         for _ in range(64):
@@ -119,7 +124,7 @@ def simulate(umap, starts, *, fleet: bool = True, v: float = 0.7, dt: float = 0.
              radius: float = 1.0, hub: MemoryHub | None = None, fleet_config: FleetConfig | None = None,
              planner_config: PlannerConfig | None = None, kill: dict | None = None, partition=None,
              score_every_s: float = 1.0, stop_at_score: float | None = None, base_altitude_m: float = 1.0,
-             on_step=None, homes=None) -> SimResult:
+             on_step=None, homes=None, ahead: int = 0) -> SimResult:
     """Fly ``len(starts)`` members (see module docstring); ``fleet=False``: plain coverage
     planners that do not talk (``starts`` of one: the single vehicle). ``partition``:
     ``(t_from, t_to, groups)`` with groups of vehicle ids. ``on_step(t, {id: (node, source,
@@ -143,7 +148,7 @@ def simulate(umap, starts, *, fleet: bool = True, v: float = 0.7, dt: float = 0.
                                  separation_buffer_m=cfg.separation_buffer_m)
         else:
             node, src = None, WaypointGenerator(mine, pcfg, start=tuple(s - h))
-        flyers.append(_Flyer(vid, src, node, s, alt, h))
+        flyers.append(_Flyer(vid, src, node, s, alt, h, ahead))
     raster = CoverageRaster(umap, radius)
     kill = dict(kill or {})
     times, scores = [0.0], [0.0]
@@ -188,7 +193,7 @@ def simulate(umap, starts, *, fleet: bool = True, v: float = 0.7, dt: float = 0.
             scores.append(raster.covered_fraction())
             if stop_at_score is not None and scores[-1] >= stop_at_score:
                 break
-            if all(not f.alive or (f.target is None and f.source.done) for f in flyers):
+            if all(not f.alive or (f.target is None and not f.queue and f.source.done) for f in flyers):
                 break
     paths = {f.vid: (np.array(f.t_path), np.array(f.path)) for f in flyers}
     bps = {f.vid: (f.node.bus.sent_bytes / max(f.t_path[-1], 1e-9)) if f.node is not None else 0.0 for f in flyers}

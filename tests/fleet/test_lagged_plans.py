@@ -1,0 +1,84 @@
+"""Separation with waypoints given out ahead of the flight (issue 18, fifth pass): a flight's
+follower holds about three legs and the survey's worker computes more ahead, so a waypoint is
+flown seconds after it was planned. The committed path on the wire is every waypoint given out
+and not flown (not the newest four: the turns in between went unseen and two members met at
+0.9 m in a 3-member stub flight), and members that start together plan their first burst of
+waypoints one after another (by id), each having heard the ones before it."""
+
+import dataclasses
+
+import numpy as np
+
+from companion.config import PlannerConfig
+from companion.fleet.bus import MemoryHub
+from companion.fleet.node import FleetNode
+from companion.fleet.settings import FleetConfig
+from companion.fleet.source import FleetWaypoints
+from companion.maps import GaussianMixture
+from testkit.bench.fleet import bench_maps
+from testkit.bench.fleet_sim import simulate, spread_starts
+
+GM = GaussianMixture.from_std([1.0], [[0.0, 0.0]], [[3.0, 3.0]], bounds=(-30, 30, -30, 30))
+
+
+def _source(node):
+    pcfg = dataclasses.replace(PlannerConfig(), mode="coverage", sensor_radius_m=1.0)
+    return FleetWaypoints(node, GM, pcfg, (-10.0, -10.0), claim_radius_m=4.0, min_separation_m=2.0)
+
+
+def test_every_waypoint_given_out_and_not_flown_is_on_the_wire():
+    hub = MemoryHub()
+    a = FleetNode(FleetConfig(vehicle_id=1, start_settle_s=0.0), hub.connect("1"), GM)
+    b = FleetNode(FleetConfig(vehicle_id=2), hub.connect("2"), GM)
+    src = _source(a)
+    src.observe((-10.0, -10.0))
+    a.step(0.0)
+    wps = [np.asarray(src.next_waypoint().xy) for _ in range(9)]  # a follower's legs and a worker's buffer
+    src.observe(0.5 * (wps[1] + wps[2]))  # flying the third leg
+    assert not src.done
+    np.testing.assert_allclose(a.plan, wps[2:])  # 7 ahead (the newest four before)
+    a.step(1.0)
+    b.step(1.0)
+    np.testing.assert_allclose(b.peers[1].plan, wps[2:], atol=1e-5)
+    segs = b.others_segments()  # the position, then every waypoint ahead in order
+    np.testing.assert_allclose(segs[1:7, 0], wps[2:8], atol=1e-5)
+    src.observe(wps[5])  # further on: what is behind is dropped for good
+    assert not src.done
+    np.testing.assert_allclose(a.plan, wps[5:])
+
+
+def test_members_that_start_together_settle_one_after_another_by_id():
+    hub = MemoryHub()
+    cfg = FleetConfig(publish_rate_hz=2.0, start_settle_s=1.0)
+    nodes = {k: FleetNode(dataclasses.replace(cfg, vehicle_id=k), hub.connect(str(k)), GM) for k in (1, 2, 3)}
+    for n in nodes.values():
+        n.observe((0.0, 0.0))
+    first = {}
+    for i in range(60):
+        t = 0.05 * i
+        for k, n in nodes.items():
+            n.step(t)
+            if k not in first and n.settled:
+                first[k] = t
+    assert abs(first[1] - 1.0) < 0.051
+    assert first[2] - first[1] >= 0.75 - 1e-9  # 1.5 publish periods per member of a lower id
+    assert first[3] - first[2] >= 0.75 - 1e-9
+    hub2 = MemoryHub()  # once settled, a member of a lower id joining does not stop it
+    late = FleetNode(dataclasses.replace(cfg, vehicle_id=5), hub2.connect("5"), GM)
+    late.step(0.0)
+    late.step(1.0)
+    assert late.settled
+    early = FleetNode(dataclasses.replace(cfg, vehicle_id=4), hub2.connect("4"), GM)
+    early.step(1.5)
+    late.step(1.6)
+    assert 4 in late.peers and late.settled
+
+
+def test_members_with_waypoints_given_out_ahead_keep_the_horizontal_minimum():
+    # seed 2024 map 2, three members 3 m apart, each flying 7 waypoints behind its plan (as the
+    # stubs' flights do): the newest-four committed path and the common first burst let two
+    # members pass 0.97 m apart here
+    umap, s0 = bench_maps(2024, 3)[2]
+    r = simulate(umap, spread_starts(s0, 3, umap.bounds), v=0.7, t_end=40.0, radius=1.0, ahead=7)
+    assert r.min_horizontal_m >= 2.0
+    assert r.scores[-1] > 0.2  # they did survey
