@@ -109,7 +109,7 @@ class FleetNode:
         self.done = False
         self._sent_upto = 0
         self._first_step_s: float | None = None
-        self._settled = False
+        self.settled_at: float | None = None  # when it settled (its clock)
         self._now_s: float | None = None
         self._next_publish = -math.inf
         self._coverage_at = None  # points (..., 2) -> c, the planner's fleet coverage field
@@ -176,16 +176,29 @@ class FleetNode:
     @property
     def settled(self) -> bool:
         """The first auction has had ``start_settle_s`` of the fleet's messages (the member may
-        move: its first target is decided with the others' bundles), plus ``1.5`` publish periods
-        per live member of a lower id: the first waypoints a member gives out come at once (a
-        flight's buffer fills), so each member plans them after it has heard the ones before it
-        (members that started together otherwise planned their first metres blind to each other)."""
+        move: its first target is decided with the others' bundles); once settled, for good."""
         with self._lock:
-            if not self._settled and self._now_s is not None:
-                rank = sum(1 for p in self.peers.values() if p.live and p.vehicle_id < self.vehicle_id)
-                wait = self.cfg.start_settle_s + rank * 1.5 / self.cfg.publish_rate_hz
-                self._settled = self._now_s - self._first_step_s >= wait  # once settled, for good
-            return self._settled
+            if self.settled_at is None and self._now_s is not None \
+                    and self._now_s - self._first_step_s >= self.cfg.start_settle_s:
+                self.settled_at = self._now_s
+            return self.settled_at is not None
+
+    def my_turn(self, since_s: float) -> bool:
+        """Settled, and ``1.5`` publish periods per live member of a lower id have passed since
+        ``since_s`` or the settling, whichever is later (our choice, issue 18: the first
+        waypoints a member gives out come at once, a flight's buffer filling, so members that
+        start together plan them one after another by id, each having heard the ones before)."""
+        with self._lock:
+            if not self.settled:
+                return False
+            rank = sum(1 for p in self.peers.values() if p.live and p.vehicle_id < self.vehicle_id)
+            return self._now_s >= max(float(since_s), self.settled_at) + rank * 1.5 / self.cfg.publish_rate_hz
+
+    @property
+    def now_s(self) -> float | None:
+        """The time of the last ``step``."""
+        with self._lock:
+            return self._now_s
 
     def target(self) -> int | None:
         with self._lock:

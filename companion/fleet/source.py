@@ -47,7 +47,10 @@ class FleetWaypoints:
         node.bind_coverage(lambda pts: self.gen.field.evaluate(pts))
         self._recent: collections.deque = collections.deque(maxlen=32)  # given out, not yet flown
         self._resumed_at = node.assignment_version
-        self._hold = None  # the start, repeated until the node has settled its first auction
+        self._hold = None  # the start, repeated until the node has settled its first auction and it is its turn
+        self._seen_at = None  # the node's time at the first flown position (the survey's start)
+        self._turn = False
+        self._observed = False
         self.merged = 0
         self.moved = 0
 
@@ -80,10 +83,24 @@ class FleetWaypoints:
             ahead = list(self._recent)[1:]
         self.node.set_plan(ahead[:PLAN_AHEAD], done=done)
 
+    def _ready(self) -> bool:
+        """It may move: the first auction settled, and its turn after the members of lower ids
+        since its survey began (``FleetNode.my_turn``)."""
+        if not self._turn and self._observed:
+            if self._seen_at is None:
+                self._seen_at = self.node.now_s
+            self._turn = self._seen_at is not None and self.node.my_turn(self._seen_at)
+        return self._turn
+
+    def _seen(self) -> None:
+        self._observed = True
+        if self._seen_at is None:
+            self._seen_at = self.node.now_s
+
     def next_waypoint(self):
         self._merge()
-        if self._hold is not None or not self.node.settled:
-            if not self.node.settled:
+        if self._hold is not None or not self._ready():
+            if not self._ready():
                 if self._hold is None:
                     self._hold = self.gen.next_waypoint()  # the start
                     self.node.set_plan([self._hold.xy])
@@ -104,6 +121,7 @@ class FleetWaypoints:
     def observe(self, position_xy) -> None:
         """The flown position: to the planner's coverage and to the fleet (own segments)."""
         self._merge()
+        self._seen()
         self.gen.observe(position_xy)
         self.node.observe(position_xy)
 
@@ -111,6 +129,7 @@ class FleetWaypoints:
         """Issue 15: the pose flown, for a sensor whose footprint depends on it: the planner
         sweeps that footprint, the fleet hears of the position (its segments are positions)."""
         self._merge()
+        self._seen()
         self.gen.observe_pose(position_ned, attitude, speed)
         self.node.observe((float(position_ned[0]), float(position_ned[1])))
 

@@ -47,31 +47,43 @@ def test_every_waypoint_given_out_and_not_flown_is_on_the_wire():
     np.testing.assert_allclose(a.plan, wps[5:])
 
 
-def test_members_that_start_together_settle_one_after_another_by_id():
+def test_members_that_start_together_move_one_after_another_by_id():
     hub = MemoryHub()
     cfg = FleetConfig(publish_rate_hz=2.0, start_settle_s=1.0)
     nodes = {k: FleetNode(dataclasses.replace(cfg, vehicle_id=k), hub.connect(str(k)), GM) for k in (1, 2, 3)}
-    for n in nodes.values():
-        n.observe((0.0, 0.0))
+    srcs = {k: _source(n) for k, n in nodes.items()}
+    start = np.array([-10.0, -10.0])
     first = {}
-    for i in range(60):
+    for i in range(80):
         t = 0.05 * i
-        for k, n in nodes.items():
-            n.step(t)
-            if k not in first and n.settled:
+        for k in nodes:
+            nodes[k].step(t)
+            if i >= 20:  # the surveys begin at t = 1, after the settling
+                srcs[k].observe(start)
+            wp = np.asarray(srcs[k].next_waypoint().xy)
+            if k not in first and not np.allclose(wp, start):
                 first[k] = t
-    assert abs(first[1] - 1.0) < 0.051
+    assert abs(first[1] - 1.0) < 0.051  # the lowest id at once
     assert first[2] - first[1] >= 0.75 - 1e-9  # 1.5 publish periods per member of a lower id
     assert first[3] - first[2] >= 0.75 - 1e-9
-    hub2 = MemoryHub()  # once settled, a member of a lower id joining does not stop it
-    late = FleetNode(dataclasses.replace(cfg, vehicle_id=5), hub2.connect("5"), GM)
+    assert first[3] - first[1] < 1.6
+
+
+def test_a_member_of_a_lower_id_joining_later_does_not_stop_one_that_moves():
+    hub = MemoryHub()
+    cfg = FleetConfig(publish_rate_hz=2.0, start_settle_s=0.0)
+    late = FleetNode(dataclasses.replace(cfg, vehicle_id=5), hub.connect("5"), GM)
+    src = _source(late)
     late.step(0.0)
-    late.step(1.0)
-    assert late.settled
-    early = FleetNode(dataclasses.replace(cfg, vehicle_id=4), hub2.connect("4"), GM)
-    early.step(1.5)
-    late.step(1.6)
-    assert 4 in late.peers and late.settled
+    src.observe((-10.0, -10.0))
+    wps = [np.asarray(src.next_waypoint().xy) for _ in range(2)]  # the start, then on
+    assert not np.allclose(wps[1], (-10.0, -10.0))
+    early = FleetNode(dataclasses.replace(cfg, vehicle_id=4), hub.connect("4"), GM)
+    early.step(0.5)
+    late.step(0.6)
+    assert 4 in late.peers
+    nxt = np.asarray(src.next_waypoint().xy)
+    assert not np.allclose(nxt, wps[1])  # it moves on (no hold for the newcomer's turn)
 
 
 def test_members_with_waypoints_given_out_ahead_keep_the_horizontal_minimum():
