@@ -184,15 +184,21 @@ class FleetNode:
             return self.settled_at is not None
 
     def my_turn(self, since_s: float) -> bool:
-        """Settled, and ``1.5`` publish periods per live member of a lower id have passed since
-        ``since_s`` or the settling, whichever is later (our choice, issue 18: the first
-        waypoints a member gives out come at once, a flight's buffer filling, so members that
-        start together plan them one after another by id, each having heard the ones before)."""
+        """Settled, ``1.5`` publish periods per live member of a lower id passed since ``since_s``
+        or the settling, whichever is later, and every live member of a lower id seen moving (a
+        committed path of two or more points, or done) or ``loss_timeout_s`` passed (our choice,
+        issue 18: the first waypoints a member gives out come at once, a flight's buffer
+        filling, so members that start together plan them one after another by id, each having
+        heard the ones before, even when a higher id began its survey first)."""
         with self._lock:
             if not self.settled:
                 return False
-            rank = sum(1 for p in self.peers.values() if p.live and p.vehicle_id < self.vehicle_id)
-            return self._now_s >= max(float(since_s), self.settled_at) + rank * 1.5 / self.cfg.publish_rate_hz
+            t0 = max(float(since_s), self.settled_at)
+            lower = [p for p in self.peers.values() if p.live and p.vehicle_id < self.vehicle_id]
+            if self._now_s < t0 + len(lower) * 1.5 / self.cfg.publish_rate_hz:
+                return False
+            moving = all(len(p.plan) >= 2 or p.flags & FLAG_DONE for p in lower)
+            return moving or self._now_s >= t0 + self.cfg.loss_timeout_s
 
     @property
     def now_s(self) -> float | None:

@@ -69,6 +69,27 @@ def test_members_that_start_together_move_one_after_another_by_id():
     assert first[3] - first[1] < 1.6
 
 
+def test_a_member_that_began_first_waits_for_one_of_a_lower_id_to_move():
+    hub = MemoryHub()
+    cfg = FleetConfig(publish_rate_hz=2.0, start_settle_s=0.0, loss_timeout_s=5.0)
+    nodes = {k: FleetNode(dataclasses.replace(cfg, vehicle_id=k), hub.connect(str(k)), GM) for k in (1, 2)}
+    srcs = {k: _source(n) for k, n in nodes.items()}
+    start = np.array([-10.0, -10.0])
+    first = {}
+    for i in range(80):
+        t = 0.05 * i
+        for k in nodes:
+            nodes[k].step(t)
+            if t >= (2.0 if k == 1 else 0.0):  # member 2 surveys from 0 s, member 1 from 2 s
+                srcs[k].observe(start)
+            wp = np.asarray(srcs[k].next_waypoint().xy)
+            if k not in first and not np.allclose(wp, start):
+                first[k] = t
+    assert abs(first[1] - 2.0) < 0.051
+    assert first[2] > first[1]  # it waited for member 1's committed path
+    assert first[2] - first[1] < 1.0  # one message later, not the timeout
+
+
 def test_a_member_of_a_lower_id_joining_later_does_not_stop_one_that_moves():
     hub = MemoryHub()
     cfg = FleetConfig(publish_rate_hz=2.0, start_settle_s=0.0)
