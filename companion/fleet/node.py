@@ -22,7 +22,7 @@ import numpy as np
 from companion.fleet.allocation import BundleAuction, disc_samples, task_worth
 from companion.fleet.bus import FleetBus
 from companion.fleet.ledger import FleetCoverage
-from companion.fleet.messages import FLAG_DONE, FleetMessage, FleetMessageError, decode, encode
+from companion.fleet.messages import FLAG_DONE, MAX_PLAN, FleetMessage, FleetMessageError, decode, encode
 from companion.fleet.settings import FleetConfig
 from companion.maps.grid import GridMap
 from companion.maps.mixture import GaussianMixture
@@ -109,6 +109,7 @@ class FleetNode:
         self.done = False
         self._sent_upto = 0
         self._first_step_s: float | None = None
+        self.settled_at: float | None = None  # when it settled (its clock)
         self._now_s: float | None = None
         self._next_publish = -math.inf
         self._coverage_at = None  # points (..., 2) -> c, the planner's fleet coverage field
@@ -143,9 +144,10 @@ class FleetNode:
             self.coverage.observe_own(p)
 
     def set_plan(self, waypoints, done: bool = False) -> None:
-        """The committed path: the waypoints the follower is about to fly, nearest first (at most 8)."""
+        """The committed path: the waypoints the follower is about to fly, nearest first (at most
+        ``messages.MAX_PLAN``)."""
         with self._lock:
-            self.plan = np.asarray(waypoints, dtype=float).reshape(-1, 2)[:8]
+            self.plan = np.asarray(waypoints, dtype=float).reshape(-1, 2)[:MAX_PLAN]
             self.done = bool(done)
 
     def _queue_segment(self, p, q) -> None:
@@ -174,9 +176,35 @@ class FleetNode:
     @property
     def settled(self) -> bool:
         """The first auction has had ``start_settle_s`` of the fleet's messages (the member may
-        move: its first target is decided with the others' bundles)."""
+        move: its first target is decided with the others' bundles); once settled, for good."""
         with self._lock:
-            return self._now_s is not None and self._now_s - self._first_step_s >= self.cfg.start_settle_s
+            if self.settled_at is None and self._now_s is not None \
+                    and self._now_s - self._first_step_s >= self.cfg.start_settle_s:
+                self.settled_at = self._now_s
+            return self.settled_at is not None
+
+    def my_turn(self, since_s: float) -> bool:
+        """Settled, ``1.5`` publish periods per live member of a lower id passed since ``since_s``
+        or the settling, whichever is later, and every live member of a lower id seen moving (a
+        committed path of two or more points, or done) or ``loss_timeout_s`` passed (our choice,
+        issue 18: the first waypoints a member gives out come at once, a flight's buffer
+        filling, so members that start together plan them one after another by id, each having
+        heard the ones before, even when a higher id began its survey first)."""
+        with self._lock:
+            if not self.settled:
+                return False
+            t0 = max(float(since_s), self.settled_at)
+            lower = [p for p in self.peers.values() if p.live and p.vehicle_id < self.vehicle_id]
+            if self._now_s < t0 + len(lower) * 1.5 / self.cfg.publish_rate_hz:
+                return False
+            moving = all(len(p.plan) >= 2 or p.flags & FLAG_DONE for p in lower)
+            return moving or self._now_s >= t0 + self.cfg.loss_timeout_s
+
+    @property
+    def now_s(self) -> float | None:
+        """The time of the last ``step``."""
+        with self._lock:
+            return self._now_s
 
     def target(self) -> int | None:
         with self._lock:
