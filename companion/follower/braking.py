@@ -30,6 +30,20 @@ def _dist(a, b) -> float:
     return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)
 
 
+def _within_segment(ts, offs, env, length: float, t: float, two_a: float) -> tuple[float, float]:
+    """Within one segment's samples (``ts`` parameters, ``offs`` arc offsets, ``env`` the squared
+    speed limits there, ``length`` its arc length): the squared limit from the samples ahead of
+    ``t`` in it (``inf`` if none) and the arc offset ``cur`` at ``t``."""
+    k = bisect_right(ts, t)
+    if k < len(ts):
+        t0 = ts[k - 1] if k > 0 else 0.0
+        o0 = offs[k - 1] if k > 0 else 0.0
+        span = ts[k] - t0
+        cur = o0 + (offs[k] - o0) * ((t - t0) / span if span > 0.0 else 0.0)
+        return env[k] + two_a * (offs[k] - cur), cur
+    return math.inf, length
+
+
 class BrakingEnvelope:
     """``limit(gamma)``: the highest arc speed (m/s) from which braking at ``deceleration``
     (m/s^2) meets every lower speed ahead and stops on ``gamma_max``; ``inf`` if none binds."""
@@ -130,19 +144,9 @@ class BrakingEnvelope:
             return 0.0
         i = min(int(gamma), int(math.ceil(gmax)) - 1)
         ts, offs, env, length = self._segment(i)
-        t = gamma - i
-        k = bisect_right(ts, t)
         two_a = 2.0 * self.a
         reach2 = self.v_des * self.v_des
-        best = math.inf
-        if k < len(ts):
-            t0 = ts[k - 1] if k > 0 else 0.0
-            o0 = offs[k - 1] if k > 0 else 0.0
-            span = ts[k] - t0
-            cur = o0 + (offs[k] - o0) * ((t - t0) / span if span > 0.0 else 0.0)
-            best = env[k] + two_a * (offs[k] - cur)
-        else:
-            cur = length
+        best, cur = _within_segment(ts, offs, env, length, gamma - i, two_a)
         dist = length - cur  # to the start of segment i + 1
         j = i + 1
         while two_a * dist < reach2 and two_a * dist < best:
@@ -169,19 +173,9 @@ class BrakingEnvelope:
             key = self._gather(i, n)
         seg, ahead = key[3], key[4]
         ts, offs, env, length = seg
-        t = gamma - i
-        k = bisect_right(ts, t)
         two_a = 2.0 * self.a
         reach2 = self.v_des * self.v_des
-        best = math.inf
-        if k < len(ts):
-            t0 = ts[k - 1] if k > 0 else 0.0
-            o0 = offs[k - 1] if k > 0 else 0.0
-            span = ts[k] - t0
-            cur = o0 + (offs[k] - o0) * ((t - t0) / span if span > 0.0 else 0.0)
-            best = env[k] + two_a * (offs[k] - cur)
-        else:
-            cur = length
+        best, cur = _within_segment(ts, offs, env, length, gamma - i, two_a)
         dist = length - cur
         for e0, seg_len in ahead:
             if not (two_a * dist < reach2 and two_a * dist < best):
