@@ -29,7 +29,7 @@ from companion.maps.checks import check_map
 from companion.maps.grid import GridMap
 from companion.maps.limits import MapLimits
 from companion.maps.mixture import GaussianMixture
-from companion.maps.readers import npz_version, parse_csv, parse_npy, parse_npz
+from companion.maps.readers import parse_csv, parse_npy, parse_npz, read_npz
 from mavwire.safefile import FileStamp, read_regular_file, short
 from mavwire.yamlsafe import load_yaml_text
 
@@ -232,11 +232,11 @@ def _parse(data: bytes, path: Path, what: str, suffix: str, limits: MapLimits, d
             raise MapError(f"{side}: needs 'bounds: [north_min, north_max, east_min, east_max]'")
         umap = grid_from_bounds(values, _number_list(meta["bounds"], 4, f"{side}: bounds"), what, limits)
     elif suffix == ".npz":
-        values, bounds = parse_npz(data, what, limits)
+        values, bounds, version = read_npz(data, what, limits)
         if bounds is None:
             raise MapError(f"{path}: .npz map needs an array named 'bounds'")
         umap = grid_from_bounds(values, _bounds_array(bounds, what), what, limits)
-        umap.version = npz_version(data, what)
+        umap.version = version
     elif suffix == ".csv":
         values, bounds = parse_csv(data, what, limits)
         if bounds is None:

@@ -18,7 +18,7 @@ import numpy as np
 from companion.errors import MapError
 from companion.maps.limits import MapLimits
 
-__all__ = ["parse_npy", "parse_npz", "parse_csv", "npz_version"]
+__all__ = ["parse_npy", "parse_npz", "read_npz", "parse_csv"]
 
 _NUMERIC_KINDS = "iuf"
 _KIND_NAMES = {"c": "complex numbers", "U": "strings", "S": "byte strings", "O": "Python objects",
@@ -82,6 +82,16 @@ def _member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, data: bytes) -> bytes | 
 def parse_npz(data: bytes, what: str, limits: MapLimits) -> tuple[np.ndarray, np.ndarray | None]:
     """Arrays ``values`` and ``bounds`` (or None) from the bytes of a ``.npz`` archive (views of
     ``data`` for members stored uncompressed, CRC checked)."""
+    return read_npz(data, what, limits)[:2]
+
+
+MAX_VERSION = 2**31 - 1
+
+
+def read_npz(data: bytes, what: str, limits: MapLimits) -> tuple[np.ndarray, np.ndarray | None, int | None]:
+    """``parse_npz``'s arrays and the map's ``version`` (the publisher's number: an optional
+    scalar integer array ``version``, which ``companion map-publish`` writes; None without it),
+    in one pass over the archive."""
     try:
         zf = zipfile.ZipFile(io.BytesIO(data))
     except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
@@ -94,7 +104,7 @@ def parse_npz(data: bytes, what: str, limits: MapLimits) -> tuple[np.ndarray, np
         if "values" not in members:
             raise MapError(f"{what}: .npz map needs an array named 'values'")
         out = {}
-        for name, cells in (("values", limits.max_grid_cells), ("bounds", 16)):
+        for name, cells in (("values", limits.max_grid_cells), ("bounds", 16), ("version", 1)):
             info = members.get(name)
             if info is None:
                 out[name] = None
@@ -105,30 +115,19 @@ def parse_npz(data: bytes, what: str, limits: MapLimits) -> tuple[np.ndarray, np
                 raw = _member(zf, info, data)
             except (zipfile.BadZipFile, ValueError, OSError, EOFError, NotImplementedError, RuntimeError) as exc:
                 raise MapError(f"{what}: not a readable .npz archive ({_first_line(exc)})") from None
-            out[name] = parse_npy(raw, f"{what}: array '{name}'", limits, cells)
+            out[name] = _version(raw, what) if name == "version" else parse_npy(raw, f"{what}: array '{name}'", limits, cells)
     bounds = out["bounds"]
     if bounds is not None and bounds.size != 4:
         raise MapError(f"{what}: array 'bounds' must hold 4 numbers [north_min, north_max, east_min, east_max], got {bounds.size}")
-    return out["values"], bounds
+    return out["values"], bounds, out["version"]
 
 
-MAX_VERSION = 2**31 - 1
-
-
-def npz_version(data: bytes, what: str) -> int | None:
-    """The publisher's number of the map in a ``.npz`` archive: its optional scalar integer
-    array ``version`` (``companion map-publish`` writes one), or None without it."""
+def _version(raw, what: str) -> int:
+    """The ``version`` member's one integer in 0..``MAX_VERSION``."""
     try:
-        with zipfile.ZipFile(io.BytesIO(data)) as zf:
-            info = next((i for i in zf.infolist() if i.filename.removesuffix(".npy") == "version"), None)
-            if info is None:
-                return None
-            if info.file_size > 4096:
-                raise MapError(f"{what}: array 'version' of {info.file_size} bytes (a map's version is one integer)")
-            raw = _member(zf, info, data)
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError, NotImplementedError, RuntimeError) as exc:
-        raise MapError(f"{what}: not a readable .npz archive ({_first_line(exc)})") from None
-    arr = np.load(io.BytesIO(bytes(raw)), allow_pickle=False)
+        arr = np.load(io.BytesIO(bytes(raw)), allow_pickle=False)
+    except (ValueError, OSError, EOFError) as exc:
+        raise MapError(f"{what}: array 'version' is not a readable .npy ({_first_line(exc)})") from None
     if arr.shape != () or arr.dtype.kind not in "iu" or not 0 <= int(arr) <= MAX_VERSION:
         raise MapError(f"{what}: 'version' must be one integer in 0..{MAX_VERSION}, got {arr.dtype} of shape {arr.shape}")
     return int(arr)

@@ -41,7 +41,7 @@ def test_a_member_that_missed_a_publication_takes_the_publishers_number():
     assert next_map_version(plain, -1) == 0 and next_map_version(skipped, -1) == 5  # at start
 
 
-@pytest.mark.parametrize("bad", [np.float64(3.0), np.array([1, 2]), np.int64(-1)])
+@pytest.mark.parametrize("bad", [np.float64(3.0), np.array([1, 2]), np.int64(-1), np.arange(2000)])
 def test_a_malformed_version_is_refused_at_the_edge(tmp_path, bad):
     import io
 
