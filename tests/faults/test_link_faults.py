@@ -51,10 +51,13 @@ def test_lossy_jittery_duplicating_reordering_link_scenario_3(tmp_path):
     assert run.returncode == 0, run.explain()
     assert run.landed and run.disarmed and run.report["failsafes"] == [], run.explain()
     assert run.report["end_reason"] == "duration reached"
-    # bounded tracking: within the tracking goal (0.05 m), or 2x the clean flight if that is
-    # looser (a wall-clock link at 2x real time on a shared machine moves by tens of per cent;
-    # the ratio itself is a benchmark figure, `companion bench faults`)
-    assert run.rmse_m <= max(2.0 * clean.rmse_m, 0.05), (run.rmse_m, clean.rmse_m)
+    # bounded tracking: within 1.2x the clean tracking goal (0.06 m), or 3x the clean flight if
+    # that is looser. This lossy flight is a wall-clock link at 2x real time (no lockstep): on a
+    # quiet machine it measured 0.030-0.044 m (5 flights) and the code before issue 13's third
+    # pass 0.026-0.046 m (4), and one clean-clone CI run read 0.0546 m beside a clean 0.021 m, so
+    # 0.05 m was a coin toss at the tail, not a property; the figure itself is a benchmark's
+    # (`companion bench faults`). A link handling that lost the vehicle reads tenths of a metre.
+    assert run.rmse_m <= max(3.0 * clean.rmse_m, 0.06), (run.rmse_m, clean.rmse_m)
     for d in ("up", "down"):  # the faults really happened, both ways
         c = run.proxy[d]
         assert 0.15 < c["dropped_loss"] / c["received"] < 0.25, c
