@@ -25,6 +25,7 @@ from companion.mavlink_io.errors import LinkError
 from companion.mavlink_io.streams import PoseStreams
 from companion.mavlink_io.setpoint import SetpointError
 from companion.mission.envelope import Breach, Envelope
+from companion.mission.heap import HeapFreeze
 
 __all__ = ["ControlTick", "TickObserver", "TickRecord"]
 
@@ -77,6 +78,7 @@ class ControlTick:
         self.streaming = False
         self.surveying = False
         self.error: BaseException | None = None
+        self.heap = HeapFreeze()   # start-up's objects out of the collector's scans while streaming
         self._on_breach = on_breach
         self._say_event = say_event
         self._prev_t: float | None = None
@@ -84,7 +86,10 @@ class ControlTick:
 
     def start_streaming(self, warm_pose=None) -> None:
         """Answer poses from now on; with ``warm_pose`` (the vehicle's current pose) first
-        ``warm_up`` on it, so the first answered pose costs what the later ones do."""
+        ``warm_up`` on it, so the first answered pose costs what the later ones do. The objects
+        alive now are frozen out of the collector's scans until ``stop_streaming``
+        (``mission.heap``: a full collection of them is ~16 ms of CPU here)."""
+        self.heap.freeze()
         if warm_pose is not None:
             self.warm_up(warm_pose)
         self._prev_t = None
@@ -104,6 +109,7 @@ class ControlTick:
 
     def stop_streaming(self) -> None:
         self.streaming = False
+        self.heap.thaw()
 
     def hold(self, q_wxyz, thrust: float) -> None:
         """Send ``(q_wxyz, thrust)`` (the autopilot's own command) instead of the follower's
@@ -201,6 +207,7 @@ class ControlTick:
     def _stopped_by(self, exc: BaseException) -> None:
         self.error = exc
         self.streaming = False
+        self.heap.thaw()
         self._say_event("error", f"control loop stopped: {exc!r}")
 
     async def _run_listening(self, vehicle: PoseStreams) -> None:

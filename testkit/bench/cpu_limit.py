@@ -1,7 +1,17 @@
-"""Keeping a process to a fraction of one core (``companion bench latency --cpu-fraction``)."""
+"""Keeping a process to a fraction of one core (``companion bench latency --cpu-fraction``).
+
+Two models (``--cpu-model``): ``duty``, the process gets ``fraction`` of every 20 ms of wall
+time whether it needs it or not (cgroup v2 ``cpu.max`` when writable, else a SIGSTOP/SIGCONT
+duty cycle): a core that stops for 18 ms of every 20; ``slow``, every burst of the process's
+CPU is stretched to ``1 / fraction`` of its length (after each millisecond in which it used
+``u`` of CPU it is stopped for ``u * (1 / fraction - 1)``; idle time costs nothing): a core
+``1 / fraction`` times slower, the issue's Pi-class computer, to a millisecond.
+"""
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 import signal
 import threading
@@ -10,21 +20,53 @@ from pathlib import Path
 
 from companion.errors import InputError
 
-__all__ = ["CpuLimit"]
+__all__ = ["CpuLimit", "MODELS", "process_cpu_clock"]
+
+MODELS = ("duty", "slow")
+
+
+def process_cpu_clock(pid: int) -> int:
+    """The CPU-time clock id of process ``pid`` (``clock_getcpuclockid``; read it with
+    ``time.clock_gettime_ns``): every thread's user and system time, to the nanosecond."""
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    clock = ctypes.c_int()
+    err = libc.clock_getcpuclockid(pid, ctypes.byref(clock))
+    if err:
+        raise ProcessLookupError(f"clock_getcpuclockid({pid}): {os.strerror(err)}")
+    return clock.value
+
+
+def stop_for(used_s: float, fraction: float) -> float:
+    """How long a process that used ``used_s`` of CPU is stopped so that the burst takes
+    ``used_s / fraction`` of wall time (the ``slow`` model)."""
+    return used_s * (1.0 / fraction - 1.0)
 
 
 class CpuLimit:
-    """Keep ``pid`` to ``fraction`` of one core: cgroup v2 ``cpu.max`` when ``cgroup_root`` is a
-    writable v2 hierarchy with the cpu controller, else a SIGSTOP/SIGCONT duty cycle."""
+    """Keep ``pid`` to ``fraction`` of one core. ``model="duty"``: cgroup v2 ``cpu.max`` when
+    ``cgroup_root`` is a writable v2 hierarchy with the cpu controller, else a SIGSTOP/SIGCONT
+    duty cycle of ``period_s``; ``model="slow"``: each ``quantum_s`` of wall time the process's
+    CPU use ``u`` is read and the process stopped for ``u * (1 / fraction - 1)`` (a slower
+    core). ``method`` says which ran; ``stopped_s`` is the total time it was held stopped."""
 
     def __init__(self, pid: int, fraction: float, cgroup_root: Path = Path("/sys/fs/cgroup"),
-                 period_s: float = 0.02) -> None:
+                 period_s: float = 0.02, model: str = "duty", quantum_s: float = 0.001) -> None:
         if not 0.0 < fraction <= 1.0:
             raise InputError(f"--cpu-fraction must be in (0, 1], got {fraction}")
-        self.pid, self.fraction, self.period_s = pid, fraction, period_s
+        if model not in MODELS:
+            raise InputError(f"--cpu-model must be one of {', '.join(MODELS)}, got {model!r}")
+        self.pid, self.fraction, self.period_s, self.quantum_s = pid, fraction, period_s, quantum_s
+        self.stopped_s = 0.0
         self._group: Path | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        if model == "slow":
+            self._clock = process_cpu_clock(pid)
+            self.method = (f"slow core: CPU bursts stretched x{1.0 / fraction:.3g} "
+                           f"(checked every {quantum_s * 1e3:g} ms)")
+            self._thread = threading.Thread(target=self._slow, name="bench-latency-slow", daemon=True)
+            self._thread.start()
+            return
         controllers = cgroup_root / "cgroup.controllers"
         if controllers.is_file() and "cpu" in controllers.read_text().split() \
                 and os.access(cgroup_root, os.W_OK):
@@ -53,6 +95,28 @@ class CpuLimit:
                 os.kill(self.pid, signal.SIGSTOP)
                 time.sleep(self.period_s - on)
         except ProcessLookupError:
+            return
+        finally:
+            try:
+                os.kill(self.pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+
+    def _slow(self) -> None:
+        try:
+            last = time.clock_gettime_ns(self._clock)
+            while not self._stop.is_set():
+                time.sleep(self.quantum_s)
+                now = time.clock_gettime_ns(self._clock)
+                hold = stop_for((now - last) * 1e-9, self.fraction)
+                if hold > 0.0:
+                    os.kill(self.pid, signal.SIGSTOP)
+                    t0 = time.monotonic()
+                    self._stop.wait(hold)
+                    os.kill(self.pid, signal.SIGCONT)
+                    self.stopped_s += time.monotonic() - t0
+                last = time.clock_gettime_ns(self._clock)
+        except (ProcessLookupError, OSError):
             return
         finally:
             try:

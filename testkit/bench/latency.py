@@ -19,8 +19,9 @@ case and backend, and prints side by side:
 Cases: ``thesis`` (the default scenario, lockstep, a long survey), ``mixture1000`` (a seeded
 1000-component random map) and ``grid5000`` (a 5000 x 5000 grid): maps the planner is genuinely
 slow on; ``cpu`` (the default scenario at real time, no lockstep, with the companion limited to
-``--cpu-fraction`` of a core: cgroup v2 ``cpu.max`` when writable, else a SIGSTOP/SIGCONT duty
-cycle on its pid; the table says which). After the first flight, the decode + pose assembly CPU
+``--cpu-fraction`` of a core, once per ``--cpu-model``: ``duty``, cgroup v2 ``cpu.max`` when
+writable, else a SIGSTOP/SIGCONT duty cycle on its pid; ``slow``, each burst of its CPU
+stretched to ``1 / fraction`` (``testkit.bench.cpu_limit``; the table says which ran). After the first flight, the decode + pose assembly CPU
 per pose with every frame decoded and with the vehicle's fast path is measured on the autopilot
 frames of its ``flight.tlog``. ``live``: the thesis case with ``--live`` and a viewer (``live_view``).
 """
@@ -45,8 +46,9 @@ from companion.mavlink_io.pose import PoseAssembler, frame_source
 from companion.mavlink_io.vehicle import READ_IDS
 from companion.scenario import builtin_path
 from mavwire.codec import MavlinkCodec
+from testkit.bench.late import gc_summary, late_causes, read_gclog
 from testkit.bench.live_view import live_case, live_goal_lines
-from testkit.bench.cpu_limit import CpuLimit
+from testkit.bench.cpu_limit import MODELS as CPU_MODELS, CpuLimit
 from testkit.bench.proc_sampler import ProcSampler, interp as _interp, rss_peak as _rss_peak
 from testkit.launch import StubProcess
 from companion.live.progress import track
@@ -118,6 +120,7 @@ class Case:
     scenario: dict
     lockstep: bool = True
     cpu_fraction: float | None = None
+    cpu_model: str = "duty"
     extra: dict = field(default_factory=dict)
 
 
@@ -132,7 +135,8 @@ def _grid_map(path: Path, n: int = 5000) -> Path:
     return path
 
 
-def build_cases(names: list[str], out: Path, survey_s: float, short_s: float, fraction: float) -> list[Case]:
+def build_cases(names: list[str], out: Path, survey_s: float, short_s: float, fraction: float,
+                cpu_models: tuple[str, ...] = ("duty",)) -> list[Case]:
     def scen(name: str, duration: float, **src) -> dict:
         return {"name": name, "start": [-9.0, 9.0], **src, "companion": {
             "mission": {"altitude_m": 1.0, "duration_s": duration}, "planner": {"mode": "coverage"},
@@ -143,11 +147,16 @@ def build_cases(names: list[str], out: Path, survey_s: float, short_s: float, fr
         "mixture1000": lambda: Case("mixture1000", scen("mixture1000", short_s, random_map={
             "seed": 13, "components": 1000, "bounds": [-15, 15, -15, 15]})),
         "grid5000": lambda: Case("grid5000", scen("grid5000", short_s, map=str(_grid_map(out / "grid5000.npz")))),
-        "cpu": lambda: Case(f"cpu{fraction:g}", scen("cpu", short_s, map=default_map), lockstep=False,
-                            cpu_fraction=fraction),
         "live": lambda: live_case(Case, scen("live", survey_s, map=default_map)),
     }
-    return [made[n]() for n in names]
+    cases = []
+    for n in names:
+        if n == "cpu":    # one case per model: "cpu0.1" (duty, the name it always had), "cpu0.1slow"
+            cases += [Case(f"cpu{fraction:g}{'' if m == 'duty' else m}", scen("cpu", short_s, map=default_map),
+                           lockstep=False, cpu_fraction=fraction, cpu_model=m) for m in cpu_models]
+        else:
+            cases.append(made[n]())
+    return cases
 
 
 def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, profile: bool = False) -> dict:
@@ -162,14 +171,15 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, pro
     row: dict = {"case": case.name, "backend": backend, "limit": "-"}
     with StubProcess(stub_speed, case.lockstep, log_file=log_dir / "ground_truth.npz",
                      output=log_dir / "stub.out") as stub:
-        prof = ["--pstats", str(log_dir / "event-loop.pstats")] if profile else []
+        prof = ["--gclog", str(log_dir / "gc.jsonl")] + (["--pstats", str(log_dir / "event-loop.pstats")]
+                                                         if profile else [])
         cmd = [sys.executable, "-m", "testkit.bench.profiled", *prof, "run", "--url", stub.companion_url, "--scenario", str(scen_path),
                                      "--log-dir", str(log_dir), "--backend", backend] + case.extra.get("args", [])
         with open(log_dir / "companion.out", "w") as sink:
             proc = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
             sampler, stub_sampler = ProcSampler(proc.pid, threads=True), ProcSampler(stub.proc.pid)
             viewer = case.extra["viewer"]() if "viewer" in case.extra else None
-            limit = CpuLimit(proc.pid, case.cpu_fraction) if case.cpu_fraction else None
+            limit = CpuLimit(proc.pid, case.cpu_fraction, model=case.cpu_model) if case.cpu_fraction else None
             try:
                 row["exit"] = proc.wait(timeout=timeout_s)
             except subprocess.TimeoutExpired:
@@ -196,8 +206,12 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, pro
         with np.load(ticks_path) as z:
             surv = (z["surveying"] > 0.5) & (z["streaming"] > 0.5) & (z["sent_wall_s"] > 0)
             sent, t_surv = z["sent_wall_s"][surv], z["t"][surv]
+            gmax, tick_us = z["gamma_max"][surv], z["tick_us"][surv]
         if t_surv.size > 1 and period:   # the survey alone (the stream's start excluded)
             row["survey_gap_max"] = float(np.diff(t_surv).max() / period)
+            gcs = read_gclog(log_dir / "gc.jsonl")
+            row["late"] = late_causes(t_surv, sent, gmax, tick_us, period, gcs)
+            row["gc"] = gc_summary(gcs, float(sent[0]), float(sent[-1]))
         if sent.size > 1 and len(rows) > 1:
             a, b, n = float(sent[0]), float(sent[-1]), sent.size - 1
             row["cpu_tick_us"] = (_interp(rows, 1, b) - _interp(rows, 1, a)) / n * 1e6
@@ -241,6 +255,11 @@ def print_threads(row: dict, profile: bool, top: int = 25) -> None:
     threads = row.get("threads_us") or {}
     print(f"  {row['case']}/{row['backend']} CPU per survey tick by thread: " + ", ".join(
         f"{k} {v:.0f} us" for k, v in sorted(threads.items(), key=lambda kv: -kv[1]) if v >= 0.5), flush=True)
+    if row.get("late") is not None:
+        print("    survey setpoints >= 2 pose periods late, by cause: " + ", ".join(
+            f"{k} {v}" for k, v in row["late"].items()) + "; collections in the survey: " + ", ".join(
+            f"gen{g} {d['n']} (max {d['max_cpu_ms']:.1f} ms CPU, {d['max_wall_ms']:.1f} wall)"
+            for g, d in row["gc"].items()), flush=True)
     path = Path(row["log_dir"]) / "event-loop.pstats"
     if profile and path.is_file():
         import pstats
@@ -289,6 +308,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="repeatable (default: both)")
     parser.add_argument("--case", action="append", choices=CASES, help="repeatable (default: all)")
     parser.add_argument("--cpu-fraction", type=float, default=0.1, help="core share of the 'cpu' case (default 0.1)")
+    parser.add_argument("--cpu-model", action="append", choices=CPU_MODELS,
+                        help="repeatable; the 'cpu' case once per model (default: both): duty = the share of "
+                             "every 20 ms (cgroup v2 or SIGSTOP), slow = CPU bursts stretched by 1/fraction")
     parser.add_argument("--survey-s", type=float, default=600.0, help="survey of the thesis case, vehicle s (default 600)")
     parser.add_argument("--short-survey-s", type=float, default=40.0, help="survey of the other cases (default 40)")
     parser.add_argument("--speed", type=float, default=math.inf, help="stub speed cap in lockstep (default inf)")
@@ -307,7 +329,8 @@ def main(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="bench-latency-"))
     out.mkdir(parents=True, exist_ok=True)
     backends = args.backend or ["pymavlink", "mavsdk"]
-    cases = build_cases(args.case or list(CASES), out, args.survey_s, args.short_survey_s, args.cpu_fraction)
+    cases = build_cases(args.case or list(CASES), out, args.survey_s, args.short_survey_s, args.cpu_fraction,
+                        tuple(args.cpu_model or CPU_MODELS))
     print(f"latency: {len(cases)} case(s) x {len(backends)} backend(s), logs in {out}", file=sys.stderr)
     rows = []
     for case in track(cases, "latency cases"):

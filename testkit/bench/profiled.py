@@ -5,7 +5,10 @@ For ``companion bench latency``: every Python thread gets its name as its OS thr
 event loop, the survey worker, the log writer and the status line apart (the per-thread CPU
 breakdown). With ``--pstats FILE`` (``bench latency --profile``) the main thread (the event
 loop, where the control tick runs) runs under ``cProfile`` over the survey (timed by its own CPU, ``time.thread_time``) and its statistics
-are written to ``FILE`` at exit. Bench-only: nothing of the companion imports this.
+are written to ``FILE`` at exit. With ``--gclog FILE`` every garbage collection is written to
+``FILE`` at exit, one JSON line each: ``{"t": monotonic s at its start, "gen": generation,
+"wall_ms": ..., "cpu_ms": the collecting thread's CPU, "thread": its name}``.
+Bench-only: nothing of the companion imports this.
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ from __future__ import annotations
 import cProfile
 import ctypes
 import ctypes.util
+import gc
+import json
 import sys
 import threading
 import time
@@ -38,10 +43,47 @@ def _install_thread_names() -> None:
     threading.Thread.run = run  # type: ignore[method-assign]
 
 
+class GcLog:
+    """Every collection's start, generation, wall and thread-CPU duration (``gc.callbacks``)."""
+
+    def __init__(self) -> None:
+        self.rows: list[dict] = []
+        self._start: dict[int, tuple[float, float]] = {}
+
+    def __call__(self, phase: str, info: dict) -> None:
+        tid = threading.get_ident()
+        if phase == "start":
+            self._start[tid] = (time.monotonic(), time.thread_time())
+        elif tid in self._start:
+            t0, c0 = self._start.pop(tid)
+            self.rows.append({"t": t0, "gen": info.get("generation"), "wall_ms": (time.monotonic() - t0) * 1e3,
+                              "cpu_ms": (time.thread_time() - c0) * 1e3,
+                              "thread": threading.current_thread().name})
+
+    def write(self, path: str) -> None:
+        with open(path, "w") as f:
+            f.writelines(json.dumps(r) + "\n" for r in self.rows)
+
+
 def main(argv: list[str]) -> int:
-    out = None
-    if argv[:1] == ["--pstats"] and len(argv) >= 2:
-        out, argv = argv[1], argv[2:]
+    out = gclog_path = None
+    while argv[:1] in (["--pstats"], ["--gclog"]) and len(argv) >= 2:
+        if argv[0] == "--pstats":
+            out = argv[1]
+        else:
+            gclog_path = argv[1]
+        argv = argv[2:]
+    if gclog_path is not None:
+        gclog = GcLog()
+        gc.callbacks.append(gclog)
+        try:
+            return _run(argv, out)
+        finally:
+            gclog.write(gclog_path)
+    return _run(argv, out)
+
+
+def _run(argv: list[str], out: str | None) -> int:
     _install_thread_names()
     _name_os_thread("event-loop")
     from companion.cli.main import main as companion_main

@@ -13,6 +13,7 @@ import pytest
 from pymavlink.dialects.v20 import common as M
 
 from testkit.bench.latency import CpuLimit, ProcSampler, goal_lines, receive_us_per_pose, tlog_frames
+from testkit.bench.cpu_limit import process_cpu_clock, stop_for
 from testkit.bench.proc_sampler import _cpu_s, rss_peak
 
 _BUSY = [sys.executable, "-c", "while True: pass"]
@@ -59,10 +60,43 @@ def test_without_cgroup_v2_a_duty_cycle_limits_the_cpu_and_leaves_it_running(tmp
         proc.wait()
 
 
+def test_slow_core_stretches_a_busy_process_and_costs_an_idle_one_nothing():
+    proc = subprocess.Popen(_BUSY)
+    idle = subprocess.Popen(["sleep", "5"])
+    try:
+        clock = process_cpu_clock(proc.pid)
+        limit = CpuLimit(proc.pid, 0.2, model="slow")
+        quiet = CpuLimit(idle.pid, 0.2, model="slow")
+        assert limit.method.startswith("slow core") and "x5" in limit.method
+        c0, t0 = time.clock_gettime_ns(clock), time.monotonic()
+        time.sleep(1.5)
+        used = (time.clock_gettime_ns(clock) - c0) * 1e-9
+        wall = time.monotonic() - t0
+        limit.stop()
+        quiet.stop()
+        assert used <= 0.5 * wall                  # a free busy loop takes the whole core
+        assert limit.stopped_s >= 0.5 * wall        # stopped most of the time
+        assert quiet.stopped_s < 0.05               # a sleeping process is never held
+        time.sleep(0.05)
+        assert _state(proc.pid) != "T"
+    finally:
+        for p in (proc, idle):
+            p.kill()
+            p.wait()
+
+
+def test_slow_core_holds_four_times_the_cpu_used_at_a_fifth():
+    assert stop_for(0.001, 0.2) == pytest.approx(0.004)
+    assert stop_for(0.0, 0.1) == 0.0
+    assert stop_for(0.002, 1.0) == 0.0
+
+
 def test_bad_fraction_is_refused():
     from companion.errors import InputError
     with pytest.raises(InputError, match="cpu-fraction"):
         CpuLimit(1, 0.0)
+    with pytest.raises(InputError, match="cpu-model"):
+        CpuLimit(1, 0.5, model="fast")
 
 
 def test_sampler_reads_cpu_and_rss_of_a_child():
