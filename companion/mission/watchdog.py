@@ -17,11 +17,20 @@ from companion.mavlink_io.errors import CommandError, LinkError
 __all__ = ["LinkWatchdog"]
 
 
-class LinkWatchdog:
-    """Runs beside the control tick; reports through ``mission.failsafe(...)``."""
+#: the longest wait between two checks (s); each check is an event-loop wake-up (issue 13: at
+#: 100 Hz they were ~2 of the loop's ~7 wake-ups per pose at real time, ~90 µs of CPU per pose here)
+MAX_PERIOD_S = 0.05
 
-    def __init__(self, mission, period_s: float = 0.01) -> None:
+
+class LinkWatchdog:
+    """Runs beside the control tick; reports through ``mission.failsafe(...)``. It checks every
+    ``period_s``: by default a fifth of the shorter link timeout, at most ``MAX_PERIOD_S``."""
+
+    def __init__(self, mission, period_s: float | None = None) -> None:
         self.mission = mission
+        if period_s is None:
+            link = mission.config.link
+            period_s = min(MAX_PERIOD_S, link.pose_timeout_s / 5.0, link.heartbeat_timeout_s / 5.0)
         self.period_s = period_s
         self.expect_external = False  # set once the autopilot accepted external control
         self._seen_external = False

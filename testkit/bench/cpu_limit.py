@@ -3,9 +3,17 @@
 Two models (``--cpu-model``): ``duty``, the process gets ``fraction`` of every 20 ms of wall
 time whether it needs it or not (cgroup v2 ``cpu.max`` when writable, else a SIGSTOP/SIGCONT
 duty cycle): a core that stops for 18 ms of every 20; ``slow``, every burst of the process's
-CPU is stretched to ``1 / fraction`` of its length (after each millisecond in which it used
-``u`` of CPU it is stopped for ``u * (1 / fraction - 1)``; idle time costs nothing): a core
-``1 / fraction`` times slower, the issue's Pi-class computer, to a millisecond.
+CPU is stretched to ``1 / fraction`` of its length (its CPU use is read every millisecond; once ``u`` of at least
+``min_burst_s`` has gathered it is stopped for ``u * (1 / fraction - 1)``; idle time costs
+nothing): a core ``1 / fraction`` times slower, the issue's Pi-class computer, to a few
+milliseconds. Every stop and continue wakes each of the process's threads in the kernel
+(~10 of them here), so fewer, longer stops cost it less CPU that a slow core would not.
+
+The limiting thread asks for real-time scheduling (``SCHED_FIFO``; it sleeps all but a few
+microseconds of each period) so that a loaded machine does not make it late: a late check lets
+the process run free on both cores and then repays that in one long stop (``late_s`` is the
+longest wait between two checks or a duty step past its time; ``realtime`` says whether the
+scheduler granted it).
 """
 
 from __future__ import annotations
@@ -46,24 +54,29 @@ class CpuLimit:
     """Keep ``pid`` to ``fraction`` of one core. ``model="duty"``: cgroup v2 ``cpu.max`` when
     ``cgroup_root`` is a writable v2 hierarchy with the cpu controller, else a SIGSTOP/SIGCONT
     duty cycle of ``period_s``; ``model="slow"``: each ``quantum_s`` of wall time the process's
-    CPU use ``u`` is read and the process stopped for ``u * (1 / fraction - 1)`` (a slower
-    core). ``method`` says which ran; ``stopped_s`` is the total time it was held stopped."""
+    CPU use is read, and once ``u >= min_burst_s`` has gathered the process is stopped for
+    ``u * (1 / fraction - 1)`` (a slower core). ``method`` says which ran; ``stopped_s`` is the total time it was held stopped."""
 
     def __init__(self, pid: int, fraction: float, cgroup_root: Path = Path("/sys/fs/cgroup"),
-                 period_s: float = 0.02, model: str = "duty", quantum_s: float = 0.001) -> None:
+                 period_s: float = 0.02, model: str = "duty", quantum_s: float = 0.001,
+                 min_burst_s: float = 0.0005) -> None:
         if not 0.0 < fraction <= 1.0:
             raise InputError(f"--cpu-fraction must be in (0, 1], got {fraction}")
         if model not in MODELS:
             raise InputError(f"--cpu-model must be one of {', '.join(MODELS)}, got {model!r}")
         self.pid, self.fraction, self.period_s, self.quantum_s = pid, fraction, period_s, quantum_s
         self.stopped_s = 0.0
+        self.stops = 0
+        self.late_s = 0.0
+        self.realtime = False
+        self.min_burst_s = min_burst_s
         self._group: Path | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         if model == "slow":
             self._clock = process_cpu_clock(pid)
             self.method = (f"slow core: CPU bursts stretched x{1.0 / fraction:.3g} "
-                           f"(checked every {quantum_s * 1e3:g} ms)")
+                           f"(checked every {quantum_s * 1e3:g} ms, stopped from {min_burst_s * 1e3:g} ms of CPU)")
             self._thread = threading.Thread(target=self._slow, name="bench-latency-slow", daemon=True)
             self._thread.start()
             return
@@ -84,16 +97,30 @@ class CpuLimit:
         self._thread = threading.Thread(target=self._duty, name="bench-latency-duty", daemon=True)
         self._thread.start()
 
+    def _realtime(self) -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))   # this thread only
+            self.realtime = True
+        except (OSError, AttributeError):
+            pass   # not permitted: the checks may be late under load (late_s says how late)
+
+    def _sleep(self, s: float) -> None:
+        t0 = time.monotonic()
+        time.sleep(s)
+        self.late_s = max(self.late_s, time.monotonic() - t0 - s)
+
     def _duty(self) -> None:
         on = self.fraction * self.period_s
+        self._realtime()
         try:
             while not self._stop.is_set():
                 os.kill(self.pid, signal.SIGCONT)
-                time.sleep(on)
+                self._sleep(on)
                 if self._stop.is_set():
                     break
                 os.kill(self.pid, signal.SIGSTOP)
-                time.sleep(self.period_s - on)
+                self.stops += 1
+                self._sleep(self.period_s - on)
         except ProcessLookupError:
             return
         finally:
@@ -103,18 +130,22 @@ class CpuLimit:
                 pass
 
     def _slow(self) -> None:
+        self._realtime()
         try:
             last = time.clock_gettime_ns(self._clock)
             while not self._stop.is_set():
-                time.sleep(self.quantum_s)
-                now = time.clock_gettime_ns(self._clock)
-                hold = stop_for((now - last) * 1e-9, self.fraction)
+                self._sleep(self.quantum_s)
+                used = (time.clock_gettime_ns(self._clock) - last) * 1e-9
+                if used < self.min_burst_s:
+                    continue          # gathering: the next check adds to it
+                hold = stop_for(used, self.fraction)
                 if hold > 0.0:
                     os.kill(self.pid, signal.SIGSTOP)
                     t0 = time.monotonic()
                     self._stop.wait(hold)
                     os.kill(self.pid, signal.SIGCONT)
                     self.stopped_s += time.monotonic() - t0
+                    self.stops += 1
                 last = time.clock_gettime_ns(self._clock)
         except (ProcessLookupError, OSError):
             return

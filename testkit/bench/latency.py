@@ -188,7 +188,8 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, pro
             finally:
                 if limit is not None:
                     limit.stop()
-                    row["limit"] = limit.method
+                    row["limit"] = (f"{limit.method}; {limit.stops} stops, checks late by up to "
+                                    f"{limit.late_s * 1e3:.1f} ms{'' if limit.realtime else ' (no SCHED_FIFO)'}")
                 rows, stub_rows = sampler.stop(), stub_sampler.stop()
                 if viewer is not None:
                     row["viewer_msgs"] = viewer.close()

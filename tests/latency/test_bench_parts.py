@@ -76,7 +76,8 @@ def test_slow_core_stretches_a_busy_process_and_costs_an_idle_one_nothing():
         quiet.stop()
         assert used <= 0.5 * wall                  # a free busy loop takes the whole core
         assert limit.stopped_s >= 0.5 * wall        # stopped most of the time
-        assert quiet.stopped_s < 0.05               # a sleeping process is never held
+        assert quiet.stopped_s < 0.05 and quiet.stops == 0   # a sleeping process is never held
+        assert limit.stops >= 10 and limit.late_s >= 0.0 and isinstance(limit.realtime, bool)
         time.sleep(0.05)
         assert _state(proc.pid) != "T"
     finally:
