@@ -159,7 +159,8 @@ def build_cases(names: list[str], out: Path, survey_s: float, short_s: float, fr
     return cases
 
 
-def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, profile: bool = False) -> dict:
+def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, profile: bool = False,
+        gc_freeze: bool = True) -> dict:
     """One flight of ``case``; the figures of one table row. The companion runs through
     ``testkit.bench.profiled`` (threads named for the per-thread CPU; ``profile``: the event
     loop under cProfile, ``event-loop.pstats`` in the flight's folder)."""
@@ -171,8 +172,8 @@ def fly(case: Case, backend: str, out: Path, speed: float, timeout_s: float, pro
     row: dict = {"case": case.name, "backend": backend, "limit": "-"}
     with StubProcess(stub_speed, case.lockstep, log_file=log_dir / "ground_truth.npz",
                      output=log_dir / "stub.out") as stub:
-        prof = ["--gclog", str(log_dir / "gc.jsonl")] + (["--pstats", str(log_dir / "event-loop.pstats")]
-                                                         if profile else [])
+        prof = ([] if gc_freeze else ["--no-gc-freeze"]) + ["--gclog", str(log_dir / "gc.jsonl")]
+        prof += ["--pstats", str(log_dir / "event-loop.pstats")] if profile else []
         cmd = [sys.executable, "-m", "testkit.bench.profiled", *prof, "run", "--url", stub.companion_url, "--scenario", str(scen_path),
                                      "--log-dir", str(log_dir), "--backend", backend] + case.extra.get("args", [])
         with open(log_dir / "companion.out", "w") as sink:
@@ -318,6 +319,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timeout-s", type=float, default=900.0, help="wall limit per flight (default 900)")
     parser.add_argument("--profile", action="store_true",
                         help="the event loop under cProfile: its top functions printed (slows the loop)")
+    parser.add_argument("--no-gc-freeze", action="store_true",
+                        help="the control tick leaves the heap to the collector (to measure the freeze)")
     parser.add_argument("--out", metavar="DIR", help="keep the flight logs here (default: a temporary folder)")
 
 
@@ -337,7 +340,7 @@ def main(args: argparse.Namespace) -> int:
     for case in track(cases, "latency cases"):
         for backend in backends:
             print(f"  flying {case.name} with {backend} ...", file=sys.stderr, flush=True)
-            rows.append(fly(case, backend, out, args.speed, args.timeout_s, args.profile))
+            rows.append(fly(case, backend, out, args.speed, args.timeout_s, args.profile, not args.no_gc_freeze))
             print_threads(rows[-1], args.profile)
             tlog = Path(rows[-1]["log_dir"]) / "flight.tlog"
             if len(rows) == 1 and tlog.is_file():

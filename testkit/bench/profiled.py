@@ -7,7 +7,9 @@ breakdown). With ``--pstats FILE`` (``bench latency --profile``) the main thread
 loop, where the control tick runs) runs under ``cProfile`` over the survey (timed by its own CPU, ``time.thread_time``) and its statistics
 are written to ``FILE`` at exit. With ``--gclog FILE`` every garbage collection is written to
 ``FILE`` at exit, one JSON line each: ``{"t": monotonic s at its start, "gen": generation,
-"wall_ms": ..., "cpu_ms": the collecting thread's CPU, "thread": its name}``.
+"wall_ms": ..., "cpu_ms": the collecting thread's CPU, "thread": its name}``. With
+``--no-gc-freeze`` the control tick does not freeze the heap while streaming (``mission.heap``;
+to measure what the freeze does).
 Bench-only: nothing of the companion imports this.
 """
 
@@ -67,7 +69,13 @@ class GcLog:
 
 def main(argv: list[str]) -> int:
     out = gclog_path = None
-    while argv[:1] in (["--pstats"], ["--gclog"]) and len(argv) >= 2:
+    while argv[:1] in (["--pstats"], ["--gclog"], ["--no-gc-freeze"]) and len(argv) >= 2:
+        if argv[0] == "--no-gc-freeze":
+            from companion.mission.heap import HeapFreeze
+
+            HeapFreeze.freeze = lambda self: None  # type: ignore[method-assign]
+            argv = argv[1:]
+            continue
         if argv[0] == "--pstats":
             out = argv[1]
         else:

@@ -13,7 +13,7 @@ import pytest
 from pymavlink.dialects.v20 import common as M
 
 from testkit.bench.latency import CpuLimit, ProcSampler, goal_lines, receive_us_per_pose, tlog_frames
-from testkit.bench.cpu_limit import process_cpu_clock, stop_for
+from testkit.bench.cpu_limit import process_cpu_clock, repay, stop_for
 from testkit.bench.proc_sampler import _cpu_s, rss_peak
 
 _BUSY = [sys.executable, "-c", "while True: pass"]
@@ -22,6 +22,12 @@ _BUSY = [sys.executable, "-c", "while True: pass"]
 def _state(pid: int) -> str:
     text = open(f"/proc/{pid}/stat").read()
     return text[text.rindex(")") + 2]
+
+
+def _wait_stopped(pid: int, timeout_s: float = 5.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while _state(pid) != "T" and time.monotonic() < deadline:
+        time.sleep(0.001)
 
 
 def test_cgroup_v2_is_used_when_writable(tmp_path):
@@ -68,6 +74,7 @@ def test_slow_core_stretches_a_busy_process_and_costs_an_idle_one_nothing():
         limit = CpuLimit(proc.pid, 0.2, model="slow")
         quiet = CpuLimit(idle.pid, 0.2, model="slow")
         assert limit.method.startswith("slow core") and "x5" in limit.method
+        _wait_stopped(proc.pid)                     # the limiting process has started
         c0, t0 = time.clock_gettime_ns(clock), time.monotonic()
         time.sleep(1.5)
         used = (time.clock_gettime_ns(clock) - c0) * 1e-9
@@ -90,6 +97,17 @@ def test_slow_core_holds_four_times_the_cpu_used_at_a_fifth():
     assert stop_for(0.001, 0.2) == pytest.approx(0.004)
     assert stop_for(0.0, 0.1) == 0.0
     assert stop_for(0.002, 1.0) == 0.0
+
+
+def test_a_large_debt_is_repaid_a_capped_stop_at_a_time():
+    assert repay(0.001, 0.1, 0.02) == (pytest.approx(0.009), 0.0)
+    hold, left = repay(0.010, 0.1, 0.02)          # 90 ms owed: 20 ms now, the rest later
+    assert hold == 0.02 and left == pytest.approx(0.010 * (1 - 0.02 / 0.09))
+    total, debt = 0.0, 0.010
+    while debt > 0.0:
+        hold, debt = repay(debt, 0.1, 0.02)
+        total += hold
+    assert total == pytest.approx(0.09)           # the same stop in all, in pieces
 
 
 def test_bad_fraction_is_refused():

@@ -60,3 +60,14 @@ def test_profiled_gclog_records_each_collection_and_reads_back(tmp_path):
     assert all(r["wall_ms"] >= 0 and r["cpu_ms"] >= 0 for r in rows)
     assert rows[-1]["thread"] == "MainThread" and rows[-2]["t"] <= rows[-1]["t"]
     assert read_gclog(tmp_path / "none.jsonl") == []
+
+
+def test_profiled_no_gc_freeze_leaves_the_heap_to_the_collector(tmp_path):
+    import subprocess
+    import sys
+    code = ("import gc\nfrom testkit.bench import profiled\nfrom companion.mission.heap import HeapFreeze\n"
+            "try:\n    profiled.main(['--no-gc-freeze', '--gclog', %r, '--help'])\nexcept SystemExit:\n    pass\n"
+            "h = HeapFreeze()\nh.freeze()\nprint(gc.get_freeze_count())\n") % str(tmp_path / "gc.jsonl")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    assert out.strip().splitlines()[-1] == "0"
+    assert (tmp_path / "gc.jsonl").is_file()   # written at exit, even after --help
