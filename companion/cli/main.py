@@ -36,6 +36,7 @@ BENCHMARKS = (
     ("updates", "testkit.bench.updates", "map updates in flight: once per change, tracking and scores through replans"),
     ("field", "testkit.bench.field", "field scale: 1 km2 georeferenced map, 8 m/s in wind, plan/report time, coverage"),
     ("latency", "testkit.bench.latency", "setpoint gaps, CPU per tick, real-time factor, RSS; slow maps, a slow CPU"),
+    ("world", "testkit.bench.world", "seeded random flights (airframes, maps, sensors, updates, wind, load), the worst case"),
     ("fleet", "testkit.bench.fleet", "a fleet of 1, 2, 3, 5 members: time to the single vehicle's score, separation, a killed member, bytes/s"),
 )
 

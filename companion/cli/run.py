@@ -168,7 +168,8 @@ def prepare(args: argparse.Namespace) -> Prepared:
     if umap is not None and start is not None:  # the start is in the vehicle's frame (a member's own)
         b = umap.bounds
         if not (b[0] <= start[0] <= b[1] and b[2] <= start[1] <= b[3]):
-            raise InputError(f"--start {start.tolist()} is outside the map bounds {list(b)}"
+            raise InputError(f"--start ({start[0]:g}, {start[1]:g}) is outside the map bounds "
+                             f"[{', '.join(format(float(v), 'g') for v in b)}] (north_min, north_max, east_min, east_max)"
                              f"{' (in the frame of this member)' if fleet is not None and any(fleet.home_ned[:2]) else ''}")
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
     log_dir = Path(args.log_dir) if args.log_dir else Path("runs") / f"{name}-{stamp}"
