@@ -46,6 +46,7 @@ class LaggedPointMass:
         delay: float = 0.02,
         drag: float = 0.0,
         substeps: int = 4,
+        wind_ned=(0.0, 0.0, 0.0),
         g: float = GRAVITY,
     ) -> None:
         self.position = np.array(position, dtype=float)
@@ -53,6 +54,7 @@ class LaggedPointMass:
         self.mass, self.hover_thrust, self.g = float(mass), float(hover_thrust), float(g)
         self.tau_direction, self.tau_thrust = float(tau_direction), float(tau_thrust)
         self.delay, self.drag, self.substeps = float(delay), float(drag), int(substeps)
+        self.wind = np.array(wind_ned, dtype=float)  # the drag acts on the air-relative velocity
         self.t = 0.0
         self.b3 = np.array([0.0, 0.0, 1.0])  # body z (down) axis in NED: level
         self.T = self.mass * self.g  # hovering
@@ -81,7 +83,7 @@ class LaggedPointMass:
             self.T += kt * (self._T_cmd - self.T)
             a = -(self.T / self.mass) * self.b3
             a[2] += self.g
-            a -= (self.drag / self.mass) * self.velocity
+            a -= (self.drag / self.mass) * (self.velocity - self.wind)
             self.position += self.velocity * h + 0.5 * a * h * h
             self.velocity += a * h
             self.acceleration = a

@@ -6,7 +6,12 @@ integral term cannot follow a velocity that turns). ``DragEstimator`` learns ``k
 
     a_measured - a_commanded_and_realized = -k v        (horizontal axes)
 
-with a one-state Kalman filter (random walk), so the law can feed ``+k v_ref`` forward.
+with a Kalman filter (random walk), so the law can feed ``+k v_ref`` forward. In a steady wind
+``W`` the drag acts on the air-relative velocity, ``-k (v - W) = -k v + b``: the residual holds
+a constant bias ``b = k W`` that a fit of ``k`` alone reads as a drag changing with the heading
+(upwind more, downwind less, by ``k |W| / |v|``: 1.2 m/s of wind at 1 m/s made it swing by
++-120 % and the tracking miss 0.05 m, ``companion bench world``). So the filter has the bias as
+two more states (our choice; the integral term, not a feed-forward, still cancels it).
 """
 
 from __future__ import annotations
@@ -17,11 +22,14 @@ __all__ = ["DragEstimator"]
 
 
 class DragEstimator:
-    """One-state Kalman filter on the linear drag coefficient per unit mass ``k`` (1/s).
+    """Kalman filter on the linear drag coefficient per unit mass ``k`` (1/s) and the
+    residual's constant north/east bias ``bias`` (m/s^2: the wind's drag ``k W``).
 
-    ``process_noise`` (1/s per sqrt(s)) lets ``k`` drift; ``accel_noise`` (m/s^2) is the noise
-    of the acceleration residual; innovations beyond ``gate`` sigmas are applied with a
-    correspondingly smaller gain. ``k`` is clamped to ``[0, k_max]``.
+    ``process_noise`` (1/s per sqrt(s)) lets ``k`` drift, ``bias_process_noise`` (m/s^2 per
+    sqrt(s)) the bias; ``bias_std`` is the bias's initial spread (0: the one-state filter on
+    ``k`` alone); ``accel_noise`` (m/s^2) is the noise of the acceleration residual;
+    innovations beyond ``gate`` sigmas are applied with a correspondingly smaller gain. ``k``
+    is clamped to ``[0, k_max]``.
     """
 
     def __init__(
@@ -32,6 +40,8 @@ class DragEstimator:
         accel_noise: float = 0.5,
         k_max: float = 3.0,
         gate: float = 3.0,
+        bias_std: float = 0.15,
+        bias_process_noise: float = 0.02,
     ) -> None:
         for name, v in (
             ("initial", initial),
@@ -39,6 +49,8 @@ class DragEstimator:
             ("process_noise", process_noise),
             ("accel_noise", accel_noise),
             ("k_max", k_max),
+            ("bias_std", bias_std),
+            ("bias_process_noise", bias_process_noise),
         ):
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"drag estimator {name}: expected a finite number >= 0, got {v!r}")
@@ -49,34 +61,53 @@ class DragEstimator:
         self.accel_noise = accel_noise
         self.gate = gate
         self._initial = (min(initial, k_max), initial_std)
+        self.bias_std, self.bias_process_noise = bias_std, bias_process_noise
         self.reset()
 
     def reset(self) -> None:
-        """Back to the initial value and spread."""
+        """Back to the initial value and spread (bias zero)."""
         self.k, std = self._initial
-        self.variance = std * std
+        self.bias = [0.0, 0.0]
+        b2 = self.bias_std * self.bias_std
+        self._p = [[std * std, 0.0, 0.0], [0.0, b2, 0.0], [0.0, 0.0, b2]]  # of (k, b_n, b_e)
+
+    @property
+    def variance(self) -> float:
+        """Variance of ``k``."""
+        return self._p[0][0]
 
     def update(self, dt: float, velocity, residual) -> float:
         """One step with the horizontal ``velocity`` (m/s) and acceleration ``residual``
         (measured minus expected, m/s^2); returns the new ``k``."""
         if not (math.isfinite(dt) and dt >= 0.0):
             raise ValueError(f"dt: expected a finite number >= 0, got {dt!r}")
-        self.variance = min(self.variance + self.process_noise**2 * dt, 1e2)
+        p = self._p
+        p[0][0] = min(p[0][0] + self.process_noise**2 * dt, 1e2)
+        if self.bias_std > 0.0:
+            for i in (1, 2):
+                p[i][i] = min(p[i][i] + self.bias_process_noise**2 * dt, 1e2)
         r2 = self.accel_noise * self.accel_noise
-        k, p = self.k, self.variance
+        x = [self.k, self.bias[0], self.bias[1]]
         for axis in range(2):
-            h = -float(velocity[axis])
+            v = -float(velocity[axis])
             y = float(residual[axis])
-            if not (math.isfinite(h) and math.isfinite(y)):
+            if not (math.isfinite(v) and math.isfinite(y)):
                 raise ValueError("drag estimator input: not finite")
-            s = h * h * p + r2
-            innov = y - h * k
-            gain = p * h / s
+            # measurement y = v k + b_axis: H = (v, 1 on this axis's bias, 0)
+            h = (v, 1.0 if axis == 0 else 0.0, 1.0 if axis == 1 else 0.0)
+            ph = [sum(p[i][j] * h[j] for j in range(3)) for i in range(3)]
+            s = sum(h[i] * ph[i] for i in range(3)) + r2
+            innov = y - sum(h[i] * x[i] for i in range(3))
+            scale = 1.0
             ratio = abs(innov) / math.sqrt(s)
             if ratio > self.gate:
-                gain *= self.gate / ratio
-            k += gain * innov
-            p = max((1.0 - gain * h) * p, 1e-12)
-        self.k = min(max(k, 0.0), self.k_max)
-        self.variance = p
+                scale = self.gate / ratio
+            gain = [ph[i] / s for i in range(3)]
+            for i in range(3):
+                x[i] += scale * gain[i] * innov
+            p = [[p[i][j] - scale * gain[i] * ph[j] for j in range(3)] for i in range(3)]
+            p[0][0] = max(p[0][0], 1e-12)
+        self.k = min(max(x[0], 0.0), self.k_max)
+        self.bias = [x[1], x[2]] if self.bias_std > 0.0 else [0.0, 0.0]
+        self._p = p
         return self.k

@@ -278,12 +278,13 @@ class FastTick:
         ah0, ah1, ah2 = a0[0] + j0 * h1, a0[1] + j1 * h1, a0[2] + j2 * h1
         w = f._tau_t / tau_d if tau_d > 0.0 else 0.0
         kd = f.drag.k if f.drag is not None else 0.0
-        ff = (al[0] + kd * vl[0], al[1] + kd * vl[1], ah2 + w * (al[2] - ah2))
+        bn, be = f.drag.bias if f.drag is not None else (0.0, 0.0)  # the wind's drag
+        ff = (al[0] + kd * vl[0] - bn, al[1] + kd * vl[1] - be, ah2 + w * (al[2] - ah2))
         e_p = (p_hat[0] - rp0, p_hat[1] - rp1, p_hat[2] - rp2)
         e_v = (v_hat[0] - rv0, v_hat[1] - rv1, v_hat[2] - rv2)
         e_a = (
-            a_hat[0] - kd * v_hat[0] - ah0,
-            a_hat[1] - kd * v_hat[1] - ah1,
+            a_hat[0] - kd * v_hat[0] + bn - ah0,
+            a_hat[1] - kd * v_hat[1] + be - ah1,
             a_hat[2] - ah2,
         )
         u = f.law.control(e_p, e_v, ff, dt, e_a)

@@ -89,13 +89,14 @@ def reference_tick(f, dt: float, position_ned, velocity_ned, accel_ned=None) -> 
         ah = (a0[0] + j0 * h1, a0[1] + j1 * h1, a0[2] + j2 * h1)
         w = f._tau_t / tau_d if tau_d > 0.0 else 0.0
         kd = f.drag.k if f.drag is not None else 0.0
+        bn, be = f.drag.bias if f.drag is not None else (0.0, 0.0)  # the wind's drag
         vl = ref_l.velocity
-        ff = (al[0] + kd * vl[0], al[1] + kd * vl[1], ah[2] + w * (al[2] - ah[2]))
+        ff = (al[0] + kd * vl[0] - bn, al[1] + kd * vl[1] - be, ah[2] + w * (al[2] - ah[2]))
         e_p = (p_hat[0] - rp[0], p_hat[1] - rp[1], p_hat[2] - rp[2])
         e_v = (v_hat[0] - rv[0], v_hat[1] - rv[1], v_hat[2] - rv[2])
         e_a = (
-            a_hat[0] - kd * v_hat[0] - ah[0],
-            a_hat[1] - kd * v_hat[1] - ah[1],
+            a_hat[0] - kd * v_hat[0] + bn - ah[0],
+            a_hat[1] - kd * v_hat[1] + be - ah[1],
             a_hat[2] - ah[2],
         )
         u = f.law.control(e_p, e_v, ff, dt, e_a)
