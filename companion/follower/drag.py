@@ -11,7 +11,8 @@ with a Kalman filter (random walk), so the law can feed ``+k v_ref`` forward. In
 a constant bias ``b = k W`` that a fit of ``k`` alone reads as a drag changing with the heading
 (upwind more, downwind less, by ``k |W| / |v|``: 1.2 m/s of wind at 1 m/s made it swing by
 +-120 % and the tracking miss 0.05 m, ``companion bench world``). So the filter has the bias as
-two more states (our choice; the integral term, not a feed-forward, still cancels it).
+two more states, fed forward by the compensated law like ``k v_ref`` (our choice), held while
+the hand-over blend sends the autopilot's command (``learn_bias``).
 """
 
 from __future__ import annotations
@@ -40,8 +41,8 @@ class DragEstimator:
         accel_noise: float = 0.5,
         k_max: float = 3.0,
         gate: float = 3.0,
-        bias_std: float = 0.15,
-        bias_process_noise: float = 0.02,
+        bias_std: float = 0.05,
+        bias_process_noise: float = 0.05,
     ) -> None:
         for name, v in (
             ("initial", initial),
@@ -68,6 +69,7 @@ class DragEstimator:
         """Back to the initial value and spread (bias zero)."""
         self.k, std = self._initial
         self.bias = [0.0, 0.0]
+        self.learn_bias = True  # False: the bias is held (the follower's hand-over blend)
         b2 = self.bias_std * self.bias_std
         self._p = [[std * std, 0.0, 0.0], [0.0, b2, 0.0], [0.0, 0.0, b2]]  # of (k, b_n, b_e)
 
@@ -83,7 +85,7 @@ class DragEstimator:
             raise ValueError(f"dt: expected a finite number >= 0, got {dt!r}")
         p = self._p
         p[0][0] = min(p[0][0] + self.process_noise**2 * dt, 1e2)
-        if self.bias_std > 0.0:
+        if self.bias_std > 0.0 and self.learn_bias:
             for i in (1, 2):
                 p[i][i] = min(p[i][i] + self.bias_process_noise**2 * dt, 1e2)
         r2 = self.accel_noise * self.accel_noise
@@ -95,19 +97,21 @@ class DragEstimator:
                 raise ValueError("drag estimator input: not finite")
             # measurement y = v k + b_axis: H = (v, 1 on this axis's bias, 0)
             h = (v, 1.0 if axis == 0 else 0.0, 1.0 if axis == 1 else 0.0)
-            ph = [sum(p[i][j] * h[j] for j in range(3)) for i in range(3)]
-            s = sum(h[i] * ph[i] for i in range(3)) + r2
+            learn = (0, 1, 2) if self.learn_bias and self.bias_std > 0.0 else (0,)  # else b held
+            ph = [sum(p[i][j] * h[j] for j in learn) if i in learn else 0.0 for i in range(3)]
+            s = sum(h[i] * ph[i] for i in learn) + r2
             innov = y - sum(h[i] * x[i] for i in range(3))
             scale = 1.0
             ratio = abs(innov) / math.sqrt(s)
             if ratio > self.gate:
                 scale = self.gate / ratio
             gain = [ph[i] / s for i in range(3)]
-            for i in range(3):
+            for i in learn:
                 x[i] += scale * gain[i] * innov
-            p = [[p[i][j] - scale * gain[i] * ph[j] for j in range(3)] for i in range(3)]
+            p = [[p[i][j] - scale * gain[i] * ph[j] if i in learn and j in learn else p[i][j]
+                  for j in range(3)] for i in range(3)]
             p[0][0] = max(p[0][0], 1e-12)
         self.k = min(max(x[0], 0.0), self.k_max)
-        self.bias = [x[1], x[2]] if self.bias_std > 0.0 else [0.0, 0.0]
+        self.bias = [x[1], x[2]]
         self._p = p
         return self.k

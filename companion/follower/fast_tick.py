@@ -229,6 +229,8 @@ class FastTick:
             gamma, SplinePoint(pd, d1, d2, (ev[9], ev[10], ev[11])), v_d, dv_d, gd, gdd, sig,
             False, speed,
         )
+        if f.drag is not None:  # the blend sends the autopilot's command: no bias learnt from it
+            f.drag.learn_bias = f._handover is None
         f.feed.update(dt, v, a_meas, before, model.state)
         # The reference now (VirtualTarget.reference) and at the look-ahead (preview).
         gd2 = gd * gd

@@ -59,6 +59,8 @@ def reference_tick(f, dt: float, position_ned, velocity_ned, accel_ned=None) -> 
         (p[0] - prev[0]) ** 2 + (p[1] - prev[1]) ** 2 + (p[2] - prev[2]) ** 2
     )
     st = f.target.advance(dt, err_prev)
+    if f.drag is not None:  # the blend sends the autopilot's command: no bias learnt from it
+        f.drag.learn_bias = f._handover is None
     f.feed.update(dt, v, a_meas, before, model.state)
     pd = st.point.position
     if f.compensated:

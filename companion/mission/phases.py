@@ -267,6 +267,7 @@ class Land:
             m.event("failsafe", "link lost: leaving the vehicle to the autopilot's own failsafe")
             return MissionState.DONE
         m.event("phase", "landing")
+        m.tick.envelope = None  # the autopilot flies the descent, also before its (late) ACK
         try:
             await v.land()
         except (CommandError, LinkError) as exc:

@@ -54,7 +54,7 @@ def test_a_steady_wind_is_a_bias_not_a_drag_that_swings_with_the_heading():
     swinging with the heading."""
     wind, k_true = np.array([1.2, 0.0]), 0.8
     ks = {}
-    for bias_std in (0.0, 0.3):
+    for bias_std in (0.0, 0.05):
         rng = np.random.default_rng(0)
         est = DragEstimator(bias_std=bias_std)
         seen = []
@@ -65,7 +65,7 @@ def test_a_steady_wind_is_a_bias_not_a_drag_that_swings_with_the_heading():
         ks[bias_std] = (min(seen[-100:]), max(seen[-100:]), est.bias)
     lo, hi, _ = ks[0.0]
     assert hi - lo > 0.5  # the old fit swings by more than half the true drag
-    lo, hi, bias = ks[0.3]
+    lo, hi, bias = ks[0.05]
     assert k_true - 0.1 <= lo <= hi <= k_true + 0.1
     assert bias == pytest.approx(k_true * wind, abs=0.15)
 
