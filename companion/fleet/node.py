@@ -79,6 +79,9 @@ class Peer:
     seqs: set = field(default_factory=set)
     velocity: tuple[float, float] = (0.0, 0.0)  # from its last two positions (its own clock)
     sent_s: float | None = None  # the time in its newest message
+    # its announced waypoint changed (a held member repeats its start; one flying a waypoint at a
+    # time, nothing buffered, announces one point and moves it on: it is moving)
+    plan_moved: bool = False
 
 
 class FleetNode:
@@ -189,7 +192,8 @@ class FleetNode:
         committed path of two or more points, or done) or ``loss_timeout_s`` passed (our choice,
         issue 18: the first waypoints a member gives out come at once, a flight's buffer
         filling, so members that start together plan them one after another by id, each having
-        heard the ones before, even when a higher id began its survey first)."""
+        heard the ones before, even when a higher id began its survey first). A member that gives
+        out one waypoint at a time is seen moving when its announced waypoint changes."""
         with self._lock:
             if not self.settled:
                 return False
@@ -197,7 +201,7 @@ class FleetNode:
             lower = [p for p in self.peers.values() if p.live and p.vehicle_id < self.vehicle_id]
             if self._now_s < t0 + len(lower) * 1.5 / self.cfg.publish_rate_hz:
                 return False
-            moving = all(len(p.plan) >= 2 or p.flags & FLAG_DONE for p in lower)
+            moving = all(len(p.plan) >= 2 or p.flags & FLAG_DONE or p.plan_moved for p in lower)
             return moving or self._now_s >= t0 + self.cfg.loss_timeout_s
 
     @property
@@ -321,6 +325,8 @@ class FleetNode:
                 dt = m.time_s - p.sent_s
                 p.velocity = ((m.position_ned[0] - p.position_ned[0]) / dt, (m.position_ned[1] - p.position_ned[1]) / dt)
             p.sent_s = m.time_s
+            if len(p.plan) and len(m.plan) and not np.array_equal(p.plan[:1], m.plan[:1]):
+                p.plan_moved = True
             p.position_ned, p.plan, p.flags, p.map_version = m.position_ned, m.plan, m.flags, m.map_version
             p.claims = m.claims if m.map_version == self.map_version else ()
             ack = dict(m.acks).get(self.vehicle_id, 0)

@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 __all__ = ["path_length", "cut_path", "chunk_gains", "sequential_greedy", "split_bound", "densify",
-           "mass_rate_bound", "greedy_plans", "time_to_score"]
+           "mass_rate_bound", "reach_bound", "rich_lanes", "lane_greedy", "greedy_plans", "time_to_score"]
 
 
 def path_length(path) -> float:
@@ -207,3 +207,97 @@ def time_to_score(make_raster, polylines, v: float, score: float, t_max: float, 
         if raster.covered_fraction() >= score - 1e-12:
             return float(t)
     return math.inf
+
+
+def reach_bound(raster, starts, v: float, score: float, t_max: float, step_s: float = 0.5) -> float:
+    """A tighter true lower bound than ``mass_rate_bound`` (the path's continuity from the
+    start): a cell more than ``v tau + r'`` from every start cannot be swept before ``tau``, and
+    from ``tau`` to ``t`` the ``k`` members sweep at most ``k (2 r' v (t - tau) + pi r'^2)``
+    square metres; so the cells swept by ``t`` whose reach time (``(d - r') / v``) is at least
+    ``tau`` fit in that area, for every ``tau``. Cells are equal-area items under nested
+    (suffix) capacities, a laminar matroid: the richest feasible set is taken greedily, from the
+    latest reach time down, keeping the richest ``capacity(tau)`` cells of the pool at each
+    ``tau`` (the cell at the margin whole). The least ``t`` (s) at which that set scores ``score``,
+    or ``inf`` beyond ``t_max``."""
+    starts = np.asarray(starts, dtype=float).reshape(-1, 2)
+    k = len(starts)
+    r = float(raster.radius) + math.sqrt(raster.cell_area)
+    nn, ee = np.meshgrid(raster.north, raster.east, indexing="ij")
+    cells = np.stack([nn.ravel(), ee.ravel()], -1)
+    near = np.min(np.hypot(cells[:, None, 0] - starts[None, :, 0], cells[:, None, 1] - starts[None, :, 1]), axis=1)
+    reach = np.maximum(near - r, 0.0) / v
+    mass = raster.mass.ravel() / raster.total_mass
+
+    def best(t: float) -> float:
+        ok = reach <= t
+        m, rho = mass[ok], reach[ok]
+        edges = np.arange(0.0, t + step_s, step_s)
+        bin_of = np.minimum((rho // step_s).astype(int), len(edges) - 1)
+        order = np.argsort(-bin_of, kind="stable")
+        m, bin_of = m[order], bin_of[order]
+        pool = np.zeros(0)
+        upto = 0  # the cells of the bins after j are in the pool (or were dropped from it)
+        for j in range(len(edges) - 1, -1, -1):
+            new = int(np.searchsorted(-bin_of, -j, side="right"))
+            pool = np.concatenate([pool, m[upto:new]])
+            upto = new
+            tau = edges[j]  # every cell of bin j has a reach time >= tau
+            cap = k * (2.0 * r * v * max(t - tau, 0.0) + math.pi * r * r) / raster.cell_area
+            whole = int(math.ceil(cap))  # a whole cell at the margin: the score only over-estimated
+            if len(pool) > whole:
+                pool = -np.partition(-pool, whole - 1)[:whole]
+        return float(pool.sum())
+
+    if best(t_max) < score:
+        return math.inf
+    lo, hi = 0.0, float(t_max)
+    while hi - lo > 1e-3 * t_max:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if best(mid) >= score else (mid, hi)
+    return hi
+
+
+def rich_lanes(umap, radius: float, threshold: float, axis: int = 1, overlap: float = 0.9) -> np.ndarray:
+    """A serpentine lawnmower over the map's cells of value at least ``threshold``: lanes
+    ``2 radius overlap`` apart along ``axis`` (1: east-west lanes), each flown only through its
+    runs of such cells, lane after lane, joined straight (the rich region's own raster). (n, 2)."""
+    b = umap.bounds
+    lo, hi = (b[0], b[1]) if axis == 1 else (b[2], b[3])
+    along = (b[2], b[3]) if axis == 1 else (b[0], b[1])
+    step = 2.0 * radius * overlap
+    s = np.arange(along[0], along[1] + 1e-9, 0.2)
+    pts = []
+    for k, c in enumerate(np.arange(lo + 0.5 * step, hi, step)):
+        xy = np.stack([np.full(len(s), c), s], -1) if axis == 1 else np.stack([s, np.full(len(s), c)], -1)
+        on = np.asarray(umap.value(xy), dtype=float) >= threshold
+        if not on.any():
+            continue
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
+        runs = [xy[a:z] for a, z in zip(edges[::2], edges[1::2])]
+        if k % 2:
+            runs = [r[::-1] for r in runs[::-1]]
+        pts += [r[[0, -1]] if len(r) > 1 else r for r in runs]
+    return np.concatenate(pts) if pts else np.zeros((0, 2))
+
+
+def lane_greedy(make_raster, umap, radius: float, starts, v: float, score: float, t_max: float,
+                quantiles=(0.1, 0.2, 0.3), chunk_m: float = 3.0) -> tuple[float, float, int]:
+    """A region allocation with full knowledge and no separation (issue 18, fourth pass): the
+    serpentine lawnmower over the map's richest cells (``rich_lanes``: the cells above the value
+    of the top ``q`` share of the raster's cells, for each ``q`` of ``quantiles`` and both lane
+    directions) shared out by ``greedy_plans`` in chunks of ``chunk_m`` (the members sweep
+    different parts of one wide peak at once); the least time (s) any of them scores
+    ``score``, with its ``q`` and lane axis; time ``inf`` if none within ``t_max``."""
+    dens = np.sort(make_raster().density.ravel())[::-1]
+    best = (math.inf, math.nan, 0)
+    for q in quantiles:
+        th = float(dens[min(int(q * len(dens)), len(dens) - 1)])
+        for axis in (0, 1):
+            path = rich_lanes(umap, radius, th, axis)
+            if len(path) < 2:
+                continue
+            t = time_to_score(make_raster, greedy_plans(umap, radius, path, starts, chunk_m), v, score,
+                              min(t_max, best[0]))
+            if t < best[0]:
+                best = (t, q, axis)
+    return best

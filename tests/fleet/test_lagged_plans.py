@@ -115,3 +115,19 @@ def test_members_with_waypoints_given_out_ahead_keep_the_horizontal_minimum():
     r = simulate(umap, spread_starts(s0, 3, umap.bounds), v=0.7, t_end=40.0, radius=1.0, ahead=7)
     assert r.min_horizontal_m >= 2.0
     assert r.scores[-1] > 0.2  # they did survey
+
+
+def test_members_flying_one_waypoint_at_a_time_move_by_id_without_the_loss_timeout():
+    # nothing given out ahead (the planner-level bench): a member's committed path is its one
+    # next waypoint, never two; the next id sees it move when that waypoint changes, so it goes
+    # one turn (1.5 publish periods) after it, not after loss_timeout_s (3 s: the old rule)
+    cfg = FleetConfig(vehicle_id=1, publish_rate_hz=2.0, start_settle_s=1.0, loss_timeout_s=3.0)
+    starts = spread_starts((-10.0, -10.0), 3, GM.bounds)
+    r = simulate(GM, starts, v=0.7, t_end=8.0, radius=1.0, fleet_config=cfg)
+    moved = {}
+    for vid, (t, xy) in r.paths.items():
+        away = np.hypot(*(xy - xy[0]).T) > 0.3
+        moved[vid] = float(t[np.argmax(away)]) if away.any() else np.inf
+    assert moved[1] < moved[2] < moved[3]  # by id
+    assert moved[1] < 2.0  # after the settling (1 s)
+    assert moved[3] < 1.0 + 3.0  # member 3 did not wait the loss timeout after the settling
