@@ -11,6 +11,15 @@ the auction (``FleetNode``) steering where it stops:
 * otherwise it jumps to its target's peak (at most once per task: a second stop there without
   a spiral gives the task up), or, with no target, to the best candidate outside the others'
   discs (the coverage rule ``residual / (distance + T)``); with none left it finishes.
+
+With ``fleet.lane_sweep`` (sixth pass, on by default) a member with a target and peers flies,
+instead of the jump to the peak and the spiral, *lanes* over its target's disc: lines a swath
+times ``0.9`` apart, each from the first to the last of its points whose residual (others'
+claims masked) is at least ``lane_floor`` times the disc's highest, lane after lane from the
+end nearest to it (a serpentine), as straight jumps with no climb between them; the lanes flown,
+it gives the task up (the auction hands it the next). A member outbid for its task leaves it at
+the end of the lane it is on (measured: lanes cut in 2 m pieces, to leave sooner, cost +0.01
+on the time ratios).
 """
 
 from __future__ import annotations
@@ -29,7 +38,8 @@ __all__ = ["FleetPolicy"]
 
 class FleetPolicy(CoveragePolicy):
     """``CoveragePolicy`` that respects the others' claims (module docstring); ``node`` gives
-    ``tasks`` (n, 2), ``target()``, ``blocked_tasks()`` and ``give_up(task)``."""
+    ``cfg`` (its ``FleetConfig``), ``tasks`` (n, 2), ``target()``, ``blocked_tasks()``,
+    ``live_peers()`` and ``give_up(task)``."""
 
     def __init__(self, node, claim_radius_m: float, target_max_covered: float = 0.4) -> None:
         super().__init__()
@@ -39,6 +49,10 @@ class FleetPolicy(CoveragePolicy):
         self._points: np.ndarray | None = None
         self._alive = np.zeros(0, dtype=bool)
         self._jumped: set[int] = set()
+        self.lane_sweep = bool(node.cfg.lane_sweep)
+        self.lane_floor = float(node.cfg.lane_floor)
+        self._lanes: list[np.ndarray] = []  # the lane points still to fly, of task _lane_task
+        self._lane_task: int | None = None
 
     def surface(self, umap, field) -> ClaimedSurface:
         self._surface = ClaimedSurface(super().surface(umap, field), self._claimed(), sigma=0.6 * self.radius)
@@ -52,6 +66,7 @@ class FleetPolicy(CoveragePolicy):
         super().install(umap)
         self._points = None
         self._jumped = set()
+        self._lanes, self._lane_task = [], None
 
     def _in_disc(self, x: np.ndarray, tasks) -> bool:
         t = self.node.tasks
@@ -92,7 +107,48 @@ class FleetPolicy(CoveragePolicy):
         target = self.node.target()
         if target is not None and target not in self._jumped and not self._in_disc(prev, [target]) and self.node.live_peers():
             return np.asarray(prev, dtype=float).copy()
+        if self._lanes and self._lane_task == target:  # lanes to fly: no climb between them
+            return np.asarray(prev, dtype=float).copy()
         return super().cap_step(machine, prev, x, step)
+
+    def sweeping(self) -> int | None:
+        """The task whose lanes this member flies now (from their start to the stop after the
+        last one, while it is still its target; outbid, it leaves at the end of its lane), or
+        None."""
+        task = self._lane_task
+        return task if task is not None and task == self.node.target() else None
+
+    def lanes(self, machine, task: int, here) -> list[np.ndarray]:
+        """The lane ends over ``task``'s disc (module docstring), in the order flown from ``here``."""
+        machine.field.commit()
+        c = self.node.tasks[task]
+        step = 0.9 * 2.0 * float(machine.config.sensor_radius_m)
+        offs = np.arange(-self.radius + 0.5 * step, self.radius, step)
+        rows = []
+        for dn in offs:
+            w = math.sqrt(max(self.radius ** 2 - dn * dn, 0.0))
+            e = np.arange(c[1] - w, c[1] + w + 1e-9, 0.25)
+            pts = np.stack([np.full(len(e), c[0] + dn), e], -1)
+            rows.append((pts, np.asarray(machine.surface.value(pts), dtype=float)))
+        top = max((float(v.max(initial=0.0)) for _, v in rows), default=0.0)
+        lanes = []
+        for pts, v in rows:
+            ok = np.flatnonzero((v >= self.lane_floor * top) & (v > 0) & ~self._blocked_mask(pts))
+            if len(ok):
+                lanes.append((machine.clip(pts[ok[0]]), machine.clip(pts[ok[-1]])))
+        if not lanes:
+            return []
+        here = np.asarray(here, dtype=float)
+        if abs(lanes[-1][0][0] - here[0]) < abs(lanes[0][0][0] - here[0]):
+            lanes = lanes[::-1]  # from the side nearest to it
+        out: list[np.ndarray] = []
+        west_first = math.hypot(*(lanes[0][0] - here)) <= math.hypot(*(lanes[0][1] - here))
+        for a, b in lanes:
+            for q in ((a, b) if west_first else (b, a)):
+                if not out or math.hypot(*(q - out[-1])) > 1e-6:
+                    out.append(q)
+            west_first = not west_first
+        return out
 
     def _max_covered(self, machine, target) -> float:
         """The covered share a spiral may overlap: more on this member's own target (others may
@@ -103,6 +159,14 @@ class FleetPolicy(CoveragePolicy):
     def on_stop(self, machine, x: np.ndarray) -> Spiral | Jump | Finish:
         self._surface.set_claims(self._claimed())  # the optimizer restarts after any decision
         target = self.node.target()
+        if self.lane_sweep and target is not None and self.node.live_peers():
+            if self._lane_task != target:
+                self._lane_task, self._lanes = target, self.lanes(machine, target, x)
+                self._jumped.add(target)
+            if self._lanes:
+                return Jump(self._lanes.pop(0))
+            self.node.give_up(target)  # its lanes flown
+            self._lane_task = target = None
         blocked = self.node.blocked_tasks()
         here_ok = not self._in_disc(x, blocked) and (target is None or self._in_disc(x, [target]))
         if here_ok and float(machine.field.evaluate(x)) < 0.5 and float(machine.surface.value(x)) > 0:

@@ -32,6 +32,12 @@ class FleetConfig:
     # and masked them from the others; time ratio 0.427 -> 0.400 for 3 members).
     bundle_size: int = field(default=1, metadata=_rng(1, 32))
     region_tasks: bool = True  # tasks: the peaks and the flanks of wide peaks (else the peaks only)
+    # Sixth pass: with peers, a member flies lanes over its target's disc instead of the jump to
+    # its peak and a spiral (policy.FleetPolicy), each lane through the points whose residual is
+    # at least lane_floor times the disc's highest (measured, 3 seeds x 4 maps: time ratio means
+    # 3 members 0.390 -> 0.354, 5 members 0.270 -> 0.256; floor 0.15 / 0.3 / 0.65 / 0.8 worse).
+    lane_sweep: bool = True
+    lane_floor: float = field(default=0.5, metadata={"range": (0.0, 1.0)})
     claim_radius_m: float = field(default=4.0, metadata={"range": (0.1, 1000.0)})
     transit_horizon_m: float = field(default=5.0, metadata={"range": (0.0, 1000.0)})
     # Before its first move a member waits this long (fleet time) for the others' bundles, so the
@@ -40,7 +46,9 @@ class FleetConfig:
     min_separation_m: float = field(default=2.0, metadata={"range": (0.0, 1000.0)})
     # Planned paths keep min_separation_m + this from the others' last reported positions and
     # next waypoints (their motion between two messages).
-    separation_buffer_m: float = field(default=0.5, metadata={"range": (0.0, 100.0)})
+    # (sixth pass: 0.5 -> 0.8; with 7 waypoints given out ahead and the lanes 0.5 m let two members
+    # pass 1.76-1.94 m apart on 3 of 32 maps, 0.8 m on 2 of 32 (least 1.93 m); time ratios alike)
+    separation_buffer_m: float = field(default=0.8, metadata={"range": (0.0, 100.0)})
     vertical_separation_m: float = field(default=1.0, metadata={"range": (0.0, 100.0)})
     # Altitude layers: vehicle k of the fleet flies at mission.altitude_m + k * altitude_layer_m
     # (k = vehicle_id - 1).

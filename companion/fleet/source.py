@@ -107,7 +107,8 @@ class FleetWaypoints:
                 return self._hold
             self._hold = None
         wp = self.gen.next_waypoint()
-        prev = self._recent[-1] if self._recent else wp.xy
+        here = self.node.position_xy  # the first leg (after the hold) is from where it is
+        prev = self._recent[-1] if self._recent else (wp.xy if here is None else here)
         xy = deconflict_step(prev, wp.xy, self.node.others_points(), self.min_separation_m + self.buffer_m,
                              self.gen.umap.bounds, paths=self.node.others_segments())
         if not np.array_equal(xy, wp.xy):

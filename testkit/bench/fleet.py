@@ -10,9 +10,10 @@ length; its score ``S1`` at flight time ``T1``. A fleet of N starts 3 m apart ar
 start; *time ratio* = the time the fleet's union first scores ``S1``, over ``T1``. Goals (per
 map: the worst case; the mean is printed too): 3 members <= 0.40, 5 members <= 0.25; beside
 them what any allocation could reach from that start (``fleet_bound``): the mass-rate lower
-bound (no allocation does better), the best contiguous split of the single vehicle's own path
-and a greedy oracle over chunks of its longer path (allocations that reach ``S1``, with full
-knowledge, no separation); the minimum
+bound and the tighter reach bound (no allocation does better), the best contiguous split of the
+single vehicle's own path, a greedy oracle over chunks of its longer path and a lane oracle
+(the lawnmower over the richest cells shared out in chunks) (allocations that reach ``S1``, with
+full knowledge, no separation); the minimum
 separation (3-D, with the altitude layers) >= 2 m, and the planned horizontal one (printed) too; a member killed at 0.25 T1: the two others cover >= 90
 % of the mass it would have covered alone (its own share of the no-kill run after the kill),
 flying on until they finish (at most 3 T1); fleet messages <= 5 kB/s per member (also with 20
@@ -31,7 +32,7 @@ from companion.evaluation.baselines import lawnmower_length
 from companion.evaluation.metrics import CoverageRaster
 from companion.fleet.bus import MemoryHub
 from companion.maps import GaussianMixture
-from testkit.bench.fleet_bound import greedy_plans, mass_rate_bound, split_bound, time_to_score
+from testkit.bench.fleet_bound import greedy_plans, lane_greedy, mass_rate_bound, reach_bound, split_bound, time_to_score
 from testkit.bench.fleet_sim import simulate, spread_launch, spread_starts
 
 SIZES = (1, 2, 3, 5)
@@ -89,14 +90,17 @@ def kill_share(umap, radius, v, starts, T1) -> tuple[float, float]:
     return out[0], out[1]
 
 
-def bounds_for(umap, radius, v, s0, single_path, long_path, S1, T1, n) -> tuple[float, float, float]:
-    """(mass-rate lower bound, contiguous split, greedy oracle) as time ratios for ``n`` members."""
+def bounds_for(umap, radius, v, s0, single_path, long_path, S1, T1, n) -> tuple[float, ...]:
+    """(mass-rate lower bound, reach lower bound, contiguous split, greedy oracle, lane oracle) as
+    time ratios for ``n`` members."""
     st = spread_starts(s0, n, umap.bounds)
     lb = mass_rate_bound(CoverageRaster(umap, radius), st, v, S1, 3.0 * T1) / T1
+    rb = reach_bound(CoverageRaster(umap, radius), st, v, S1, 3.0 * T1) / T1
     split = split_bound(single_path, st) / v / T1
     greedy = time_to_score(lambda: CoverageRaster(umap, radius), greedy_plans(umap, radius, long_path, st), v, S1,
                            3.0 * T1) / T1
-    return lb, split, greedy
+    lanes = lane_greedy(lambda: CoverageRaster(umap, radius), umap, radius, st, v, S1, 3.0 * T1)[0] / T1
+    return lb, rb, split, greedy, lanes
 
 
 def main(args: argparse.Namespace) -> int:
@@ -140,13 +144,15 @@ def main(args: argparse.Namespace) -> int:
         print(" ".join(line), flush=True)
     print("\ntime ratio: the fleet's time to S1 over T1, mean over the maps where it reached S1 within T1 "
           "(reached: how many)")
-    print("per map (time ratios): the fleet | what an allocation could reach from this start: mass-rate lower "
-          "bound, contiguous split of the single path, greedy oracle")
+    print("per map (time ratios): the fleet | what an allocation could reach from this start: lower bounds "
+          "(mass rate; reach: a cell swept only once a member can be there), contiguous split of the single path, "
+          "greedy oracle over its chunks, lane oracle (the richest cells' lawnmower shared out; no separation)")
     for n in bounds:
         for k, (row, b) in enumerate(zip(rows[n], bounds[n])):
             goal = GOALS.get(n)
             tag = "" if goal is None else ("  within the goal" if row[0] <= goal else "  beyond the goal")
-            print(f"  N={n} map {k}: fleet {row[0]:.3f} | lower bound {b[0]:.3f}, split {b[1]:.3f}, greedy {b[2]:.3f}{tag}")
+            print(f"  N={n} map {k}: fleet {row[0]:.3f} | lower bound {b[0]:.3f}, reach bound {b[1]:.3f}, "
+                  f"split {b[2]:.3f}, greedy {b[3]:.3f}, lanes {b[4]:.3f}{tag}")
     print(f"{'members':>7} {'time ratio mean [min-max] reached':>34} {'goal':>7} {'min sep 3-D m':>13} "
           f"{'min horiz. m':>12} {'max B/s':>8}")
     ok = True

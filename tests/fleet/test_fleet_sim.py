@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from companion.fleet.bus import MemoryHub
+from companion.fleet.settings import FleetConfig
 from companion.maps import GaussianMixture
 from companion.planner.waypoints import SPIRAL
 from testkit.bench.fleet_sim import simulate, spread_starts
@@ -52,13 +53,54 @@ def test_two_members_never_spiral_on_the_same_peak():
                     centres.append(int(np.argmin(d)))
         spirals.append(centres)
 
-    res = simulate(MAP, spread_starts((0.0, 0.0), 3, MAP.bounds), t_end=120.0, on_step=probe)
+    cfg = FleetConfig(vehicle_id=1, lane_sweep=False)  # the spirals (before the sixth pass)
+    res = simulate(MAP, spread_starts((0.0, 0.0), 3, MAP.bounds), t_end=120.0, on_step=probe, fleet_config=cfg)
     busy = [c for c in spirals if c]
     assert len(busy) > 100  # they did survey peaks
     assert all(len(c) == len(set(c)) for c in spirals)
     assert res.min_3d_m >= 2.0
     # all three took part, each on its own peaks
     assert all(len(res.nodes[v].coverage.own) > 50 for v in (1, 2, 3))
+
+
+def test_two_members_never_fly_lanes_over_the_same_task_at_once():
+    sweeps = []
+
+    def probe(t, members):
+        sweeps.append([(vid, src.policy.sweeping()) for vid, (node, src, alive) in members.items()
+                       if alive and src.policy.sweeping() is not None])
+
+    res = simulate(MAP, spread_starts((0.0, 0.0), 3, MAP.bounds), t_end=120.0, on_step=probe)
+    tasks = [[k for _, k in s] for s in sweeps]
+    assert sum(1 for c in tasks if len(c) >= 2) > 100  # they swept at the same time, often
+    assert all(len(c) == len(set(c)) for c in tasks)
+    assert res.min_horizontal_m >= 2.0 and res.min_3d_m >= 2.0
+    # all three took part, each on its own tasks
+    assert all(len({k for s in sweeps for v, k in s if v == vid}) >= 2 for vid in (1, 2, 3))
+    assert all(len(res.nodes[v].coverage.own) > 50 for v in (1, 2, 3))
+
+
+def test_lanes_run_over_the_target_disc_a_swath_apart_from_the_near_side():
+    res = simulate(MAP, [(0.0, 0.0)], t_end=1.0)  # one member: no task is another's
+    src, node = res.sources[1], res.nodes[1]
+    machine = src.gen
+    task = int(np.argmax(np.hypot(*node.tasks.T)))  # a peak far from where it flew
+    centre = node.tasks[task]
+    here = centre + np.array([-6.0, 0.0])  # south of the disc
+    pts = np.array(src.policy.lanes(machine, task, here))
+    rows = np.unique(np.round(pts[:, 0], 6))
+    assert len(rows) == 2  # the lanes 0.9 m from the centre (2.7 m out: 0.2 of the peak, below the floor)
+    assert np.allclose(np.diff(rows), 1.8)  # lanes along east a swath (2 r) x 0.9 apart
+    assert abs(pts[0, 0] - rows[0]) < 1e-6  # from the south side, the side nearest to it
+    assert np.all(np.hypot(*(pts - centre).T) <= node.cfg.claim_radius_m + 1e-9)
+    # a serpentine: consecutive lanes flown in opposite directions
+    dirs = [np.sign(pts[np.isclose(pts[:, 0], r)][-1, 1] - pts[np.isclose(pts[:, 0], r)][0, 1]) for r in rows]
+    assert all(a * b < 0 for a, b in zip(dirs[:-1], dirs[1:]))
+    # each lane over the points above the floor: half the best on the lanes, i.e. at least half
+    # the peak's value on the lane 0.9 m from its centre (sigma 1.5 m)
+    h = float(np.asarray(MAP.value(centre.reshape(1, 2)))[0])
+    v = np.asarray(machine.surface.value(pts))
+    assert np.all(v >= node.cfg.lane_floor * h * np.exp(-0.81 / (2 * 1.5 ** 2)) * 0.98)
 
 
 def test_a_killed_member_is_noticed_and_its_tasks_taken_over():
