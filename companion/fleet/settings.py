@@ -34,8 +34,9 @@ class FleetConfig:
     region_tasks: bool = True  # tasks: the peaks and the flanks of wide peaks (else the peaks only)
     # Sixth pass: with peers, a member flies lanes over its target's disc instead of the jump to
     # its peak and a spiral (policy.FleetPolicy), each lane through the points whose residual is
-    # at least lane_floor times the disc's highest (measured, 3 seeds x 4 maps: time ratio means
-    # 3 members 0.390 -> 0.354, 5 members 0.270 -> 0.256; floor 0.15 / 0.3 / 0.65 / 0.8 worse).
+    # at least lane_floor times the best on the disc's lanes (measured, seeds 2024, 7, 11, 13 x 4
+    # maps, with the buffer below: time ratio means 3 members 0.410 -> 0.363, 5 members 0.275 ->
+    # 0.263; floor 0.15 / 0.3 / 0.65 / 0.8 worse than 0.5 in the worst case).
     lane_sweep: bool = True
     lane_floor: float = field(default=0.5, metadata={"range": (0.0, 1.0)})
     claim_radius_m: float = field(default=4.0, metadata={"range": (0.1, 1000.0)})
@@ -46,8 +47,9 @@ class FleetConfig:
     min_separation_m: float = field(default=2.0, metadata={"range": (0.0, 1000.0)})
     # Planned paths keep min_separation_m + this from the others' last reported positions and
     # next waypoints (their motion between two messages).
-    # (sixth pass: 0.5 -> 0.8; with 7 waypoints given out ahead and the lanes 0.5 m let two members
-    # pass 1.76-1.94 m apart on 3 of 32 maps, 0.8 m on 2 of 32 (least 1.93 m); time ratios alike)
+    # (sixth pass: 0.5 -> 0.8 m; with 7 waypoints given out ahead and the lanes, 0.5 m let two
+    # members pass 1.76-1.94 m apart on 4 of 24 runs; 0.8 m and the first leg checked from the
+    # member's position: least 2.22 m over 32; time ratios alike)
     separation_buffer_m: float = field(default=0.8, metadata={"range": (0.0, 100.0)})
     vertical_separation_m: float = field(default=1.0, metadata={"range": (0.0, 100.0)})
     # Altitude layers: vehicle k of the fleet flies at mission.altitude_m + k * altitude_layer_m

@@ -139,3 +139,18 @@ def test_partition_then_heal_merges_the_residuals():
     # after the heal the two agree on who wins every claimed task (views a step apart aside)
     claimed = [v for v in views if v[0] or v[1]]
     assert claimed and sum(a == b for a, b in claimed) >= 0.9 * len(claimed)
+
+
+def test_the_lane_settings_are_read_and_checked_at_the_edge(tmp_path):
+    from mavwire.typed_config import ConfigError
+    from companion.fleet.member import load_fleet_file
+
+    f = tmp_path / "fleet.yaml"
+    f.write_text("vehicle_id: 2\nlane_sweep: false\nlane_floor: 0.3\n")
+    cfg = load_fleet_file(f, FleetConfig())
+    assert cfg.lane_sweep is False and cfg.lane_floor == 0.3
+    assert FleetConfig().lane_sweep is True and FleetConfig().lane_floor == 0.5
+    for bad, key in (("lane_floor: 2.0", "fleet.lane_floor"), ("lane_sweep: maybe", "fleet.lane_sweep")):
+        f.write_text(f"vehicle_id: 2\n{bad}\n")
+        with pytest.raises(ConfigError, match=key):
+            load_fleet_file(f, FleetConfig())
