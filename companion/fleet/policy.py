@@ -122,7 +122,8 @@ class FleetPolicy(CoveragePolicy):
         """The lane ends over ``task``'s disc (module docstring), in the order flown from ``here``."""
         machine.field.commit()
         c = self.node.tasks[task]
-        step = 0.9 * 2.0 * float(machine.config.sensor_radius_m)
+        fp = machine.footprint if machine.altitudes is None else machine.altitudes.planned_footprint()
+        step = 0.9 * float(fp.swath)  # the sensor's swath (2 r for a disc), as the spiral's rings
         offs = np.arange(-self.radius + 0.5 * step, self.radius, step)
         rows = []
         for dn in offs:
