@@ -66,6 +66,9 @@ def fleet_lines(out: dict) -> list[str]:
         lines.append(f"  {phase}: min horizontal {f(s.get('min_horizontal_m'), '.2f')} m (vertical there "
                      f"{f(s.get('vertical_at_min_horizontal_m'), '.2f')} m), min 3-D {f(s.get('min_3d_m'), '.2f')} m, "
                      f"samples with separation lost {s.get('separation_lost_samples')}")
+    from companion.fleet.phase_tracks import phase_lines
+
+    lines += ["  per phase (from the tlogs; both airborne; over_ground: one airborne):"] + phase_lines(fl)
     for k, v in out["vehicles"].items():
         lines.append(f"  vehicle {k}: {v['verdict']}, score {f(v['score'], '.3f')}, flight {f(v['flight_time_s'], '.1f')} s, "
                      f"RMSE {f(v['tracking_rmse_m'], '.3f')} m, failsafes {len(v['failsafes'] or [])}, "

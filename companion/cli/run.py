@@ -247,6 +247,7 @@ def _survey(prep: Prepared, log: FlightLog, member=None):
                   poll_period_s=m.map_poll_period_s, pending_map=prep.pending_map,
                   make_source=None if member is None else member.make_source,
                   separation=None if member is None else member.node, sensor=prep.sensor,
+                  airspace=None if member is None else member.airspace,
                   altitude_plan=altitude_plan_for(prep.config.sensor, prep.sensor, prep.config.follower.v_des))
 
 

@@ -3,7 +3,8 @@
 ``load_fleet_file`` reads ``companion run --fleet FILE`` (the ``fleet`` section's keys, at the
 top level or under ``fleet:``; bounded YAML; a wrong key, type or range is a ``ConfigError``
 naming the file and the key). ``FleetMember`` opens the Zenoh session, builds the
-``FleetNode`` and the ``FleetRunner`` thread, and makes the survey's waypoint source
+``FleetNode``, the ``FleetRunner`` thread and the ``FleetAirspace`` (take-off, transit and
+landing rules), and makes the survey's waypoint source
 (``make_source``) and separation source; ``close(log_dir)`` writes ``fleet.json``.
 """
 
@@ -13,6 +14,7 @@ from pathlib import Path
 
 from mavwire.typed_config import CONFIG_YAML_LIMITS, ConfigError, from_dict
 from mavwire.yamlsafe import load_yaml_file
+from companion.fleet.airspace import FleetAirspace
 from companion.fleet.node import FleetNode, next_map_version
 from companion.fleet.runner import FleetRunner
 from companion.fleet.settings import FleetConfig
@@ -54,6 +56,8 @@ class FleetMember:
         self.umap = umap
         self.node = FleetNode(cfg, bus, umap, altitude_m=altitude_m, map_version=next_map_version(umap, -1))  # a late joiner: the file's
         self.runner = FleetRunner(self.node)
+        self.airspace = FleetAirspace(self.node, min_separation_m=cfg.min_separation_m,
+                                      separation_buffer_m=cfg.separation_buffer_m)  # take-off, transit, landing
         self.source: FleetWaypoints | None = None
         self.runner.start()
 

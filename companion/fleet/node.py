@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from companion.fleet.allocation import BundleAuction, disc_samples, task_worth
+from companion.fleet.airspace import FLAG_GROUNDED
 from companion.fleet.bus import FleetBus
 from companion.fleet.ledger import FleetCoverage
 from companion.fleet.messages import FLAG_DONE, MAX_PLAN, FleetMessage, FleetMessageError, decode, encode
@@ -105,6 +106,7 @@ class FleetNode:
         self.received = 0
         self.seq = 0
         self.position_xy: np.ndarray | None = None
+        self.located: tuple[np.ndarray, int, np.ndarray | None] | None = None  # ``locate``: the vehicle's own
         self.plan: np.ndarray = np.zeros((0, 2))
         self.done = False
         self._sent_upto = 0
@@ -149,6 +151,15 @@ class FleetNode:
         with self._lock:
             self.plan = np.asarray(waypoints, dtype=float).reshape(-1, 2)[:MAX_PLAN]
             self.done = bool(done)
+
+    def locate(self, position_ned, flags: int = 0, plan=None) -> None:
+        """The vehicle's own position (local NED, altitude included), its stage flags
+        (``airspace.STAGES``) and, outside the survey, its committed path (None: ``set_plan``'s):
+        what the wire carries from now on (``airspace.FleetAirspace``; the survey's ``observe``
+        still feeds the coverage and the auction). Called from the control tick: one attribute
+        set at once, no lock (the fleet's thread may hold it for a whole step)."""
+        self.located = (np.asarray(position_ned, dtype=float).reshape(3).copy(), int(flags),
+                        None if plan is None else np.asarray(plan, dtype=float).reshape(-1, 2)[:MAX_PLAN])
 
     def _queue_segment(self, p, q) -> None:
         self._incoming.append((np.array(p, dtype=float), np.array(q, dtype=float)))
@@ -260,6 +271,8 @@ class FleetNode:
         best, key = None, None
         x = np.asarray(position_ned, dtype=float).reshape(3)
         for p in self.live_peers():
+            if p.flags & FLAG_GROUNDED:  # on the ground: not a flyer to keep separated from
+                continue
             q = np.asarray(p.position_ned, dtype=float)
             dh, dv = math.hypot(x[0] - q[0], x[1] - q[1]), abs(x[2] - q[2])
             k = (dv >= self.vertical_separation_m, dh)
@@ -356,10 +369,12 @@ class FleetNode:
         self._sent_upto = max(self._sent_upto, min(first + len(segs), own))
         self.seq += 1
         xy = self.position_xy if self.position_xy is not None else np.zeros(2)
+        pos, flags, plan = (np.array([xy[0], xy[1], -self.altitude_m]), 0, None) if self.located is None else self.located
+        plan = self.plan if plan is None else plan
         h = self.home  # on the wire: the shared frame
         return FleetMessage(
             vehicle_id=self.vehicle_id, seq=self.seq, map_version=version, time_s=float(now_s),
-            position_ned=(float(xy[0] + h[0]), float(xy[1] + h[1]), -self.altitude_m + float(h[2])),
+            position_ned=tuple(float(c) for c in pos + h),
             first_segment=first, segments=np.asarray(segs, dtype=float).reshape(-1, 2, 2) + h[:2],
-            plan=self.plan + h[:2], claims=self.auction.claims(), acks=self.coverage.acks(),
-            flags=FLAG_DONE if self.done else 0)
+            plan=plan + h[:2], claims=self.auction.claims(), acks=self.coverage.acks(),
+            flags=(FLAG_DONE if self.done else 0) | flags)

@@ -6,7 +6,8 @@
 fleet: the surveillance score of the union of the members' survey paths on the first member's
 map, the smallest measured separations between any two members while both were airborne, on
 the shared wall clock of their setpoints (all airborne time, and while both surveyed), and how
-often both minima were broken at once) and
+often both minima were broken at once; and per phase of flight — take-off, transit, survey,
+after the survey, landing — from every member's ``flight.tlog``: ``phase_tracks``) and
 ``fleet.png`` (top view: the map and every member's path). Each member's positions (and the
 map) are moved from its own frame into the fleet's shared frame by its ``fleet.home_ned``.
 """
@@ -23,6 +24,7 @@ from companion.errors import InputError
 from companion.evaluation.metrics import CoverageRaster
 from companion.evaluation.report import write_report
 from companion.fleet.frames import to_member_frame
+from companion.fleet.phase_tracks import member_track, phase_separations
 from companion.logs.record import read_flight_log
 
 __all__ = ["is_fleet_folder", "write_fleet_report"]
@@ -86,7 +88,7 @@ def write_fleet_report(folder: str | Path, *, recompute: bool = True, plots: boo
     members = member_dirs(folder)
     if not members:
         raise InputError(f"{folder}: not a fleet folder (no vehicle-<k>/ flight logs)")
-    per, tracks, survey_tracks, paths = {}, {}, {}, {}
+    per, tracks, survey_tracks, paths, phased = {}, {}, {}, {}, {}
     umap, radius, min_h, min_v = None, 1.0, 2.0, 1.0
     for k, d in members:
         rec = read_flight_log(d)
@@ -110,6 +112,9 @@ def write_fleet_report(folder: str | Path, *, recompute: bool = True, plots: boo
         if np.count_nonzero(surv & fly) >= 2:
             survey_tracks[k] = (t["sent_wall_s"][surv & fly], position[surv & fly])
         paths[k] = position[surv][:, :2]
+        track = member_track(d, rec.events, home)
+        if track is not None:
+            phased[k] = track
         score = rep.get("surveillance_score") or {}
         per[k] = {"verdict": rep.get("verdict"), "score": score.get("trajectory"),
                   "flight_time_s": rep.get("flight_time_s"), "tracking_rmse_m": rep.get("tracking_rmse_m"),
@@ -125,6 +130,7 @@ def write_fleet_report(folder: str | Path, *, recompute: bool = True, plots: boo
         fleet["score"] = raster.covered_fraction()
     fleet["airborne"] = _separations(tracks, min_h, min_v)
     fleet["surveying"] = _separations(survey_tracks, min_h, min_v)
+    fleet["phases"] = phase_separations(phased)
     fleet["min_separation_m"], fleet["vertical_separation_m"] = min_h, min_v
     fleet["all_pass"] = all(m["verdict"] == "pass" for m in per.values())
     out = {"fleet": fleet, "vehicles": {str(k): v for k, v in per.items()}}

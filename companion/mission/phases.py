@@ -20,6 +20,7 @@ import numpy as np
 from companion.follower import Follower
 from companion.follower.yaw import yaw_planner
 from companion.mavlink_io.errors import CommandError, LinkError
+from companion.mission.airspace import AirspaceFeed, clear_landing, fly_legs, wait_for_column
 from companion.mission.connect_reads import place_from_home, read_limits
 from companion.mission.envelope import Envelope
 from companion.mission.observers import SurveyFeed, WaypointFeed
@@ -68,6 +69,8 @@ class Connect:
             await v.next_pose(_pose_timeout(m))
         p = v.pose.position_ned
         m.event("phase", f"pose stream healthy at N {p[0]:.2f} E {p[1]:.2f} D {p[2]:.2f}")
+        if m.survey.airspace is not None:  # a fleet member: the others hear where it is from now on
+            m.tick.observers.append(AirspaceFeed(m.survey.airspace))
         busy = v.armed or v.landed_state in ("IN_AIR", "TAKEOFF", "LANDING")
         if busy and not m.take_over:
             raise VehicleNotOurs(
@@ -107,7 +110,11 @@ class Takeoff:
                     f"start_mode airborne, but the vehicle is {'armed' if v.armed else 'disarmed'} "
                     f"and {v.landed_state.lower()}")
             m.event("phase", "taking over a vehicle in the air")
+            if m.survey.airspace is not None:
+                m.survey.airspace.set_stage("airborne")
             return MissionState.HANDOVER
+        if m.survey.airspace is not None and not await wait_for_column(m, m.survey.airspace):
+            return MissionState.LAND  # stopped while it waited on the ground
         alt = cfg.altitude_m
         m.event("phase", f"arming and taking off to {alt:.2f} m")
         await v.arm()
@@ -240,6 +247,11 @@ class SurveyFlight:
         v = m.vehicle
         cfg = m.config.mission
         m.event("phase", f"transit to the start N {xy[0]:.2f} E {xy[1]:.2f}")
+        air = m.survey.airspace
+        if air is not None:  # a fleet member: legs that keep the others' committed paths clear
+            await fly_legs(m, air, xy, timeout_s=cfg.transit_timeout_s)
+            air.set_stage("airborne")  # the survey's committed path from now on
+            return
         for _ in range(3):  # entered 3 times: the path ends on it, at rest
             m.append(xy, "TRANSIT")
         deadline = v.pose.time_s + cfg.transit_timeout_s
@@ -259,6 +271,8 @@ class Land:
         v = m.vehicle
         cfg = m.config
         m.watchdog.expect_external = False
+        if m.survey.airspace is not None and (v.autopilot is None or not v.armed):
+            m.survey.airspace.set_stage("landed")  # on the ground for good: nobody waits for it
         if v.autopilot is None or not v.armed:
             m.outcome.landed = v.autopilot is not None and v.landed_state in ("ON_GROUND", "UNDEFINED")
             m.outcome.disarmed = v.autopilot is not None and not v.armed
@@ -266,7 +280,12 @@ class Land:
         if m.failsafe_event.is_set() and v.heartbeat_age() > cfg.link.heartbeat_timeout_s:
             m.event("failsafe", "link lost: leaving the vehicle to the autopilot's own failsafe")
             return MissionState.DONE
+        air = m.survey.airspace
+        if air is not None and m.tick.streaming and m.tick.follower is not None and not m.failsafe_event.is_set():
+            await clear_landing(m, air)  # the path given out flown out, then no member within the clearance
         m.event("phase", "landing")
+        if air is not None:
+            air.set_stage("landing")
         try:
             await v.land()
         except (CommandError, LinkError) as exc:
@@ -278,6 +297,8 @@ class Land:
         try:
             await v.wait_for(lambda veh: veh.landed_state == "ON_GROUND", cfg.mission.land_timeout_s, "touchdown")
             m.outcome.landed = True
+            if air is not None:
+                air.set_stage("landed")
             try:
                 await v.wait_for(lambda veh: not veh.armed, cfg.mission.disarm_timeout_s, "auto-disarm")
             except LinkError:

@@ -35,14 +35,15 @@ class Survey:
     coverage raster. ``sensor`` (issue 15): the sensor model (``companion.sensor``; default the
     disc of ``planner.sensor_radius_m``) the planner plans with and the coverage and the
     estimator observe with, from the pose flown (``observe_pose``: attitude from the vehicle).
-    ``separation``: in a fleet (issue 18), the ``SeparationSource`` the envelope checks, or None.
+    ``separation``: in a fleet (issue 18), the ``SeparationSource`` the envelope checks, or None;
+    ``airspace``: the fleet's take-off, transit and landing rules (``mission.airspace.Airspace``), or None.
     """
 
     def __init__(self, log: FlightLog, planner: PlannerConfig, *, umap=None, waypoints=None,
                  start_xy=None, map_source=None, estimator=None, target_score: float = 0.0,
                  buffer: int = 2, poll_period_s: float = 0.5,
                  make_source: Callable[[np.ndarray], WaypointSource] | None = None,
-                 pending_map=None, separation=None, sensor=None, altitude_plan=None) -> None:
+                 pending_map=None, separation=None, sensor=None, altitude_plan=None, airspace=None) -> None:
         if umap is None and waypoints is None and make_source is None and pending_map is None:
             raise ValueError("a survey needs a map or a waypoint list")
         self.log = log
@@ -57,6 +58,7 @@ class Survey:
         self.poll_period_s = float(poll_period_s)
         self._make_source = make_source
         self.separation = separation
+        self.airspace = airspace  # issue 18: the fleet's rules outside the survey (mission.airspace.Airspace), or None
         self.sensor = as_footprint(planner.sensor_radius_m if sensor is None else sensor)
         self.altitude_plan = altitude_plan  # issue 15: per-peak altitudes (planner.altitude_plan), or None
         self.worker: SurveyWorker | None = None
