@@ -2,8 +2,8 @@
 
 Steps the ``FleetNode`` on the wall clock (``time.monotonic``: link health and the fleet's
 rhythm are wall time, like the MAVLink watchdog) ``step_hz`` times a second, keeps the measured
-separation to the nearest member (its smallest horizontal and vertical distances while it was
-flying its layer), and at the end writes ``fleet.json`` into the flight log folder: the events
+separation to the nearest airborne member (its smallest horizontal and vertical distances while
+it was airborne itself, from the positions on the wire: its own real one in a flight), and at the end writes ``fleet.json`` into the flight log folder: the events
 (members joined and lost), the peers, the bytes published, the segments merged and refused.
 """
 
@@ -14,6 +14,8 @@ import math
 import threading
 import time
 from pathlib import Path
+
+from companion.fleet.airspace import FLAG_GROUNDED
 
 __all__ = ["FleetRunner"]
 
@@ -39,15 +41,22 @@ class FleetRunner:
         while not self._stop.is_set():
             try:
                 self.node.step(time.monotonic())
-                xy = self.node.position_xy
-                if xy is not None:
-                    near = self.node.nearest((float(xy[0]), float(xy[1]), -self.node.altitude_m))
-                    if near is not None and near[0] < self.min_horizontal_m:
-                        self.min_horizontal_m = near[0]
-                        self.min_separation_record = near
+                near = self._nearest()
+                if near is not None and near[0] < self.min_horizontal_m:
+                    self.min_horizontal_m = near[0]
+                    self.min_separation_record = near
             except Exception as exc:  # noqa: BLE001 - the fleet must not stop the flight
                 self.error = repr(exc)
             self._stop.wait(self.period)
+
+    def _nearest(self):
+        """The nearest airborne member to this one while it is airborne itself (its own position
+        from ``FleetNode.locate`` in a flight; else the survey's position at its layer), or None."""
+        loc = self.node.located
+        if loc is not None:
+            return None if loc[1] & FLAG_GROUNDED else self.node.nearest(loc[0])
+        xy = self.node.position_xy
+        return None if xy is None else self.node.nearest((float(xy[0]), float(xy[1]), -self.node.altitude_m))
 
     def summary(self) -> dict:
         n = self.node

@@ -13,24 +13,35 @@ from testkit.fleet_launch import fly_fleet
 pytestmark = pytest.mark.timeout(400)
 
 
-def test_two_companions_two_stubs_fly_a_fleet(tmp_path):
+def test_two_companions_two_stubs_fly_a_fleet_from_one_home_apart_in_every_phase(tmp_path):
+    """One home for both (the stubs at one point): the take-off is sequenced (member 2 waits on
+    the ground, unarmed, until member 1 has left its column) and every phase keeps the 2 m
+    horizontally between airborne members, from the members' tlogs (sixth pass; this replaces
+    the 25 s two-member flight of the same coverage)."""
     out = tmp_path / "fleet"
     run = fly_fleet(2, out, ["--scenario", str(builtin_path("scenarios", "default.yaml"))], start=(-9.0, 9.0),
-                    bounds=(-10.0, 10.0, -10.0, 10.0), duration_s=25.0, speed=5.0)
+                    bounds=(-10.0, 10.0, -10.0, 10.0), duration_s=20.0, speed=5.0, spread=0.0)
     assert run["exit"] == {1: 0, 2: 0}, [(d / "companion.out").read_text()[-2000:] for d in run["dirs"].values()]
     for k in (1, 2):
         fl = json.loads((out / f"vehicle-{k}" / "fleet.json").read_text())
         assert fl["peers"] == [3 - k]
         assert fl["messages_refused"] == 0 and fl["messages_received"] > 20
-        assert fl["segments_merged"] > 10  # the other's coverage reached this planner
+        assert fl["segments_merged"] > 5  # the other's coverage reached this planner
         assert fl["bytes_per_s"] < 5000
         assert fl["altitude_m"] == pytest.approx(1.0 + 2.0 * (k - 1))
+    events = {k: json.loads((out / f"vehicle-{k}" / "events.json").read_text()) for k in (1, 2)}
+    armed = {k: next(e["wall_time"] for e in ev if e["message"].startswith("arming")) for k, ev in events.items()}
+    assert armed[1] < armed[2]  # by id
+    assert any(e["message"].startswith("take-off waits on the ground: member 1") for e in events[2])
     assert companion_main(["report", str(out)]) == 0
     rep = json.loads((out / "fleet.json").read_text())
-    assert rep["fleet"]["members"] == 2 and rep["fleet"]["all_pass"]
-    assert rep["fleet"]["airborne"]["separation_lost_samples"] == 0
-    assert rep["fleet"]["airborne"]["min_3d_m"] >= 1.9  # the layers, 2 m apart
-    assert rep["fleet"]["score"] > max(v["score"] for v in rep["vehicles"].values())
+    fleet = rep["fleet"]
+    assert fleet["members"] == 2 and fleet["all_pass"]
+    assert fleet["airborne"]["separation_lost_samples"] == 0
+    assert fleet["phases"]["airborne"]["min_horizontal_m"] >= 2.0, fleet["phases"]  # 0.00 m before: stacked
+    for phase in ("takeoff", "transit", "survey"):
+        assert fleet["phases"][phase]["min_horizontal_m"] >= 2.0, (phase, fleet["phases"])
+    assert fleet["score"] > max(v["score"] for v in rep["vehicles"].values())
     assert (out / "fleet.png").is_file()
 
 

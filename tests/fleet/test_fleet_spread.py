@@ -57,7 +57,7 @@ def test_a_spread_fleet_with_one_estimator_flies_in_one_shared_frame(tmp_path):
     # the positions they exchanged (shared frame, measured live by each member) agree with the logs
     # moved into the shared frame by the fleet report
     rep = write_fleet_report(out, recompute=False, plots=False)
-    sep_logs = rep["fleet"]["surveying"]["min_horizontal_m"]
+    sep_logs = rep["fleet"]["phases"]["airborne"]["min_horizontal_m"]  # both airborne, from the tlogs
     for k, d in run["dirs"].items():
         fl = json.loads((d / "fleet.json").read_text())
         assert fl["min_horizontal_separation_m"] == pytest.approx(sep_logs, abs=0.5), (k, fl, rep["fleet"])
