@@ -14,6 +14,7 @@ mission is then unchanged.
 
 from __future__ import annotations
 
+import collections
 import math
 from typing import Protocol
 
@@ -23,11 +24,13 @@ from companion.mavlink_io.errors import LinkError
 from companion.mission.tick import TickRecord
 
 __all__ = ["Airspace", "AirspaceFeed", "wait_for_column", "fly_legs", "clear_landing",
-           "TAKEOFF_WAIT_S", "LANDING_CLEAR_S"]
+           "TAKEOFF_WAIT_S", "LANDING_CLEAR_S", "RESERVE_M"]
 
 TAKEOFF_WAIT_S = 300.0  # vehicle seconds a member waits for its column before it gives up (exit 1)
 LANDING_CLEAR_S = 60.0  # vehicle seconds it tries to clear its landing point, then lands anyway (said)
 _AHEAD = 3.0  # legs kept on the follower's path ahead of the target
+QUERY_S = 0.1  # vehicle seconds between two questions to the fleet (the node's lock is the fleet thread's too)
+RESERVE_M = 2.0  # the transit's committed path reaches this far beyond the legs given out
 
 
 class Airspace(Protocol):
@@ -77,7 +80,9 @@ async def wait_for_column(m, air: Airspace) -> bool:
             return False
         if v.pose.time_s - t0 > TAKEOFF_WAIT_S:
             raise LinkError(f"take-off column not clear within {TAKEOFF_WAIT_S:g} s ({why})")
-        await v.next_pose(_timeout(m))
+        t_next = v.pose.time_s + QUERY_S
+        while v.pose.time_s < t_next and not m.stopping():
+            await v.next_pose(_timeout(m))
 
 
 async def fly_legs(m, air: Airspace, goal_xy, *, timeout_s: float, stage: str = "airborne") -> bool:
@@ -91,6 +96,7 @@ async def fly_legs(m, air: Airspace, goal_xy, *, timeout_s: float, stage: str = 
         else np.asarray(m.last_appended[:2], dtype=float)
     deadline = v.pose.time_s + timeout_s
     ended = False
+    given = collections.deque([last], maxlen=int(_AHEAD) + 1)  # the legs given out (the follower holds about these)
     while not m.stopping() and not m.failsafe_event.is_set():
         if not ended and f.remaining_segments < _AHEAD:
             nxt = air.leg(last, goal, bounds)
@@ -101,7 +107,8 @@ async def fly_legs(m, air: Airspace, goal_xy, *, timeout_s: float, stage: str = 
             elif math.hypot(*(nxt - last)) > 1e-3:  # else: a hold (the others move on)
                 m.append((float(nxt[0]), float(nxt[1])), "TRANSIT")
             last = nxt
-            air.set_stage(stage, [last, goal])
+            given.append(last)
+            air.set_stage(stage, _committed(given, goal))
         p, vel = v.pose.position_ned, v.pose.velocity_ned
         if (ended and f.waiting_at_end and np.hypot(*(p[:2] - goal)) <= cfg.start_tolerance_m
                 and float(np.linalg.norm(vel)) <= 0.1):
@@ -112,6 +119,17 @@ async def fly_legs(m, air: Airspace, goal_xy, *, timeout_s: float, stage: str = 
     return False
 
 
+def _committed(given, goal) -> list:
+    """The transit's committed path on the wire: the legs given out and, beyond the last,
+    ``RESERVE_M`` more toward the goal (legs are decided about ``_AHEAD`` legs before they are
+    flown; measured: the legs alone let a 5-member one-home fleet pass at 1.81 m in transit,
+    the whole line to the goal kept 2.5 m but blocked the members surveying near it)."""
+    last = np.asarray(given[-1], dtype=float)
+    d = float(np.hypot(*(goal - last)))
+    ahead = [last + (goal - last) * min(1.0, RESERVE_M / d)] if d > 1e-6 else []
+    return [np.asarray(p, dtype=float) for p in given] + ahead
+
+
 async def clear_landing(m, air: Airspace) -> None:
     """After the survey (streaming, armed): fly out the path given out (announced to the
     others) to rest, then step away from any member within the clearance until none is
@@ -120,12 +138,13 @@ async def clear_landing(m, air: Airspace) -> None:
     bounds = None if m.survey.umap is None else m.survey.umap.bounds
     end = m.last_appended
     air.set_stage("airborne", None if end is None else [end[:2]])
-    t0 = v.pose.time_s
+    t0 = next_ask = v.pose.time_s
     said = False
     while not m.failsafe_event.is_set() and v.pose.time_s - t0 <= LANDING_CLEAR_S:
         p, vel = v.pose.position_ned, v.pose.velocity_ned
         at_rest = f.waiting_at_end and float(np.linalg.norm(vel)) <= 0.15
-        if at_rest:
+        if at_rest and v.pose.time_s >= next_ask:
+            next_ask = v.pose.time_s + QUERY_S
             step = air.landing_step(p, bounds)
             if step is None:
                 if said:
