@@ -14,6 +14,7 @@ mission is then unchanged.
 
 from __future__ import annotations
 
+import asyncio
 import collections
 import math
 from typing import Protocol
@@ -99,7 +100,7 @@ async def fly_legs(m, air: Airspace, goal_xy, *, timeout_s: float, stage: str = 
     given = collections.deque([last], maxlen=int(_AHEAD) + 1)  # the legs given out (the follower holds about these)
     while not m.stopping() and not m.failsafe_event.is_set():
         if not ended and f.remaining_segments < _AHEAD:
-            nxt = air.leg(last, goal, bounds)
+            nxt = np.asarray(await asyncio.to_thread(air.leg, last, goal, bounds), dtype=float)  # off the tick's thread
             if math.hypot(*(nxt - goal)) < 1e-6:
                 for _ in range(3):  # entered 3 times: the path ends on it, at rest
                     m.append((float(goal[0]), float(goal[1])), "TRANSIT")
@@ -145,7 +146,7 @@ async def clear_landing(m, air: Airspace) -> None:
         at_rest = f.waiting_at_end and float(np.linalg.norm(vel)) <= 0.15
         if at_rest and v.pose.time_s >= next_ask:
             next_ask = v.pose.time_s + QUERY_S
-            step = air.landing_step(p, bounds)
+            step = await asyncio.to_thread(air.landing_step, p, bounds)
             if step is None:
                 if said:
                     m.event("fleet", "landing point clear")
