@@ -98,15 +98,19 @@ async def fly_legs(m, air: Airspace, goal_xy, *, timeout_s: float, stage: str = 
     deadline = v.pose.time_s + timeout_s
     ended = False
     given = collections.deque([last], maxlen=int(_AHEAD) + 1)  # the legs given out (the follower holds about these)
+    next_ask = -math.inf
     while not m.stopping() and not m.failsafe_event.is_set():
-        if not ended and f.remaining_segments < _AHEAD:
+        if not ended and f.remaining_segments < _AHEAD and v.pose.time_s >= next_ask:
             nxt = np.asarray(await asyncio.to_thread(air.leg, last, goal, bounds), dtype=float)  # off the tick's thread
             if math.hypot(*(nxt - goal)) < 1e-6:
                 for _ in range(3):  # entered 3 times: the path ends on it, at rest
                     m.append((float(goal[0]), float(goal[1])), "TRANSIT")
                 ended = True
-            elif math.hypot(*(nxt - last)) > 1e-3:  # else: a hold (the others move on)
+            elif math.hypot(*(nxt - last)) > 1e-3:
                 m.append((float(nxt[0]), float(nxt[1])), "TRANSIT")
+            else:  # a hold (the others move on): ask again a little later
+                next_ask = v.pose.time_s + QUERY_S
+                continue
             last = nxt
             given.append(last)
             air.set_stage(stage, _committed(given, goal))

@@ -1,12 +1,15 @@
 """A fleet member's mission waits for its take-off column on the ground, unarmed (issue 18,
 sixth pass), against the fake PX4 of tests/mavlink_io: nothing is armed while the fleet's
 airspace says the column is taken; a stop while it waits lands nothing and leaves it landed
-for the others; the poses reach the airspace from the connect phase on."""
+for the others; the poses reach the airspace from the connect phase on. The transit flies the
+airspace's legs (a hold appends nothing) and ends at rest on the survey's start."""
 
 from __future__ import annotations
 
+import asyncio
 import dataclasses
 
+import numpy as np
 import pytest
 
 from companion.config import CompanionConfig, LinkConfig
@@ -101,3 +104,56 @@ async def test_a_stop_while_waiting_for_the_column_arms_nothing_and_leaves_it_la
     assert arms == []  # never armed
     assert air.stages[-1] == "landed"  # the others no longer wait for it
     assert not any(e["message"].startswith("arming") for e in log.events)
+
+
+class _Pose:
+    def __init__(self, t, xy):
+        self.time_s, self.position_ned, self.velocity_ned = t, np.array([xy[0], xy[1], -1.0]), np.zeros(3)
+
+
+class _Legs:
+    """A vehicle that is where its last waypoint is once the follower has it (no physics), a
+    follower whose path is always flown out, and a scripted airspace: it holds twice, then
+    gives legs of 1 m along east."""
+
+    def __init__(self):
+        self.t, self.xy = 0.0, (0.0, 0.0)
+        self.pose = _Pose(0.0, self.xy)
+        self.appended, self.stages, self.asked = [], [], 0
+        self.remaining_segments, self.waiting_at_end = 0.0, True
+
+    async def next_pose(self, timeout):
+        self.t += 0.02
+        self.pose = _Pose(self.t, self.xy)
+
+    def leg(self, prev_xy, goal_xy, bounds=None):
+        self.asked += 1
+        if self.asked <= 2:
+            return np.asarray(prev_xy, dtype=float)  # a hold
+        return np.minimum(np.asarray(prev_xy, dtype=float) + (0.0, 1.0), goal_xy)
+
+    def set_stage(self, stage, plan=None):
+        self.stages.append((stage, None if plan is None else np.asarray(plan, dtype=float)))
+
+    def append(self, xy, state, altitude_m=None):
+        self.appended.append((tuple(xy), state))
+        self.xy = xy
+
+
+async def test_the_transit_flies_the_airspaces_legs_holds_without_a_waypoint_and_ends_at_rest_on_the_start():
+    from types import SimpleNamespace
+
+    from companion.mission.airspace import QUERY_S, RESERVE_M, fly_legs
+
+    legs = _Legs()
+    cfg = SimpleNamespace(mission=SimpleNamespace(start_tolerance_m=0.3), link=SimpleNamespace(pose_timeout_s=0.25))
+    m = SimpleNamespace(vehicle=legs, tick=SimpleNamespace(follower=legs), config=cfg, append=legs.append,
+                        survey=SimpleNamespace(umap=None), last_appended=None, stopping=lambda: False,
+                        failsafe_event=asyncio.Event())
+    assert await fly_legs(m, legs, (0.0, 3.0), timeout_s=30.0)
+    assert legs.appended == [((0.0, 1.0), "TRANSIT"), ((0.0, 2.0), "TRANSIT")] + [((0.0, 3.0), "TRANSIT")] * 3
+    assert legs.asked == 5  # two holds (asked again QUERY_S later, nothing appended), then 3 legs
+    assert legs.t >= 2 * QUERY_S
+    stage, plan = legs.stages[0]  # the committed path: the legs given out and RESERVE_M beyond
+    assert stage == "airborne"
+    np.testing.assert_allclose(plan, [(0.0, 0.0), (0.0, 1.0), (0.0, 1.0 + RESERVE_M)])
