@@ -284,8 +284,8 @@ class Land:
         if air is not None and m.tick.streaming and m.tick.follower is not None and not m.failsafe_event.is_set():
             await clear_landing(m, air)  # the path given out flown out, then no member within the clearance
         m.event("phase", "landing")
-        if air is not None:
-            air.set_stage("landing")
+        if air is not None:  # its committed path: where it lands (not the survey's waypoints never flown)
+            air.set_stage("landing", [v.pose.position_ned[:2]])
         try:
             await v.land()
         except (CommandError, LinkError) as exc:
@@ -298,7 +298,7 @@ class Land:
             await v.wait_for(lambda veh: veh.landed_state == "ON_GROUND", cfg.mission.land_timeout_s, "touchdown")
             m.outcome.landed = True
             if air is not None:
-                air.set_stage("landed")
+                air.set_stage("landed", [v.pose.position_ned[:2]])
             try:
                 await v.wait_for(lambda veh: not veh.armed, cfg.mission.disarm_timeout_s, "auto-disarm")
             except LinkError:
