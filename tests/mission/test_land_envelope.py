@@ -38,7 +38,7 @@ def test_the_envelope_is_off_while_the_land_command_waits_for_its_ack():
     vehicle = _Vehicle(tick)
     events = []
     m = SimpleNamespace(vehicle=vehicle, config=CompanionConfig(), tick=tick,
-                        watchdog=SimpleNamespace(expect_external=True),
+                        watchdog=SimpleNamespace(expect_external=True), survey=SimpleNamespace(airspace=None),
                         failsafe_event=asyncio.Event(), outcome=SimpleNamespace(landed=False, disarmed=False, error=None),
                         event=lambda kind, msg: events.append((kind, msg)))
     state = asyncio.run(Land().run(m))
