@@ -188,10 +188,12 @@ class CoverageRaster:
         xy, alt = split_altitude(pts)
         self.stamp_samples(xy, path_headings(xy), alt)
 
-    def score_curve(self, path_xy, lengths) -> np.ndarray:
+    def score_curve(self, path_xy, lengths, yaw: float | None = None) -> np.ndarray:
         """Stamp ``path_xy`` (on top of what is covered) and return the covered fraction after
-        its first ``l`` metres for each ``l`` in ``lengths`` (see ``score_curve``)."""
-        return _curve_on(self, path_xy, lengths)
+        its first ``l`` metres for each ``l`` in ``lengths`` (see ``score_curve``); ``yaw``
+        (rad) a constant heading flown instead of the yaw along the path (issue 15: today's
+        follower without a yaw plan holds ``follower.yaw_deg``)."""
+        return _curve_on(self, path_xy, lengths, yaw)
 
     def covered_mass(self) -> float:
         return float((self.coverage * self.mass).sum())
@@ -244,14 +246,17 @@ def score_curve(umap, path_xy, radius: float, lengths, cell: float | None = None
     return CoverageRaster(umap, radius, cell).score_curve(path_xy, lengths)
 
 
-def _curve_on(raster: CoverageRaster, path_xy, lengths) -> np.ndarray:
+def _curve_on(raster: CoverageRaster, path_xy, lengths, yaw: float | None = None) -> np.ndarray:
     """Stamp ``path_xy`` ((N, 2), or (N, 3) with the altitude) on ``raster`` in order of arc
-    length, reading the score at ``lengths`` (horizontal metres)."""
+    length, reading the score at ``lengths`` (horizontal metres); yaw along the path, or the
+    constant ``yaw`` (rad)."""
     ls = np.asarray(lengths, dtype=float)
     flat = ls.reshape(-1)
     samples, s = resample_polyline(path_xy, raster.sample_spacing)
     pts, alt = split_altitude(samples)
-    yaw = path_headings(pts)
+    if yaw is not None and not math.isfinite(float(yaw)):
+        raise ValueError(f"yaw must be finite (rad), got {yaw!r}")
+    yaw = path_headings(pts) if yaw is None else np.full(len(pts), float(yaw))
     out = np.empty(flat.shape)
     done = 0  # samples stamped so far
     for idx in np.argsort(flat, kind="stable"):

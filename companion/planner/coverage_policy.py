@@ -33,8 +33,9 @@ from companion.planner.replan_strategies import ergodic_sequence, greedy_sequenc
 from companion.planner.residual import ResidualMap
 from companion.planner.spiral import ClvSpiral, StadiumSpiral
 from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
+from companion.sensor import effective_width
 
-__all__ = ["CoveragePolicy", "REPLAN_GRID"]
+__all__ = ["CoveragePolicy", "REPLAN_GRID", "RING_SPACINGS"]
 
 REPLAN_GRID = 16  # nodes a side of the residual sampling a replan picks far jump targets from
 GREEDY_DEPTH = 6  # waypoints of the replan's greedy sequence (0: none)
@@ -44,6 +45,10 @@ GREEDY_SPACING_SWATHS = 0.5  # the spacing (swaths) of the residual samples it l
 # 20-25 and 30-37 of `companion bench updates --offline` it changed no window's outcome
 # beyond noise (README "Map updates"), and it costs 0.3 ms of the replan's CPU time.
 SPREAD_SWATHS = 0.0
+# Issue 15, the spiral's ring spacing: "swath" (the footprint's geometric width: no gaps, no
+# overlap) or "sweep" (search theory's effective sweep width W = integral of the lateral
+# detection profile, ``sensor.effective_width``: narrower than the swath where p < 1).
+RING_SPACINGS = ("swath", "sweep")
 
 
 class CoveragePolicy:
@@ -51,8 +56,11 @@ class CoveragePolicy:
 
     sweeps_observations = True
 
-    def __init__(self):
+    def __init__(self, ring_spacing: str = "swath"):
+        if ring_spacing not in RING_SPACINGS:
+            raise ValueError(f"ring_spacing must be one of {', '.join(RING_SPACINGS)}, got {ring_spacing!r}")
         self.candidates: Candidates | None = None
+        self.ring_spacing = ring_spacing
 
     def method(self, config) -> str:
         return config.coverage_method
@@ -161,7 +169,8 @@ class CoveragePolicy:
             # rings a swath apart everywhere: no gaps and no overlap
             half = self._stadium_half_length(machine, fit, center)
             fp = machine.footprint if machine.altitudes is None else machine.altitudes.planned_footprint()
-            return StadiumSpiral(center, fit.shape, half, cfg.spiral_speed, fp.swath)  # rings a swath apart
+            spacing = fp.swath if self.ring_spacing == "swath" else effective_width(fp)
+            return StadiumSpiral(center, fit.shape, half, cfg.spiral_speed, spacing)  # rings a swath (or W) apart
         return ClvSpiral(center, fit.shape, cfg.spiral_speed, cfg.spiral_radius_step_m)
 
     def _stadium_half_length(self, machine, fit, center: np.ndarray) -> float:

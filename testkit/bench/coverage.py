@@ -65,7 +65,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--field-scorer", action="store_true", help="time the scorer at field scale instead (issue 19)")
     parser.add_argument("--sensor", choices=("disc", "down", "forward", "range", "all"), default=None,
                         help="issue 15: the sensor-aware plan against the sensor-blind one with this sensor model")
-    parser.add_argument("--speed", type=float, default=0.7, help="with --sensor: ground speed (m/s) the score assumes")
+    parser.add_argument("--speed", type=float, default=None,
+                        help="with --sensor: ground speed (m/s) the score assumes (default the scale's: 0.7, field 8)")
+    parser.add_argument("--scale", choices=("thesis", "field"), default="thesis",
+                        help="with --sensor: the thesis's maps and models (default) or field-scale ones (issue 15)")
+    parser.add_argument("--rings", choices=("swath", "sweep"), default="swath",
+                        help="with --sensor: the aware plan's ring spacing: the swath or the effective sweep width")
     parser.add_argument("--looks", choices=("passes", "best", "both"), default="both",
                         help="with --sensor: how looks add up in the score and the aware plan (default both, in turn)")
 
@@ -324,7 +329,7 @@ def main(args: argparse.Namespace) -> int:
     if args.sensor is not None:
         from testkit.bench.sensor_coverage import main_sensor
 
-        if not (math.isfinite(args.speed) and args.speed >= 0):
+        if args.speed is not None and not (math.isfinite(args.speed) and args.speed >= 0):
             raise InputError(f"--speed must be >= 0, got {args.speed}")
         return main_sensor(args, cases)
     out_dir = Path(args.out)

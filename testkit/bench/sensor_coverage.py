@@ -40,52 +40,63 @@ from companion.config import PlannerConfig
 from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower_length
 from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
 from testkit.bench.coverage import draw_path
-from companion.sensor import (Camera, Detection, Disc, PoseSensor, RangeSensor, altitude_for_budget, best_altitude,
-                              equal_area_disc, looks_of)
+from testkit.bench.sensor_models import BLIND_YAW_RAD, SENSORS, Scale, field_cases, scale_of, sensor_model
+from companion.sensor import Camera, PoseSensor, altitude_for_budget, best_altitude, equal_area_disc, looks_of
+from companion.sensor.lookahead import Centred, look_ahead, vehicle_path
 from companion.live.progress import track
 
-__all__ = ["SENSORS", "sensor_model", "run_sensor", "main_sensor"]
+__all__ = ["SENSORS", "sensor_model", "run_sensor", "main_sensor", "Bench"]
 
-SENSORS = ("disc", "down", "forward", "range")
-METHODS = ("aware", "aware_peak", "aware_wmax", "aware_h0", "blind", "lawnmower", "greedy", "ergodic")
-ALTITUDE_LIMITS = (0.5, 5.0)  # m: the survey altitudes the aware plan may choose from
+METHODS = ("aware", "aware_peak", "aware_wmax", "aware_h0", "aware_fp", "blind", "blind_path", "lawnmower", "greedy", "ergodic")
 FRACTIONS = (0.10, 0.25, 0.50, 1.00)
-PEAK_SLOPE = 0.25  # m of climb per m flown, aware_peak
 
 
-def sensor_model(name: str, looks: str = "passes"):
-    """The bench's sensor models (module docstring) with ``looks`` (``passes`` or ``best``)."""
-    det = Detection(p_max=1.0, half_range_m=3.0, incidence_exponent=1.0, max_useful_speed=2.0)
-    if name == "disc":
-        return Disc(1.0)
-    if name == "down":
-        return Camera(60.0, 45.0, 0.0, False, det, altitude_m=1.5, looks=looks)
-    if name == "forward":
-        return Camera(60.0, 45.0, 30.0, False, det, altitude_m=1.5, looks=looks)
-    if name == "range":
-        return RangeSensor(0.5, 2.0, Detection(p_max=0.9, max_useful_speed=1.0), altitude_m=1.0, looks=looks)
-    raise ValueError(f"unknown sensor {name!r} (one of {', '.join(SENSORS)})")
+@dataclasses.dataclass(frozen=True)
+class Bench:
+    """One bench run's settings: the scale (altitude limits, slope), the ground speed the score
+    assumes (m/s), the waypoint cap, and the aware plan's ring spacing (``swath`` or ``sweep``)."""
+
+    scale: Scale
+    speed: float
+    cap: int = 200_000
+    rings: str = "swath"
+
+    @property
+    def limits(self) -> tuple[float, float]:
+        return self.scale.altitude_limits
 
 
-def _planner(umap, start, footprint, budget: float, cap: int):
+def _policy(footprint, rings: str):
+    """The aware plan's stop policy: ``policy_for``'s (revisits with ``looks: passes``) with
+    the ring spacing ``rings``."""
+    from companion.planner.coverage_policy import CoveragePolicy
+    from companion.planner.revisit import RevisitPolicy
+
+    return (RevisitPolicy if looks_of(footprint) == "passes" else CoveragePolicy)(ring_spacing=rings)
+
+
+def _planner(umap, start, footprint, budget: float, cap: int, rings: str | None = None):
+    """The coverage planner's path with ``footprint``; ``rings`` None: today's policy."""
     from companion.planner.waypoints import WaypointGenerator
 
     cfg = dataclasses.replace(PlannerConfig(), mode="coverage")
-    gen = WaypointGenerator(umap, cfg, start=(float(start[0]), float(start[1])), footprint=footprint)
+    policy = None if rings is None else _policy(footprint, rings)
+    gen = WaypointGenerator(umap, cfg, start=(float(start[0]), float(start[1])), footprint=footprint, policy=policy)
     return draw_path(gen, budget, cap)[0]
 
 
-def _peak_planner(umap, start, sensor, budget: float, cap: int, speed: float) -> np.ndarray:
+def _peak_planner(umap, start, sensor, budget: float, bench: Bench) -> np.ndarray:
     """``aware_peak``'s path (N, 3): north, east and the altitude planned at each waypoint."""
     from companion.planner.altitude_plan import AltitudePlan
     from companion.planner.waypoints import WaypointGenerator
 
     cfg = dataclasses.replace(PlannerConfig(), mode="coverage")
-    plan = AltitudePlan(sensor, ALTITUDE_LIMITS, max_slope=PEAK_SLOPE, speed=speed)
-    gen = WaypointGenerator(umap, cfg, start=(float(start[0]), float(start[1])), footprint=sensor, altitude_plan=plan)
+    plan = AltitudePlan(sensor, bench.limits, max_slope=bench.scale.peak_slope, speed=bench.speed)
+    gen = WaypointGenerator(umap, cfg, start=(float(start[0]), float(start[1])), footprint=sensor, altitude_plan=plan,
+                            policy=_policy(sensor, bench.rings))
     wp = gen.next_waypoint()
     pts, length, idle, calls = [(*wp.xy, wp.altitude_m)], 0.0, 0, 1
-    while length < budget and not gen.done and idle < 1000 and calls < cap:
+    while length < budget and not gen.done and idle < 1000 and calls < bench.cap:
         wp = gen.next_waypoint()
         calls += 1
         step = float(np.hypot(*(np.asarray(wp.xy) - pts[-1][:2])))
@@ -98,45 +109,60 @@ def _peak_planner(umap, start, sensor, budget: float, cap: int, speed: float) ->
     return truncate_polyline(np.array(pts, dtype=float), budget)
 
 
-def flown_sensor(method: str, sensor):
-    """The model at the altitude ``method`` flies it: the best per metre for ``aware_wmax``
-    (``aware`` chooses per map and budget: ``budget_altitudes``)."""
+def _footprint_planner(umap, start, sensor, budget: float, bench: Bench) -> np.ndarray:
+    """``aware_fp``: the planner plans the footprint's path (``Centred``: the camera's detection
+    centroid under the planned point), the vehicle flies its trailer ``vehicle_path`` (the
+    footprint its look-ahead ahead); a sensor without look-ahead is ``aware_h0``."""
+    d = look_ahead(sensor) if isinstance(sensor, Camera) else 0.0
+    if d <= 1e-3 * sensor.swath:
+        return fly("aware_h0", umap, start, sensor, budget, bench)
+    fpath = _planner(umap, start, Centred(sensor), 1.5 * budget, bench.cap, bench.rings)
+    v = vehicle_path(fpath, d)
+    return truncate_polyline(np.vstack([np.asarray(start, dtype=float)[None, :], v]), budget)
+
+
+def flown_sensor(method: str, sensor, limits):
+    """The model at the altitude ``method`` flies it: the best per metre within ``limits`` for
+    ``aware_wmax`` (``aware`` chooses per map and budget: ``budget_altitudes``)."""
     if method == "aware_wmax" and isinstance(sensor, PoseSensor):
-        return sensor.at_altitude(best_altitude(sensor, ALTITUDE_LIMITS))
+        return sensor.at_altitude(best_altitude(sensor, limits))
     return sensor
 
 
-def budget_altitudes(umap, sensor, lengths, speed: float) -> list[float]:
+def budget_altitudes(umap, sensor, lengths, bench: Bench) -> list[float]:
     """``aware``'s altitude for each budget (``altitude_for_budget`` on the map's masses)."""
     if not isinstance(sensor, PoseSensor):
         return [sensor_altitude(sensor)] * len(lengths)
     raster = CoverageRaster(umap, sensor, sensor.swath / 10.0)
-    return [altitude_for_budget(sensor, raster.mass, raster.cell_area, L, ALTITUDE_LIMITS, speed) for L in lengths]
+    return [altitude_for_budget(sensor, raster.mass, raster.cell_area, L, bench.limits, bench.speed) for L in lengths]
 
 
 def sensor_altitude(sensor) -> float:
     return float(sensor.altitude_m) if isinstance(sensor, PoseSensor) else 0.0
 
 
-def _aware_scores(umap, start, sensor, lengths, full, cap, speed, cell) -> tuple[list[float], list[float]]:
+def _aware_scores(umap, start, sensor, lengths, full, bench: Bench, cell) -> tuple[list[float], list[float]]:
     """``aware``: at each budget the plan flown at that budget's altitude, scored there."""
-    hs = budget_altitudes(umap, sensor, lengths, speed)
+    hs = budget_altitudes(umap, sensor, lengths, bench)
     plans: dict[float, np.ndarray] = {}
     scores = []
     for h, L in zip(hs, lengths):
         flown = sensor.at_altitude(h) if isinstance(sensor, PoseSensor) else sensor
         if h not in plans:
-            plans[h] = fly("aware_h0", umap, start, flown, full, cap)
-        raster = CoverageRaster(umap, flown, min(cell, flown.swath / 10.0), speed=speed)
+            plans[h] = fly("aware_h0", umap, start, flown, full, bench)
+        raster = CoverageRaster(umap, flown, min(cell, flown.swath / 10.0), speed=bench.speed)
         scores.append(float(raster.score_curve(plans[h], np.array([L]))[0]))
     return scores, hs
 
 
-def fly(method: str, umap, start, sensor, budget: float, cap: int) -> np.ndarray:
+def fly(method: str, umap, start, sensor, budget: float, bench: Bench) -> np.ndarray:
+    """``method``'s path (``blind_path`` flies ``blind``'s)."""
     if method in ("aware_wmax", "aware_h0"):
-        return _planner(umap, start, flown_sensor(method, sensor), budget, cap)
-    if method == "blind":
-        return _planner(umap, start, equal_area_disc(sensor), budget, cap)
+        return _planner(umap, start, flown_sensor(method, sensor, bench.limits), budget, bench.cap, bench.rings)
+    if method == "aware_fp":
+        return _footprint_planner(umap, start, sensor, budget, bench)
+    if method in ("blind", "blind_path"):
+        return _planner(umap, start, equal_area_disc(sensor), budget, bench.cap)
     if method == "lawnmower":
         return lawnmower(umap.bounds, start, sensor, budget)
     if method == "greedy":
@@ -146,7 +172,14 @@ def fly(method: str, umap, start, sensor, budget: float, cap: int) -> np.ndarray
     raise ValueError(f"unknown method {method!r}")
 
 
-def run_sensor(cases, sensor, speed: float, cap: int, log=None) -> list[dict]:
+def flown_yaw(method: str) -> float | None:
+    """The yaw a method's path is scored with: ``blind`` flies today's constant yaw (today's
+    follower without a sensor ``yaw_mode`` holds ``follower.yaw_deg``); every other method,
+    ``blind_path`` among them, the yaw along its path (None)."""
+    return BLIND_YAW_RAD if method == "blind" else None
+
+
+def run_sensor(cases, sensor, bench: Bench, log=None) -> list[dict]:
     """One record per (map, start): each method's score at the budgets."""
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     out = []
@@ -156,19 +189,25 @@ def run_sensor(cases, sensor, speed: float, cap: int, log=None) -> list[dict]:
             t0 = time.perf_counter()
             full = lawnmower_length(umap.bounds, start, sensor)
             lengths = np.array(FRACTIONS) * full
-            cell = min(sensor.swath, flown_sensor("aware_wmax", sensor).swath) / 10.0
+            cell = min(sensor.swath, flown_sensor("aware_wmax", sensor, bench.limits).swath) / 10.0
             rec = {"map": name, "start": [float(start[0]), float(start[1])], "full_length_m": full, "scores": {}}
-            rec["scores"]["aware"], rec["aware_altitudes_m"] = _aware_scores(umap, start, sensor, lengths, full, cap, speed, cell)
+            rec["scores"]["aware"], rec["aware_altitudes_m"] = _aware_scores(umap, start, sensor, lengths, full, bench, cell)
+            paths: dict[str, np.ndarray] = {}
             for method in METHODS[1:]:
                 peak = method == "aware_peak" and isinstance(sensor, PoseSensor)
-                path = _peak_planner(umap, start, sensor, full, cap, speed) if peak else \
-                    fly("aware_h0" if method == "aware_peak" else method, umap, start, sensor, full, cap)
-                c = min(cell, sensor.at_altitude(ALTITUDE_LIMITS[0]).swath / 10.0) if peak else cell
-                raster = CoverageRaster(umap, flown_sensor(method, sensor), c, speed=speed)
+                same = "blind" if method == "blind_path" else "aware_h0" if method == "aware_peak" else method
+                if peak:
+                    path = _peak_planner(umap, start, sensor, full, bench)
+                elif same in paths:
+                    path = paths[same]
+                else:
+                    path = paths[same] = fly(same, umap, start, sensor, full, bench)
+                c = min(cell, sensor.at_altitude(bench.limits[0]).swath / 10.0) if peak else cell
+                raster = CoverageRaster(umap, flown_sensor(method, sensor, bench.limits), c, speed=bench.speed)
                 if peak:
                     rec["aware_peak_altitudes_m"] = [float(path[:, 2].min()), float(np.median(path[:, 2])),
                                                      float(path[:, 2].max())]
-                rec["scores"][method] = raster.score_curve(path, lengths).tolist()
+                rec["scores"][method] = raster.score_curve(path, lengths, yaw=flown_yaw(method)).tolist()
                 rec.setdefault("length_m", {})[method] = polyline_length(path)
             out.append(rec)
             log(f"[{len(out)}/{n_runs}] {name} ({start[0]:+.1f}, {start[1]:+.1f}) {time.perf_counter() - t0:.1f}s "
@@ -177,12 +216,18 @@ def run_sensor(cases, sensor, speed: float, cap: int, log=None) -> list[dict]:
     return out
 
 
-def summarize(records, sensor_name: str, sensor, out=print) -> dict:
-    """The table (mean score per method and budget) and the issue's goals."""
-    chosen = flown_sensor("aware_wmax", sensor)
+def _gain(a: float, b: float) -> float:
+    return a / b - 1.0 if b > 0 else float("inf")
+
+
+def summarize(records, sensor_name: str, sensor, bench: Bench, out=print) -> dict:
+    """The table (mean score per method and budget) and the issue's goals (judged against
+    ``blind``, today's system as it flies: the constant yaw; ``blind_path`` printed beside)."""
+    chosen = flown_sensor("aware_wmax", sensor, bench.limits)
     hs = np.mean([r["aware_altitudes_m"] for r in records], axis=0)
-    out(f"\nsensor {sensor_name}, looks: {looks_of(sensor)}: {sensor!r}; aware_wmax flies {chosen!r}; aware's altitudes "
-        f"(mean per budget) {', '.join(f'{h:.2f}' for h in hs)} m; {len(records)} runs; expected detected mass / total mass (mean)")
+    out(f"\nsensor {sensor_name} ({bench.scale.name} scale, rings {bench.rings}, {bench.speed:g} m/s), looks: "
+        f"{looks_of(sensor)}: {sensor!r}; aware_wmax flies {chosen!r}; aware's altitudes (mean per budget) "
+        f"{', '.join(f'{h:.2f}' for h in hs)} m; {len(records)} runs; expected detected mass / total mass (mean)")
     head = f"{'method':<11}" + "".join(f"{f'{int(100 * f)} %':>10}" for f in FRACTIONS)
     out(head)
     out("-" * len(head))
@@ -190,24 +235,26 @@ def summarize(records, sensor_name: str, sensor, out=print) -> dict:
     for m in METHODS:
         out(f"{m:<11}" + "".join(f"{v:10.3f}" for v in means[m]))
     goals = {}
-    gain = means["aware"][1] / means["blind"][1] - 1.0 if means["blind"][1] > 0 else float("inf")
     camera = isinstance(sensor, Camera)
-    goals["aware_vs_blind_gain@25%"] = float(gain)
-    verdict = ("met" if gain >= 0.15 else "MISSED") if camera else "(goal for cameras only)"
-    out(f"aware vs blind at 25 %: {100 * gain:+.1f} % (goal >= +15 %): {verdict}")
+    for ref, what in (("blind", "today's constant yaw: the goal"), ("blind_path", "yaw along its path: generous")):
+        gain = _gain(means["aware"][1], means[ref][1])
+        goals[f"aware_vs_{ref}_gain@25%"] = float(gain)
+        verdict = ("met" if gain >= 0.15 else "MISSED") if camera else "(goal for cameras only)"
+        out(f"aware vs {ref} ({what}) at 25 %: {100 * gain:+.1f} % (>= +15 %): {verdict}")
     if any("aware_peak_altitudes_m" in r for r in records):
         a = np.array([r["aware_peak_altitudes_m"] for r in records if "aware_peak_altitudes_m" in r])
-        out(f"aware_peak altitudes flown (mean of min / median / max per run): "
+        out("aware_peak altitudes flown (mean of min / median / max per run): "
             + " / ".join(f"{v:.2f}" for v in a.mean(axis=0)) + " m")
     for k, f in enumerate(FRACTIONS):
-        d = means["aware_peak"][k] / means["aware"][k] - 1.0 if means["aware"][k] > 0 else float("inf")
-        goals[f"aware_peak_vs_aware@{int(100 * f)}%"] = float(d)
+        goals[f"aware_peak_vs_aware@{int(100 * f)}%"] = float(_gain(means["aware_peak"][k], means["aware"][k]))
     out("aware_peak vs aware: " + ", ".join(f"{int(100 * f)} % {100 * goals[f'aware_peak_vs_aware@{int(100 * f)}%']:+.1f} %"
                                            for f in FRACTIONS))
-    for m in ("aware_peak", "aware_wmax", "aware_h0"):
-        g0 = means[m][1] / means["blind"][1] - 1.0 if means["blind"][1] > 0 else float("inf")
-        goals[f"{m}_vs_blind_gain@25%"] = float(g0)
-        out(f"{m} vs blind at 25 %: {100 * g0:+.1f} %")
+    for m in ("aware_peak", "aware_wmax", "aware_h0", "aware_fp"):
+        for ref in ("blind", "blind_path"):
+            g0 = _gain(means[m][1], means[ref][1])
+            goals[f"{m}_vs_{ref}_gain@25%"] = float(g0)
+        out(f"{m} vs blind / blind_path at 25 %: {100 * goals[f'{m}_vs_blind_gain@25%']:+.1f} % / "
+            f"{100 * goals[f'{m}_vs_blind_path_gain@25%']:+.1f} %")
     for k, f in enumerate(FRACTIONS[:3]):
         for m in ("lawnmower", "greedy", "ergodic"):
             ok = bool(means["aware"][k] >= means[m][k])
@@ -217,23 +264,31 @@ def summarize(records, sensor_name: str, sensor, out=print) -> dict:
 
 
 def main_sensor(args, cases) -> int:
-    """Run ``--sensor`` (a name or ``all``) on ``cases``; prints the tables, writes
-    ``sensor_<name>.json`` to ``args.out``."""
+    """Run ``--sensor`` (a name or ``all``) at ``--scale`` (``thesis``: ``cases``; ``field``:
+    ``sensor_models.field_cases``); prints the tables, writes ``sensor_<name>[_<rule>].json``
+    (``sensor_field_...`` at field scale) to ``args.out``."""
     import json
     from pathlib import Path
 
+    scale = scale_of(args.scale)
+    bench = Bench(scale, scale.speed if args.speed is None else float(args.speed), args.waypoint_cap, args.rings)
+    if scale.name == "field":
+        cases = field_cases(args.seed, args.starts)
     names = SENSORS if args.sensor == "all" else (args.sensor,)
+    if scale.name == "field":
+        names = tuple(n for n in names if n != "range")
     looks = ("passes", "best") if args.looks == "both" else (args.looks,)
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
+    tag = "" if scale.name == "thesis" else "field_"
     for name in names:
         for rule in looks if name != "disc" else ("best",):
-            sensor = sensor_model(name, rule)
+            sensor = sensor_model(name, rule, scale.name)
             t0 = time.perf_counter()
-            records = run_sensor(cases, sensor, args.speed, args.waypoint_cap)
-            summary = summarize(records, name, sensor)
-            summary["runs"], summary["looks"] = records, looks_of(sensor)
-            path = out_dir / (f"sensor_{name}.json" if name == "disc" else f"sensor_{name}_{rule}.json")
+            records = run_sensor(cases, sensor, bench)
+            summary = summarize(records, name, sensor, bench)
+            summary["runs"], summary["looks"], summary["scale"] = records, looks_of(sensor), scale.name
+            path = out_dir / (f"sensor_{tag}{name}.json" if name == "disc" else f"sensor_{tag}{name}_{rule}.json")
             path.write_text(json.dumps(summary, indent=1))
             print(f"wrote {path} ({time.perf_counter() - t0:.0f} s)")
     return 0
