@@ -31,6 +31,7 @@ from companion.planner.peaks import Candidates
 from companion.planner.replan_choice import CLIMB, HORIZON_SWATHS, Replan, choose
 from companion.planner.replan_strategies import ergodic_sequence, greedy_sequence, local_grid
 from companion.planner.residual import ResidualMap
+from companion.planner.seen import SEEN_MODES, SeenShare
 from companion.planner.spiral import ClvSpiral, StadiumSpiral
 from companion.planner.stop_policy import FINISH, Finish, Jump, Spiral
 from companion.sensor import effective_width
@@ -49,6 +50,9 @@ SPREAD_SWATHS = 0.0
 # overlap) or "sweep" (search theory's effective sweep width W = integral of the lateral
 # detection profile, ``sensor.effective_width``: narrower than the swath where p < 1).
 RING_SPACINGS = ("swath", "sweep")
+# Issue 15, the "seen" tests (``c < 1/2``, the first ring's coverage, the candidates'): on the
+# detection probability itself ("absolute", the default) or on the share of one best look
+# ("share", ``planner.seen``; measured: it does not pay, README "Sensor models").
 
 
 class CoveragePolicy:
@@ -56,11 +60,24 @@ class CoveragePolicy:
 
     sweeps_observations = True
 
-    def __init__(self, ring_spacing: str = "swath"):
+    def __init__(self, ring_spacing: str = "swath", seen: str = "absolute"):
         if ring_spacing not in RING_SPACINGS:
             raise ValueError(f"ring_spacing must be one of {', '.join(RING_SPACINGS)}, got {ring_spacing!r}")
+        if seen not in SEEN_MODES:
+            raise ValueError(f"seen must be one of {', '.join(SEEN_MODES)}, got {seen!r}")
         self.candidates: Candidates | None = None
         self.ring_spacing = ring_spacing
+        self.seen = seen
+        self._seen_view: SeenShare | None = None
+
+    def seen_field(self, machine):
+        """The coverage the "seen" tests read: ``SeenShare`` (``seen: share``, the share of one
+        best look) or the field itself (``absolute``)."""
+        if self.seen == "absolute":
+            return machine.field
+        if self._seen_view is None or self._seen_view.field is not machine.field:
+            self._seen_view = SeenShare(machine.field)
+        return self._seen_view
 
     def method(self, config) -> str:
         return config.coverage_method
@@ -89,7 +106,7 @@ class CoveragePolicy:
             if GREEDY_DEPTH > 0 else np.zeros((0, 2))
         both = np.asarray(machine.surface.value(np.vstack([pts, near])), dtype=float)  # one evaluation
         vals, near_vals = both[: len(pts)], both[len(pts) :]
-        ok = (np.asarray(machine.field.evaluate(pts), dtype=float) < 0.5) & (vals > 0)
+        ok = (np.asarray(self.seen_field(machine).evaluate(pts), dtype=float) < 0.5) & (vals > 0)
         if not np.any(ok):
             return CLIMB
         score = np.where(ok, vals / (np.hypot(*(pts - x).T) + cfg.coverage_transit_horizon_m), -np.inf)
@@ -131,7 +148,7 @@ class CoveragePolicy:
         pts = x + machine.footprint.swath * np.stack([np.cos(ang), np.sin(ang)], -1)
         b = machine.umap.bounds
         inside = (pts[:, 0] >= b[0]) & (pts[:, 0] <= b[1]) & (pts[:, 1] >= b[2]) & (pts[:, 1] <= b[3])
-        cov = np.where(inside, np.asarray(machine.field.evaluate(pts), dtype=float), 1.0)
+        cov = np.where(inside, np.minimum(np.asarray(self.seen_field(machine).evaluate(pts), dtype=float), 1.0), 1.0)
         return float(cov.mean())
 
     def best_candidate(self, machine, commit: bool = True):
@@ -139,13 +156,13 @@ class CoveragePolicy:
         if commit:
             machine.field.commit()
         return self.candidates.best(  # type: ignore[union-attr]
-            machine.surface, machine.field, machine.last_xy, machine.config.coverage_transit_horizon_m
+            machine.surface, self.seen_field(machine), machine.last_xy, machine.config.coverage_transit_horizon_m
         )
 
     def on_stop(self, machine, x: np.ndarray) -> Spiral | Jump | Finish:
         cfg = machine.config
         fit = None
-        if float(machine.field.evaluate(x)) < 0.5 and float(machine.surface.value(x)) > 0:
+        if float(self.seen_field(machine).evaluate(x)) < 0.5 and float(machine.surface.value(x)) > 0:
             fit = machine.fit(x)
             if machine.near_earlier_centre(x) or machine.near_earlier_centre(machine.clip(fit.center)):
                 fit = None

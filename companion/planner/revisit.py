@@ -37,7 +37,7 @@ class RevisitPolicy(CoveragePolicy):
 
     def on_stop(self, machine, x: np.ndarray) -> Spiral | Jump | Finish:
         cfg = machine.config
-        seen = float(machine.field.evaluate(x)) >= 0.5 or machine.near_earlier_centre(x)
+        seen = float(self.seen_field(machine).evaluate(x)) >= 0.5 or machine.near_earlier_centre(x)
         h_x = float(machine.surface.value(x))
         if not seen or h_x <= 0:
             return super().on_stop(machine, x)

@@ -71,6 +71,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --sensor: the thesis's maps and models (default) or field-scale ones (issue 15)")
     parser.add_argument("--rings", choices=("swath", "sweep"), default="swath",
                         help="with --sensor: the aware plan's ring spacing: the swath or the effective sweep width")
+    parser.add_argument("--seen", choices=("absolute", "share"), default="absolute",
+                        help="with --sensor: the aware plan's seen tests on P (default) or on the share of one best look")
     parser.add_argument("--looks", choices=("passes", "best", "both"), default="both",
                         help="with --sensor: how looks add up in the score and the aware plan (default both, in turn)")
 

@@ -1,27 +1,32 @@
-"""`companion bench coverage --sensor MODEL` (issue 15): the sensor-aware plan against the
-sensor-blind one, both scored with the true sensor model (expected detected mass).
+"""`companion bench coverage --sensor MODEL [--scale thesis|field]` (issue 15): the
+sensor-aware plan against the sensor-blind one, both scored with the true sensor model
+(expected detected mass).
 
-On the maps of ``testkit.bench.coverage`` (the 6-near-Gaussian map and the seeded protocol
-maps), from each start: ``aware`` is the coverage-mode ``WaypointGenerator`` given the model
-flown at the altitude ``altitude_for_budget`` chooses within ``ALTITUDE_LIMITS`` for the map
-and that budget (residual map of detection probabilities, ring spacing from its footprint
-width at that altitude); ``aware_wmax`` the same at the altitude of most detection per metre
+The maps and models of each scale are ``testkit.bench.sensor_models``'s (``thesis``: the maps
+of ``testkit.bench.coverage``; ``field``: the Topanga Canyon raster and hot spots). From each
+start: ``aware`` is the coverage-mode ``WaypointGenerator`` given the model flown at the
+altitude ``altitude_for_budget`` chooses within the scale's limits for the map and that
+budget (residual map of detection probabilities, ring spacing from its footprint at that
+altitude); ``aware_wmax`` the same at the altitude of most detection per metre
 (``best_altitude``, map- and budget-blind); ``aware_h0`` the same at the model's configured
 altitude (no altitude decision); ``aware_peak`` the same planner with an altitude per peak
-(``planner.altitude_plan.AltitudePlan`` within ``ALTITUDE_LIMITS``, slope ``PEAK_SLOPE``: its
-path carries the altitude flown and is scored with the footprint at each point's altitude);
-``blind`` is today's
-planner with the disc of the same area as the footprint at the configured altitude; ``lawnmower`` has lanes
-one footprint width apart; ``greedy`` and ``ergodic`` are the baselines. Every path is scored
-with the model at the altitude it is flown (level, yaw along the path, at ``--speed``) on one
-raster. Budgets are 10/25/50/100 % of the lawnmower's full length with the model's lanes at
-the configured altitude.
+(``planner.altitude_plan.AltitudePlan``: its path carries the altitude flown and is scored
+with the footprint at each point's altitude); ``aware_fp`` the same at the configured
+altitude planning the *footprint's* path (``sensor.lookahead.Centred``), the vehicle flying
+its trailer path (``vehicle_path``: the footprint its look-ahead ahead; a down camera has
+none: ``aware_h0``). ``blind`` is today's planner with the disc of the same area as the
+footprint at the configured altitude, flown as today's system flies it: level at that
+altitude with the constant yaw of today's follower (no sensor ``yaw_mode``: ``fixed``,
+``follower.yaw_deg`` = 0, north): a body-fixed camera looks one way whatever the path does.
+``blind_path`` is the same path flown with the aware yaw rule (the yaw along the path): the
+generous variant. ``lawnmower`` has lanes one footprint width apart; ``greedy`` and
+``ergodic`` are the baselines. Every path but ``blind``'s is scored with the yaw along it, at
+the altitude it is flown, at ``--speed`` (default the scale's), on one raster. Budgets are
+10/25/50/100 % of the lawnmower's full length with the model's lanes at the configured
+altitude.
 
-Models (the thesis scale: maps of 20-30 m, the disc r = 1 m): ``disc`` (r = 1 m); ``down``
-(camera 60x45 deg, mount 0 deg, at 1.5 m, detection half range 3 m, incidence exponent 1);
-``forward`` (the same camera pitched 30 deg forward); ``range`` (gas sensor: r = 0.5 m,
-p = 0.9, below 2 m, flown at 1 m).
-
+``--rings swath|sweep``: the aware plans' spiral ring spacing, the footprint's geometric
+width (default) or search theory's effective sweep width (``CoveragePolicy(ring_spacing)``).
 ``--looks``: how looks add up (``companion.sensor.looks``), in the score of every method and
 in the aware planner's residual: ``passes`` (the default model: best look within a pass,
 passes compounded), ``best`` (the best look of the flight: the earlier figures) or ``both``
@@ -41,7 +46,8 @@ from companion.evaluation.baselines import ergodic, greedy, lawnmower, lawnmower
 from companion.evaluation.metrics import CoverageRaster, polyline_length, truncate_polyline
 from testkit.bench.coverage import draw_path
 from testkit.bench.sensor_models import BLIND_YAW_RAD, SENSORS, Scale, field_cases, scale_of, sensor_model
-from companion.sensor import Camera, PoseSensor, altitude_for_budget, best_altitude, equal_area_disc, looks_of
+from companion.sensor import (Camera, PoseSensor, altitude_for_budget, best_altitude, effective_width, equal_area_disc,
+                              looks_of)
 from companion.sensor.lookahead import Centred, look_ahead, vehicle_path
 from companion.live.progress import track
 
@@ -54,33 +60,35 @@ FRACTIONS = (0.10, 0.25, 0.50, 1.00)
 @dataclasses.dataclass(frozen=True)
 class Bench:
     """One bench run's settings: the scale (altitude limits, slope), the ground speed the score
-    assumes (m/s), the waypoint cap, and the aware plan's ring spacing (``swath`` or ``sweep``)."""
+    assumes (m/s), the waypoint cap, the aware plan's ring spacing (``swath`` or ``sweep``) and its "seen"
+    tests (``share`` of one best look or ``absolute``: ``planner.seen``)."""
 
     scale: Scale
     speed: float
     cap: int = 200_000
     rings: str = "swath"
+    seen: str = "absolute"
 
     @property
     def limits(self) -> tuple[float, float]:
         return self.scale.altitude_limits
 
 
-def _policy(footprint, rings: str):
+def _policy(footprint, rings: str, seen: str = "absolute"):
     """The aware plan's stop policy: ``policy_for``'s (revisits with ``looks: passes``) with
     the ring spacing ``rings``."""
     from companion.planner.coverage_policy import CoveragePolicy
     from companion.planner.revisit import RevisitPolicy
 
-    return (RevisitPolicy if looks_of(footprint) == "passes" else CoveragePolicy)(ring_spacing=rings)
+    return (RevisitPolicy if looks_of(footprint) == "passes" else CoveragePolicy)(ring_spacing=rings, seen=seen)
 
 
-def _planner(umap, start, footprint, budget: float, cap: int, rings: str | None = None):
-    """The coverage planner's path with ``footprint``; ``rings`` None: today's policy."""
+def _planner(umap, start, footprint, budget: float, cap: int, rings: str | None = None, seen: str = "absolute"):
+    """The coverage planner's path with ``footprint``; ``rings`` None: ``policy_for``'s policy."""
     from companion.planner.waypoints import WaypointGenerator
 
     cfg = dataclasses.replace(PlannerConfig(), mode="coverage")
-    policy = None if rings is None else _policy(footprint, rings)
+    policy = None if rings is None else _policy(footprint, rings, seen)
     gen = WaypointGenerator(umap, cfg, start=(float(start[0]), float(start[1])), footprint=footprint, policy=policy)
     return draw_path(gen, budget, cap)[0]
 
@@ -93,7 +101,7 @@ def _peak_planner(umap, start, sensor, budget: float, bench: Bench) -> np.ndarra
     cfg = dataclasses.replace(PlannerConfig(), mode="coverage")
     plan = AltitudePlan(sensor, bench.limits, max_slope=bench.scale.peak_slope, speed=bench.speed)
     gen = WaypointGenerator(umap, cfg, start=(float(start[0]), float(start[1])), footprint=sensor, altitude_plan=plan,
-                            policy=_policy(sensor, bench.rings))
+                            policy=_policy(sensor, bench.rings, bench.seen))
     wp = gen.next_waypoint()
     pts, length, idle, calls = [(*wp.xy, wp.altitude_m)], 0.0, 0, 1
     while length < budget and not gen.done and idle < 1000 and calls < bench.cap:
@@ -116,9 +124,28 @@ def _footprint_planner(umap, start, sensor, budget: float, bench: Bench) -> np.n
     d = look_ahead(sensor) if isinstance(sensor, Camera) else 0.0
     if d <= 1e-3 * sensor.swath:
         return fly("aware_h0", umap, start, sensor, budget, bench)
-    fpath = _planner(umap, start, Centred(sensor), 1.5 * budget, bench.cap, bench.rings)
+    fpath = _planner(umap, start, Centred(sensor), 1.5 * budget, bench.cap, bench.rings, bench.seen)
     v = vehicle_path(fpath, d)
     return truncate_polyline(np.vstack([np.asarray(start, dtype=float)[None, :], v]), budget)
+
+
+def detection_bound(umap, sensor, lengths, bench: Bench, cell: float) -> list[float]:
+    """Koopman's bound on the expected detected mass fraction of a path of each length (m): a
+    metre flown at altitude ``h`` adds at most ``W(h)`` m^2 of detection probability to the
+    ground (``W`` the effective sweep width; passes compound below their sum, ``1 - prod(1 -
+    p_i) <= sum p_i``) and a point holds at most 1, so no plan detects more than the mass of
+    the densest ``W_max L + area`` m^2 (``W_max`` at ``best_altitude`` within the limits, the
+    area of one look there); the disc: ``2 r L + pi r^2``."""
+    view = sensor
+    if isinstance(sensor, PoseSensor):
+        view = sensor.at(best_altitude(sensor, bench.limits, bench.speed), (0.0, 0.0, 0.0), bench.speed)
+    w = effective_width(view)
+    raster = CoverageRaster(umap, sensor, cell)
+    cum = np.concatenate([[0.0], np.cumsum(np.sort(raster.mass.reshape(-1))[::-1])]) / raster.total_mass
+    cells = (w * np.asarray(lengths, dtype=float) + float(view.area)) / raster.cell_area
+    k = np.minimum(np.floor(cells).astype(np.intp), cum.size - 1)
+    frac = np.where(k < cum.size - 1, cells - k, 0.0)
+    return np.minimum(1.0, cum[k] + frac * (cum[np.minimum(k + 1, cum.size - 1)] - cum[k])).tolist()
 
 
 def flown_sensor(method: str, sensor, limits):
@@ -158,7 +185,7 @@ def _aware_scores(umap, start, sensor, lengths, full, bench: Bench, cell) -> tup
 def fly(method: str, umap, start, sensor, budget: float, bench: Bench) -> np.ndarray:
     """``method``'s path (``blind_path`` flies ``blind``'s)."""
     if method in ("aware_wmax", "aware_h0"):
-        return _planner(umap, start, flown_sensor(method, sensor, bench.limits), budget, bench.cap, bench.rings)
+        return _planner(umap, start, flown_sensor(method, sensor, bench.limits), budget, bench.cap, bench.rings, bench.seen)
     if method == "aware_fp":
         return _footprint_planner(umap, start, sensor, budget, bench)
     if method in ("blind", "blind_path"):
@@ -192,6 +219,7 @@ def run_sensor(cases, sensor, bench: Bench, log=None) -> list[dict]:
             cell = min(sensor.swath, flown_sensor("aware_wmax", sensor, bench.limits).swath) / 10.0
             rec = {"map": name, "start": [float(start[0]), float(start[1])], "full_length_m": full, "scores": {}}
             rec["scores"]["aware"], rec["aware_altitudes_m"] = _aware_scores(umap, start, sensor, lengths, full, bench, cell)
+            rec["bound"] = detection_bound(umap, sensor, lengths, bench, cell)
             paths: dict[str, np.ndarray] = {}
             for method in METHODS[1:]:
                 peak = method == "aware_peak" and isinstance(sensor, PoseSensor)
@@ -225,7 +253,7 @@ def summarize(records, sensor_name: str, sensor, bench: Bench, out=print) -> dic
     ``blind``, today's system as it flies: the constant yaw; ``blind_path`` printed beside)."""
     chosen = flown_sensor("aware_wmax", sensor, bench.limits)
     hs = np.mean([r["aware_altitudes_m"] for r in records], axis=0)
-    out(f"\nsensor {sensor_name} ({bench.scale.name} scale, rings {bench.rings}, {bench.speed:g} m/s), looks: "
+    out(f"\nsensor {sensor_name} ({bench.scale.name} scale, rings {bench.rings}, seen {bench.seen}, {bench.speed:g} m/s), looks: "
         f"{looks_of(sensor)}: {sensor!r}; aware_wmax flies {chosen!r}; aware's altitudes (mean per budget) "
         f"{', '.join(f'{h:.2f}' for h in hs)} m; {len(records)} runs; expected detected mass / total mass (mean)")
     head = f"{'method':<11}" + "".join(f"{f'{int(100 * f)} %':>10}" for f in FRACTIONS)
@@ -234,7 +262,12 @@ def summarize(records, sensor_name: str, sensor, bench: Bench, out=print) -> dic
     means = {m: np.mean([r["scores"][m] for r in records], axis=0) for m in METHODS}
     for m in METHODS:
         out(f"{m:<11}" + "".join(f"{v:10.3f}" for v in means[m]))
-    goals = {}
+    bound = np.mean([r["bound"] for r in records], axis=0)
+    out(f"{'bound':<11}" + "".join(f"{v:10.3f}" for v in bound) + "   (Koopman: the densest W_max L + area m^2)")
+    goals = {"bound_vs_blind_gain@25%": float(_gain(bound[1], means["blind"][1])),
+             "bound_vs_blind_path_gain@25%": float(_gain(bound[1], means["blind_path"][1]))}
+    out(f"the most any plan can gain at 25 %: over blind {100 * goals['bound_vs_blind_gain@25%']:+.1f} %, "
+        f"over blind_path {100 * goals['bound_vs_blind_path_gain@25%']:+.1f} %")
     camera = isinstance(sensor, Camera)
     for ref, what in (("blind", "today's constant yaw: the goal"), ("blind_path", "yaw along its path: generous")):
         gain = _gain(means["aware"][1], means[ref][1])
@@ -260,7 +293,7 @@ def summarize(records, sensor_name: str, sensor, bench: Bench, out=print) -> dic
             ok = bool(means["aware"][k] >= means[m][k])
             goals[f"aware>={m}@{int(100 * f)}%"] = ok
             out(f"  {int(100 * f):>3} % aware {means['aware'][k]:.3f} >= {m:<9} {means[m][k]:.3f}: {'met' if ok else 'MISSED'}")
-    return {"means": {m: v.tolist() for m, v in means.items()}, "goals": goals}
+    return {"means": {m: v.tolist() for m, v in means.items()}, "bound": bound.tolist(), "goals": goals}
 
 
 def main_sensor(args, cases) -> int:
@@ -271,7 +304,7 @@ def main_sensor(args, cases) -> int:
     from pathlib import Path
 
     scale = scale_of(args.scale)
-    bench = Bench(scale, scale.speed if args.speed is None else float(args.speed), args.waypoint_cap, args.rings)
+    bench = Bench(scale, scale.speed if args.speed is None else float(args.speed), args.waypoint_cap, args.rings, args.seen)
     if scale.name == "field":
         cases = field_cases(args.seed, args.starts)
     names = SENSORS if args.sensor == "all" else (args.sensor,)
