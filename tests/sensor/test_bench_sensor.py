@@ -37,6 +37,11 @@ def test_sensor_bench_scores_every_method_with_the_model_at_its_altitude():
     # blind and blind_path fly one path; only the yaw differs (today's constant yaw, the path's)
     assert rec["length_m"]["blind"] == rec["length_m"]["blind_path"]
     assert rec["scores"]["blind"] != rec["scores"]["blind_path"]
+    # Koopman's bound is above every method at every budget (and at most 1)
+    bound = np.array(rec["bound"])
+    assert np.all(bound <= 1.0) and np.all(np.diff(bound) >= 0)
+    for m in METHODS:
+        assert np.all(np.array(rec["scores"][m]) <= bound + 1e-9), m
     hs = rec["aware_altitudes_m"]
     assert len(hs) == len(s) and all(limits[0] <= h <= limits[1] for h in hs)
     assert hs[0] >= hs[-1]  # a short budget flies at least as high as the full one (wider, worse)
