@@ -309,6 +309,10 @@ def main_sensor(args, cases) -> int:
         cases = field_cases(args.seed, args.starts)
     names = SENSORS if args.sensor == "all" else (args.sensor,)
     if scale.name == "field":
+        if args.sensor == "range":
+            from companion.errors import InputError
+
+            raise InputError("--sensor range has no field-scale model (a gas sensor flies low): use --scale thesis")
         names = tuple(n for n in names if n != "range")
     looks = ("passes", "best") if args.looks == "both" else (args.looks,)
     out_dir = Path(args.out)

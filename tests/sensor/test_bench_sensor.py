@@ -129,3 +129,12 @@ def test_bench_sensor_bad_speed_exits_2(capsys):
     assert rc == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--speed" in err[0]
+
+
+def test_bench_field_range_sensor_exits_2(capsys):
+    from companion.cli import main
+
+    rc = main(["bench", "coverage", "--sensor", "range", "--scale", "field", "--starts", "1"])
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "field-scale" in err[0]
