@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["PHASES", "AIRBORNE_M", "read_tlog_positions", "phase_codes", "phase_separations", "member_track", "phase_lines"]
+__all__ = ["PHASES", "AIRBORNE_M", "read_tlog_positions", "phase_codes", "phase_separations", "on_common_clock",
+           "member_track", "phase_lines"]
 
 PHASES = ("takeoff", "transit", "survey", "after_survey", "landing")
 AIRBORNE_M = 0.2
@@ -62,6 +63,18 @@ def phase_codes(events, wall) -> np.ndarray:
     return codes
 
 
+def on_common_clock(ta, pa, tb, pb, step_s: float = 0.02):
+    """Two members' positions ``pa`` (n, 3) at times ``ta`` and ``pb`` at ``tb`` resampled on one
+    clock every ``step_s`` over the time both cover: ``(grid, qa, qb)``, or None without overlap."""
+    lo, hi = max(ta[0], tb[0]), min(ta[-1], tb[-1])
+    if not hi > lo:
+        return None
+    grid = np.arange(lo, hi, step_s)
+    qa = np.stack([np.interp(grid, ta, pa[:, k]) for k in range(3)], -1)
+    qb = np.stack([np.interp(grid, tb, pb[:, k]) for k in range(3)], -1)
+    return grid, qa, qb
+
+
 def phase_separations(tracks: dict) -> dict:
     """{phase: {min_horizontal_m, min_3d_m, pair}} and ``over_ground`` from ``tracks`` {id:
     (wall (n,), shared-frame NED (n, 3), phase codes (n,), airborne (n,) bool)}."""
@@ -84,12 +97,10 @@ def phase_separations(tracks: dict) -> dict:
             (ta, pa, ca, fa), (tb, pb, cb, fb) = tracks[a], tracks[b]
             if len(ta) < 2 or len(tb) < 2:
                 continue
-            lo, hi = max(ta[0], tb[0]), min(ta[-1], tb[-1])
-            if not hi > lo:
+            common = on_common_clock(ta, pa, tb, pb)
+            if common is None:
                 continue
-            grid = np.arange(lo, hi, 0.02)
-            qa = np.stack([np.interp(grid, ta, pa[:, k]) for k in range(3)], -1)
-            qb = np.stack([np.interp(grid, tb, pb[:, k]) for k in range(3)], -1)
+            grid, qa, qb = common
             ia = np.clip(np.searchsorted(ta, grid, side="right") - 1, 0, len(ta) - 1)
             ib = np.clip(np.searchsorted(tb, grid, side="right") - 1, 0, len(tb) - 1)
             pha, phb, aira, airb = ca[ia], cb[ib], fa[ia], fb[ib]

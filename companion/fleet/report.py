@@ -24,7 +24,7 @@ from companion.errors import InputError
 from companion.evaluation.metrics import CoverageRaster
 from companion.evaluation.report import write_report
 from companion.fleet.frames import to_member_frame
-from companion.fleet.phase_tracks import member_track, phase_separations
+from companion.fleet.phase_tracks import member_track, on_common_clock, phase_separations
 from companion.logs.record import read_flight_log
 
 __all__ = ["is_fleet_folder", "write_fleet_report"]
@@ -64,12 +64,10 @@ def _separations(tracks, min_h: float, min_v: float) -> dict:
     for i, a in enumerate(keys):
         for b in keys[i + 1 :]:
             (ta, pa), (tb, pb) = tracks[a], tracks[b]
-            lo, hi = max(ta[0], tb[0]), min(ta[-1], tb[-1])
-            if not hi > lo:
+            common = on_common_clock(ta, pa, tb, pb)
+            if common is None:
                 continue
-            grid = np.arange(lo, hi, 0.02)
-            qa = np.stack([np.interp(grid, ta, pa[:, k]) for k in range(3)], -1)
-            qb = np.stack([np.interp(grid, tb, pb[:, k]) for k in range(3)], -1)
+            _, qa, qb = common
             dh = np.hypot(qa[:, 0] - qb[:, 0], qa[:, 1] - qb[:, 1])
             dv = np.abs(qa[:, 2] - qb[:, 2])
             k = int(np.argmin(dh))

@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 __all__ = ["path_length", "cut_path", "chunk_gains", "sequential_greedy", "split_bound", "densify",
-           "mass_rate_bound", "reach_bound", "rich_lanes", "lane_greedy", "greedy_plans", "time_to_score"]
+           "first_time", "mass_rate_bound", "reach_bound", "rich_lanes", "lane_greedy", "greedy_plans", "time_to_score"]
 
 
 def path_length(path) -> float:
@@ -150,6 +150,18 @@ def split_bound(path, starts, tol_m: float = 0.05) -> float:
 
 
 
+def first_time(best, score: float, t_max: float) -> float:
+    """The least t in [0, t_max] with ``best(t) >= score`` (``best`` non-decreasing), to 0.1 % of
+    ``t_max`` by bisection; inf when even ``best(t_max)`` falls short."""
+    if best(t_max) < score:
+        return math.inf
+    lo, hi = 0.0, float(t_max)
+    while hi - lo > 1e-3 * t_max:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if best(mid) >= score else (mid, hi)
+    return hi
+
+
 def mass_rate_bound(raster, starts, v: float, score: float, t_max: float) -> float:
     """The least time (s) at which any ``len(starts)`` members flying at ``v`` from ``starts``
     could score ``score`` on ``raster`` (a fresh ``CoverageRaster``; module docstring), or
@@ -168,13 +180,7 @@ def mass_rate_bound(raster, starts, v: float, score: float, t_max: float) -> flo
         whole = int(min(len(m), math.floor(n_cells)))
         return float(m[:whole].sum() + (m[whole] * (n_cells - whole) if whole < len(m) else 0.0))
 
-    if best(t_max) < score:
-        return math.inf
-    lo, hi = 0.0, float(t_max)
-    while hi - lo > 1e-3 * t_max:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if best(mid) >= score else (mid, hi)
-    return hi
+    return first_time(best, score, t_max)
 
 
 def greedy_plans(umap, radius: float, path, starts, chunk_m: float = 3.0) -> list[np.ndarray]:
@@ -248,13 +254,7 @@ def reach_bound(raster, starts, v: float, score: float, t_max: float, step_s: fl
                 pool = -np.partition(-pool, whole - 1)[:whole]
         return float(pool.sum())
 
-    if best(t_max) < score:
-        return math.inf
-    lo, hi = 0.0, float(t_max)
-    while hi - lo > 1e-3 * t_max:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if best(mid) >= score else (mid, hi)
-    return hi
+    return first_time(best, score, t_max)
 
 
 def rich_lanes(umap, radius: float, threshold: float, axis: int = 1, overlap: float = 0.9) -> np.ndarray:
