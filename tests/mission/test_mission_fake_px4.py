@@ -77,7 +77,9 @@ async def test_a_planner_that_cannot_be_built_stops_the_mission_before_arming(fa
     vehicle = await Vehicle.open("udpin://127.0.0.1:0", fast_link)
     fake = await FakePX4.start(vehicle.transport.local_address[1])
     try:
-        config = dataclasses.replace(CompanionConfig(), link=fast_link)
+        base = CompanionConfig()  # the fake answers no PARAM_REQUEST_READ: limits not asked (6 x 2 s)
+        config = dataclasses.replace(base, link=fast_link, mission=dataclasses.replace(
+            base.mission, read_vehicle_limits=False))
         log = FlightLog(tmp_path)
         mission = Mission(vehicle, config, Survey(log, config.planner, make_source=broken), log,
                           say=lambda _m: None)
@@ -125,7 +127,8 @@ async def test_the_mission_hands_over_from_the_autopilots_own_command(fast_link,
     try:
         base = CompanionConfig()
         config = dataclasses.replace(base, link=fast_link, mission=dataclasses.replace(
-            base.mission, duration_s=1.0, disarm_timeout_s=0.2, start_tolerance_m=5.0))
+            base.mission, duration_s=1.0, disarm_timeout_s=0.2, start_tolerance_m=5.0,
+            read_vehicle_limits=False))  # the fake answers no PARAM_REQUEST_READ (6 x 2 s)
         log = FlightLog(tmp_path)
         mission = Mission(vehicle, config, Survey(log, config.planner, waypoints=[[0.0, 0.0], [0.5, 0.0]]),
                           log, say=lambda _m: None)
