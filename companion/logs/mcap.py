@@ -20,7 +20,7 @@ the view lags the flight by at most about that. Log times are vehicle times (ns)
                            message per chunk of rows (``chunk_ticks``, or fewer at a hand-over), stamped
                            with its last tick's time (``tick_wire``; ``mcap_read`` reads it back)
 * ``/vehicle/path``        foxglove.SceneUpdate, a LinePrimitive segment of the flown path per 0.5 s
-* ``/planner/waypoints``   foxglove.SceneUpdate, the waypoints so far as a line strip, per waypoint
+* ``/planner/waypoints``   foxglove.SceneUpdate, the waypoints as line strips of at most 65 points, per waypoint (``waypoint_strip``)
 * ``/planner/spline``      foxglove.SceneUpdate, the B-spline through them (the follower's path; its last ``SPLINE_SEGMENTS``), per waypoint
 * ``/sensor/footprint``    foxglove.SceneUpdate, the footprint disc under the vehicle, per ``FOOTPRINT_PERIOD_S``
 * ``/map``                 foxglove.Grid, the uncertainty map (float32 ``value``), per map used
@@ -49,6 +49,7 @@ from companion.logs.columns import TICK_COLUMNS
 from companion.logs.tick_wire import SETPOINT, TRACKING_ERROR, encode_ticks, pose_messages, quaternions_from_euler
 from companion.logs.flightlog import jsonable, map_raster
 from companion.logs.live_state import FlightTracker, LiveState, tick_phase
+from companion.logs.waypoint_strip import WaypointStrip
 
 __all__ = ["McapLog", "MCAP_NAME", "TOPICS", "PATH_PERIOD_S", "FOOTPRINT_PERIOD_S", "SCORE_PERIOD_S",
            "RESIDUAL_PERIOD_S", "TF_PERIOD_S"]
@@ -132,7 +133,7 @@ class McapLog:
         self._path_points: list = []
         self._path_t0: float | None = None
         self._segments = 0
-        self._waypoints: list = []
+        self._strip = WaypointStrip()
         self._spline = StreamingBSpline()
         self._every = {k: _Every(v) for k, v in (("tf", TF_PERIOD_S), ("footprint", FOOTPRINT_PERIOD_S),
                                                   ("score", SCORE_PERIOD_S), ("residual", RESIDUAL_PERIOD_S))}
@@ -340,11 +341,9 @@ class McapLog:
             self.ch.phase.log({"phase": self._phase or "ground", "event": message}, log_time=ns)
 
     def _emit_waypoint(self, wp, t: float) -> None:
-        self._waypoints.append(wp)
         self.tracker.waypoint()
         ns = to_ns(t)
-        self._log_latched("/planner/waypoints", self.ch.waypoints, line_entity(
-            ns, "waypoints", self._waypoints, (1.0, 1.0, 1.0, 1.0), 0.03, {"state": wp[3], "count": len(self._waypoints)}), ns)
+        self._log_latched("/planner/waypoints", self.ch.waypoints, self._strip.add(wp, ns), ns)
         self._spline.append(wp[:3])
         pts = spline_points(self._spline.control_points, SPLINE_SAMPLES, SPLINE_SEGMENTS)
         if len(pts):
@@ -365,6 +364,8 @@ class McapLog:
         """To the live view only (the log has them already)."""
         for name, (channel, msg, ns) in list(self._latched.items()):
             if (topic is None or name == topic) and channel.live_channel is not None:
+                for m, t in (self._strip.closed if name == "/planner/waypoints" else ()):
+                    channel.live_channel.log(m, log_time=t)  # the full chunks, then the current one
                 channel.live_channel.log(msg, log_time=ns)
 
 
