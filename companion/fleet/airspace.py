@@ -38,13 +38,11 @@ import threading
 
 import numpy as np
 
-from companion.fleet.messages import FLAG_LEAVING
+from companion.fleet.messages import FLAG_CLAIM, FLAG_GROUNDED, FLAG_LEAVING
 from companion.fleet.separation import deconflict_step
 
 __all__ = ["FleetAirspace", "FLAG_GROUNDED", "FLAG_CLAIM", "CLAIM_PERIODS", "LEG_M", "STAGES"]
 
-FLAG_GROUNDED = 4  # on the ground (before its take-off, or landed): not a flyer the envelope counts
-FLAG_CLAIM = 8  # about to take off: it claims its column
 CLAIM_PERIODS = 3.0  # publish periods a claim stands before the take-off (a lower id's claim has arrived by then)
 LEG_M = 1.0  # a leg of the transit or of a move before landing (the survey's deconflict_step leg)
 STAGES = {"ground": FLAG_GROUNDED, "claim": FLAG_GROUNDED | FLAG_CLAIM, "airborne": 0,

@@ -26,7 +26,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["FleetMessage", "FleetMessageError", "encode", "decode", "VERSION", "COORD_LIMIT_M",
-           "MAX_SEGMENTS", "MAX_PLAN", "MAX_CLAIMS", "MAX_ACKS", "FLAG_DONE", "FLAG_LEAVING"]
+           "MAX_SEGMENTS", "MAX_PLAN", "MAX_CLAIMS", "MAX_ACKS", "FLAG_DONE", "FLAG_LEAVING",
+           "FLAG_GROUNDED", "FLAG_CLAIM"]
 
 MAGIC = b"FLT"
 VERSION = 1
@@ -34,6 +35,8 @@ COORD_LIMIT_M = 1.0e6
 MAX_SEGMENTS, MAX_PLAN, MAX_CLAIMS, MAX_ACKS = 1024, 16, 32, 255
 FLAG_DONE = 1  # the sender's planner has nothing left to do
 FLAG_LEAVING = 2  # the sender is leaving the fleet (landing)
+FLAG_GROUNDED = 4  # on the ground (before its take-off, or landed): not a flyer the envelope counts
+FLAG_CLAIM = 8  # about to take off: it claims its column (``airspace``)
 _HEADER = struct.Struct("<3sBHIIdfffBIHBBB")
 _SEG = struct.Struct("<ffff")
 _PT = struct.Struct("<ff")

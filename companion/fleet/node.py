@@ -20,10 +20,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from companion.fleet.allocation import BundleAuction, disc_samples, task_worth
-from companion.fleet.airspace import FLAG_GROUNDED
 from companion.fleet.bus import FleetBus
 from companion.fleet.ledger import FleetCoverage
-from companion.fleet.messages import FLAG_DONE, MAX_PLAN, FleetMessage, FleetMessageError, decode, encode
+from companion.fleet.messages import FLAG_DONE, FLAG_GROUNDED, MAX_PLAN, FleetMessage, FleetMessageError, decode, encode
 from companion.fleet.settings import FleetConfig
 from companion.maps.grid import GridMap
 from companion.maps.mixture import GaussianMixture

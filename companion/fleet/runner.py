@@ -15,7 +15,7 @@ import threading
 import time
 from pathlib import Path
 
-from companion.fleet.airspace import FLAG_GROUNDED
+from companion.fleet.messages import FLAG_GROUNDED
 
 __all__ = ["FleetRunner"]
 

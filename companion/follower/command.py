@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-__all__ = ["FollowerCommand", "finite_vec3"]
+__all__ = ["FollowerCommand", "finite_vec3", "tick_inputs"]
 
 
 class FollowerCommand(NamedTuple):
@@ -35,3 +35,16 @@ def finite_vec3(name: str, v) -> tuple[float, float, float]:
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         raise ValueError(f"{name}: not finite: {(x, y, z)!r}")
     return (x, y, z)
+
+
+def tick_inputs(dt, position_ned, velocity_ned, accel_ned=None):
+    """A control step's inputs checked at the follower's edge: ``(dt, p, v, a_meas or None)``
+    with ``dt`` a finite number of seconds >= 0 and each vector 3 finite numbers."""
+    try:
+        dt = float(dt)
+    except (TypeError, ValueError):
+        raise ValueError(f"dt: expected a number of seconds, got {dt!r}") from None
+    if not (math.isfinite(dt) and dt >= 0.0):
+        raise ValueError(f"dt: expected a finite number of seconds >= 0, got {dt!r}")
+    return (dt, finite_vec3("position_ned", position_ned), finite_vec3("velocity_ned", velocity_ned),
+            None if accel_ned is None else finite_vec3("accel_ned", accel_ned))

@@ -90,28 +90,34 @@ class DragEstimator:
                 p[i][i] = min(p[i][i] + self.bias_process_noise**2 * dt, 1e2)
         r2 = self.accel_noise * self.accel_noise
         x = [self.k, self.bias[0], self.bias[1]]
+        learn = self.learn_bias and self.bias_std > 0.0  # else the bias is held
         for axis in range(2):
             v = -float(velocity[axis])
             y = float(residual[axis])
             if not (math.isfinite(v) and math.isfinite(y)):
                 raise ValueError("drag estimator input: not finite")
-            # measurement y = v k + b_axis: H = (v, 1 on this axis's bias, 0)
-            h = (v, 1.0 if axis == 0 else 0.0, 1.0 if axis == 1 else 0.0)
-            learn = (0, 1, 2) if self.learn_bias and self.bias_std > 0.0 else (0,)  # else b held
-            ph = [sum(p[i][j] * h[j] for j in learn) if i in learn else 0.0 for i in range(3)]
-            s = sum(h[i] * ph[i] for i in learn) + r2
-            innov = y - sum(h[i] * x[i] for i in range(3))
-            scale = 1.0
-            ratio = abs(innov) / math.sqrt(s)
-            if ratio > self.gate:
-                scale = self.gate / ratio
-            gain = [ph[i] / s for i in range(3)]
-            for i in learn:
-                x[i] += scale * gain[i] * innov
-            p = [[p[i][j] - scale * gain[i] * ph[j] if i in learn and j in learn else p[i][j]
-                  for j in range(3)] for i in range(3)]
+            # measurement y = v k + b_axis: H = (v, 1 on this axis's bias b, 0 on the other's c)
+            b = 1 + axis
+            innov = y - (v * x[0] + x[b])
+            if learn:  # P H over (k, b, c); c's row is P[c][0] v + P[c][b]
+                ph = [p[0][0] * v + p[0][b], 0.0, 0.0]
+                ph[1] = p[1][0] * v + p[1][b]
+                ph[2] = p[2][0] * v + p[2][b]
+                idx = (0, 1, 2)
+                sv = v * ph[0] + ph[b] + r2
+            else:
+                ph = [p[0][0] * v, 0.0, 0.0]
+                idx = (0,)
+                sv = v * ph[0] + r2
+            ratio = abs(innov) / math.sqrt(sv)
+            scale = self.gate / ratio if ratio > self.gate else 1.0
+            for i in idx:
+                g = scale * (ph[i] / sv)
+                x[i] += g * innov
+                row = p[i]
+                for j in idx:
+                    row[j] -= g * ph[j]
             p[0][0] = max(p[0][0], 1e-12)
         self.k = min(max(x[0], 0.0), self.k_max)
         self.bias = [x[1], x[2]]
-        self._p = p
         return self.k

@@ -28,9 +28,9 @@ import math
 
 from companion.follower.attitude import GRAVITY, quaternion_from_euler
 from companion.follower.bspline import SplinePoint
-from companion.follower.command import FollowerCommand, finite_vec3
+from companion.follower.command import FollowerCommand, tick_inputs
 from companion.follower.handover import command_effect
-from companion.follower.reference_tick import reference_tick
+from companion.follower.reference_tick import advance_models, reference_tick
 from companion.follower.speed_profile import LATERAL_SHARPNESS, TINY
 from companion.follower.virtual_target import _LARGE_STEP, TargetState
 
@@ -168,15 +168,7 @@ class FastTick:
     # -- the tick ------------------------------------------------------------------------------
     def __call__(self, dt, position_ned, velocity_ned, accel_ned=None) -> FollowerCommand:
         f = self.f
-        try:
-            dt = float(dt)
-        except (TypeError, ValueError):
-            raise ValueError(f"dt: expected a number of seconds, got {dt!r}") from None
-        if not (math.isfinite(dt) and dt >= 0.0):
-            raise ValueError(f"dt: expected a finite number of seconds >= 0, got {dt!r}")
-        p = finite_vec3("position_ned", position_ned)
-        v = finite_vec3("velocity_ned", velocity_ned)
-        a_meas = None if accel_ned is None else finite_vec3("accel_ned", accel_ned)
+        dt, p, v, a_meas = tick_inputs(dt, position_ned, velocity_ned, accel_ned)
         prev = f._prev_target
         spline, tg = f.spline, f.target
         n = len(spline._xs)
@@ -210,17 +202,7 @@ class FastTick:
         ho = f._handover
         if ho is not None and not ho.started:
             f._seed_hover_from(ho.hover_seed(v))
-        ad = f.adaptation
-        if ad is not None:
-            f._t += dt
-            h = f.hover_thrust
-            f._h_slow += min(dt, 1.0) * (h - f._h_slow)
-            kd = f.drag.k if f.drag is not None else 0.0
-            if ad.observe(f._t, v, kd, abs(h - f._h_slow) < 0.02 * h):
-                f._use_inner_loop(*ad.in_use)
-        model = f.model
-        before = model.state[:]
-        model.advance(dt)
+        model, before = advance_models(f, dt, v)
         pd = (ev[0], ev[1], ev[2])
         d1 = (ev[3], ev[4], ev[5])
         d2 = (ev[6], ev[7], ev[8])
@@ -301,8 +283,8 @@ class FastTick:
             else:
                 acc, tv = command_effect(quat, thrust, hover)
         model.push((acc[0], acc[1], acc[2], tv))
-        if ad is not None:
-            ad.command(f._t, acc)
+        if f.adaptation is not None:
+            f.adaptation.command(f._t, acc)
         f._prev_target = pd
         err = math.sqrt((p[0] - pd[0]) ** 2 + (p[1] - pd[1]) ** 2 + (p[2] - pd[2]) ** 2)
         return FollowerCommand(

@@ -12,34 +12,15 @@ from __future__ import annotations
 import math
 
 from companion.follower.attitude import acceleration_to_attitude
-from companion.follower.command import FollowerCommand, finite_vec3
+from companion.follower.command import FollowerCommand, tick_inputs
 from companion.follower.handover import command_effect
 
-__all__ = ["reference_tick"]
+__all__ = ["reference_tick", "advance_models"]
 
 
-def reference_tick(f, dt: float, position_ned, velocity_ned, accel_ned=None) -> FollowerCommand:
-    """One control step, ``dt`` seconds after the previous one (0 on the first tick).
-
-    ``position_ned`` (m) and ``velocity_ned`` (m/s) are the vehicle's estimate;
-    ``accel_ned`` (m/s^2, kinematic, NED) is optional: without it the hover-thrust
-    estimator uses the difference of successive velocities. With no waypoint yet, the
-    current position becomes the first waypoint (hold).
-    """
-    try:
-        dt = float(dt)
-    except (TypeError, ValueError):
-        raise ValueError(f"dt: expected a number of seconds, got {dt!r}") from None
-    if not (math.isfinite(dt) and dt >= 0.0):
-        raise ValueError(f"dt: expected a finite number of seconds >= 0, got {dt!r}")
-    p = finite_vec3("position_ned", position_ned)
-    v = finite_vec3("velocity_ned", velocity_ned)
-    a_meas = None if accel_ned is None else finite_vec3("accel_ned", accel_ned)
-    if f.spline.num_waypoints == 0:
-        f.spline.append(p)
-    ho = f._handover
-    if ho is not None and not ho.started:  # a hovering vehicle's thrust is its hover
-        f._seed_hover_from(ho.hover_seed(v))
+def advance_models(f, dt: float, v):
+    """The in-flight identification's step (it may switch the inner-loop model) and the model's
+    advance over ``dt``: ``(model, its state before)``. Shared by both ticks."""
     ad = f.adaptation
     if ad is not None:
         f._t += dt
@@ -51,6 +32,24 @@ def reference_tick(f, dt: float, position_ned, velocity_ned, accel_ned=None) -> 
     model = f.model
     before = model.state[:]
     model.advance(dt)
+    return model, before
+
+
+def reference_tick(f, dt: float, position_ned, velocity_ned, accel_ned=None) -> FollowerCommand:
+    """One control step, ``dt`` seconds after the previous one (0 on the first tick).
+
+    ``position_ned`` (m) and ``velocity_ned`` (m/s) are the vehicle's estimate;
+    ``accel_ned`` (m/s^2, kinematic, NED) is optional: without it the hover-thrust
+    estimator uses the difference of successive velocities. With no waypoint yet, the
+    current position becomes the first waypoint (hold).
+    """
+    dt, p, v, a_meas = tick_inputs(dt, position_ned, velocity_ned, accel_ned)
+    if f.spline.num_waypoints == 0:
+        f.spline.append(p)
+    ho = f._handover
+    if ho is not None and not ho.started:  # a hovering vehicle's thrust is its hover
+        f._seed_hover_from(ho.hover_seed(v))
+    model, before = advance_models(f, dt, v)
     # Eq. 3.26: the error against the last computed target drives sigma.
     prev = f._prev_target
     if prev is None:
@@ -134,8 +133,8 @@ def reference_tick(f, dt: float, position_ned, velocity_ned, accel_ned=None) -> 
         else:  # what the blended command does (eq. 3.38 with the estimate)
             acc, tv = command_effect(quat, thrust, hover)
     model.push((acc[0], acc[1], acc[2], tv))
-    if ad is not None:
-        ad.command(f._t, acc)
+    if f.adaptation is not None:
+        f.adaptation.command(f._t, acc)
     f._prev_target = pd
     err = math.sqrt((p[0] - pd[0]) ** 2 + (p[1] - pd[1]) ** 2 + (p[2] - pd[2]) ** 2)
     return FollowerCommand(

@@ -162,16 +162,21 @@ def first_time(best, score: float, t_max: float) -> float:
     return hi
 
 
+def _cells_from_starts(raster, starts) -> tuple[int, float, np.ndarray]:
+    """(members k, the swept radius r' = r plus the raster's rim, each cell's distance to the
+    nearest start) for the bounds below."""
+    starts = np.asarray(starts, dtype=float).reshape(-1, 2)
+    nn, ee = np.meshgrid(raster.north, raster.east, indexing="ij")
+    cells = np.stack([nn.ravel(), ee.ravel()], -1)
+    near = np.min(np.hypot(cells[:, None, 0] - starts[None, :, 0], cells[:, None, 1] - starts[None, :, 1]), axis=1)
+    return len(starts), float(raster.radius) + math.sqrt(raster.cell_area), near
+
+
 def mass_rate_bound(raster, starts, v: float, score: float, t_max: float) -> float:
     """The least time (s) at which any ``len(starts)`` members flying at ``v`` from ``starts``
     could score ``score`` on ``raster`` (a fresh ``CoverageRaster``; module docstring), or
     ``inf`` beyond ``t_max``."""
-    starts = np.asarray(starts, dtype=float).reshape(-1, 2)
-    k = len(starts)
-    r = float(raster.radius) + math.sqrt(raster.cell_area)
-    nn, ee = np.meshgrid(raster.north, raster.east, indexing="ij")
-    cells = np.stack([nn.ravel(), ee.ravel()], -1)
-    near = np.min(np.hypot(cells[:, None, 0] - starts[None, :, 0], cells[:, None, 1] - starts[None, :, 1]), axis=1)
+    k, r, near = _cells_from_starts(raster, starts)
     mass = raster.mass.ravel() / raster.total_mass
 
     def best(t: float) -> float:
@@ -225,12 +230,7 @@ def reach_bound(raster, starts, v: float, score: float, t_max: float, step_s: fl
     latest reach time down, keeping the richest ``capacity(tau)`` cells of the pool at each
     ``tau`` (the cell at the margin whole). The least ``t`` (s) at which that set scores ``score``,
     or ``inf`` beyond ``t_max``."""
-    starts = np.asarray(starts, dtype=float).reshape(-1, 2)
-    k = len(starts)
-    r = float(raster.radius) + math.sqrt(raster.cell_area)
-    nn, ee = np.meshgrid(raster.north, raster.east, indexing="ij")
-    cells = np.stack([nn.ravel(), ee.ravel()], -1)
-    near = np.min(np.hypot(cells[:, None, 0] - starts[None, :, 0], cells[:, None, 1] - starts[None, :, 1]), axis=1)
+    k, r, near = _cells_from_starts(raster, starts)
     reach = np.maximum(near - r, 0.0) / v
     mass = raster.mass.ravel() / raster.total_mass
 

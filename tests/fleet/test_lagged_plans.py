@@ -47,22 +47,29 @@ def test_every_waypoint_given_out_and_not_flown_is_on_the_wire():
     np.testing.assert_allclose(a.plan, wps[5:])
 
 
-def test_members_that_start_together_move_one_after_another_by_id():
-    hub = MemoryHub()
-    cfg = FleetConfig(publish_rate_hz=2.0, start_settle_s=1.0)
-    nodes = {k: FleetNode(dataclasses.replace(cfg, vehicle_id=k), hub.connect(str(k)), GM) for k in (1, 2, 3)}
-    srcs = {k: _source(n) for k, n in nodes.items()}
+def _first_moves(nodes, srcs, surveying) -> dict:
+    """Step the members every 0.05 s for 4 s, each observed at one start while
+    ``surveying(k, t)``: {member: the time its first waypoint leaves the start}."""
     start = np.array([-10.0, -10.0])
     first = {}
     for i in range(80):
         t = 0.05 * i
         for k in nodes:
             nodes[k].step(t)
-            if i >= 20:  # the surveys begin at t = 1, after the settling
+            if surveying(k, t):
                 srcs[k].observe(start)
             wp = np.asarray(srcs[k].next_waypoint().xy)
             if k not in first and not np.allclose(wp, start):
                 first[k] = t
+    return first
+
+
+def test_members_that_start_together_move_one_after_another_by_id():
+    hub = MemoryHub()
+    cfg = FleetConfig(publish_rate_hz=2.0, start_settle_s=1.0)
+    nodes = {k: FleetNode(dataclasses.replace(cfg, vehicle_id=k), hub.connect(str(k)), GM) for k in (1, 2, 3)}
+    srcs = {k: _source(n) for k, n in nodes.items()}
+    first = _first_moves(nodes, srcs, lambda k, t: t >= 1.0 - 1e-9)  # the surveys begin at t = 1, after the settling
     assert abs(first[1] - 1.0) < 0.051  # the lowest id at once
     assert first[2] - first[1] >= 0.75 - 1e-9  # 1.5 publish periods per member of a lower id
     assert first[3] - first[2] >= 0.75 - 1e-9
@@ -74,17 +81,7 @@ def test_a_member_that_began_first_waits_for_one_of_a_lower_id_to_move():
     cfg = FleetConfig(publish_rate_hz=2.0, start_settle_s=0.0, loss_timeout_s=5.0)
     nodes = {k: FleetNode(dataclasses.replace(cfg, vehicle_id=k), hub.connect(str(k)), GM) for k in (1, 2)}
     srcs = {k: _source(n) for k, n in nodes.items()}
-    start = np.array([-10.0, -10.0])
-    first = {}
-    for i in range(80):
-        t = 0.05 * i
-        for k in nodes:
-            nodes[k].step(t)
-            if t >= (2.0 if k == 1 else 0.0):  # member 2 surveys from 0 s, member 1 from 2 s
-                srcs[k].observe(start)
-            wp = np.asarray(srcs[k].next_waypoint().xy)
-            if k not in first and not np.allclose(wp, start):
-                first[k] = t
+    first = _first_moves(nodes, srcs, lambda k, t: t >= (2.0 if k == 1 else 0.0))  # member 2 surveys from 0 s, member 1 from 2 s
     assert abs(first[1] - 2.0) < 0.051
     assert first[2] > first[1]  # it waited for member 1's committed path
     assert first[2] - first[1] < 1.0  # one message later, not the timeout
